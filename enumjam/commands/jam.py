@@ -1,0 +1,75 @@
+"""`enumjam jam`: jam one seeded cell to the target pressure (MODEL.md protocol 1)."""
+from __future__ import annotations
+
+from ..cell import BOUNDARIES
+from ..errors import EnumjamError
+from .common import emit_json, positive_float
+
+
+def register(sub):
+    p = sub.add_parser("jam", help="jam one cell to the target pressure",
+                       description="Jam one seeded cell of N bidisperse disks (MODEL.md protocol 1).")
+    p.add_argument("--bc", required=True, help=f"boundary: {', '.join(BOUNDARIES)}")
+    p.add_argument("--n", type=int, required=True, help="number of disks")
+    p.add_argument("--ratio", type=positive_float, default=1.4, help="diameter ratio (1: monodisperse)")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--p-target", type=positive_float, default=1e-7)
+    p.add_argument("--p-tol", type=positive_float, default=1e-4, help="relative tolerance on p")
+    p.add_argument("--eps-pb", type=positive_float, default=1.0)
+    p.add_argument("--eps-bb", type=positive_float, default=1.0)
+    p.add_argument("--protocol", default="paper", help="paper (start at phi=5e-4) or fast (phi=0.3)")
+    p.add_argument("--ftol", type=positive_float, default=None, help="FIRE force tolerance")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("--plot", metavar="FILE.png", help="draw the jammed cell")
+    return p
+
+
+def jam_report(res, ratio, seed) -> dict:
+    """The JSON record of a jammed cell (the fields `enumjam jam --json` prints)."""
+    from ..contacts import analyze
+    from ..io import cell_to_dict
+    from ..potentials import energy_forces, stress
+
+    cell = res.cell
+    net = analyze(cell)
+    S = stress(cell, granular_only=True)
+    St = stress(cell)
+    _, F = energy_forces(cell)
+    rec = {
+        "bc": cell.bc, "n": cell.n, "ratio": ratio, "seed": seed,
+        "phi": cell.phi(), "pressure": res.pressure,
+        "stress": [S[0, 0], S[1, 1], S[0, 1]],
+        "stress_total": [St[0, 0], St[1, 1], St[0, 1]],
+        "n_contacts": net.n_contacts, "n_rattlers": net.n_rattlers, "rattlers": net.rattlers,
+        "n_dof": net.n_dof, "stability": net.stability, "stable": net.stable,
+        "max_force": float(abs(F[cell.free]).max()) if cell.free.any() else 0.0,
+        "min_overlap": net.min_overlap, "min_gap": net.min_gap,
+        "contacts": net.edges(), "status": res.status, "n_compressions": res.n_compressions,
+        "n_fire_steps": res.n_fire_steps, "seconds": res.seconds,
+    }
+    rec.update(cell_to_dict(cell))
+    return rec, net
+
+
+def run(args):
+    from ..fire import FireParams
+    from ..protocols import STATUS, jam
+
+    fire = FireParams() if args.ftol is None else FireParams(ftol=args.ftol)
+    res = jam(args.bc, args.n, args.ratio, args.seed, args.p_target, args.eps_pb, args.eps_bb,
+              args.protocol, p_tol=args.p_tol, fire=fire)
+    rec, net = jam_report(res, args.ratio, args.seed)
+    if args.plot:
+        from ..plot import save_cell_plot
+        save_cell_plot(res.cell, net, args.plot, title=f"{args.bc} N={args.n} seed={args.seed}")
+    if args.json:
+        emit_json(rec)
+    else:
+        print(f"{args.bc} N={args.n} seed={args.seed}: {STATUS[res.status]} in {res.seconds * 1e3:.1f} ms "
+              f"({res.n_compressions} compressions, {res.n_fire_steps} FIRE steps)")
+        print(f"  phi = {rec['phi']:.10f}   p = {rec['pressure']:.6e}   max |F| = {rec['max_force']:.2e}")
+        print(f"  N_c = {net.n_contacts}  N_d = {net.n_dof}  rattlers = {net.n_rattlers}  "
+              f"{net.stability}, {'mechanically stable' if net.stable else 'NOT mechanically stable'}")
+    if res.status != 0:
+        raise EnumjamError(f"jamming failed: {STATUS[res.status]}")
+    return 0

@@ -1,0 +1,145 @@
+"""Contact network, rattlers, Maxwell counting and mechanical stability (MODEL.md, paper App. A).
+
+* A contact is an overlapping pair (r < sigma_jk for pp, h < R_j for pb); each periodic image pair
+  is its own contact.  Springs are not contacts (they enter N_d through N_B).
+* Rattlers: a disk with fewer than 3 contacts (walls count) or whose contact normals do not
+  positively span the plane (some half-plane holds them all: largest angular gap >= pi) is a
+  rattler; it is removed with its contacts and the test repeated until none is left.
+  Self-image contacts of a periodic disk exert no force on it and do not count for this test.
+* N_c counts pp and pb contacts among non-rattlers; N_d = `analytic.maxwell.n_dof`.
+* Mechanically stable: with rattlers removed and the rigid-body zero modes (pbc: 2 translations;
+  flw with free vertices: 2 translations + 1 rotation; clamped cells: none) projected out, the
+  Hessian over the free DOFs has smallest eigenvalue > ``eig_tol``.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from analytic.maxwell import n_dof as maxwell_n_dof
+from analytic.maxwell import stability as maxwell_stability
+
+from . import potentials as P
+
+
+@dataclass
+class ContactNetwork:
+    pp: list            # (j, k, n1, n2, overlap) with overlap = 1 - r/sigma > 0
+    pb: list            # (j, wall, kind, overlap), wall = 4 c + i, kind 0 interior / 1, 2 corner
+    rattlers: list
+    n_contacts: int
+    n_dof: int
+    stability: str
+    min_overlap: float  # smallest overlap of any non-rattler contact
+    min_gap: float      # smallest gap r/sigma - 1 of a non-touching non-rattler pair within the margin
+    eigenvalues: np.ndarray = field(default=None, repr=False)
+    n_zero: int = 0
+    stable: bool = False
+
+    @property
+    def n_rattlers(self) -> int:
+        return len(self.rattlers)
+
+    def edges(self) -> list:
+        """Contact edges as name pairs; disks are their index, walls 'w0'..'w3' (cell c: 'c.w<i>')."""
+        out = [[int(j), int(k)] for j, k, *_ in self.pp]
+        for j, wall, *_ in self.pb:
+            c, i = divmod(int(wall), 4)
+            out.append([int(j), f"w{i}" if c == 0 else f"{c}.w{i}"])
+        return out
+
+
+def _spans_plane(normals: list) -> bool:
+    if len(normals) < 3:
+        return False
+    ang = np.sort(np.arctan2([n[1] for n in normals], [n[0] for n in normals]))
+    gaps = np.diff(np.concatenate([ang, [ang[0] + 2 * np.pi]]))
+    return gaps.max() < np.pi - 1e-12
+
+
+def rattlers_of(n: int, pp_ij, pp_geo, pb_j, pb_geo) -> list:
+    """Iteratively remove disks whose contact normals do not positively span the plane."""
+    alive = np.ones(n, dtype=bool)
+    while True:
+        normals = [[] for _ in range(n)]
+        for (j, k), g in zip(pp_ij, pp_geo):
+            if j == k or not (alive[j] and alive[k]):
+                continue
+            normals[j].append((g[0], g[1]))
+            normals[k].append((-g[0], -g[1]))
+        for j, g in zip(pb_j, pb_geo):
+            if alive[j]:
+                normals[j].append((g[0], g[1]))
+        new = [j for j in range(n) if alive[j] and not _spans_plane(normals[j])]
+        if not new:
+            return [int(j) for j in np.flatnonzero(~alive)]
+        alive[new] = False
+
+
+def rigid_modes(cell, keep: np.ndarray) -> np.ndarray:
+    """Orthonormal rigid-body zero modes over the kept DOFs (columns)."""
+    free_verts = cell.nv > 0 and bool(cell.free[2 * cell.n:].all())
+    if not (cell.periodic or free_verts):
+        return np.zeros((int(keep.sum()), 0))
+    x = cell.x
+    idx = np.flatnonzero(keep)
+    tx = (idx % 2 == 0).astype(float)
+    ty = (idx % 2 == 1).astype(float)
+    modes = [tx, ty]
+    if free_verts:
+        c = cell.center()
+        rot = np.where(idx % 2 == 0, -(x[np.minimum(idx + 1, len(x) - 1)] - c[1]), x[np.maximum(idx - 1, 0)] - c[0])
+        modes.append(rot)
+    Q, _ = np.linalg.qr(np.array(modes).T)
+    return Q
+
+
+def complement(Q: np.ndarray, m: int) -> np.ndarray:
+    """Orthonormal basis (columns) of the complement of the column space of Q in R^m."""
+    if Q.shape[1] == 0:
+        return np.eye(m)
+    full, _ = np.linalg.qr(np.hstack([Q, np.eye(m)]))
+    return full[:, Q.shape[1]:m]
+
+
+def analyze(cell, margin: float = 0.05, eig_tol: float = 1e-12, with_hessian: bool = True) -> ContactNetwork:
+    """Contacts, rattlers, N_c, N_d, iso/hypo/hyperstatic and the stability test of a relaxed cell."""
+    it = P.interactions(cell, margin)
+    r_pp = np.hypot(it.pp_geo[:, 0], it.pp_geo[:, 1])
+    ov_pp = 1.0 - r_pp / it.pp_geo[:, 2] if len(r_pp) else np.zeros(0)
+    r_pb = np.hypot(it.pb_geo[:, 0], it.pb_geo[:, 1])
+    ov_pb = 1.0 - r_pb / it.pb_geo[:, 2] if len(r_pb) else np.zeros(0)
+    cpp = ov_pp > 0
+    cpb = ov_pb > 0
+    rat = rattlers_of(cell.n, it.pp_ij[cpp], it.pp_geo[cpp], it.pb_jab[cpb, 0], it.pb_geo[cpb])
+    rset = set(rat)
+    pp = [(int(j), int(k), int(im[0]), int(im[1]), float(o))
+          for (j, k), im, o in zip(it.pp_ij[cpp], it.pp_img[cpp], ov_pp[cpp]) if j not in rset and k not in rset]
+    pb = [(int(j), int(w), int(kd), float(o))
+          for j, w, kd, o in zip(it.pb_jab[cpb, 0], it.pb_wall[cpb], it.pb_kind[cpb], ov_pb[cpb]) if j not in rset]
+    nc = len(pp) + len(pb)
+    n_prime = cell.n - len(rat)
+    if cell.n_cells == 1:
+        nd = maxwell_n_dof(cell.bc, n_prime)
+        stab = maxwell_stability(cell.bc, n_prime, nc)
+    else:
+        nd, stab = -1, "assembly"
+    overl = [o for *_, o in pp] + [o for *_, o in pb]
+    alive_pp = np.array([j not in rset and k not in rset for j, k in it.pp_ij], dtype=bool).reshape(-1)
+    alive_pb = np.array([j not in rset for j in it.pb_jab[:, 0]], dtype=bool).reshape(-1)
+    gaps = np.concatenate([-ov_pp[~cpp & alive_pp], -ov_pb[~cpb & alive_pb]])
+    net = ContactNetwork(pp, pb, rat, nc, nd, stab, float(min(overl)) if overl else 0.0,
+                         float(gaps.min()) if len(gaps) else float("inf"))
+    if with_hessian:
+        keep = cell.free.copy()
+        for j in rat:
+            keep[2 * j: 2 * j + 2] = False
+        H = P.hessian(cell, free_only=False, it=P.interactions(cell, 0.0))[np.ix_(keep, keep)]
+        Q = rigid_modes(cell, keep)
+        B = complement(Q, len(H))
+        ev = np.linalg.eigvalsh(B.T @ H @ B)
+        net.n_zero = Q.shape[1]
+        net.eigenvalues = ev
+        net.stable = bool(len(ev) == 0 or ev[0] > eig_tol)
+    return net

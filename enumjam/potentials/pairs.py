@@ -1,0 +1,240 @@
+"""Disk-disk repulsion (paper Eq. 1) and the central-pair algebra shared with walls and springs.
+
+    U_pp(r) = eps/2 (1 - r/sigma_jk)^2  for r < sigma_jk,   sigma_jk = R_j + R_k,
+    f_jk    = -dU/dr r_hat = (eps/sigma_jk)(1 - r/sigma_jk) r_hat    (force on j from k).
+
+Periodic cells (``pbc``) sum every lattice image that can overlap, a disk's own images included
+(MODEL.md): a cell of a few disks can hold disks wider than half the box, where the minimum-image
+rule is wrong.  Every overlapping image pair is its own contact; the self-image pairs (n, -n) of one
+disk are one contact, counted once, and exert no force (their separation does not depend on x) but
+do carry energy, stress and stiffness against strain.
+
+The Hessian block of a central pair with separation d (r = |d|, n = d/r) is
+    K = U''(r) n n^T + (U'(r)/r) (I - n n^T),
+entering H_jj and H_kk with +K and H_jk, H_kj with -K.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+
+@njit(cache=True)
+def image_range(lattice, reach):
+    """Largest |n1|, |n2| such that an image n1 a1 + n2 a2 + s (|s_i| <= 1/2) can lie within ``reach``."""
+    det = abs(lattice[0, 0] * lattice[1, 1] - lattice[0, 1] * lattice[1, 0])
+    l1 = math.hypot(lattice[0, 0], lattice[1, 0])
+    l2 = math.hypot(lattice[0, 1], lattice[1, 1])
+    h1 = det / l2  # spacing of lattice lines parallel to a2
+    h2 = det / l1
+    return int(reach / h1 + 0.5) + 1, int(reach / h2 + 0.5) + 1
+
+
+@njit(cache=True)
+def inverse2(m):
+    det = m[0, 0] * m[1, 1] - m[0, 1] * m[1, 0]
+    out = np.empty((2, 2))
+    out[0, 0] = m[1, 1] / det
+    out[0, 1] = -m[0, 1] / det
+    out[1, 0] = -m[1, 0] / det
+    out[1, 1] = m[0, 0] / det
+    return out
+
+
+@njit(cache=True)
+def pp_forces_cells(x, radii, cell_start, eps, F):
+    """Disk-disk energy, forces (added to F) and granular virial trace sum f.r, within each cell."""
+    U = 0.0
+    W = 0.0
+    for c in range(len(cell_start) - 1):
+        for j in range(cell_start[c], cell_start[c + 1]):
+            for k in range(j + 1, cell_start[c + 1]):
+                dx = x[2 * j] - x[2 * k]
+                dy = x[2 * j + 1] - x[2 * k + 1]
+                sig = radii[j] + radii[k]
+                r2 = dx * dx + dy * dy
+                if r2 < sig * sig:
+                    r = math.sqrt(r2)
+                    d = 1.0 - r / sig
+                    U += 0.5 * eps * d * d
+                    fm = eps * d / (sig * r)
+                    W += fm * r2
+                    F[2 * j] += fm * dx
+                    F[2 * j + 1] += fm * dy
+                    F[2 * k] -= fm * dx
+                    F[2 * k + 1] -= fm * dy
+    return U, W
+
+
+@njit(cache=True)
+def pp_forces_pbc(x, radii, lattice, eps, F):
+    """Disk-disk energy, forces and virial trace in a periodic cell, summed over all images."""
+    n = len(radii)
+    inv = inverse2(lattice)
+    reach = 2.0 * radii.max()
+    k1, k2 = image_range(lattice, reach)
+    a00, a01, a10, a11 = lattice[0, 0], lattice[0, 1], lattice[1, 0], lattice[1, 1]
+    U = 0.0
+    W = 0.0
+    for j in range(n):
+        for k in range(j, n):
+            dx0 = x[2 * j] - x[2 * k]
+            dy0 = x[2 * j + 1] - x[2 * k + 1]
+            s1 = inv[0, 0] * dx0 + inv[0, 1] * dy0
+            s2 = inv[1, 0] * dx0 + inv[1, 1] * dy0
+            s1 -= math.floor(s1 + 0.5)
+            s2 -= math.floor(s2 + 0.5)
+            bx = a00 * s1 + a01 * s2
+            by = a10 * s1 + a11 * s2
+            sig = radii[j] + radii[k]
+            sig2 = sig * sig
+            for n1 in range(-k1, k1 + 1):
+                for n2 in range(-k2, k2 + 1):
+                    if j == k and (n1 < 0 or (n1 == 0 and n2 <= 0)):
+                        continue
+                    dx = bx + n1 * a00 + n2 * a01
+                    dy = by + n1 * a10 + n2 * a11
+                    r2 = dx * dx + dy * dy
+                    if r2 < sig2:
+                        r = math.sqrt(r2)
+                        d = 1.0 - r / sig
+                        U += 0.5 * eps * d * d
+                        fm = eps * d / (sig * r)
+                        W += fm * r2
+                        if j != k:
+                            F[2 * j] += fm * dx
+                            F[2 * j + 1] += fm * dy
+                            F[2 * k] -= fm * dx
+                            F[2 * k + 1] -= fm * dy
+    return U, W
+
+
+# ------------------------------------------------------------------ interaction lists
+@njit(cache=True)
+def pp_list_cells(x, radii, cell_start, margin):
+    """Disk pairs of each cell with r < sigma (1 + margin): (j, k, dx, dy, sigma)."""
+    cap = 0
+    for c in range(len(cell_start) - 1):
+        m = cell_start[c + 1] - cell_start[c]
+        cap += m * (m - 1) // 2
+    ij = np.empty((cap, 2), dtype=np.int64)
+    geo = np.empty((cap, 3))
+    cnt = 0
+    for c in range(len(cell_start) - 1):
+        for j in range(cell_start[c], cell_start[c + 1]):
+            for k in range(j + 1, cell_start[c + 1]):
+                dx = x[2 * j] - x[2 * k]
+                dy = x[2 * j + 1] - x[2 * k + 1]
+                sig = radii[j] + radii[k]
+                if dx * dx + dy * dy < (sig * (1.0 + margin)) ** 2:
+                    ij[cnt, 0] = j
+                    ij[cnt, 1] = k
+                    geo[cnt, 0] = dx
+                    geo[cnt, 1] = dy
+                    geo[cnt, 2] = sig
+                    cnt += 1
+    return ij[:cnt], geo[:cnt], np.zeros((cnt, 2), dtype=np.int64)
+
+
+@njit(cache=True)
+def pp_list_pbc(x, radii, lattice, margin):
+    """Periodic image pairs with r < sigma (1 + margin): (j, k), (dx, dy, sigma) and image (n1, n2)."""
+    n = len(radii)
+    inv = inverse2(lattice)
+    reach = 2.0 * radii.max() * (1.0 + margin)
+    k1, k2 = image_range(lattice, reach)
+    cap = (n * (n + 1) // 2) * (2 * k1 + 1) * (2 * k2 + 1)
+    ij = np.empty((cap, 2), dtype=np.int64)
+    geo = np.empty((cap, 3))
+    img = np.empty((cap, 2), dtype=np.int64)
+    cnt = 0
+    for j in range(n):
+        for k in range(j, n):
+            dx0 = x[2 * j] - x[2 * k]
+            dy0 = x[2 * j + 1] - x[2 * k + 1]
+            s1 = inv[0, 0] * dx0 + inv[0, 1] * dy0
+            s2 = inv[1, 0] * dx0 + inv[1, 1] * dy0
+            w1 = math.floor(s1 + 0.5)
+            w2 = math.floor(s2 + 0.5)
+            s1 -= w1
+            s2 -= w2
+            sig = radii[j] + radii[k]
+            for n1 in range(-k1, k1 + 1):
+                for n2 in range(-k2, k2 + 1):
+                    if j == k and (n1 < 0 or (n1 == 0 and n2 <= 0)):
+                        continue
+                    dx = lattice[0, 0] * (s1 + n1) + lattice[0, 1] * (s2 + n2)
+                    dy = lattice[1, 0] * (s1 + n1) + lattice[1, 1] * (s2 + n2)
+                    if dx * dx + dy * dy < (sig * (1.0 + margin)) ** 2:
+                        ij[cnt, 0] = j
+                        ij[cnt, 1] = k
+                        geo[cnt, 0] = dx
+                        geo[cnt, 1] = dy
+                        geo[cnt, 2] = sig
+                        # image of k seen by j, in whole lattice vectors relative to the raw positions
+                        img[cnt, 0] = n1 - int(w1)
+                        img[cnt, 1] = n2 - int(w2)
+                        cnt += 1
+    return ij[:cnt], geo[:cnt], img[:cnt]
+
+
+# ------------------------------------------------------------------ central-pair algebra
+@njit(cache=True)
+def central_terms(dx, dy, sig, eps, two_sided):
+    """(U, U'(r), U''(r), r) of U = eps/2 (1 - r/sig)^2; one-sided pairs vanish for r >= sig."""
+    r = math.sqrt(dx * dx + dy * dy)
+    if r >= sig and not two_sided:
+        return 0.0, 0.0, 0.0, r
+    d = 1.0 - r / sig
+    return 0.5 * eps * d * d, -eps * d / sig, eps / (sig * sig), r
+
+
+@njit(cache=True)
+def central_stress(geo, eps, two_sided, S):
+    """Add sum f (x) d over central pairs to S (2x2); f = -U'(r) d/r is the force on the first body."""
+    U = 0.0
+    for m in range(len(geo)):
+        dx, dy, sig = geo[m, 0], geo[m, 1], geo[m, 2]
+        u, du, _, r = central_terms(dx, dy, sig, eps, two_sided)
+        U += u
+        if r > 0.0:
+            fm = -du / r
+            S[0, 0] += fm * dx * dx
+            S[0, 1] += fm * dx * dy
+            S[1, 0] += fm * dy * dx
+            S[1, 1] += fm * dy * dy
+    return U
+
+
+@njit(cache=True)
+def central_hessian(blocks, geo, eps, two_sided, rows, cols, vals, start):
+    """Write the 16 COO entries of each central pair (blocks a, b: DOFs 2a, 2a+1 and 2b, 2b+1).
+
+    Pairs with a == b (self images) have no position dependence and are skipped (zero entries).
+    Returns the number of entries written after ``start``.
+    """
+    q = start
+    for m in range(len(geo)):
+        a, b = blocks[m, 0], blocks[m, 1]
+        dx, dy, sig = geo[m, 0], geo[m, 1], geo[m, 2]
+        _, du, d2u, r = central_terms(dx, dy, sig, eps, two_sided)
+        if a == b or r == 0.0:
+            continue
+        if du == 0.0 and d2u == 0.0:
+            continue
+        nx, ny = dx / r, dy / r
+        t = du / r
+        k00 = d2u * nx * nx + t * (1.0 - nx * nx)
+        k01 = d2u * nx * ny - t * nx * ny
+        k11 = d2u * ny * ny + t * (1.0 - ny * ny)
+        K = ((k00, k01), (k01, k11))
+        for p in range(2):
+            for s in range(2):
+                kv = K[p][s]
+                rows[q] = 2 * a + p; cols[q] = 2 * a + s; vals[q] = kv; q += 1  # noqa: E702
+                rows[q] = 2 * b + p; cols[q] = 2 * b + s; vals[q] = kv; q += 1  # noqa: E702
+                rows[q] = 2 * a + p; cols[q] = 2 * b + s; vals[q] = -kv; q += 1  # noqa: E702
+                rows[q] = 2 * b + p; cols[q] = 2 * a + s; vals[q] = -kv; q += 1  # noqa: E702
+    return q - start

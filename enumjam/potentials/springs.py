@@ -1,0 +1,54 @@
+"""Double-sided wall springs between vertices of flexible walls (paper Eq. 3).
+
+    U_bb = eps_bb/2 (1 - r/L0)^2   for every spring, stretched or compressed,
+
+with f = -U'(r) r_hat on vertex i from spring (i, i+1) and the signed virial term f (x) (r_i - r_{i+1}):
+a stretched spring adds a tensile (negative) stress, as -dU/d(strain) requires (MODEL.md).  Its
+Hessian block is the central-pair block of `enumjam.potentials.pairs`.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+
+@njit(cache=True)
+def bb_forces(x, springs, rest, n, eps, F):
+    """Spring energy and forces on vertices (added to F); returns (U, virial trace sum f.r)."""
+    U = 0.0
+    W = 0.0
+    for s in range(len(springs)):
+        i = n + springs[s, 0]
+        k = n + springs[s, 1]
+        dx = x[2 * i] - x[2 * k]
+        dy = x[2 * i + 1] - x[2 * k + 1]
+        r = math.sqrt(dx * dx + dy * dy)
+        L0 = rest[s]
+        d = 1.0 - r / L0
+        U += 0.5 * eps * d * d
+        fm = eps * d / (L0 * r)
+        W += fm * r * r
+        F[2 * i] += fm * dx
+        F[2 * i + 1] += fm * dy
+        F[2 * k] -= fm * dx
+        F[2 * k + 1] -= fm * dy
+    return U, W
+
+
+@njit(cache=True)
+def bb_list(x, springs, rest, n):
+    """Every spring as a central pair: DOF blocks (n + i, n + k) and (dx, dy, L0)."""
+    m = len(springs)
+    blocks = np.empty((m, 2), dtype=np.int64)
+    geo = np.empty((m, 3))
+    for s in range(m):
+        i = n + springs[s, 0]
+        k = n + springs[s, 1]
+        blocks[s, 0] = i
+        blocks[s, 1] = k
+        geo[s, 0] = x[2 * i] - x[2 * k]
+        geo[s, 1] = x[2 * i + 1] - x[2 * k + 1]
+        geo[s, 2] = rest[s]
+    return blocks, geo

@@ -1,0 +1,177 @@
+"""Disk-wall repulsion (paper Eq. 2) against straight wall segments between two vertices.
+
+    U_pb = eps_pb/2 (1 - h/R_j)^2  for h < R_j,
+
+h the shortest distance from the disk centre p to the segment a-b (MODEL.md): with
+t = (p - a).e / |e|^2, e = b - a, the closest point is q = a + t e for 0 < t < 1 (the interior, where
+h = |w x e| / |e|, w = p - a) and the nearer vertex otherwise (a corner contact, which is a central
+pair between the disk and that vertex).  The force on the disk is f = -U'(h) (p - q)/h; the reaction
+-f is shared by the two vertices by the lever rule, -(1 - t) f on a and -t f on b, which is what
+-dU/da and -dU/db give.  The virial branch vector is p - q (contact point to disk centre).
+
+Interior Hessian: with c = w x e, s = sign(c), l = |e|, m = (-w_y, w_x), J e = (e_y, -e_x),
+    dh/dw = s J e / l,            dh/de = s (m / l - c e / l^3),
+    d2h/dw2 = 0,                  d2h/dw de = s (J / l - (J e) e^T / l^3),
+    d2h/de2 = s (-(m e^T + e m^T)/l^3 - c I / l^3 + 3 c e e^T / l^5),
+and H = U'' grad h grad h^T + U' hess h, mapped to (p, a, b) by w = p - a, e = b - a.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+
+@njit(cache=True)
+def _closest(px, py, ax, ay, bx, by):
+    ex, ey = bx - ax, by - ay
+    l2 = ex * ex + ey * ey
+    t = ((px - ax) * ex + (py - ay) * ey) / l2
+    if t <= 0.0:
+        return ax, ay, 0.0
+    if t >= 1.0:
+        return bx, by, 1.0
+    return ax + t * ex, ay + t * ey, t
+
+
+@njit(cache=True)
+def pb_forces(x, radii, cell_start, cell_verts, n, eps, F):
+    """Disk-wall energy, forces on disks and vertices (added to F), and virial trace sum f.(p - q)."""
+    U = 0.0
+    W = 0.0
+    for c in range(len(cell_start) - 1):
+        for i in range(4):
+            va = n + cell_verts[c, i]
+            vb = n + cell_verts[c, (i + 1) % 4]
+            ax, ay = x[2 * va], x[2 * va + 1]
+            bx, by = x[2 * vb], x[2 * vb + 1]
+            for j in range(cell_start[c], cell_start[c + 1]):
+                px, py = x[2 * j], x[2 * j + 1]
+                R = radii[j]
+                qx, qy, t = _closest(px, py, ax, ay, bx, by)
+                dx, dy = px - qx, py - qy
+                h2 = dx * dx + dy * dy
+                if h2 < R * R:
+                    h = math.sqrt(h2)
+                    d = 1.0 - h / R
+                    U += 0.5 * eps * d * d
+                    fm = eps * d / (R * h)
+                    W += fm * h2
+                    fx, fy = fm * dx, fm * dy
+                    F[2 * j] += fx
+                    F[2 * j + 1] += fy
+                    F[2 * va] -= (1.0 - t) * fx
+                    F[2 * va + 1] -= (1.0 - t) * fy
+                    F[2 * vb] -= t * fx
+                    F[2 * vb + 1] -= t * fy
+    return U, W
+
+
+@njit(cache=True)
+def pb_list(x, radii, cell_start, cell_verts, n, margin):
+    """Disk-wall pairs with h < R (1 + margin).
+
+    Returns (jab, geo, wall, kind): jab = (disk, vertex a, vertex b) as DOF blocks, geo = (dx, dy, R)
+    with (dx, dy) = p - q, wall = 4 c + i, kind 0 for an interior contact, 1 for a corner at a,
+    2 for a corner at b.
+    """
+    cap = 0
+    for c in range(len(cell_start) - 1):
+        cap += 4 * (cell_start[c + 1] - cell_start[c])
+    jab = np.empty((cap, 3), dtype=np.int64)
+    geo = np.empty((cap, 3))
+    wall = np.empty(cap, dtype=np.int64)
+    kind = np.empty(cap, dtype=np.int64)
+    cnt = 0
+    for c in range(len(cell_start) - 1):
+        for i in range(4):
+            va = n + cell_verts[c, i]
+            vb = n + cell_verts[c, (i + 1) % 4]
+            ax, ay = x[2 * va], x[2 * va + 1]
+            bx, by = x[2 * vb], x[2 * vb + 1]
+            for j in range(cell_start[c], cell_start[c + 1]):
+                px, py = x[2 * j], x[2 * j + 1]
+                R = radii[j]
+                qx, qy, t = _closest(px, py, ax, ay, bx, by)
+                dx, dy = px - qx, py - qy
+                if dx * dx + dy * dy < (R * (1.0 + margin)) ** 2:
+                    jab[cnt, 0] = j
+                    jab[cnt, 1] = va
+                    jab[cnt, 2] = vb
+                    geo[cnt, 0] = dx
+                    geo[cnt, 1] = dy
+                    geo[cnt, 2] = R
+                    wall[cnt] = 4 * c + i
+                    kind[cnt] = 0 if 0.0 < t < 1.0 else (1 if t <= 0.0 else 2)
+                    cnt += 1
+    return jab[:cnt], geo[:cnt], wall[:cnt], kind[:cnt]
+
+
+@njit(cache=True)
+def segment_hessian(x, jab, geo, kind, eps, rows, cols, vals, start):
+    """COO entries (6x6 per contact) of the interior disk-wall contacts (kind 0, overlapping)."""
+    q = start
+    H = np.zeros((6, 6))
+    for m in range(len(jab)):
+        if kind[m] != 0:
+            continue
+        R = geo[m, 2]
+        j, va, vb = jab[m, 0], jab[m, 1], jab[m, 2]
+        wx = x[2 * j] - x[2 * va]
+        wy = x[2 * j + 1] - x[2 * va + 1]
+        ex = x[2 * vb] - x[2 * va]
+        ey = x[2 * vb + 1] - x[2 * va + 1]
+        c = wx * ey - wy * ex
+        s = 1.0 if c >= 0.0 else -1.0
+        l2 = ex * ex + ey * ey
+        l = math.sqrt(l2)
+        l3 = l2 * l
+        h = s * c / l
+        if h >= R:
+            continue
+        du = -eps / R * (1.0 - h / R)
+        d2u = eps / (R * R)
+        # gradient in (w, e)
+        g = np.empty(4)
+        g[0] = s * ey / l
+        g[1] = -s * ex / l
+        mx, my = -wy, wx
+        g[2] = s * (mx / l - c * ex / l3)
+        g[3] = s * (my / l - c * ey / l3)
+        # hessian of h in (w, e)
+        Hh = np.zeros((4, 4))
+        Je0, Je1 = ey, -ex
+        e = (ex, ey)
+        Je = (Je0, Je1)
+        mm = (mx, my)
+        Jm = ((0.0, 1.0), (-1.0, 0.0))
+        for i in range(2):
+            for k in range(2):
+                Hh[i, 2 + k] = s * (Jm[i][k] / l - Je[i] * e[k] / l3)
+                Hh[2 + k, i] = Hh[i, 2 + k]
+                Hh[2 + i, 2 + k] = s * (-(mm[i] * e[k] + e[i] * mm[k]) / l3
+                                        + 3.0 * c * e[i] * e[k] / (l3 * l2))
+            Hh[2 + i, 2 + i] -= s * c / l3
+        Hwe = np.empty((4, 4))
+        for i in range(4):
+            for k in range(4):
+                Hwe[i, k] = d2u * g[i] * g[k] + du * Hh[i, k]
+        # map (w, e) -> (p, a, b): w = p - a, e = b - a
+        T = np.zeros((4, 6))
+        for i in range(2):
+            T[i, i] = 1.0
+            T[i, 2 + i] = -1.0
+            T[2 + i, 2 + i] = -1.0
+            T[2 + i, 4 + i] = 1.0
+        H[:, :] = T.T @ Hwe @ T
+        blk = (j, va, vb)
+        for bi in range(3):
+            for bk in range(3):
+                for p in range(2):
+                    for r in range(2):
+                        rows[q] = 2 * blk[bi] + p
+                        cols[q] = 2 * blk[bk] + r
+                        vals[q] = H[2 * bi + p, 2 * bk + r]
+                        q += 1
+    return q - start

@@ -1,0 +1,148 @@
+"""Protocols of the paper's Methods, as fixed by MODEL.md.
+
+1. ``jam``: jamming onset.  From random centres at phi0 < 1e-3 (``paper``) or at a moderate phi0
+   (``fast``), compress affinely, phi -> phi (1 + dphi) (linear scale (1 + dphi)^(-1/2) of disks,
+   vertices, lattice and rest lengths about the centre), minimize with FIRE, and bisect:
+   p < p_t: keep going; p > p_t: restore the previous state and halve dphi; stop at
+   |p - p_t| / p_t < tol.  p is the granular (pp + pb) pressure.
+2. ``compress_to``: above jamming, every vertex clamped, affine compression then disks-only FIRE.
+3. shear steps live in `enumjam.mechanics.shear`.
+The whole jamming loop runs in Numba: one call per cell.
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+
+from .cell import Cell, random_cell, validate
+from .errors import EnumjamError
+from .fire import FireParams, fire_minimize
+from .potentials import polygon_area
+
+PROTOCOLS = {"paper": 5e-4, "fast": 0.3}   # initial packing fraction of each protocol
+
+
+@njit(cache=True)
+def _scale(x, lattice, rest, n, nv, s, periodic):
+    """Isotropic affine scale by s about the vertex centroid (walled) or the origin (pbc)."""
+    cx = 0.0
+    cy = 0.0
+    if not periodic and nv > 0:
+        for v in range(nv):
+            cx += x[2 * (n + v)]
+            cy += x[2 * (n + v) + 1]
+        cx /= nv
+        cy /= nv
+    for i in range(n + nv):
+        x[2 * i] = cx + s * (x[2 * i] - cx)
+        x[2 * i + 1] = cy + s * (x[2 * i + 1] - cy)
+    for a in range(2):
+        for b in range(2):
+            lattice[a, b] *= s
+    for k in range(len(rest)):
+        rest[k] *= s
+
+
+@njit(cache=True)
+def _area(x, lattice, cell_verts, n, periodic):
+    if periodic:
+        return abs(lattice[0, 0] * lattice[1, 1] - lattice[0, 1] * lattice[1, 0])
+    return polygon_area(x, cell_verts, n)
+
+
+@njit(cache=True)
+def jam_loop(x, free, radii, lattice, cell_start, cell_verts, springs, rest, eps, periodic, n, prm,
+             p_target, p_tol, dphi0, max_compressions):
+    """Compress-minimize-bisect to the target pressure (x, lattice, rest modified in place).
+
+    Returns (status, pressure, n_compressions, n_fire_steps, max_force): status 0 reached the target,
+    1 dphi underflow (bisection exhausted), 2 too many compressions, 3 FIRE did not converge.
+    """
+    nv = (len(x) - 2 * n) // 2
+    xs = x.copy()
+    ls = lattice.copy()
+    rs = rest.copy()
+    dphi = dphi0
+    total_steps = 0
+    p = 0.0
+    fmax = 0.0
+    for it in range(max_compressions):
+        xs[:] = x
+        ls[:, :] = lattice
+        rs[:] = rest
+        _scale(x, lattice, rest, n, nv, 1.0 / math.sqrt(1.0 + dphi), periodic)
+        steps, fmax, U, W, Wb, ok = fire_minimize(x, free, radii, lattice, cell_start, cell_verts,
+                                                  springs, rest, eps, periodic, n, prm)
+        total_steps += steps
+        if not ok:
+            return 3, p, it + 1, total_steps, fmax
+        p = W / (2.0 * _area(x, lattice, cell_verts, n, periodic))
+        if abs(p - p_target) < p_tol * p_target:
+            return 0, p, it + 1, total_steps, fmax
+        if p > p_target:
+            x[:] = xs
+            lattice[:, :] = ls
+            rest[:] = rs
+            dphi *= 0.5
+            if dphi < 1e-15:
+                return 1, p, it + 1, total_steps, fmax
+    return 2, p, max_compressions, total_steps, fmax
+
+
+@dataclass
+class JamResult:
+    cell: Cell
+    status: int
+    pressure: float
+    n_compressions: int
+    n_fire_steps: int
+    max_force: float
+    seconds: float
+
+    @property
+    def ok(self) -> bool:
+        return self.status == 0
+
+
+STATUS = {0: "reached target", 1: "bisection exhausted", 2: "too many compressions",
+          3: "FIRE did not converge"}
+
+
+def jam_cell(cell: Cell, p_target: float = 1e-7, p_tol: float = 1e-4, dphi: float = 2e-3,
+             fire: FireParams | None = None, max_compressions: int = 200_000) -> JamResult:
+    """Run protocol 1 on ``cell`` (modified in place)."""
+    fire = fire or FireParams()
+    t0 = time.perf_counter()
+    x = cell.x
+    lattice = cell.lattice.copy()
+    rest = cell.rest.copy()
+    radii, _, cs, cv, spr, _, eps, per, n = cell.kernel_args()
+    status, p, nc, ns, fmax = jam_loop(x, cell.free, radii, lattice, cs, cv, spr, rest, eps, per, n,
+                                       fire.array(), p_target, p_tol, dphi, max_compressions)
+    cell.set_x(x)
+    cell.lattice = lattice
+    cell.rest = rest
+    return JamResult(cell, int(status), float(p), int(nc), int(ns), float(fmax),
+                     time.perf_counter() - t0)
+
+
+def jam(bc: str, n: int, ratio: float = 1.4, seed: int = 0, p_target: float = 1e-7,
+        eps_pb: float = 1.0, eps_bb: float = 1.0, protocol: str = "paper", p_tol: float = 1e-4,
+        fire: FireParams | None = None) -> JamResult:
+    """A seeded, reproducible jammed cell: random start (protocol's phi0) then `jam_cell`."""
+    validate(bc, n, ratio, eps_pb, eps_bb, p_target)
+    if protocol not in PROTOCOLS:
+        raise EnumjamError(f"unknown protocol {protocol!r}: choose one of {', '.join(PROTOCOLS)}")
+    cell = random_cell(bc, n, ratio, seed, PROTOCOLS[protocol], eps_pb=eps_pb, eps_bb=eps_bb)
+    return jam_cell(cell, p_target=p_target, p_tol=p_tol, fire=fire)
+
+
+def compress_to(cell: Cell, p_target: float, p_tol: float = 1e-4, fire: FireParams | None = None,
+                dphi: float = 1e-3) -> JamResult:
+    """Protocol 2: clamp every vertex, compress affinely (disks, vertices, L0) and relax the disks."""
+    cell.clamp_vertices()
+    return jam_cell(cell, p_target=p_target, p_tol=p_tol, dphi=dphi, fire=fire)
