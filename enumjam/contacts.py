@@ -9,7 +9,9 @@
 * N_c counts pp and pb contacts among non-rattlers; N_d = `analytic.maxwell.n_dof`.
 * Mechanically stable: with rattlers removed and the rigid-body zero modes (pbc: 2 translations;
   flw with free vertices: 2 translations + 1 rotation; clamped cells: none) projected out, the
-  Hessian over the free DOFs has smallest eigenvalue > ``eig_tol``.
+  Hessian over the free DOFs has smallest eigenvalue > ``eig_tol``, and no rattler overlaps anything
+  (a disk whose contacts do not span the plane but carry force is a load-bearing chain, e.g. two disks
+  in a row between opposite walls: it reaches the target pressure but buckles, so it is rejected).
 """
 from __future__ import annotations
 
@@ -36,6 +38,7 @@ class ContactNetwork:
     eigenvalues: np.ndarray = field(default=None, repr=False)
     n_zero: int = 0
     stable: bool = False
+    loaded_rattlers: list = field(default_factory=list)  # rattlers that overlap something
 
     @property
     def n_rattlers(self) -> int:
@@ -131,6 +134,9 @@ def analyze(cell, margin: float = 0.05, eig_tol: float = 1e-12, with_hessian: bo
     gaps = np.concatenate([-ov_pp[~cpp & alive_pp], -ov_pb[~cpb & alive_pb]])
     net = ContactNetwork(pp, pb, rat, nc, nd, stab, float(min(overl)) if overl else 0.0,
                          float(gaps.min()) if len(gaps) else float("inf"))
+    # a "rattler" that overlaps something carries load (a chain between walls): not a packing
+    net.loaded_rattlers = sorted({int(j) for (j, k) in it.pp_ij[cpp] for j in (j, k) if j in rset}
+                                 | {int(j) for j in it.pb_jab[cpb, 0] if j in rset})
     if with_hessian:
         keep = cell.free.copy()
         for j in rat:
@@ -141,5 +147,5 @@ def analyze(cell, margin: float = 0.05, eig_tol: float = 1e-12, with_hessian: bo
         ev = np.linalg.eigvalsh(B.T @ H @ B)
         net.n_zero = Q.shape[1]
         net.eigenvalues = ev
-        net.stable = bool(len(ev) == 0 or ev[0] > eig_tol)
+        net.stable = bool(n_prime > 0 and not net.loaded_rattlers and (len(ev) == 0 or ev[0] > eig_tol))
     return net

@@ -1,0 +1,211 @@
+"""The catalog of distinct packings: schema, atomic writes, the resume log, completeness estimates.
+
+A catalog file (``catalog/<bc>/N<n>.json``) holds the run's parameters and one entry per distinct
+packing (see `entry_fields`).  Beside it, ``N<n>.log.jsonl`` is the append-only resume log: one line per
+finished sample ``{"i", "seed", "class"}`` (class -1: rejected as not mechanically stable, -2: the
+protocol failed) and one line per new class with its full entry.  The catalog is rebuilt from the log,
+so an interrupted run resumes without losing or repeating a sample, and extending ``--samples`` keeps
+every existing id.
+
+Completeness (species-richness estimators over the sample counts of the S classes seen):
+    f1 = classes seen exactly once, f2 = classes seen exactly twice,
+    Good-Turing unseen probability  P0 = f1 / n_samples,
+    Chao1 total number of classes   S_chao1 = S + f1^2 / (2 f2)   (S + f1 (f1 - 1) / 2 if f2 = 0).
+"""
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+
+import numpy as np
+
+from . import __version__
+from .errors import EnumjamError
+
+FORMAT = "enumjam-catalog/1"
+ENTRY_FIELDS = ("id", "phi_J", "phi_at_target", "n_contacts", "n_rattlers", "rattlers", "n_dof", "stability",
+                "count", "graph", "labels", "radii", "positions", "vertices", "lattice", "rest", "seed")
+
+
+def completeness(counts: list, n_samples: int) -> dict:
+    counts = [c for c in counts if c > 0]
+    f1 = sum(1 for c in counts if c == 1)
+    f2 = sum(1 for c in counts if c == 2)
+    S = len(counts)
+    chao1 = S + (f1 * f1 / (2.0 * f2) if f2 > 0 else f1 * (f1 - 1) / 2.0)
+    return {"classes": S, "singletons": f1, "doubletons": f2,
+            "good_turing_unseen": f1 / n_samples if n_samples else 1.0, "chao1": chao1,
+            "complete": bool(S > 0 and (f1 == 0 or f1 / max(n_samples, 1) < 1e-4))}
+
+
+def atomic_write_json(path, obj) -> None:
+    """Write JSON to a temporary file in the same folder, fsync, then rename over ``path``."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(path.name + ".tmp")
+    with open(tmp, "w") as fh:
+        json.dump(obj, fh, indent=1)
+        fh.write("\n")
+        fh.flush()
+        os.fsync(fh.fileno())
+    os.replace(tmp, path)
+
+
+def log_path(out) -> Path:
+    out = Path(out)
+    return out.with_name(out.stem + ".log.jsonl")
+
+
+class ResumeLog:
+    """Append-only JSON-lines log of finished samples and new classes (flushed line by line)."""
+
+    def __init__(self, path, meta: dict):
+        self.path = Path(path)
+        self.samples: dict = {}
+        self.classes: list = []
+        self.meta = meta
+        if self.path.exists():
+            self._read()
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        new = not self.path.exists() or self.path.stat().st_size == 0
+        self.fh = open(self.path, "a")
+        if new:
+            self._append({"type": "meta", **meta})
+
+    def _read(self):
+        lines = self.path.read_text().splitlines()
+        for ln_no, line in enumerate(lines):
+            if not line.strip():
+                continue
+            try:
+                rec = json.loads(line)
+            except json.JSONDecodeError:
+                if ln_no == len(lines) - 1:      # a line cut by an interrupt: drop it, it is redone
+                    self._truncate_last(lines[:-1])
+                    break
+                raise EnumjamError(f"resume log {self.path} is corrupt at line {ln_no + 1}") from None
+            kind = rec.get("type")
+            if kind == "meta":
+                for key in ("bc", "n", "ratio", "eps_pb", "eps_bb", "protocol", "p_target", "seed"):
+                    if rec.get(key) != self.meta.get(key):
+                        raise EnumjamError(f"resume log {self.path} was written with {key}={rec.get(key)!r}, "
+                                           f"not {self.meta.get(key)!r}: choose another --out or the same options")
+            elif kind == "class":
+                self.classes.append(rec["entry"])
+            elif kind == "sample":
+                self.samples[int(rec["i"])] = rec
+
+    def _truncate_last(self, keep):
+        self.path.write_text("".join(line + "\n" for line in keep))
+
+    def _append(self, rec):
+        self.fh.write(json.dumps(rec, separators=(",", ":")) + "\n")
+        self.fh.flush()
+
+    def add_class(self, entry: dict):
+        self.classes.append(entry)
+        self._append({"type": "class", "entry": entry})
+
+    def add_sample(self, i: int, seed: int, cls: int):
+        rec = {"type": "sample", "i": i, "seed": seed, "class": cls}
+        self.samples[i] = rec
+        self._append(rec)
+
+    def sync(self):
+        self.fh.flush()
+        os.fsync(self.fh.fileno())
+
+    def close(self):
+        self.sync()
+        self.fh.close()
+
+
+def build(meta: dict, classes: list, samples: dict, n_samples: int) -> dict:
+    """The catalog document from the log's classes and the samples 0..n_samples-1 finished so far."""
+    done = [samples[i] for i in sorted(samples) if i < n_samples]
+    counts = {e["id"]: 0 for e in classes}
+    rejected = failed = 0
+    for s in done:
+        c = s["class"]
+        if c == -1:
+            rejected += 1
+        elif c == -2:
+            failed += 1
+        else:
+            counts[c] += 1
+    entries = []
+    for e in classes:
+        e = dict(e)
+        e["count"] = counts[e["id"]]
+        if e["count"]:
+            entries.append(e)
+    ok = len(done) - rejected - failed
+    return {
+        "format": FORMAT, "version": __version__, **{k: v for k, v in meta.items() if k != "type"},
+        "samples": len(done), "samples_requested": n_samples, "rejected": rejected, "failed": failed,
+        "completeness": completeness([e["count"] for e in entries], ok),
+        "by_stability": {s: sum(1 for e in entries if e["stability"] == s)
+                         for s in ("isostatic", "hypostatic", "hyperstatic")},
+        "packings": entries,
+    }
+
+
+def load(path) -> dict:
+    """Read and validate a catalog file; one-line EnumjamError when it is missing or corrupt."""
+    p = Path(path)
+    if not p.is_file():
+        raise EnumjamError(f"catalog file not found: {p}")
+    try:
+        cat = json.loads(p.read_text())
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+        raise EnumjamError(f"catalog {p} is corrupt (not valid JSON: {exc.msg} at line {exc.lineno})") from None
+    if not isinstance(cat, dict) or cat.get("format") != FORMAT or not isinstance(cat.get("packings"), list):
+        raise EnumjamError(f"catalog {p} is not an enumjam catalog (format {FORMAT})")
+    for e in cat["packings"]:
+        missing = [f for f in ENTRY_FIELDS if f not in e]
+        if missing:
+            raise EnumjamError(f"catalog {p}: packing {e.get('id')} lacks {', '.join(missing)}")
+    return cat
+
+
+def entry(cat: dict, pid: int) -> dict:
+    for e in cat["packings"]:
+        if e["id"] == pid:
+            return e
+    ids = ", ".join(str(e["id"]) for e in cat["packings"])
+    raise EnumjamError(f"no packing with id {pid} in this catalog (ids: {ids})")
+
+
+def entry_cell(cat: dict, pid: int):
+    """The canonical representative of packing ``pid`` as a float64 Cell at the target pressure."""
+    from .io import cell_from_dict
+
+    e = entry(cat, pid)
+    d = {"bc": cat["bc"], "radii": e["radii"], "positions": e["positions"], "vertices": e["vertices"],
+         "lattice": e["lattice"], "rest": e["rest"], "eps_pp": 1.0, "eps_pb": cat["eps_pb"],
+         "eps_bb": cat["eps_bb"]}
+    return cell_from_dict(d)
+
+
+def table(cat: dict) -> str:
+    """A text table of a catalog: one row per packing."""
+    head = f"{'id':>4} {'phi_J':>22} {'N_c':>4} {'N_d':>4} {'N_r':>4} {'stability':>12} {'count':>7} {'seed':>10}"
+    rows = [f"# {cat['bc']} N={cat['n']} ratio={cat['ratio']}: {len(cat['packings'])} packings from "
+            f"{cat['samples']} samples ({cat['rejected']} rejected, {cat['failed']} failed)", head]
+    for e in sorted(cat["packings"], key=lambda e: e["id"]):
+        rows.append(f"{e['id']:>4} {e['phi_J'][:22]:>22} {e['n_contacts']:>4} {e['n_dof']:>4} {e['n_rattlers']:>4} "
+                    f"{e['stability']:>12} {e['count']:>7} {e['seed']:>10}")
+    c = cat["completeness"]
+    rows.append(f"# singletons {c['singletons']}, Good-Turing unseen {c['good_turing_unseen']:.2e}, "
+                f"Chao1 {c['chao1']:.1f}, complete by its own estimate: {'yes' if c['complete'] else 'no'}")
+    return "\n".join(rows)
+
+
+def decimal(v, digits: int = 40) -> str:
+    """A float or mpf as a decimal string with ``digits`` significant digits."""
+    import mpmath as mp
+
+    if isinstance(v, (float, np.floating, int)):
+        return repr(float(v))
+    return mp.nstr(v, digits, strip_zeros=False, min_fixed=-mp.inf, max_fixed=mp.inf)

@@ -1,0 +1,119 @@
+"""Sampling runs: resume after a kill, local workers and dask give the catalog of a serial run."""
+import json
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+
+from enumjam import catalog as C
+from enumjam.sampling import enumerate_packings
+
+ARGS = dict(bc="fxw", n=4, samples=40, seed=3, progress=False)
+
+
+def essence(cat):
+    """What must be identical between two runs: every packing, count and number."""
+    keep = ("id", "phi_J", "phi_at_target", "count", "seed", "positions", "vertices", "graph", "n_contacts")
+    return ([{k: e[k] for k in keep} for e in cat["packings"]], cat["samples"], cat["rejected"], cat["failed"])
+
+
+@pytest.fixture(scope="module")
+def serial(tmp_path_factory):
+    out = tmp_path_factory.mktemp("serial") / "N4.json"
+    return enumerate_packings(out=out, **ARGS)
+
+
+def test_serial_catalog_is_consistent(serial):
+    assert serial["samples"] == 40
+    assert sum(e["count"] for e in serial["packings"]) + serial["rejected"] + serial["failed"] == 40
+    ids = [e["id"] for e in serial["packings"]]
+    assert ids == sorted(set(ids))
+    for e in serial["packings"]:
+        assert len(e["phi_J"].replace("0.", "", 1).lstrip("0")) >= 30     # >= 30 significant digits
+
+
+def test_local_workers_equal_serial(serial, tmp_path):
+    par = enumerate_packings(out=tmp_path / "N4.json", workers=2, **ARGS)
+    assert essence(par) == essence(serial)
+
+
+def test_dask_local_cluster_equals_serial(serial, tmp_path):
+    distributed = pytest.importorskip("distributed")
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                  dashboard_address=None) as cluster:
+        dk = enumerate_packings(out=tmp_path / "N4.json", scheduler=cluster.scheduler_address, **ARGS)
+    assert essence(dk) == essence(serial)
+
+
+def test_resume_after_kill_equals_uninterrupted(serial, tmp_path):
+    out = tmp_path / "N4.json"
+    cmd = [sys.executable, "-m", "enumjam", "enumerate", "--bc", "fxw", "--n", "4", "--samples", "40",
+           "--seed", "3", "--out", str(out), "--no-progress"]
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    log = C.log_path(out)
+    t0 = time.time()
+    while time.time() - t0 < 120:
+        if log.exists() and log.read_text().count('"type":"sample"') >= 12:
+            break
+        time.sleep(0.02)
+    proc.send_signal(signal.SIGKILL)        # the hardest interrupt: no cleanup at all
+    proc.wait()
+    n_done = log.read_text().count('"type":"sample"')
+    assert 12 <= n_done < 40
+    r = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stderr
+    resumed = C.load(out)
+    assert essence(resumed) == essence(serial)
+    # nothing was repeated: one log line per sample
+    samples = [json.loads(x) for x in log.read_text().splitlines() if '"type":"sample"' in x]
+    assert sorted(s["i"] for s in samples) == list(range(40))
+
+
+def test_interrupt_keeps_finished_samples(tmp_path):
+    out = tmp_path / "N4.json"
+    cmd = [sys.executable, "-m", "enumjam", "enumerate", "--bc", "fxw", "--n", "4", "--samples", "400",
+           "--out", str(out), "--no-progress"]
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    log = C.log_path(out)
+    t0 = time.time()
+    while time.time() - t0 < 120 and not (log.exists() and log.read_text().count('"type":"sample"') >= 5):
+        time.sleep(0.02)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130
+    assert "Traceback" not in err and len(err.strip().splitlines()) == 1
+    cat = C.load(out)                          # a valid partial catalog was written on the way out
+    assert 5 <= cat["samples"] < 400
+
+
+@pytest.mark.parametrize("content", ["", "{not json", json.dumps({"format": "other"}),
+                                     json.dumps({"format": C.FORMAT, "packings": [{"id": 0}]})])
+def test_corrupt_catalog_is_one_line_error(tmp_path, content):
+    f = tmp_path / "bad.json"
+    f.write_text(content)
+    r = subprocess.run([sys.executable, "-m", "enumjam", "catalog", str(f)], capture_output=True, text=True)
+    assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1 and "Traceback" not in r.stderr
+    assert f.read_text() == content            # never touched
+
+
+def test_missing_catalog_is_one_line_error(tmp_path):
+    r = subprocess.run([sys.executable, "-m", "enumjam", "catalog", str(tmp_path / "nope.json")],
+                       capture_output=True, text=True)
+    assert r.returncode == 2 and "not found" in r.stderr and "Traceback" not in r.stderr
+
+
+def test_resume_with_other_options_is_refused(serial, tmp_path):
+    out = tmp_path / "N4.json"
+    enumerate_packings(out=out, **ARGS)
+    from enumjam.errors import EnumjamError
+    with pytest.raises(EnumjamError):
+        enumerate_packings(out=out, **{**ARGS, "seed": 4})
+
+
+def test_completeness_estimates_behave():
+    c = C.completeness([5, 3, 9], 17)
+    assert c["singletons"] == 0 and c["chao1"] == 3 and c["good_turing_unseen"] == 0 and c["complete"]
+    c = C.completeness([1, 1, 2, 7], 11)
+    assert c["chao1"] > c["classes"] and c["good_turing_unseen"] == pytest.approx(2 / 11) and not c["complete"]

@@ -1,0 +1,126 @@
+"""Identities of the energy kernels: F = -grad U, H = -dF/dx, Sigma = -(1/A) dU/d(strain), invariances.
+
+Each test builds random overlapping configurations of every boundary (for pbc also disks wider than
+half the box, so that a disk overlaps several images of another and its own images).
+"""
+import numpy as np
+import pytest
+
+from enumjam import potentials as P
+from enumjam.cell import bidisperse_radii, square_cell
+
+H_FD = 1e-6
+
+
+def random_overlapping(bc, n, L, seed):
+    rng = np.random.default_rng(seed)
+    r = bidisperse_radii(n, 1.4)
+    pos = rng.uniform(0, L, (n, 2)) if bc == "pbc" else rng.uniform(0.2 * L, 0.8 * L, (n, 2))
+    cell = square_cell(bc, r, pos, L)
+    if bc == "pbc":
+        cell.affine(np.eye(2) + rng.normal(0, 0.05, (2, 2)))    # a sheared, stretched lattice
+    else:
+        cell.verts += rng.normal(0, 0.05 * L, cell.verts.shape)  # a general quadrilateral
+        cell.free[:] = True                                       # vertices are DOFs here
+    if bc == "flw":
+        cell.rest *= rng.uniform(0.9, 1.1, 4)                     # stretched and compressed springs
+    return cell
+
+
+CASES = [(bc, n, L, s) for bc in ("pbc", "fxw", "flw") for n, L in ((4, 2.2), (6, 3.0)) for s in (0, 1)]
+CASES += [("pbc", 2, 1.2, 0), ("pbc", 4, 1.3, 3)]   # disks wider than half the box: many images
+
+
+@pytest.mark.parametrize("bc,n,L,seed", CASES)
+def test_forces_are_minus_gradient(bc, n, L, seed):
+    cell = random_overlapping(bc, n, L, seed)
+    x = cell.x
+    U, F = P.energy_forces(cell)
+    assert U > 0
+    g = np.array([(P.energy(cell, x + H_FD * e) - P.energy(cell, x - H_FD * e)) / (2 * H_FD)
+                  for e in np.eye(len(x))])
+    assert np.allclose(F, -g, atol=1e-8 * max(1.0, np.abs(F).max()))
+
+
+@pytest.mark.parametrize("bc,n,L,seed", CASES)
+def test_hessian_is_force_jacobian(bc, n, L, seed):
+    cell = random_overlapping(bc, n, L, seed)
+    x = cell.x
+    H = P.hessian(cell, free_only=False)
+    J = np.array([-(P.energy_forces(cell, x + H_FD * e)[1] - P.energy_forces(cell, x - H_FD * e)[1]) / (2 * H_FD)
+                  for e in np.eye(len(x))]).T
+    assert np.abs(H - H.T).max() < 1e-12
+    # a contact may cross its threshold inside the stencil: compare column by column, robustly
+    err = np.abs(H - J).max(axis=0)
+    assert np.median(err) < 1e-7 and (err < 1e-6).mean() > 0.95
+    Hs = P.hessian(cell, free_only=False, sparse=True)
+    assert np.allclose(Hs.toarray(), H)
+
+
+def test_pbc_counts_every_image_of_wide_disks():
+    """N=2 in a box of side 1.2: the large disk (diameter 1.4) overlaps its own images."""
+    cell = random_overlapping("pbc", 2, 1.2, 0)
+    it = P.interactions(cell)
+    self_pairs = [(j, k) for j, k in it.pp_ij if j == k]
+    assert len(self_pairs) >= 2
+    # energy of the self-image pairs is independent of position: shifting that disk changes nothing
+    # but its pairs with the other disk; a whole-cell translation changes nothing at all
+    U0 = P.energy(cell)
+    cell.pos += np.array([0.37, -0.21])
+    assert abs(P.energy(cell) - U0) < 1e-12 * U0
+
+
+@pytest.mark.parametrize("bc,n,L,seed", CASES)
+def test_virial_stress_is_strain_derivative(bc, n, L, seed):
+    """Sigma_ab = -(1/A) dU/d eps_ab for an affine map F = I + eps of every body (and lattice)."""
+    cell = random_overlapping(bc, n, L, seed)
+    S = P.stress(cell)
+    A = cell.area()
+    for a in range(2):
+        for b in range(2):
+            E = np.zeros((2, 2))
+            E[a, b] = H_FD
+            cp, cm = cell.copy(), cell.copy()
+            cp.affine(np.eye(2) + E)
+            cm.affine(np.eye(2) - E)
+            dU = (P.energy(cp) - P.energy(cm)) / (2 * H_FD)
+            assert S[a, b] == pytest.approx(-dU / A, rel=1e-6, abs=1e-9)
+    terms = P.stress_terms(cell)
+    assert np.allclose(terms["pp"] + terms["pb"] + terms["bb"], S)
+    if bc != "flw":
+        assert np.all(terms["bb"] == 0)
+    if bc == "pbc":
+        assert np.all(terms["pb"] == 0)
+
+
+def test_stretched_spring_stress_is_tensile():
+    cell = square_cell("flw", bidisperse_radii(2, 1.4), [[1.0, 1.0], [2.0, 2.0]], 3.0)
+    cell.rest *= 0.9                       # every wall is stretched
+    Sbb = P.stress_terms(cell)["bb"]
+    assert Sbb[0, 0] < 0 and Sbb[1, 1] < 0
+
+
+@pytest.mark.parametrize("bc", ["pbc", "fxw", "flw"])
+def test_energy_invariant_under_rotation(bc):
+    cell = random_overlapping(bc, 6, 3.0, 2)
+    U0 = P.energy(cell)
+    p0 = P.pressure(cell)
+    for theta in (0.3, 1.1, np.pi / 2, 2.9):
+        c = cell.copy()
+        c.rotate(theta)
+        assert P.energy(c) == pytest.approx(U0, rel=1e-12)
+        assert P.pressure(c) == pytest.approx(p0, rel=1e-10)
+
+
+def test_walled_kernels_skip_what_a_cell_lacks():
+    """fxw has no spring energy; moving a clamped pbc lattice copy changes nothing."""
+    cell = random_overlapping("fxw", 4, 2.2, 0)
+    assert len(cell.springs) == 0
+    U, F = P.energy_forces(cell)
+    it = P.interactions(cell)
+    assert len(it.bb_geo) == 0
+    flw = cell.copy()
+    flw.bc = "flw"
+    flw.springs = np.array([[0, 1], [1, 2], [2, 3], [3, 0]])
+    flw.rest = np.linalg.norm(flw.verts - np.roll(flw.verts, -1, axis=0), axis=1)   # relaxed springs
+    assert P.energy(flw) == pytest.approx(U, rel=1e-12)

@@ -1,0 +1,89 @@
+"""Newton refinement with the contact network fixed: convergence, precision, two methods for phi_J."""
+import math
+
+import mpmath as mp
+import numpy as np
+import pytest
+
+from enumjam.contacts import analyze
+from enumjam.potentials import energy_forces, pressure
+from enumjam.protocols import jam
+from enumjam.refine import jamming_point, jamming_point_contacts, phi_j_float, refine
+
+# (bc, seed) giving an isostatic/hyperstatic pbc, an isostatic fxw and a hypostatic flw N=4 packing
+CASES = [("pbc", 1), ("fxw", 1), ("flw", 5)]
+
+
+@pytest.fixture(scope="module", params=CASES, ids=[c[0] for c in CASES])
+def jammed(request):
+    bc, seed = request.param
+    res = jam(bc, 4, seed=seed)
+    assert res.ok
+    net = analyze(res.cell)
+    assert net.stable
+    return res.cell, net
+
+
+def test_mpmath_newton_converges_quadratically(jammed):
+    cell, net = jammed
+    rm = refine(cell, 1e-7, precision="mp", dps=50, net=net)
+    # digits of the residual relative to the force scale p_t: e_k = log10(r_k / p_t)
+    e = [float(mp.log10(h / mp.mpf(1e-7))) for h in rm.residuals]
+    assert e[0] > -7 and e[-1] < -33           # from the FIRE residual to the 50-digit floor
+    # quadratic convergence: each step above the floor at least ~doubles the correct digits
+    # (linear convergence would add a fixed number of digits: ratio -> 1)
+    above = [(e[k], e[k + 1]) for k in range(len(e) - 1) if e[k + 1] > -38]
+    # (asymptotically: the first step from a FIRE state of a hypostatic cell is pre-asymptotic,
+    # since FIRE leaves the quartic directions outside Newton's quadratic regime)
+    asymptotic = above[1:] if len(above) > 1 else above
+    assert asymptotic, e
+    for old, new in asymptotic:
+        assert new / old > 1.7, e
+
+
+def test_float64_refinement_reaches_force_balance_at_target(jammed):
+    cell, net = jammed
+    rf = refine(cell, 1e-7, net=net)
+    _, F = energy_forces(rf.cell)
+    keep = rf.cell.free.copy()
+    for j in net.rattlers:
+        keep[2 * j: 2 * j + 2] = False
+    assert np.abs(F[keep]).max() < 1e-13      # the FIRE tolerance, beaten by orders of magnitude
+    assert pressure(rf.cell) == pytest.approx(1e-7, rel=1e-9)
+    assert analyze(rf.cell).edges() == net.edges()
+
+
+def test_float64_and_mpmath_phi_j_agree(jammed):
+    cell, net = jammed
+    phi_mp = jamming_point(cell, dps=50, net=net)
+    phi_f = phi_j_float(cell, 1e-7, net=net)
+    assert abs(float(phi_mp) - phi_f) < 1e-12
+    assert phi_mp < refine(cell, 1e-7, net=net).phi        # compression raises phi above phi_J
+
+
+def test_contact_equations_and_force_continuation_give_the_same_jamming_point():
+    """Two independent definitions of phi_J for an isostatic packing agree to ~40 digits."""
+    res = jam("fxw", 4, seed=1)
+    net = analyze(res.cell)
+    assert net.n_contacts == net.n_dof
+    a = jamming_point_contacts(res.cell, net, dps=50)
+    # continuation of force balance (the hypostatic path), forced here for the comparison
+    from enumjam import refine as R
+    topo = R.topology(res.cell, net)
+    mp.mp.dps = 90
+    x, rho = None, 1.0
+    for p in [mp.mpf(10) ** (-k) for k in (7, 13, 19, 25, 31, 37, 40)]:
+        x, rho, _ = R.newton(topo, p, "mp", 90, x_start=x, rho_start=rho)
+    b = R._phi(topo, x, rho, "mp")
+    mp.mp.dps = 50
+    assert abs(a - b) < mp.mpf(10) ** -35
+
+
+def test_hypostatic_contact_equations_are_refused():
+    res = jam("flw", 4, seed=5)
+    net = analyze(res.cell)
+    assert net.stability == "hypostatic"
+    from enumjam.errors import EnumjamError
+    with pytest.raises(EnumjamError):
+        jamming_point_contacts(res.cell, net)
+    assert math.isfinite(float(jamming_point(res.cell, net=net)))
