@@ -138,22 +138,27 @@ def _serial(todo, args):
         yield i, process_sample(*args[:3], seed, *args[3:])
 
 
+def _windowed(submit, todo, window):
+    """Keep ``window`` tasks in flight; yield (i, result) in submission order."""
+    it = iter(todo)
+    futs = collections.deque()
+    for i, seed in it:
+        futs.append((i, submit(seed)))
+        if len(futs) >= window:
+            break
+    while futs:
+        i, f = futs.popleft()
+        yield i, f.result()
+        nxt = next(it, None)
+        if nxt is not None:
+            futs.append((nxt[0], submit(nxt[1])))
+
+
 def _pool(todo, args, workers):
     ctx = multiprocessing.get_context("fork")
-    window = 8 * workers
     with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as ex:
-        it = iter(todo)
-        futs = collections.deque()
-        for i, seed in it:
-            futs.append((i, ex.submit(process_sample, *args[:3], seed, *args[3:])))
-            if len(futs) >= window:
-                break
-        while futs:
-            i, f = futs.popleft()
-            yield i, f.result()
-            nxt = next(it, None)
-            if nxt is not None:
-                futs.append((nxt[0], ex.submit(process_sample, *args[:3], nxt[1], *args[3:])))
+        yield from _windowed(lambda seed: ex.submit(process_sample, *args[:3], seed, *args[3:]), todo,
+                             8 * workers)
 
 
 def _dask(todo, args, address):
@@ -167,18 +172,8 @@ def _dask(todo, args, address):
         raise EnumjamError(f"cannot reach the dask scheduler at {address}: {exc}") from None
     try:
         window = 8 * max(1, sum(client.nthreads().values()))
-        it = iter(todo)
-        futs = collections.deque()
-        for i, seed in it:
-            futs.append((i, client.submit(process_sample, *args[:3], seed, *args[3:], pure=False)))
-            if len(futs) >= window:
-                break
-        while futs:
-            i, f = futs.popleft()
-            yield i, f.result()
-            nxt = next(it, None)
-            if nxt is not None:
-                futs.append((nxt[0], client.submit(process_sample, *args[:3], nxt[1], *args[3:], pure=False)))
+        yield from _windowed(lambda seed: client.submit(process_sample, *args[:3], seed, *args[3:], pure=False),
+                             todo, window)
     finally:
         client.close()
 

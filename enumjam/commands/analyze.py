@@ -1,0 +1,91 @@
+"""`enumjam analyze`: mechanics of every rattler-free packing of a catalog, into a companion file.
+
+catalog/fxw/N4.json -> catalog/fxw/N4.mechanics.json holding, per packing, G0(theta), lambda(theta)
+(linear method), the sinusoid fit, the rearrangements found and the number of quartic modes, so
+that later statistics read data instead of recomputing it.
+"""
+from __future__ import annotations
+
+import json
+import os
+import time
+from pathlib import Path
+
+from ..errors import EnumjamError
+from .common import emit_json
+
+
+def register(sub):
+    p = sub.add_parser("analyze", help="G0(theta), lambda(theta) and quartic modes of every catalog packing",
+                       description="For every packing without rattlers: compression series, linear-response "
+                                   "G(theta, p), lambda(theta), quartic modes; written beside the catalog.")
+    p.add_argument("--catalog", required=True, metavar="FILE", help="catalog file (catalog/{bc}/N{n}.json)")
+    p.add_argument("--theta-steps", type=int, default=32, metavar="K")
+    p.add_argument("--pressures", default="1e-7:1e-2:11", metavar="LO:HI:K")
+    p.add_argument("--out", metavar="FILE", help="companion file (default: beside the catalog, .mechanics.json)")
+    p.add_argument("--json", action="store_true", help="also print the companion document")
+    return p
+
+
+def companion_path(catalog_path) -> Path:
+    """catalog/fxw/N4.json -> catalog/fxw/N4.mechanics.json"""
+    p = Path(catalog_path)
+    return p.with_name(p.stem + ".mechanics.json")
+
+
+def analyze_catalog(cat: dict, thetas, pressures, entry_cell) -> dict:
+    """The companion document of a loaded catalog (``entry_cell(cat, id)`` gives a packing's Cell)."""
+    from ..mechanics.compression import modulus_study
+    from ..mechanics.modes import quartic_analysis
+
+    packings, skipped = [], []
+    for e in sorted(cat.get("packings", []), key=lambda e: e["id"]):
+        if int(e.get("n_rattlers", 0)) > 0:
+            skipped.append({"id": e["id"], "reason": f"{e['n_rattlers']} rattler(s)"})
+            continue
+        t0 = time.perf_counter()
+        cell = entry_cell(cat, e["id"])
+        try:
+            m = modulus_study(cell, thetas, pressures, "linear")
+            q = quartic_analysis(cell)
+        except EnumjamError as exc:
+            skipped.append({"id": e["id"], "reason": str(exc)})
+            continue
+        packings.append({
+            "id": e["id"], "stability": q["stability"], "n_contacts": q["n_contacts"], "n_dof": q["n_dof"],
+            "n_quartic": q["n_quartic"], "expected_quartic": q["expected_quartic"],
+            "quartic_modes": q["quartic_modes"],
+            "G0": m["G0"], "lambda": m["lambda"], "lambda_fit_1mR2": m["lambda_fit_1mR2"],
+            "lambda_onset": m.get("lambda_onset"), "lambda_a": m["lambda_a"], "theta_0": m["theta_0"],
+            "lambda_dc": m["lambda_dc"], "fit_r2": m["fit_r2"], "lambda_fourier": m.get("lambda_fourier"),
+            "rearrangements": m["rearrangements"], "n_used": m["n_used"], "G": m["G"], "C": m["C"],
+            "seconds": time.perf_counter() - t0,
+        })
+    return {"format": "enumjam-mechanics-1", "bc": cat.get("bc"), "n": cat.get("n"),
+            "eps_pb": cat.get("eps_pb"), "eps_bb": cat.get("eps_bb"), "method": "linear",
+            "theta": list(map(float, thetas)), "pressures": list(map(float, pressures)),
+            "packings": packings, "skipped": skipped}
+
+
+def run(args):
+    from ..mechanics.compression import parse_pressures, theta_grid
+    try:
+        from .. import catalog as C
+    except ImportError:
+        raise EnumjamError("enumjam.catalog is not available in this installation") from None
+    cat = C.load(args.catalog)
+    doc = analyze_catalog(cat, theta_grid(args.theta_steps), parse_pressures(args.pressures), C.entry_cell)
+    doc["catalog"] = str(args.catalog)
+    out = Path(args.out) if args.out else companion_path(args.catalog)
+    tmp = out.with_name(out.name + ".tmp")
+    tmp.write_text(json.dumps(doc, indent=1))
+    os.replace(tmp, out)
+    if args.json:
+        emit_json(doc)
+    else:
+        print(f"{args.catalog}: {len(doc['packings'])} packings analysed, {len(doc['skipped'])} skipped -> {out}")
+        for p in doc["packings"]:
+            lam = p["lambda"] or [float("nan")]
+            print(f"  id {p['id']:>3} {p['stability']:>11}  quartic {p['n_quartic']} (expected {p['expected_quartic']})  "
+                  f"lambda in [{min(lam):.3g}, {max(lam):.3g}]  rearrangements {len(p['rearrangements'])}")
+    return 0

@@ -1,0 +1,126 @@
+"""`enumjam modes`: vibrational modes and quartic modes of one packing (paper Appendix A)."""
+from __future__ import annotations
+
+from ..errors import EnumjamError
+from .common import emit_json, positive_float
+
+
+def add_source_args(p) -> None:
+    """--catalog FILE --id K, or --cell FILE (the JSON that `enumjam jam --json` prints)."""
+    p.add_argument("--catalog", metavar="FILE", help="catalog file (catalog/{bc}/N{n}.json)")
+    p.add_argument("--id", type=int, metavar="K", help="packing id in the catalog")
+    p.add_argument("--cell", metavar="FILE", help="a cell JSON (enumjam jam --json) instead of a catalog entry")
+
+
+def load_source(args):
+    """(cell, label) from --catalog/--id or --cell; one-line EnumjamError otherwise."""
+    if args.cell and args.catalog:
+        raise EnumjamError("give either --cell FILE or --catalog FILE --id K, not both")
+    if args.cell:
+        from ..io import load_cell
+        return load_cell(args.cell), str(args.cell)
+    if args.catalog:
+        if args.id is None:
+            raise EnumjamError("--catalog needs --id K (the packing id)")
+        try:
+            from .. import catalog as C
+        except ImportError:  # the catalog module (issue 3) is not installed
+            raise EnumjamError("enumjam.catalog is not available in this installation") from None
+        cat = C.load(args.catalog)
+        return C.entry_cell(cat, args.id), f"{args.catalog} id {args.id}"
+    raise EnumjamError("give --catalog FILE --id K or --cell FILE")
+
+
+def register(sub):
+    p = sub.add_parser("modes", help="eigenmodes and quartic modes of one packing",
+                       description="Dynamical-matrix eigenvalues over the free DOFs (rattlers removed, "
+                                   "rigid-body modes projected out) and Delta U(delta) scans in mpmath.")
+    add_source_args(p)
+    p.add_argument("--all", action="store_true", help="scan every non-trivial mode, not only the small ones")
+    p.add_argument("--small", type=positive_float, default=1e-3,
+                   help="scan modes with eigenvalue below this (default 1e-3)")
+    p.add_argument("--delta-range", default="1e-10:1e-2:41", metavar="LO:HI:K",
+                   help="log-spaced perturbation amplitudes (default 1e-10:1e-2:41)")
+    p.add_argument("--dps", type=int, default=50, help="mpmath digits (default 50)")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("--plot", metavar="FILE.png", help="eigenvalues and Delta U(delta) (paper Fig. A)")
+    return p
+
+
+def parse_range(text: str):
+    import numpy as np
+    try:
+        lo, hi, k = text.split(":")
+        lo, hi, k = float(lo), float(hi), int(k)
+    except ValueError:
+        raise EnumjamError(f"range must look like 1e-10:1e-2:41, got {text!r}") from None
+    if not (0 < lo < hi) or k < 3:
+        raise EnumjamError(f"range needs 0 < lo < hi and at least 3 points, got {text!r}")
+    return np.geomspace(lo, hi, k)
+
+
+def run(args):
+    from ..mechanics.modes import quartic_analysis
+
+    if args.dps < 20:
+        raise EnumjamError(f"--dps must be >= 20, got {args.dps}")
+    cell, label = load_source(args)
+    rec = quartic_analysis(cell, parse_range(args.delta_range), small=args.small, scan_all=args.all,
+                           dps=args.dps)
+    rec["source"] = label
+    if args.plot:
+        save_modes_plot(rec, args.plot, title=f"{cell.bc} N={cell.n} ({label})")
+    if args.json:
+        emit_json(rec)
+        return 0
+    print(f"{label}: {cell.bc} N={cell.n}, N_c = {rec['n_contacts']}, N_d = {rec['n_dof']} ({rec['stability']}), "
+          f"rattlers {rec['rattlers']}")
+    print(f"  {rec['n_zero']} rigid-body zero modes projected out; {len(rec['eigenvalues'])} non-trivial eigenvalues, "
+          f"smallest {rec['eigenvalues'][0]:.4e}" if rec["eigenvalues"] else "  no non-trivial modes")
+    print(f"  quartic modes: {rec['n_quartic']} (N_d - N_c = {rec['expected_quartic']})")
+    for q in rec["quartic_modes"]:
+        print(f"    mode {q['mode']}: lambda = {q['eigenvalue']:.4e}, exponent {q['exponent_small']:.3f} -> "
+              f"{q['exponent_large']:.3f}, delta_c = {q['delta_c']:.3e}")
+    return 0
+
+
+def save_modes_plot(rec: dict, path, title=None) -> None:
+    """(a) sorted eigenvalues (zero modes included), (b) Delta U(delta) with slope-2 and slope-4 guides."""
+    import numpy as np
+    from .. import plot  # noqa: F401  (selects the Agg backend)
+    import matplotlib.pyplot as plt
+
+    fig, (a, b) = plt.subplots(1, 2, figsize=(8, 3.6))
+    zero = np.abs(rec["zero_eigenvalues"])
+    ev = np.asarray(rec["eigenvalues"])
+    allev = np.concatenate([np.maximum(zero, 1e-30), ev])
+    idx = np.arange(1, len(allev) + 1)
+    a.semilogy(idx[:len(zero)], allev[:len(zero)], "o", color="0.5", label="rigid body")
+    qm = {q["mode"] for q in rec["quartic_modes"]}
+    colors = plt.cm.viridis(np.linspace(0, 0.9, max(len(rec["scanned"]), 1)))
+    cmap = {s["mode"]: colors[i] for i, s in enumerate(rec["scanned"])}
+    for i, lam in enumerate(ev):
+        a.semilogy(len(zero) + i + 1, max(lam, 1e-30), "s" if i in qm else "o",
+                   color=cmap.get(i, "k"), ms=7 if i in qm else 5)
+    a.set_xlabel("i")
+    a.set_ylabel(r"$\lambda^M_i$")
+    a.set_title("(a) eigenvalues", fontsize=9)
+    d = np.asarray(rec["deltas"])
+    for s in rec["scanned"]:
+        du = np.asarray(s["dU"])
+        b.loglog(d, np.abs(du), "-o" if s["quartic"] else "-", ms=3, color=cmap[s["mode"]],
+                 label=f"mode {s['mode']}" + (" (quartic)" if s["quartic"] else ""))
+    if len(d):
+        ref = max(np.abs(rec["scanned"][0]["dU"][0]), 1e-300) if rec["scanned"] else 1e-30
+        b.loglog(d, ref * (d / d[0]) ** 2, "k--", lw=0.8, label="slope 2")
+        b.loglog(d[len(d) // 2:], 1e-1 * (d[len(d) // 2:]) ** 4, "k-.", lw=0.8, label="slope 4")
+    b.set_xlabel(r"$\delta$")
+    b.set_ylabel(r"$\Delta U$")
+    b.set_title("(b) energy along eigenvectors", fontsize=9)
+    if len(rec["scanned"]) <= 8:
+        b.legend(fontsize=6)
+    if title:
+        fig.suptitle(title, fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path, dpi=150)
+    plt.close(fig)

@@ -1,0 +1,109 @@
+"""`enumjam modulus`: G_c(theta, p) of one packing along the geometrical family, lambda_c(theta)."""
+from __future__ import annotations
+
+from ..errors import EnumjamError
+from .common import emit_json, positive_float
+from .modes import add_source_args, load_source
+
+
+def register(sub):
+    p = sub.add_parser("modulus", help="shear modulus G(theta, p), lambda(theta) and the stiffness C(0)",
+                       description="Compress one packing (MODEL.md protocol 2), measure G_c(theta) at each "
+                                   "pressure by linear response or quasistatic shear, fit G = G0 + lambda p "
+                                   "and lambda = lambda_a sin(4(theta - theta_0)) + lambda_dc.")
+    add_source_args(p)
+    p.add_argument("--theta-steps", type=int, default=32, metavar="K",
+                   help="theta = j pi/(2K), j = 0..K-1 (default 32)")
+    p.add_argument("--pressures", default="1e-7:1e-2:11", metavar="LO:HI:K",
+                   help="log-spaced pressures (default 1e-7:1e-2:11)")
+    p.add_argument("--method", default="linear", choices=("linear", "shear"),
+                   help="linear response (default) or the quasistatic shear protocol")
+    p.add_argument("--dgamma", type=positive_float, default=5e-9, help="shear step (shear method)")
+    p.add_argument("--shear-steps", type=int, default=10, help="number of shear steps (shear method)")
+    p.add_argument("--one-sided", action="store_true",
+                   help="shear method: the paper's one-sided steps (default: steps both ways from gamma = 0)")
+    p.add_argument("--eps-pb", type=positive_float, default=None, help="particle-wall stiffness (re-jams)")
+    p.add_argument("--eps-bb", type=positive_float, default=None, help="wall spring stiffness (re-jams)")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("--plot", metavar="FILE.png", help="G vs p coloured by theta and lambda vs theta/pi")
+    return p
+
+
+def run(args):
+    from ..mechanics.compression import modulus_study, network_key, parse_pressures, theta_grid, with_stiffness
+
+    cell, label = load_source(args)
+    thetas = theta_grid(args.theta_steps)
+    pressures = parse_pressures(args.pressures)
+    for name, v in (("eps-pb", args.eps_pb), ("eps-bb", args.eps_bb)):
+        if v is not None and not v > 0:
+            raise EnumjamError(f"--{name} must be > 0, got {v}")
+    if args.shear_steps < 2:
+        raise EnumjamError(f"--shear-steps must be >= 2, got {args.shear_steps}")
+    preserved = True
+    if args.eps_pb is not None or args.eps_bb is not None:
+        key0 = network_key(cell)
+        cell = with_stiffness(cell, args.eps_pb, args.eps_bb)
+        preserved = network_key(cell)[:2] == key0[:2]
+    kw = {"dgamma": args.dgamma, "n_steps": args.shear_steps, "centered": not args.one_sided} if args.method == "shear" else None
+    rec = modulus_study(cell, thetas, pressures, args.method, shear_kw=kw)
+    rec["source"] = label
+    rec["network_preserved_by_eps"] = preserved
+    if args.plot:
+        save_modulus_plot(rec, args.plot, title=f"{cell.bc} N={cell.n} ({label}), {args.method}")
+    if args.json:
+        emit_json(rec)
+        return 0
+    print(f"{label}: {cell.bc} N={cell.n}, eps_pb = {cell.eps_pb:g}, eps_bb = {cell.eps_bb:g}, method {args.method}")
+    print(f"  {len(rec['pressures'])} pressures {rec['pressures'][0]:.1e}..{rec['pressures'][-1]:.1e}, "
+          f"{len(thetas)} angles; rearrangements: {len(rec['rearrangements'])}; "
+          f"{rec['seconds']['compression']:.2f} s compression, {rec['seconds']['G']:.2f} s G")
+    if rec["lambda"] is not None:
+        import numpy as np
+        lam = np.array(rec["lambda"])
+        print(f"  lambda(theta) in [{lam.min():.4g}, {lam.max():.4g}]; lambda_a = {rec['lambda_a']:.4g}, "
+              f"theta_0/pi = {rec['theta_0'] / np.pi:.4f}, lambda_dc = {rec['lambda_dc']:.4g}, "
+              f"sinusoid R^2 = {rec['fit_r2']:.6f}")
+        print(f"  G0(theta) in [{min(rec['G0']):.4g}, {max(rec['G0']):.4g}]; worst 1 - R^2 of G(p) = "
+              f"{max(rec['lambda_fit_1mR2']):.2e}")
+    else:
+        print("  fewer than two pressures without rearrangement: no lambda fit")
+    return 0
+
+
+def save_modulus_plot(rec: dict, path, title=None) -> None:
+    """(a) G_c against p coloured by theta (blue 0 .. red pi/2); (b) lambda_c against theta/pi."""
+    import numpy as np
+    from .. import plot  # noqa: F401  (selects the Agg backend)
+    import matplotlib.pyplot as plt
+
+    th = np.asarray(rec["theta"])
+    p = np.asarray(rec["pressures"])
+    G = np.asarray(rec["G"])
+    bad = {r["index"] for r in rec["rearrangements"]}
+    fig, (a, b) = plt.subplots(1, 2, figsize=(8, 3.6))
+    cols = plt.cm.coolwarm(np.linspace(0, 1, len(th)))
+    for j in range(len(th)):
+        a.plot(p, G[:, j], "-o", color=cols[j], lw=1, ms=2)
+        if bad:
+            ib = sorted(bad)
+            a.plot(p[ib], G[ib, j], "x", color="k", ms=4)
+    a.set_xlabel("$p$")
+    a.set_ylabel(r"$G_c(\theta)$")
+    a.set_title(r"(a) $\theta$ from 0 (blue) to $\pi/2$ (red)" + (", x: rearranged" if bad else ""), fontsize=8)
+    if rec.get("lambda") is not None:
+        lam = np.asarray(rec["lambda"])
+        b.plot(th / np.pi, lam, "o", ms=4, label=r"$\lambda_c(\theta)$")
+        tt = np.linspace(0, 0.5, 200)
+        fit = rec["lambda_a"] * np.sin(4 * (tt * np.pi - rec["theta_0"])) + rec["lambda_dc"]
+        b.plot(tt, fit, "-", lw=1, label=r"$\lambda_a \sin 4(\theta-\theta_0) + \lambda_{dc}$")
+        b.axhline(0.0, ls="--", color="k", lw=0.8)
+        b.legend(fontsize=7)
+    b.set_xlabel(r"$\theta/\pi$")
+    b.set_ylabel(r"$\lambda_c$")
+    b.set_title("(b) slope of G with p", fontsize=8)
+    if title:
+        fig.suptitle(title, fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path, dpi=150)
+    plt.close(fig)

@@ -1,0 +1,260 @@
+"""Isotropic compression along the geometrical family and G(theta, p) (paper Methods, Results;
+MODEL.md protocol 2).
+
+From the packing at jamming onset, every vertex is clamped and the cell is compressed affinely
+(disks, vertices and rest lengths L0) with disk-only FIRE to pressures log-spaced from 1e-7 to 1e-2
+(`enumjam.protocols.compress_to`), each state Newton-polished.  The contact network (pp image pairs,
+pb pairs and the rattlers) at each pressure is compared with the one at onset: a change is a
+rearrangement, reported and left out of every fit.  Then, per angle,
+
+    G_c(theta, p) = G_c0(theta) + lambda_c(theta) p                     (paper, Sec. III B)
+    lambda_c(theta) = lambda_a sin(4 (theta - theta_0)) + lambda_dc      (fitted in sin 4t, cos 4t, 1)
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .. import potentials as P
+from ..cell import Cell
+from ..contacts import analyze
+from ..errors import EnumjamError
+from ..fire import FireParams
+from .elastic import elastic, mechanics_cell, newton_polish, relax
+from .shear import linear_fit, shear_modulus
+
+
+def theta_grid(steps: int) -> np.ndarray:
+    """theta_j = j pi / (2 K), j = 0..K-1 (the ``--theta-steps K`` of the CLI)."""
+    if int(steps) != steps or steps < 1:
+        raise EnumjamError(f"--theta-steps must be a positive integer, got {steps}")
+    return np.arange(int(steps)) * np.pi / (2 * int(steps))
+
+
+def pressure_grid(lo: float = 1e-7, hi: float = 1e-2, k: int = 11) -> np.ndarray:
+    """k pressures log-spaced from lo to hi (MODEL.md protocol 2)."""
+    if not (0 < lo <= hi < 1) or int(k) != k or k < 1:
+        raise EnumjamError(f"pressures must satisfy 0 < lo <= hi < 1 with k >= 1, got {lo}:{hi}:{k}")
+    return np.geomspace(lo, hi, int(k)) if k > 1 else np.array([lo])
+
+
+def parse_pressures(text: str) -> np.ndarray:
+    """'1e-7:1e-2:11' -> 11 log-spaced pressures; a single number -> that pressure."""
+    try:
+        parts = [float(v) for v in text.split(":")]
+    except ValueError:
+        raise EnumjamError(f"--pressures must look like 1e-7:1e-2:11, got {text!r}") from None
+    if len(parts) == 1:
+        return pressure_grid(parts[0], parts[0], 1)
+    if len(parts) != 3:
+        raise EnumjamError(f"--pressures must look like 1e-7:1e-2:11, got {text!r}")
+    if parts[2] != int(parts[2]):
+        raise EnumjamError(f"--pressures: the count must be an integer, got {parts[2]}")
+    return pressure_grid(parts[0], parts[1], int(parts[2]))
+
+
+def network_key(cell: Cell) -> tuple:
+    """The contact network as a comparable key: pp (j, k, image), pb (j, wall), rattlers."""
+    net = analyze(cell, with_hessian=False)
+    it = P.interactions(cell, 0.0)
+    pp = sorted((int(j), int(k), int(a), int(b)) for (j, k), (a, b) in zip(it.pp_ij, it.pp_img)
+                if j not in net.rattlers and k not in net.rattlers)
+    pb = sorted((j, w) for j, w, *_ in net.pb)
+    return tuple(pp), tuple(pb), tuple(net.rattlers)
+
+
+@dataclass
+class State:
+    """One state of the geometrical family."""
+    target: float
+    pressure: float          # granular (pp + pb) pressure
+    pressure_total: float    # with the springs (flw)
+    phi: float
+    cell: Cell
+    key: tuple
+    rearranged: bool         # network differs from the one at onset
+    changed: bool            # network differs from the previous pressure
+    max_force: float
+    n_rattlers: int = 0
+    stress_total: np.ndarray = None
+    lost: list = field(default_factory=list)
+    gained: list = field(default_factory=list)
+
+
+def compress_series(cell: Cell, pressures, p_tol: float = 1e-4, fire: FireParams | None = None) -> list:
+    """Protocol 2 from the onset packing ``cell`` (not modified) to each pressure, in increasing order."""
+    pressures = np.sort(np.asarray(pressures, dtype=float))
+    c = cell.copy()
+    if c.n_cells != 1:
+        raise EnumjamError("compression of single cells: the cell holds an assembly")
+    if not c.periodic and c.nv:
+        ctr = c.center()
+        c.pos = np.ascontiguousarray(c.pos - ctr)
+        c.verts = np.ascontiguousarray(c.verts - ctr)
+    c.clamp_vertices()
+    newton_polish(c)
+    key0 = network_key(c)
+    prev = key0
+    out = []
+    for pt in pressures:
+        p = P.pressure(c)
+        if pt < p * (1 - p_tol):
+            raise EnumjamError(f"pressure {pt:g} lies below the pressure {p:.4g} already reached")
+        if abs(p - pt) >= p_tol * pt:
+            from ..protocols import compress_to
+            res = compress_to(c, pt, p_tol=p_tol, fire=fire)
+            if not res.ok:
+                raise EnumjamError(f"compression to p = {pt:g} failed (status {res.status})")
+        fmax = newton_polish(c)
+        key = network_key(c)
+        pairs0 = set(key0[0]) | set(key0[1])
+        pairs = set(key[0]) | set(key[1])
+        St = P.stress(c)
+        out.append(State(float(pt), P.pressure(c), 0.5 * float(St[0, 0] + St[1, 1]), c.phi(), c.copy(),
+                         key, key != key0, key != prev, fmax, len(key[2]), St,
+                         sorted(pairs0 - pairs), sorted(pairs - pairs0)))
+        prev = key
+    return out
+
+
+def rearrangements(states) -> list:
+    """Report of each pressure whose contact network differs from the onset network."""
+    return [{"index": i, "pressure": s.target, "changed_from_previous": s.changed,
+             "lost": [list(e) for e in s.lost], "gained": [list(e) for e in s.gained],
+             "n_rattlers": s.n_rattlers} for i, s in enumerate(states) if s.rearranged]
+
+
+def G_map(states, thetas, method: str = "linear", shear_kw: dict | None = None):
+    """G[p, theta] by ``linear`` (Eq. 2 of elastic.py) or ``shear`` (quasistatic protocol 3).
+
+    Returns (G, C) with C the (P, 3, 3) Voigt stiffness C(0) of each state (linear only, else None).
+    """
+    thetas = np.asarray(thetas, dtype=float)
+    G = np.zeros((len(states), len(thetas)))
+    Cs = np.zeros((len(states), 3, 3)) if method == "linear" else None
+    for i, s in enumerate(states):
+        mc = mechanics_cell(s.cell)
+        if method == "linear":
+            el = elastic(mc, prepared=True)
+            G[i] = el.G(thetas)
+            Cs[i] = el.C
+        elif method == "shear":
+            relax(mc)
+            for j, t in enumerate(thetas):
+                G[i, j] = shear_modulus(mc, t, prepared=True, **(shear_kw or {})).G
+        else:
+            raise EnumjamError(f"unknown method {method!r}: choose linear or shear")
+    return G, Cs
+
+
+def fit_lambda(pressures, G, use=None):
+    """Per angle, G = G0 + lambda p by least squares over the pressures in ``use``.
+
+    Returns (G0, lambda, 1 - R^2) arrays over theta; needs two or more usable pressures.
+    """
+    p = np.asarray(pressures, dtype=float)
+    use = np.ones(len(p), dtype=bool) if use is None else np.asarray(use, dtype=bool)
+    if use.sum() < 2:
+        raise EnumjamError("fitting G = G0 + lambda p needs two pressures without rearrangement")
+    G0, lam, q = [], [], []
+    for col in np.asarray(G).T:
+        a, b, r = linear_fit(p[use], col[use])
+        G0.append(a)
+        lam.append(b)
+        q.append(r)
+    return np.array(G0), np.array(lam), np.array(q)
+
+
+def fit_sinusoid(theta, lam):
+    """lambda(theta) = lambda_a sin(4 (theta - theta_0)) + lambda_dc, linear least squares in
+    (sin 4t, cos 4t, 1): a sin 4t + b cos 4t = lambda_a sin(4t - 4 theta_0) with
+    lambda_a = hypot(a, b) and 4 theta_0 = atan2(-b, a); theta_0 in [0, pi/2).  Returns
+    (lambda_a, theta_0, lambda_dc, R^2)."""
+    t = np.asarray(theta, dtype=float)
+    y = np.asarray(lam, dtype=float)
+    A = np.c_[np.sin(4 * t), np.cos(4 * t), np.ones_like(t)]
+    coef, *_ = np.linalg.lstsq(A, y, rcond=None)
+    a, b, dc = coef
+    res = y - A @ coef
+    tot = np.sum((y - y.mean()) ** 2)
+    r2 = 1.0 - np.sum(res ** 2) / tot if tot > 0 else 1.0
+    th0 = (np.arctan2(-b, a) / 4.0) % (np.pi / 2)
+    return float(np.hypot(a, b)), float(th0), float(dc), float(r2)
+
+
+def with_stiffness(cell: Cell, eps_pb: float | None = None, eps_bb: float | None = None,
+                   p_target: float = 1e-7) -> Cell:
+    """The packing re-balanced at new eps_pb / eps_bb (paper Fig. of boundary stiffness).
+
+    The walls and L0 are kept, the cell is expanded by d phi/phi = 1e-6 (below every overlap at
+    p ~ 1e-7 ... 1e-6 scale) and re-jammed to ``p_target`` by protocol 1 with the boundary as loaded
+    (flw vertices free).  Whether the contact network survived is for the caller to check.
+    """
+    from ..protocols import jam_cell
+    c = cell.copy()
+    if eps_pb is not None:
+        c.eps_pb = float(eps_pb)
+    if eps_bb is not None:
+        c.eps_bb = float(eps_bb)
+    if (c.eps_pb, c.eps_bb) == (cell.eps_pb, cell.eps_bb):
+        return c
+    for _ in range(60):
+        from ..fire import minimize
+        minimize(c)
+        if P.pressure(c) < p_target:
+            break
+        c.affine(np.eye(2) * (1.0 + 1e-5), scale_rest=True)
+    res = jam_cell(c, p_target=p_target, dphi=1e-5)
+    if not res.ok:
+        raise EnumjamError(f"re-jamming at eps_pb={c.eps_pb:g}, eps_bb={c.eps_bb:g} failed")
+    return c
+
+
+def modulus_study(cell: Cell, thetas, pressures, method: str = "linear", shear_kw: dict | None = None,
+                  fire: FireParams | None = None) -> dict:
+    """Compression series, G(theta, p), lambda(theta) and the sinusoid fit: the JSON of `enumjam modulus`."""
+    t0 = time.perf_counter()
+    states = compress_series(cell, pressures, fire=fire)
+    t1 = time.perf_counter()
+    G, Cs = G_map(states, thetas, method, shear_kw)
+    t2 = time.perf_counter()
+    use = np.array([not s.rearranged for s in states])
+    out = {"method": method, "bc": cell.bc, "n": cell.n, "eps_pb": cell.eps_pb, "eps_bb": cell.eps_bb,
+           "theta": np.asarray(thetas).tolist(), "pressures": [s.target for s in states],
+           "pressure_measured": [s.pressure for s in states],
+           "pressure_total": [s.pressure_total for s in states],
+           "phi": [s.phi for s in states], "G": G.tolist(),
+           "rearrangements": rearrangements(states), "n_used": int(use.sum())}
+    if use.sum() >= 2:
+        G0, lam, q = fit_lambda(out["pressures"], G, use)
+        la, th0, ldc, r2 = fit_sinusoid(thetas, lam) if len(thetas) >= 3 else (np.nan,) * 4
+        out.update({"G0": G0.tolist(), "lambda": lam.tolist(), "lambda_fit_1mR2": q.tolist(),
+                    "lambda_a": la, "theta_0": th0, "lambda_dc": ldc, "fit_r2": r2})
+        # exact content of lambda(theta): G(theta) = [R^T C R]_33 - Sigma'_yy(theta) holds only
+        # 1, cos 4t, sin 4t (from C) and 1, cos 2t, sin 2t (from the prestress), so fit all five
+        t = np.asarray(thetas, dtype=float)
+        if len(t) >= 5:
+            A5 = np.c_[np.ones_like(t), np.cos(2 * t), np.sin(2 * t), np.cos(4 * t), np.sin(4 * t)]
+            c5, *_ = np.linalg.lstsq(A5, lam, rcond=None)
+            out["lambda_fourier"] = dict(zip(("dc", "cos2", "sin2", "cos4", "sin4"), c5.tolist()))
+            # the period-pi part predicted by the prestress: d/dp [(Sxx - Syy)/2 cos 2t + Sxy sin 2t]
+            S = np.array([s.stress_total for s in states])
+            _, d1, _ = linear_fit(np.asarray(out["pressures"])[use], 0.5 * (S[use, 0, 0] - S[use, 1, 1]))
+            _, d2, _ = linear_fit(np.asarray(out["pressures"])[use], S[use, 0, 1])
+            out["lambda_period_pi_from_stress"] = {"cos2": float(d1), "sin2": float(d2)}
+        # the slope near onset: usable pressures within a factor 100 of the lowest one
+        pr = np.asarray(out["pressures"])
+        low = use & (pr <= 100.0 * pr[use].min() * (1 + 1e-9))
+        if low.sum() >= 2:
+            _, lam_low, q_low = fit_lambda(pr, G, low)
+            out["lambda_onset"] = lam_low.tolist()
+            out["lambda_onset_1mR2"] = q_low.tolist()
+    else:
+        out.update({"G0": None, "lambda": None, "lambda_fit_1mR2": None, "lambda_a": None,
+                    "theta_0": None, "lambda_dc": None, "fit_r2": None})
+    if Cs is not None:
+        out["C"] = Cs.tolist()
+    out["seconds"] = {"compression": t1 - t0, "G": t2 - t1}
+    return out

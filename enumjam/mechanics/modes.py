@@ -1,0 +1,255 @@
+"""Vibrational analysis at jamming onset and quartic modes (paper Appendix A, Fig. quarticmodes).
+
+* The dynamical matrix (unit masses) over the free DOFs of the packing as jammed (flw vertices free,
+  fxw vertices clamped), rattlers removed; the rigid-body zero modes (`enumjam.contacts.rigid_modes`:
+  2 translations for pbc, 2 translations + 1 rotation for a free flw cell) are projected out and
+  the rest diagonalized:  M = B^T H B,  M v = lambda v.
+* Along a unit eigenvector u (in all DOFs), Delta U(delta) = U(R0 + delta u) - U(R0) (paper Eq. A1)
+  is evaluated in mpmath (``dps`` digits) after Newton-polishing R0 in mpmath, so that the residual
+  force (~1e-30) and rounding do not mask the quadratic regime: float64 loses Delta U ~ lambda delta^2
+  below delta ~ 1e-8 at p = 1e-7.
+* Local exponent alpha(delta) = d ln Delta U / d ln delta; the fit Delta U = a delta^2 + b delta^4
+  gives the crossover delta_c = sqrt(a / b) (where alpha = 3).  A mode is quartic when alpha rises
+  from ~2 to above 3.5 inside the scanned range.  The paper: hypostatic packings have N_d - N_c of
+  them, isostatic and hyperstatic packings none.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import mpmath as mp
+import numpy as np
+
+from .. import potentials as P
+from ..cell import Cell
+from ..contacts import analyze, complement, rigid_modes
+from ..errors import EnumjamError
+from .elastic import newton_polish, strip_rattlers
+
+
+@dataclass
+class Modes:
+    eigenvalues: np.ndarray      # non-trivial, ascending
+    vectors: np.ndarray          # (n_dof_total, k) unit eigenvectors over all DOFs (zeros where clamped)
+    n_zero: int                  # rigid-body zero modes projected out
+    zero_eigenvalues: np.ndarray  # their Rayleigh quotients (~1e-16: exact zero modes)
+    cell: Cell                   # the polished cell without rattlers
+    n_contacts: int
+    n_dof: int
+    stability: str
+    rattlers: list = field(default_factory=list)
+
+
+def vibrational_modes(cell: Cell, polish: bool = True) -> Modes:
+    """Eigenvalues and eigenvectors of the dynamical matrix over the free DOFs (rattlers removed,
+    rigid-body zero modes projected out; paper Appendix A)."""
+    net = analyze(cell, with_hessian=False)
+    c = strip_rattlers(cell, net.rattlers)
+    if not c.periodic and c.nv:                       # small coordinates: float64 force floor 1e-16
+        ctr = c.center()
+        c.pos = np.ascontiguousarray(c.pos - ctr)
+        c.verts = np.ascontiguousarray(c.verts - ctr)
+    if polish:
+        newton_polish(c)
+    keep = c.free
+    H = P.hessian(c, free_only=True)
+    Q = rigid_modes(c, keep)
+    B = complement(Q, int(keep.sum()))
+    lam, V = np.linalg.eigh(B.T @ H @ B)
+    vec = np.zeros((c.ndof_total, len(lam)))
+    vec[keep] = B @ V
+    zq = np.einsum("ij,ik,kj->j", Q, H, Q) if Q.shape[1] else np.zeros(0)
+    return Modes(lam, vec, Q.shape[1], zq, c, net.n_contacts, net.n_dof, net.stability, net.rattlers)
+
+
+# ------------------------------------------------------------------ energy in mpmath
+class MpEnergy:
+    """U and -grad U of a cell in mpmath over a fixed list of candidate interactions.
+
+    The list holds every pp image pair and pb pair within ``margin`` (relative) of touching and
+    every spring, so contacts that open or close along the scanned path are accounted for; U itself
+    keeps the Heaviside cut-offs of Eqs. 1-3.
+    """
+
+    def __init__(self, cell: Cell, margin: float = 0.25, dps: int = 50):
+        self.cell = cell
+        self.dps = dps
+        it = P.interactions(cell, margin)
+        with mp.workdps(dps):
+            L = [[mp.mpf(float(v)) for v in row] for row in cell.lattice]
+            self.pp = []
+            for (j, k), (a, b), g in zip(it.pp_ij, it.pp_img, it.pp_geo):
+                sx = L[0][0] * int(a) + L[0][1] * int(b)
+                sy = L[1][0] * int(a) + L[1][1] * int(b)
+                self.pp.append((int(j), int(k), sx, sy, mp.mpf(float(g[2]))))
+            n = cell.n
+            self.pb = []
+            for c in range(len(cell.cell_verts)):
+                for i in range(4):
+                    va = n + int(cell.cell_verts[c, i])
+                    vb = n + int(cell.cell_verts[c, (i + 1) % 4])
+                    for j in range(cell.cell_start[c], cell.cell_start[c + 1]):
+                        self.pb.append((int(j), va, vb, mp.mpf(float(cell.radii[j]))))
+            self.bb = [(n + int(a), n + int(b), mp.mpf(float(L0))) for (a, b), L0 in zip(cell.springs, cell.rest)]
+            self.eps = [mp.mpf(float(e)) for e in (cell.eps_pp, cell.eps_pb, cell.eps_bb)]
+        # check that the image shifts reproduce the float64 separations
+        x = cell.x
+        for (j, k, sx, sy, _), g in zip(self.pp, it.pp_geo):
+            if abs(x[2 * j] - x[2 * k] + float(sx) - g[0]) > 1e-9 or abs(x[2 * j + 1] - x[2 * k + 1] + float(sy) - g[1]) > 1e-9:
+                raise EnumjamError("internal: periodic image shifts do not match the interaction list")
+
+    def to_mp(self, x):
+        with mp.workdps(self.dps):
+            return [mp.mpf(float(v)) for v in x]
+
+    def energy(self, X, grad=False):
+        """U(X) (and F = -dU/dX when ``grad``) for a list of mpf coordinates X."""
+        with mp.workdps(self.dps):
+            U = mp.mpf(0)
+            F = [mp.mpf(0)] * len(X) if grad else None
+            one = mp.mpf(1)
+            for j, k, sx, sy, sig in self.pp:
+                dx = X[2 * j] - X[2 * k] + sx
+                dy = X[2 * j + 1] - X[2 * k + 1] + sy
+                r = mp.sqrt(dx * dx + dy * dy)
+                if r < sig:
+                    d = one - r / sig
+                    U += self.eps[0] * d * d / 2
+                    if grad and j != k:
+                        fm = self.eps[0] * d / (sig * r)
+                        F[2 * j] += fm * dx
+                        F[2 * j + 1] += fm * dy
+                        F[2 * k] -= fm * dx
+                        F[2 * k + 1] -= fm * dy
+            for j, a, b, R in self.pb:
+                px, py = X[2 * j], X[2 * j + 1]
+                ax, ay, bx, by = X[2 * a], X[2 * a + 1], X[2 * b], X[2 * b + 1]
+                ex, ey = bx - ax, by - ay
+                t = ((px - ax) * ex + (py - ay) * ey) / (ex * ex + ey * ey)
+                t = min(max(t, mp.mpf(0)), one)
+                dx, dy = px - ax - t * ex, py - ay - t * ey
+                h = mp.sqrt(dx * dx + dy * dy)
+                if h < R:
+                    d = one - h / R
+                    U += self.eps[1] * d * d / 2
+                    if grad:
+                        fm = self.eps[1] * d / (R * h)
+                        fx, fy = fm * dx, fm * dy
+                        F[2 * j] += fx
+                        F[2 * j + 1] += fy
+                        F[2 * a] -= (one - t) * fx
+                        F[2 * a + 1] -= (one - t) * fy
+                        F[2 * b] -= t * fx
+                        F[2 * b + 1] -= t * fy
+            for a, b, L0 in self.bb:
+                dx = X[2 * a] - X[2 * b]
+                dy = X[2 * a + 1] - X[2 * b + 1]
+                r = mp.sqrt(dx * dx + dy * dy)
+                d = one - r / L0
+                U += self.eps[2] * d * d / 2
+                if grad:
+                    fm = self.eps[2] * d / (L0 * r)
+                    F[2 * a] += fm * dx
+                    F[2 * a + 1] += fm * dy
+                    F[2 * b] -= fm * dx
+                    F[2 * b + 1] -= fm * dy
+            return (U, F) if grad else U
+
+
+def mp_polish(E: MpEnergy, modes: Modes, n_iter: int = 4):
+    """Newton steps in mpmath with the float64 Hessian: X -= B (B^T H B)^-1 B^T grad U(X).
+
+    Returns (X, max |F| over free DOFs as float)."""
+    c = modes.cell
+    keep = c.free
+    H = P.hessian(c, free_only=True)
+    Q = rigid_modes(c, keep)
+    B = complement(Q, int(keep.sum()))
+    Hr = B.T @ H @ B
+    X = E.to_mp(c.x)
+    idx = np.flatnonzero(keep)
+    fmax = np.inf
+    with mp.workdps(E.dps):
+        for _ in range(n_iter):
+            _, F = E.energy(X, grad=True)
+            Ff = np.array([float(F[i]) for i in idx])
+            fmax = float(np.abs(Ff).max()) if len(Ff) else 0.0
+            du = B @ np.linalg.solve(Hr, B.T @ Ff)
+            for i, d in zip(idx, du):
+                X[i] = X[i] + mp.mpf(float(d))
+        _, F = E.energy(X, grad=True)
+        fmax = float(max(abs(F[i]) for i in idx)) if len(idx) else 0.0
+    return X, fmax
+
+
+@dataclass
+class QuarticScan:
+    eigenvalue: float
+    deltas: np.ndarray
+    dU: np.ndarray
+    alpha: np.ndarray          # local exponent at the inner points (central differences)
+    exponent_small: float      # slope of ln dU vs ln delta over the first decade
+    exponent_large: float      # largest local exponent beyond the crossover
+    delta_c: float             # sqrt(a/b) of dU = a delta^2 + b delta^4 (nan if b <= 0)
+    quartic: bool
+
+
+def scan_mode(E: MpEnergy, X0, U0, u: np.ndarray, lam: float, deltas: np.ndarray) -> QuarticScan:
+    """Delta U(delta) along the unit vector u (paper Eq. A1), local exponents, crossover delta_c."""
+    dU = np.empty(len(deltas))
+    with mp.workdps(E.dps):
+        U_ = [mp.mpf(float(v)) for v in u]
+        for i, dl in enumerate(deltas):
+            dm = mp.mpf(float(dl))
+            X = [x + dm * w for x, w in zip(X0, U_)]
+            dU[i] = float(E.energy(X) - U0)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ld, lu = np.log(deltas), np.log(np.abs(dU))
+        alpha = np.gradient(lu, ld)
+    first = deltas <= deltas[0] * 10.0 ** 1.0
+    k = max(int(first.sum()), 2)
+    exp_small = float(np.polyfit(ld[:k], lu[:k], 1)[0])
+    # dU / delta^2 = a + b delta^2, weighted by 1/dU (relative residuals)
+    w = 1.0 / np.abs(dU)
+    A = np.c_[deltas ** 2, deltas ** 4] * w[:, None]
+    (a, b), *_ = np.linalg.lstsq(A, dU * w, rcond=None)
+    dc = float(np.sqrt(a / b)) if a > 0 and b > 0 else float("nan")
+    beyond = deltas > dc if np.isfinite(dc) else np.zeros(len(deltas), bool)
+    exp_large = float(alpha[beyond].max()) if beyond.any() else float(alpha.max())
+    quartic = bool(abs(exp_small - 2.0) < 0.25 and np.nanmax(alpha) > 3.5 and np.all(dU > 0))
+    return QuarticScan(float(lam), deltas, dU, alpha, exp_small, exp_large, dc, quartic)
+
+
+def quartic_analysis(cell: Cell, deltas=None, small: float = 1e-3, scan_all: bool = False,
+                     dps: int = 50) -> dict:
+    """The `enumjam modes` record: eigenvalues, n_zero, and the Delta U scans of the small modes.
+
+    Modes with eigenvalue < ``small`` (units eps_pp / sigma_s^2; quartic eigenvalues are ~p, the
+    quadratic ones ~1e-2..1) are scanned, every non-trivial mode with ``scan_all``.
+    """
+    deltas = np.geomspace(1e-10, 1e-2, 41) if deltas is None else np.asarray(deltas, dtype=float)
+    m = vibrational_modes(cell)
+    E = MpEnergy(m.cell, dps=dps)
+    X0, fres = mp_polish(E, m)
+    with mp.workdps(dps):
+        U0 = E.energy(X0)
+    scans = []
+    for i, lam in enumerate(m.eigenvalues):
+        if scan_all or lam < small:
+            s = scan_mode(E, X0, U0, m.vectors[:, i], lam, deltas)
+            scans.append((i, s))
+    n_quartic = sum(s.quartic for _, s in scans)
+    expected = max(m.n_dof - m.n_contacts, 0)
+    return {
+        "bc": cell.bc, "n": cell.n, "rattlers": m.rattlers, "n_contacts": m.n_contacts, "n_dof": m.n_dof,
+        "stability": m.stability, "n_zero": m.n_zero, "zero_eigenvalues": m.zero_eigenvalues.tolist(),
+        "eigenvalues": m.eigenvalues.tolist(), "n_quartic": int(n_quartic), "expected_quartic": expected,
+        "residual_force_mp": fres, "deltas": deltas.tolist(),
+        "scanned": [{"mode": i, "eigenvalue": s.eigenvalue, "quartic": s.quartic,
+                     "exponent_small": s.exponent_small, "exponent_large": s.exponent_large,
+                     "delta_c": s.delta_c, "dU": s.dU.tolist(), "alpha": s.alpha.tolist()}
+                    for i, s in scans],
+        "quartic_modes": [{"mode": i, "eigenvalue": s.eigenvalue, "exponent_small": s.exponent_small,
+                           "exponent_large": s.exponent_large, "delta_c": s.delta_c}
+                          for i, s in scans if s.quartic],
+    }

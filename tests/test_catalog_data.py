@@ -1,0 +1,67 @@
+"""The committed catalog: every entry is a mechanically stable packing that its seed reproduces.
+
+These tests read catalog/<bc>/N<n>.json instead of regenerating them.
+"""
+from pathlib import Path
+
+import mpmath as mp
+import numpy as np
+import pytest
+
+from analytic.maxwell import n_dof, stability
+from enumjam import catalog as C
+from enumjam.contacts import analyze
+from enumjam.potentials import energy_forces, pressure
+from enumjam.protocols import jam
+from enumjam.refine import phi_j_float
+
+ROOT = Path(__file__).resolve().parent.parent / "catalog"
+FILES = sorted(p for p in ROOT.glob("*/N*.json"))
+
+
+def test_small_catalogs_are_committed():
+    for bc in ("pbc", "fxw", "flw"):
+        for n in (2, 4):
+            assert (ROOT / bc / f"N{n}.json").is_file()
+
+
+@pytest.mark.parametrize("path", FILES, ids=[f"{p.parent.name}-{p.stem}" for p in FILES])
+def test_entries_are_consistent_stable_packings(path):
+    cat = C.load(path)
+    assert sum(e["count"] for e in cat["packings"]) + cat["rejected"] + cat["failed"] == cat["samples"]
+    assert cat["samples"] >= min(cat["samples_requested"], 1)
+    for e in cat["packings"]:
+        n_prime = cat["n"] - e["n_rattlers"]
+        assert e["n_dof"] == n_dof(cat["bc"], n_prime)
+        assert e["stability"] == stability(cat["bc"], n_prime, e["n_contacts"])
+        assert mp.mpf(e["phi_J"]) < mp.mpf(e["phi_at_target"])
+        cell = C.entry_cell(cat, e["id"])
+        net = analyze(cell)
+        # the stored representative is the packing: same contacts, stable, in force balance at p_t
+        assert net.stable and net.n_contacts == e["n_contacts"] and sorted(net.rattlers) == e["rattlers"]
+        assert pressure(cell) == pytest.approx(cat["p_target"], rel=1e-9)
+        _, F = energy_forces(cell)
+        keep = cell.free.copy()
+        for j in net.rattlers:
+            keep[2 * j: 2 * j + 2] = False
+        assert np.abs(F[keep]).max() < 1e-15
+        assert float(mp.mpf(e["phi_at_target"])) == pytest.approx(cell.phi(), rel=1e-14)
+
+
+@pytest.mark.parametrize("bc", ["pbc", "fxw", "flw"])
+def test_two_disk_cells_have_one_packing(bc):
+    """The paper: for N = 2 there is one distinct jammed cell in each boundary."""
+    cat = C.load(ROOT / bc / "N2.json")
+    assert len(cat["packings"]) == 1
+
+
+@pytest.mark.parametrize("bc", ["pbc", "fxw", "flw"])
+def test_entries_reproduce_from_their_seed(bc):
+    cat = C.load(ROOT / bc / "N4.json")
+    for e in cat["packings"][:3]:
+        res = jam(bc, cat["n"], cat["ratio"], e["seed"], cat["p_target"], cat["eps_pb"], cat["eps_bb"],
+                  cat["protocol"])
+        net = analyze(res.cell)
+        assert net.stable and net.n_contacts == e["n_contacts"]
+        assert phi_j_float(res.cell, cat["p_target"], net=net) == pytest.approx(float(mp.mpf(e["phi_J"])),
+                                                                                 rel=1e-11)

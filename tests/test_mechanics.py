@@ -1,0 +1,265 @@
+"""Mechanics of single cells (issue 4): every test checks an identity between two independent
+computations (linear response against quasistatic shear or finite differences, the rotated C(0)
+against the direct G(theta), mpmath against float64, eigenvalues against Delta U), a symmetry, or
+a count the paper states (N_d - N_c quartic modes)."""
+import json
+
+import numpy as np
+import pytest
+
+from enumjam import potentials as P
+from enumjam.cli import main
+from enumjam.errors import EnumjamError
+from enumjam.io import cell_to_dict
+from enumjam.mechanics import compression as CP
+from enumjam.mechanics import elastic as E
+from enumjam.mechanics import modes as MD
+from enumjam.mechanics.shear import linear_fit, shear_modulus
+from enumjam.protocols import jam
+
+# seeds of N=4 (and N=2) packings without rattlers, one per kind the tests need
+SEEDS = {("pbc", 4): 0, ("fxw", 4): 1, ("flw", 4): 5, ("flw4hyper", 4): 2, ("flw", 2): 0, ("pbc", 2): 0}
+
+
+@pytest.fixture(scope="module")
+def cells():
+    out = {}
+    for (name, n), seed in SEEDS.items():
+        bc = name[:3]
+        r = jam(bc, n, seed=seed)
+        assert r.ok
+        out[(name, n)] = r.cell
+    return out
+
+
+@pytest.fixture(scope="module")
+def series(cells):
+    """Each N=4 boundary compressed to three pressures (protocol 2)."""
+    return {bc: CP.compress_series(cells[(bc, 4)], [1e-7, 1e-5, 1e-3]) for bc in ("pbc", "fxw", "flw")}
+
+
+# the distinct rattler-free N=4 packings found among seeds 0..39 (pbc: all 3 of the paper)
+ALL_N4 = [("pbc", 0), ("pbc", 1), ("pbc", 3), ("fxw", 1), ("fxw", 12), ("flw", 2), ("flw", 5), ("flw", 28)]
+
+
+# ------------------------------------------------------------------ linear response vs shear
+@pytest.mark.parametrize("bc,seed", ALL_N4)
+def test_linear_and_shear_agree(bc, seed):
+    """G_c(theta) from the Hessian equals the quasistatic-shear slope to 1e-6 (of the cell's G scale)."""
+    thetas = [0.0, 0.37, 1.1]
+    for s in CP.compress_series(jam(bc, 4, seed=seed).cell, [1e-7, 1e-5, 1e-3]):
+        assert not s.rearranged
+        mc = E.mechanics_cell(s.cell)
+        E.relax(mc)
+        el = E.elastic(mc, prepared=True)
+        scale = np.abs(el.G(np.linspace(0, np.pi / 2, 16, endpoint=False))).max()
+        for th in thetas:
+            sh = shear_modulus(mc, th, prepared=True)
+            assert sh.max_force < 1e-14
+            assert not sh.network_changed
+            if abs(sh.G) > 1e-2 * scale:          # 1 - R^2 is noise/slope: meaningless where G ~ 0
+                assert sh.one_minus_r2 < 1e-8
+            assert abs(sh.G - el.G(th)[0]) < 1e-6 * scale, (bc, s.target, th, sh.G, el.G(th))
+
+
+def test_newton_polish_reaches_float64_floor(cells):
+    mc = E.mechanics_cell(cells[("fxw", 4)])
+    from enumjam.fire import minimize
+    minimize(mc)
+    _, F0 = P.energy_forces(mc)
+    f = E.newton_polish(mc)
+    assert f < 1e-15 < np.abs(F0[mc.free]).max()
+
+
+# ------------------------------------------------------------------ C(0), rotation, prestress
+@pytest.mark.parametrize("bc", ["pbc", "fxw", "flw"])
+def test_rotated_C_plus_prestress_is_G(series, bc):
+    """G(theta) = [R^T C(0) R]_33 - Sigma'_yy(theta) (paper App. B + prestress) to 1e-10."""
+    st = series[bc][-1]                      # p = 1e-3: the prestress term is not negligible
+    el = E.elastic(st.cell)
+    th = np.linspace(0.0, np.pi, 13)
+    G = el.G(th)
+    scale = np.abs(G).max()
+    assert np.abs(el.G_from_C(th) - G).max() < 1e-10 * scale
+    # the paper's closed form of C33(theta) is the same rotation
+    assert np.allclose([E.rotate_C(el.C, t)[2, 2] for t in th], E.C33_closed_form(el.C, th), atol=1e-13 * scale)
+    # and without the prestress the rotation rule misses by Sigma'_yy, which is ~p here
+    miss = np.abs(np.array([E.rotate_C(el.C, t)[2, 2] for t in th]) - G)
+    assert np.allclose(miss, np.abs(E.rotated_stress_yy(el.stress, th)), rtol=1e-8, atol=1e-12 * scale)
+    assert miss.max() > 1e-5
+    assert el.asym < 1e-12               # rotation invariance: C^E has the minor symmetry
+
+
+@pytest.mark.parametrize("bc", ["pbc", "fxw"])
+def test_modulus_tensor_is_relaxed_second_derivative(series, bc):
+    """D_ij = d2W/d eps_i d eps_j with W = U after relaxation at the deformed boundary (finite differences)."""
+    mc = E.mechanics_cell(series[bc][-1].cell)
+    E.relax(mc)
+    el = E.elastic(mc, prepared=True)
+    h = 1e-5
+
+    def W(eps):
+        c = mc.copy()
+        c.affine(np.eye(2) + eps)
+        E.relax(c)
+        return P.energy(c)
+
+    M = E.UNIT_GRADIENTS
+    W0 = P.energy(mc)
+    D = np.zeros((4, 4))
+    for i in range(4):
+        D[i, i] = (W(h * M[i]) - 2 * W0 + W(-h * M[i])) / h ** 2
+        for j in range(i):
+            D[i, j] = D[j, i] = (W(h * (M[i] + M[j])) - W(h * (M[i] - M[j])) - W(h * (M[j] - M[i]))
+                                 + W(-h * (M[i] + M[j]))) / (4 * h ** 2)
+    assert np.abs(D - el.D).max() < 1e-6 * np.abs(el.D).max()
+    # first derivative: dW/d eps = S = -A Sigma (the virial stress)
+    g = np.array([(W(h * M[i]) - W(-h * M[i])) / (2 * h) for i in range(4)])
+    assert np.abs(g - el.S.ravel()).max() < 1e-6 * np.abs(el.S).max()
+
+
+def test_physical_rotation_and_reflection(series):
+    """Rotating the cell by pi/2 shifts G(theta) by pi/2; reflecting x -> -x maps G(theta) to G(-theta)."""
+    cell = series["fxw"][-1].cell
+    th = np.linspace(0, np.pi, 9)
+    G = E.elastic(cell).G(th)
+    rot = cell.copy()
+    rot.rotate(-np.pi / 2)                       # counter-clockwise by pi/2
+    assert np.allclose(E.elastic(rot).G(th - np.pi / 2), G, rtol=1e-9, atol=1e-12)
+    ref = cell.copy()
+    ref.affine(np.diag([-1.0, 1.0]))
+    ref.verts = ref.verts[::-1].copy()           # keep the vertices counter-clockwise
+    assert np.allclose(E.elastic(ref).G(-th), G, rtol=1e-9, atol=1e-12)
+
+
+# ------------------------------------------------------------------ compression and lambda
+def test_compression_reaches_targets_and_tracks_network(series, cells):
+    for bc, states in series.items():
+        for s in states:
+            assert abs(s.pressure - s.target) < 2e-4 * s.target
+            assert s.max_force < 1e-14
+    # a network change is seen: open one contact by pulling a disk away
+    c = cells[("fxw", 4)].copy()
+    k0 = CP.network_key(c)
+    c.pos[0] += 0.05 * (c.pos[0] - c.pos.mean(axis=0))
+    assert CP.network_key(c) != k0
+
+
+def test_lambda_fits_recover_known_parameters():
+    th = CP.theta_grid(32)
+    lam = 0.7 * np.sin(4 * (th - 0.3)) - 0.2
+    la, th0, dc, r2 = CP.fit_sinusoid(th, lam)
+    assert np.allclose([la, th0, dc, r2], [0.7, 0.3, -0.2, 1.0])
+    p = CP.pressure_grid(1e-7, 1e-2, 6)
+    G = np.outer(np.ones_like(p), 1 + th) + np.outer(p, lam)
+    G0, lm, q = CP.fit_lambda(p, G)
+    assert np.allclose(G0, 1 + th) and np.allclose(lm, lam) and np.all(q < 1e-20)
+    with pytest.raises(EnumjamError):
+        CP.fit_lambda(p, G, use=[True] + [False] * 5)
+
+
+def test_lambda_period_pi_part_is_the_deviatoric_prestress(cells):
+    """lambda(theta) holds 1, cos 4t, sin 4t (from C) plus cos 2t, sin 2t, whose coefficients are
+    d/dp of (Sxx - Syy)/2 and Sxy: two computations of the same numbers."""
+    rec = CP.modulus_study(cells[("flw", 4)], CP.theta_grid(8), [1e-7, 1e-5, 1e-4])
+    f, s = rec["lambda_fourier"], rec["lambda_period_pi_from_stress"]
+    scale = max(abs(v) for v in f.values())
+    assert abs(f["cos2"] - s["cos2"]) < 1e-6 * scale and abs(f["sin2"] - s["sin2"]) < 1e-6 * scale
+    G = np.array(rec["G"])
+    assert np.allclose(G[0], rec["G0"], rtol=1e-4)
+    # G linear in p at low pressure: the fit residual is tiny on the scale of G
+    pr = np.array(rec["pressures"])
+    fit = np.array(rec["G0"])[None, :] + pr[:, None] * np.array(rec["lambda"])[None, :]
+    assert np.abs(G - fit).max() < 1e-7 * np.abs(G).max()
+    for key in ("theta", "pressures", "G", "G0", "lambda", "lambda_a", "lambda_dc", "theta_0", "fit_r2",
+                "rearrangements", "method", "C"):
+        assert key in rec
+
+
+# ------------------------------------------------------------------ modes
+@pytest.mark.parametrize("name,n", [("flw", 2), ("flw", 4), ("flw4hyper", 4), ("fxw", 4), ("pbc", 4)])
+def test_quartic_modes_count_is_Nd_minus_Nc(cells, name, n):
+    rec = MD.quartic_analysis(cells[(name, n)], deltas=np.geomspace(1e-10, 1e-2, 25), scan_all=True, dps=40)
+    assert rec["n_quartic"] == max(rec["n_dof"] - rec["n_contacts"], 0)
+    assert rec["n_zero"] == {"pbc": 2, "fxw": 0, "flw": 3}[name[:3]]
+    assert np.all(np.abs(rec["zero_eigenvalues"]) < 1e-12)
+    if rec["stability"] == "hypostatic":
+        assert rec["n_quartic"] >= 1
+    for q in rec["quartic_modes"]:
+        assert abs(q["exponent_small"] - 2.0) < 0.01
+        assert q["exponent_large"] > 3.7
+        assert 1e-5 < q["delta_c"] < 1e-2
+    for s in rec["scanned"]:
+        # quadratic regime: Delta U / delta^2 -> lambda / 2 (eigenvalue vs mpmath energy)
+        assert abs(s["dU"][0] / rec["deltas"][0] ** 2 / (0.5 * s["eigenvalue"]) - 1) < 1e-5
+
+
+def test_mpmath_energy_matches_float64(cells):
+    m = MD.vibrational_modes(cells[("flw", 4)])
+    Em = MD.MpEnergy(m.cell, dps=30)
+    x = m.cell.x
+    for delta in (1e-3, 1e-2):
+        xd = x + delta * m.vectors[:, 0]
+        assert abs(float(Em.energy(Em.to_mp(xd))) - P.energy(m.cell, xd)) < 1e-8 * P.energy(m.cell, xd)   # float64 overlaps ~1e-7 carry ~1e-9 relative error
+    U, F = Em.energy(Em.to_mp(x), grad=True)
+    assert np.allclose([float(f) for f in F], P.energy_forces(m.cell)[1], atol=1e-15)
+    X, fres = MD.mp_polish(Em, m)
+    assert fres < 1e-25   # dps 30
+
+
+# ------------------------------------------------------------------ CLI
+@pytest.fixture(scope="module")
+def cell_file(cells, tmp_path_factory):
+    p = tmp_path_factory.mktemp("cells") / "flw4.json"
+    p.write_text(json.dumps(cell_to_dict(cells[("flw", 4)])))
+    return p
+
+
+def test_cli_modulus_and_modes_json(cell_file, capsys, tmp_path):
+    png = tmp_path / "g.png"
+    assert main(["modulus", "--cell", str(cell_file), "--theta-steps", "4", "--pressures", "1e-7:1e-5:3",
+                 "--json", "--plot", str(png)]) == 0
+    rec = json.loads(capsys.readouterr().out)
+    assert len(rec["G"]) == 3 and len(rec["G"][0]) == 4 and rec["method"] == "linear"
+    assert np.allclose(rec["theta"], np.arange(4) * np.pi / 8) and png.stat().st_size > 0
+    assert main(["modes", "--cell", str(cell_file), "--json", "--delta-range", "1e-9:1e-2:15"]) == 0
+    m = json.loads(capsys.readouterr().out)
+    assert m["n_quartic"] == m["expected_quartic"] == 1 and m["n_zero"] == 3
+
+
+@pytest.mark.parametrize("argv,msg", [
+    (["modulus"], "give --catalog"),
+    (["modes", "--catalog", "x.json"], "needs --id"),
+    (["modulus", "--cell", "nope.json"], "not found"),
+    (["modulus", "--cell", "CELL", "--pressures", "1e-7:abc"], "--pressures"),
+    (["modulus", "--cell", "CELL", "--theta-steps", "0"], "theta-steps"),
+])
+def test_cli_errors_are_one_line(cell_file, capsys, argv, msg):
+    argv = [str(cell_file) if a == "CELL" else a for a in argv]
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip()
+    assert msg in err and "\n" not in err
+
+
+def test_analyze_catalog_writes_companion(cells, tmp_path):
+    from enumjam.commands.analyze import analyze_catalog, companion_path
+    cat = {"bc": "fxw", "n": 4, "packings": [{"id": 0, "n_rattlers": 0}, {"id": 1, "n_rattlers": 1}]}
+    doc = analyze_catalog(cat, CP.theta_grid(4), [1e-7, 1e-6], lambda c, i: cells[("fxw", 4)].copy())
+    assert [p["id"] for p in doc["packings"]] == [0] and doc["skipped"][0]["id"] == 1
+    assert doc["packings"][0]["n_quartic"] == 0 and len(doc["packings"][0]["lambda"]) == 4
+    assert str(companion_path("catalog/fxw/N4.json")) == "catalog/fxw/N4.mechanics.json"
+
+
+def test_stiffness_change_keeps_the_packing(cells):
+    c = cells[("fxw", 4)]
+    for eps_pb in (0.5, 2.0):
+        s = CP.with_stiffness(c, eps_pb=eps_pb)
+        assert s.eps_pb == eps_pb
+        assert abs(P.pressure(s) - 1e-7) < 1e-4 * 1e-7 * 1.01
+        assert CP.network_key(s)[:2] == CP.network_key(c)[:2]
+
+
+def test_linear_fit_quality():
+    x = np.arange(5.0)
+    a, b, q = linear_fit(x, 2 + 3 * x)
+    assert np.allclose([a, b], [2, 3]) and q < 1e-25
