@@ -197,6 +197,11 @@ def table(cat: dict) -> str:
         rows.append(f"{e['id']:>4} {e['phi_J'][:22]:>22} {e['n_contacts']:>4} {e['n_dof']:>4} {e['n_rattlers']:>4} "
                     f"{e['stability']:>12} {e['count']:>7} {e['seed']:>10}")
     c = cat["completeness"]
+    ov = [e["min_overlap"] for e in cat["packings"] if "min_overlap" in e]
+    gp = [e["min_gap"] for e in cat["packings"] if e.get("min_gap") is not None]
+    if ov:
+        gap = f"{min(gp):.2e}" if gp else "none within 5%"
+        rows.append(f"# contacts: smallest overlap {min(ov):.2e}, smallest non-contact gap {gap} (relative to sigma)")
     rows.append(f"# singletons {c['singletons']}, Good-Turing unseen {c['good_turing_unseen']:.2e}, "
                 f"Chao1 {c['chao1']:.1f}, complete by its own estimate: {'yes' if c['complete'] else 'no'}")
     return "\n".join(rows)

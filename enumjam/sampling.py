@@ -89,7 +89,34 @@ def new_entry(pid: int, res: dict, p_target: float, dps: int) -> dict:
         "rest": [decimal(v, digits) for v in rest],
         "seed": res["seed"], "phi_J_float": res["phi_J"],
         "refine_residuals": [float(h) for h in rm.residuals],
+        **contact_margins(rm.cell),
     }
+
+
+def contact_margins(cell) -> dict:
+    """Why a contact is not a matter of threshold: the smallest overlap 1 - r/sigma among contacts,
+    the smallest gap r/sigma - 1 among non-touching non-rattler pairs (within 5% of touching), and
+    the largest residual force of the refined representative (float64)."""
+    from .contacts import analyze
+    from .potentials import energy_forces
+
+    net = analyze(cell, margin=0.05, with_hessian=False)
+    _, F = energy_forces(cell)
+    keep = cell.free.copy()
+    for j in net.rattlers:
+        keep[2 * j: 2 * j + 2] = False
+    gap = net.min_gap if np.isfinite(net.min_gap) else None      # None: no pair within 5% of touching
+    return {"min_overlap": net.min_overlap, "min_gap": gap,
+            "max_force": float(abs(F[keep]).max()) if keep.any() else 0.0}
+
+
+def with_margins(entry: dict, meta: dict) -> dict:
+    """Fill in `contact_margins` for an entry logged before they were recorded."""
+    if "min_overlap" in entry:
+        return entry
+    cell = C.entry_cell({"bc": meta["bc"], "eps_pb": meta["eps_pb"], "eps_bb": meta["eps_bb"],
+                         "packings": [entry]}, entry["id"])
+    return {**entry, **contact_margins(cell)}
 
 
 def nx_relabel(G, mapping):
@@ -198,6 +225,7 @@ def enumerate_packings(bc: str, n: int, samples: int, out, seed: int = 0, ratio:
             "protocol": protocol, "p_target": p_target, "seed": seed, "dps": dps,
             "seed_rule": f"sample i uses seed {seed} * {SEED_STRIDE} + i"}
     log = C.ResumeLog(C.log_path(out), meta)
+    log.classes[:] = [with_margins(e, meta) for e in log.classes]
     clf = Classifier(log.classes)
     todo = [(i, sample_seed(seed, i)) for i in range(samples) if i not in log.samples]
     args = (bc, n, ratio, eps_pb, eps_bb, protocol, p_target)

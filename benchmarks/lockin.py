@@ -1,0 +1,242 @@
+"""The physics the tessellation issue asks to show (paper Fig. truss_lockin and truss_loose).
+
+1. lambda(theta) of n x n assemblies (4, 16, 36, 64 cells; outer vertices clamped) of one hypostatic
+   N=4 flw packing, eps_pb = 1, eps_bb = 0.1, against the single cell at eps_bb = 0.05 and 0.1
+   (`linear`, 16 angles, pressures log-spaced 1e-7..1e-2).
+2. F_xy - gamma of every cell of the 36-cell clamped assembly at p = 1e-7 (the `shear` protocol,
+   theta = 0, 10 steps of 5e-9), beside the linear-response prediction.
+3. G(0) against p for the 36-cell assembly with outer vertices released: none, each side midpoint
+   (m1..m4 = bottom, right, top, left), m1+m3, m2+m4, all four midpoints; the configurations at
+   p = 1e-2 drawn (buckling).
+
+Writes docs/tessellation_results.md and docs/figures/tess_*.png.
+
+    python benchmarks/lockin.py [--pressures 6] [--sizes 2,4,6,8]
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from benchmarks._results import machine, table  # noqa: E402
+from enumjam import tessellation as T  # noqa: E402
+from enumjam.plot import draw_cell, plt  # noqa: E402
+
+DOCS = ROOT / "docs"
+FIG = DOCS / "figures"
+
+
+def rms(a, b):
+    return float(np.sqrt(np.mean((np.asarray(a) - np.asarray(b)) ** 2)))
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--pressures", type=int, default=6)
+    ap.add_argument("--sizes", default="2,4,6,8")
+    ap.add_argument("--theta-steps", type=int, default=16)
+    ap.add_argument("--skip-release", action="store_true")
+    args = ap.parse_args(argv)
+    FIG.mkdir(parents=True, exist_ok=True)
+    t_start = time.perf_counter()
+    cell, seed = T.hypostatic_packing(4, eps_bb=0.1)
+    pressures = T.pressure_grid(1e-7, 1e-2, args.pressures)
+    th = T.theta_grid(args.theta_steps)
+    out = {"seed": seed, "theta": th, "pressures": pressures}
+    md = [f"# Tessellated assemblies: lock-in, non-affine motion, released outer vertices\n",
+          f"Written by `benchmarks/lockin.py` ({machine()}). Packing: the first hypostatic, rattler-free "
+          f"N=4 `flw` cell of `enumjam.protocols.jam('flw', 4, seed=s, eps_bb=0.1)` (seed {seed}), "
+          f"eps_pb = 1, eps_bb = 0.1; pressures {', '.join(f'{p:.1e}' for p in pressures)}; "
+          f"theta = j pi/{2 * len(th)}; `linear` method unless said.\n"]
+
+    # ---------------------------------------------------------------- 1. lambda(theta)
+    single = {}
+    for e in (0.05, 0.1):
+        s = T.single_cell_sweep(cell, pressures, th, eps_bb=e)
+        single[e] = s
+        print("single", e, s["lambda"][:3], s["rearrangements"], flush=True)
+    sizes = [int(v) for v in args.sizes.split(",")]
+    asm_res = {}
+    for n in sizes:
+        t0 = time.perf_counter()
+        r = T.modulus_sweep(T.build(cell, n), pressures, th)
+        r["seconds"] = time.perf_counter() - t0
+        asm_res[n] = r
+        print("assembly", n, r["lambda"][:3], len(r["rearrangements"]), r["n_used"], round(r["seconds"], 1), flush=True)
+    rows = []
+    for j, t in enumerate(th):
+        row = [f"{t / np.pi:.4f}", f"{single[0.05]['lambda'][j]:+.4f}", f"{single[0.1]['lambda'][j]:+.4f}"]
+        row += [f"{asm_res[n]['lambda'][j]:+.4f}" for n in sizes]
+        rows.append(row)
+    md.append("## 1. lambda(theta): assemblies against the single cell\n")
+    md.append("lambda = dG/dp from G = G0 + lambda p fitted per angle over the pressures whose contact network "
+              "equals the one at 1e-7 (all cells). Single cells: the same packing, every vertex clamped, "
+              "springs of stiffness eps_bb at the same geometry.\n")
+    md.append(table(["theta/pi", "single eps_bb=0.05", "single eps_bb=0.1"] + [f"{n * n} cells" for n in sizes], rows))
+    summ = []
+    for n in sizes:
+        r = asm_res[n]
+        summ.append([n * n, r["n_used"], len(r["rearrangements"]),
+                     "; ".join(f"p={x['pressure']:.0e}: {len(x['cells'])} cells" for x in r["rearrangements"]) or "none",
+                     f"{rms(r['lambda'], single[0.05]['lambda']):.4f}", f"{rms(r['lambda'], single[0.1]['lambda']):.4f}",
+                     f"{r['lambda_dc']:+.4f}", f"{r['lambda_a']:.4f}", f"{r['theta_0'] / np.pi:.4f}",
+                     f"{np.max(r['lambda_fit_1mR2']):.1e}", f"{r['seconds']:.1f}"])
+    for e in (0.05, 0.1):
+        r = single[e]
+        summ.append([f"1 (eps_bb={e})", r["n_used"], len(r["rearrangements"]), "none" if not r["rearrangements"] else
+                     "; ".join(f"p={x['pressure']:.0e}" for x in r["rearrangements"]),
+                     f"{rms(r['lambda'], single[0.05]['lambda']):.4f}", f"{rms(r['lambda'], single[0.1]['lambda']):.4f}",
+                     f"{r['lambda_dc']:+.4f}", f"{r['lambda_a']:.4f}", f"{r['theta_0'] / np.pi:.4f}",
+                     f"{np.max(r['lambda_fit_1mR2']):.1e}", "-"])
+    md.append("\n" + table(["cells", "pressures used", "rearranged states", "rearrangements", "rms(lambda - single 0.05)",
+                            "rms(lambda - single 0.1)", "lambda_dc", "lambda_a", "theta_0/pi", "max 1-R^2 of G(p) fits",
+                            "seconds"], summ))
+    # G(p) is not exactly linear over five decades, so compare also over one common range: the
+    # pressures at which no assembly and no single cell has rearranged
+    common = np.ones(len(pressures), dtype=bool)
+    for r in list(asm_res.values()) + list(single.values()):
+        for x in r["rearrangements"]:
+            if x.get("during") == "compression":
+                common[x["index"]:] = False
+    lam_c = {}
+    for key, r in [(f"{n * n} cells", asm_res[n]) for n in sizes] + [(f"single {e}", single[e]) for e in (0.05, 0.1)]:
+        lam_c[key] = T._fit_lambda(pressures, r["G"], common)[1] if common.sum() >= 2 else None
+    if common.sum() >= 2:
+        md.append(f"\nSame fits restricted to the common pressures without any rearrangement "
+                  f"(p <= {pressures[common].max():.1e}, {int(common.sum())} pressures):\n")
+        rows_c = []
+        for j, t in enumerate(th):
+            rows_c.append([f"{t / np.pi:.4f}"] + [f"{lam_c[k][j]:+.4f}" for k in lam_c])
+        md.append(table(["theta/pi"] + list(lam_c), rows_c))
+        s05, s1 = lam_c["single 0.05"], lam_c["single 0.1"]
+        md.append("\n" + table(["cells", "rms(lambda - single 0.05)", "rms(lambda - single 0.1)", "rms(single 0.1 - single 0.05)"],
+                                [[k, f"{rms(v, s05):.4f}", f"{rms(v, s1):.4f}", f"{rms(s1, s05):.4f}"]
+                                 for k, v in lam_c.items() if "cells" in k]))
+        out["lambda_common"] = lam_c
+    fig, ax = plt.subplots(figsize=(6, 4))
+    marks = {2: "o", 4: "x", 6: "^", 8: "s"}
+    for n in sizes:
+        ax.plot(th / np.pi, asm_res[n]["lambda"], marker=marks.get(n, "."), ls="-", label=f"{n * n} cells")
+    ax.plot(th / np.pi, single[0.05]["lambda"], "d--", label="single cell, eps_bb=0.05")
+    ax.plot(th / np.pi, single[0.1]["lambda"], "<--", label="single cell, eps_bb=0.1")
+    ax.axhline(0, color="k", lw=0.5)
+    ax.set_xlabel(r"$\theta/\pi$")
+    ax.set_ylabel(r"$\lambda(\theta)$")
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(FIG / "tess_lambda.png", dpi=150)
+    plt.close(fig)
+    fig, ax = plt.subplots(figsize=(6, 4))
+    r36 = asm_res.get(6) or asm_res[sizes[-1]]
+    for j in range(len(th)):
+        ax.loglog(pressures, np.abs(r36["G"][:, j]), "o-", color=plt.cm.jet(j / max(1, len(th) - 1)), ms=3)
+    ax.set_xlabel("p")
+    ax.set_ylabel(r"$|G(\theta)|$")
+    ax.set_title(f"{36 if 6 in asm_res else sizes[-1] ** 2} cells, theta from 0 (blue) to pi/2 (red)", fontsize=9)
+    fig.tight_layout()
+    fig.savefig(FIG / "tess_G_p.png", dpi=150)
+    plt.close(fig)
+    md.append("\n![lambda](figures/tess_lambda.png) ![G(p)](figures/tess_G_p.png)\n")
+
+    # ---------------------------------------------------------------- 2. non-affine measure
+    n_na = 6 if 6 in sizes else sizes[-1]
+    a36 = asm_res[n_na]["states"][0]
+    t0 = time.perf_counter()
+    sh = T.shear_protocol(a36.cell, 0.0, n_steps=10, dgamma=5e-9)
+    lr = T.linear_response(a36.cell)
+    na_lin = T.nonaffine_linear(a36.cell, lr, 0.0, sh["gamma"][1:])
+    G_lin = lr.G(0.0)[0]
+    fig, ax = plt.subplots(figsize=(6, 4))
+    for c in range(a36.cell.n_cells):
+        ax.plot(sh["gamma"][1:], sh["nonaffine"][:, c], "-", lw=0.8)
+    ax.set_xlabel(r"$\gamma$")
+    ax.set_ylabel(r"$F_{xy} - \gamma$")
+    ax.set_title(f"{n_na * n_na} cells, p = 1e-7, theta = 0 (shear protocol), one line per cell", fontsize=9)
+    fig.tight_layout()
+    fig.savefig(FIG / "tess_nonaffine.png", dpi=150)
+    plt.close(fig)
+    absna = np.abs(sh["nonaffine"][-1])
+    md.append(f"## 2. Non-affine measure at p = 1e-7 ({n_na * n_na} cells, clamped, theta = 0)\n")
+    md.append(f"Shear protocol, 10 steps of 5e-9 (gamma up to {sh['gamma'][-1]:.1e}); "
+              f"G_shear = {sh['G']:.8e}, G_linear = {G_lin:.8e} (relative difference "
+              f"{abs(sh['G'] - G_lin) / abs(G_lin):.1e}), 1 - R^2 = {sh['one_minus_r2']:.1e}, "
+              f"{time.perf_counter() - t0:.1f} s.\n\n"
+              f"|F_xy - gamma| at gamma = {sh['gamma'][-1]:.1e} over the {a36.cell.n_cells} cells: max "
+              f"{absna.max():.2e}, median {np.median(absna):.2e}, min {absna.min():.2e}; i.e. at most "
+              f"{absna.max() / sh['gamma'][-1]:.2e} of the applied strain. Linear-response prediction at the same "
+              f"strain: max {np.abs(na_lin[-1]).max():.2e}. Over all angles (linear response) and all pressures the "
+              f"largest |F_xy - gamma| / gamma is {np.max(asm_res[n_na]['nonaffine']['max_abs']) / sh['gamma'][-1]:.2e}.\n")
+    md.append("![nonaffine](figures/tess_nonaffine.png)\n")
+    out["nonaffine"] = {"gamma": sh["gamma"][1:], "F_xy_minus_gamma": sh["nonaffine"], "linear": na_lin}
+
+    # ---------------------------------------------------------------- 3. released outer vertices
+    if not args.skip_release:
+        n_r = 6
+        mids = T.side_midpoints(n_r, n_r)
+        cases = {"all fixed": [], "m1": [mids[0]], "m2": [mids[1]], "m3": [mids[2]], "m4": [mids[3]],
+                 "m1+m3": [mids[0], mids[2]], "m2+m4": [mids[1], mids[3]], "m1-m4": list(mids)}
+        relres = {}
+        for name, rel in cases.items():
+            t0 = time.perf_counter()
+            try:
+                r = T.modulus_sweep(T.build(cell, n_r, release=rel), pressures, [0.0])
+                r["seconds"] = time.perf_counter() - t0
+                relres[name] = r
+                print("release", name, r["G"][:, 0], round(r["seconds"], 1), flush=True)
+            except Exception as exc:   # report, do not hide
+                relres[name] = {"error": str(exc)}
+                print("release", name, "failed", exc, flush=True)
+        md.append(f"## 3. G(0) against p with released outer vertices ({n_r * n_r} cells)\n")
+        md.append(f"Boundary numbers of the midpoints m1..m4 (bottom, right, top, left): {mids} (counted ccw from "
+                  f"the bottom-left corner). G(0) by `linear`; the total stress divides by the current total area.\n")
+        hdr = ["released"] + [f"p={p:.0e}" for p in pressures] + ["lambda(0)", "rearranged states", "seconds"]
+        rows = []
+        for name, r in relres.items():
+            if "error" in r:
+                rows.append([name] + ["-"] * len(pressures) + ["failed: " + r["error"], "-", "-"])
+                continue
+            rows.append([name] + [f"{g:.5e}" for g in r["G"][:, 0]]
+                        + [f"{r['lambda'][0]:+.4f}" if r["lambda"] is not None else "-",
+                           len(r["rearrangements"]), f"{r['seconds']:.1f}"])
+        md.append(table(hdr, rows))
+        fig, ax = plt.subplots(figsize=(6, 4))
+        for name, r in relres.items():
+            if "error" not in r:
+                ax.plot(pressures, r["G"][:, 0], "o-", ms=3, label=name)
+        ax.set_xscale("log")
+        ax.set_xlabel("p")
+        ax.set_ylabel(r"$G(0)$")
+        ax.legend(fontsize=7)
+        fig.tight_layout()
+        fig.savefig(FIG / "tess_release_G.png", dpi=150)
+        plt.close(fig)
+        fig, axes = plt.subplots(1, 3, figsize=(15, 5))
+        for ax, name in zip(axes, ("all fixed", "m1", "m1-m4")):
+            r = relres[name]
+            if "error" in r:
+                continue
+            st = r["states"][-1]
+            outer = st.outer_mask()
+            draw_cell(ax, st.cell, vertex_colors=np.where(outer, "tab:blue", "tab:red"))
+            v = st.cell.verts[st.released_vertices()] if st.release else np.zeros((0, 2))
+            ax.scatter(v[:, 0], v[:, 1], marker="x", c="red", s=60, zorder=6)
+            ax.set_title(f"released {name}, p = {pressures[-1]:.0e}", fontsize=9)
+        fig.tight_layout()
+        fig.savefig(FIG / "tess_release_config.png", dpi=130)
+        plt.close(fig)
+        md.append("\n![G(0) released](figures/tess_release_G.png)\n\n![configurations](figures/tess_release_config.png)\n")
+    md.append(f"\nTotal run time {time.perf_counter() - t_start:.0f} s.\n")
+    (DOCS / "tessellation_results.md").write_text("\n".join(md))
+    print("\n".join(md))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,187 @@
+"""`enumjam tessellate`: an n_rows x n_cols assembly of flw cells, G(theta) against p (MODEL.md protocol 4).
+
+JSON: the fields of `enumjam modulus` (theta, pressures, G, G0, lambda, lambda_a, lambda_dc, theta_0,
+fit_r2, rearrangements, method, C for linear) plus `nonaffine` (F_xy - gamma per cell and shear step at
+the lowest pressure, [theta][step][cell], and max |F_xy - gamma| per [p][theta]), the counts of cells,
+vertices, springs and free DOFs, and `single_cell` (lambda(theta) of the single cell at eps_bb and
+eps_bb / 2, the paper's lock-in comparison).
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import EnumjamError
+from .common import emit_json, positive_float
+
+
+def register(sub):
+    p = sub.add_parser("tessellate", help="n x n assembly of flw cells sharing walls: G(theta) vs p",
+                       description="Tessellated granular metamaterial (MODEL.md protocol 4): copies of one "
+                                   "flw packing (or a layout of several) sharing vertices and springs; "
+                                   "outer vertices clamped unless released.")
+    p.add_argument("--catalog", metavar="FILE", help="flw catalog file (catalog/flw/N{n}.json)")
+    p.add_argument("--id", type=int, metavar="K", help="packing id in the catalog")
+    p.add_argument("--cell", metavar="FILE", help="a cell JSON (enumjam jam --json) instead of a catalog entry")
+    p.add_argument("--layout", metavar="ROWS",
+                   help="mixed assembly: catalog ids per position, rows top first separated by '/', "
+                        "e.g. '3,5/5,3' (needs --catalog; overrides --id and --size/--cols)")
+    p.add_argument("--size", type=int, default=None, metavar="n", help="rows (and columns) of cells")
+    p.add_argument("--cols", type=int, default=None, metavar="m", help="columns (default: n)")
+    p.add_argument("--release", default="", metavar="LIST",
+                   help="outer vertices left free: boundary numbers counted ccw from the bottom-left corner "
+                        "(0-based), m1..m4 = midpoints of the bottom/right/top/left sides, or all")
+    p.add_argument("--eps-bb", type=positive_float, default=None, help="wall-spring stiffness (default: the packing's)")
+    p.add_argument("--eps-pb", type=positive_float, default=None, help="disk-wall stiffness (default: the packing's)")
+    p.add_argument("--theta-steps", type=int, default=16, metavar="K", help="theta = j pi/(2K), j < K")
+    p.add_argument("--pressures", default="1e-7:1e-2:6", metavar="LO:HI:K", help="log-spaced pressures")
+    p.add_argument("--method", default="linear", choices=("linear", "shear"))
+    p.add_argument("--dgamma", type=positive_float, default=5e-9, help="shear step (shear and nonaffine)")
+    p.add_argument("--shear-steps", type=int, default=10, help="number of shear steps")
+    p.add_argument("--no-single", action="store_true", help="skip the single-cell lambda(theta) comparison")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("--plot", metavar="FILE.png",
+                   help="draw the assembly (and FILE_lambda.png: lambda(theta) beside the single cell's)")
+    return p
+
+
+def _layout(text):
+    rows = [r for r in text.split("/") if r.strip()]
+    try:
+        lay = [[int(v) for v in r.split(",")] for r in rows]
+    except ValueError:
+        raise EnumjamError(f"--layout must look like '3,5/5,3' (catalog ids), got {text!r}") from None
+    if len({len(r) for r in lay}) != 1:
+        raise EnumjamError("--layout: every row needs the same number of cells")
+    return lay[::-1]          # internal rows count from the bottom
+
+
+def load_packings(args):
+    """(cells dict id -> Cell, layout or None, label)."""
+    if args.cell and args.catalog:
+        raise EnumjamError("give either --cell FILE or --catalog FILE --id K, not both")
+    if args.layout and not args.catalog:
+        raise EnumjamError("--layout needs --catalog FILE")
+    if args.cell:
+        from ..io import load_cell
+        return {0: load_cell(args.cell)}, None, str(args.cell)
+    if args.catalog:
+        try:
+            from .. import catalog as C
+        except ImportError:
+            raise EnumjamError("enumjam.catalog is not available in this installation") from None
+        cat = C.load(args.catalog)
+        if args.layout:
+            lay = _layout(args.layout)
+            ids = sorted({v for r in lay for v in r})
+            return {k: C.entry_cell(cat, k) for k in ids}, lay, f"{args.catalog} layout {args.layout}"
+        if args.id is None:
+            raise EnumjamError("--catalog needs --id K (the packing id) or --layout")
+        return {args.id: C.entry_cell(cat, args.id)}, None, f"{args.catalog} id {args.id}"
+    raise EnumjamError("give --catalog FILE --id K, --catalog FILE --layout ROWS, or --cell FILE")
+
+
+def run(args):
+    from .. import tessellation as T
+
+    cells, lay, label = load_packings(args)
+    if lay is not None:
+        n_rows, n_cols = len(lay), len(lay[0])
+    else:
+        if args.size is None:
+            raise EnumjamError("--size n is required (or --layout)")
+        n_rows = args.size
+        n_cols = args.cols if args.cols is not None else args.size
+    if n_rows < 1 or n_cols < 1:
+        raise EnumjamError(f"--size/--cols must be >= 1, got {n_rows} x {n_cols}")
+    if args.theta_steps < 1:
+        raise EnumjamError(f"--theta-steps must be >= 1, got {args.theta_steps}")
+    if args.shear_steps < 2:
+        raise EnumjamError(f"--shear-steps must be >= 2, got {args.shear_steps}")
+    pressures = T.parse_pressures(args.pressures)
+    thetas = T.theta_grid(args.theta_steps)
+    release = T.parse_release(args.release, n_rows, n_cols)
+    asm = T.build(cells, n_rows, n_cols, layout=lay, release=release, eps_pb=args.eps_pb, eps_bb=args.eps_bb)
+    res = T.modulus_sweep(asm, pressures, thetas, method=args.method, n_steps=args.shear_steps,
+                          dgamma=args.dgamma)
+    states = res.pop("states")
+    rec = {"source": label, "layout": asm.layout[::-1].tolist() if lay is not None else None,
+           "keys": [int(k) if isinstance(k, (int, np.integer)) else str(k) for k in asm.keys],
+           "release": release, "release_vertices": asm.released_vertices().tolist(),
+           "eps_pp": asm.cell.eps_pp, "eps_pb": asm.cell.eps_pb, "eps_bb": asm.cell.eps_bb,
+           **asm.counts(), "build": asm.build_info}
+    rec.update(res)
+    if not args.no_single:
+        single = {}
+        for key, cell in cells.items():
+            row = {}
+            for e in (asm.cell.eps_bb, 0.5 * asm.cell.eps_bb):
+                s = T.single_cell_sweep(cell, pressures, thetas, eps_bb=e)
+                row[f"{e:g}"] = s["lambda"]
+            single[str(key)] = row
+        rec["single_cell"] = single
+    if args.plot:
+        plot_assembly(asm, states, rec, args.plot)
+    if args.json:
+        emit_json(rec)
+    else:
+        print(f"{label}: {n_rows} x {n_cols} cells, {asm.cell.nv} vertices, {len(asm.cell.springs)} springs, "
+              f"{asm.cell.n_free()} free DOFs, released {release or 'none'}")
+        print(f"  method {args.method}; p = {', '.join(f'{p:.1e}' for p in res['pressures'])}")
+        if res["lambda"] is not None:
+            for t, lam, g0 in zip(thetas, res["lambda"], res["G0"]):
+                print(f"  theta/pi = {t / np.pi:.4f}   G0 = {g0:.6e}   lambda = {lam:+.6f}")
+        print(f"  max |F_xy - gamma| at p = {pressures[0]:.1e}: {np.max(res['nonaffine']['max_abs'][0]):.3e}")
+        print(f"  rearrangements: {len(res['rearrangements'])}")
+    return 0
+
+
+def plot_assembly(asm, states, rec, path):
+    """The paper's 36-cell figure (cells shaded by type, outer vertices blue, inner red, released
+    ones as red crosses) at the lowest and highest pressure, and FILE_lambda.png: lambda(theta) of the
+    assembly beside the single cell's."""
+    from ..plot import plt, draw_cell
+    import matplotlib
+    from .. import tessellation as T
+
+    ptype = T.position_types(asm.n_rows, asm.n_cols)
+    kinds = {}
+    for r in range(asm.n_rows):
+        for c in range(asm.n_cols):
+            kinds.setdefault((int(asm.layout[r, c]), int(ptype[r, c])), len(kinds))
+    cmap = matplotlib.colormaps["Pastel1" if len(kinds) <= 9 else "tab20"]
+    cell_kind = {asm.cell_index(r, c): kinds[(int(asm.layout[r, c]), int(ptype[r, c]))]
+                 for r in range(asm.n_rows) for c in range(asm.n_cols)}
+    outer = asm.outer_mask()
+    vcol = np.where(outer, "tab:blue", "tab:red")
+    rel = asm.released_vertices()
+    show = [(states[0], rec["pressures"][0]), (states[-1], rec["pressures"][-1])] if len(states) > 1 else [(states[0], rec["pressures"][0])]
+    fig, axes = plt.subplots(1, len(show), figsize=(5 * len(show), 5))
+    axes = np.atleast_1d(axes)
+    for ax, (st, p) in zip(axes, show):
+        draw_cell(ax, st.cell, shade=lambda c: cmap(cell_kind[c] % cmap.N), vertex_colors=vcol)
+        if len(rel):
+            v = st.cell.verts[rel]
+            ax.scatter(v[:, 0], v[:, 1], marker="x", c="red", s=60, zorder=6)
+        ax.set_title(f"{asm.n_rows}x{asm.n_cols} cells, p = {p:.1e}", fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path, dpi=150)
+    plt.close(fig)
+    if rec.get("lambda") is None:
+        return
+    p = Path(path)
+    fig, ax = plt.subplots(figsize=(5, 3.6))
+    th = np.asarray(rec["theta"]) / np.pi
+    ax.plot(th, rec["lambda"], "o-", label=f"assembly {asm.n_rows}x{asm.n_cols}")
+    for key, row in (rec.get("single_cell") or {}).items():
+        for e, lam in row.items():
+            if lam is not None:
+                ax.plot(th, lam, "--", marker="d", ms=4, label=f"single cell {key}, eps_bb={e}")
+    ax.axhline(0, color="k", lw=0.5)
+    ax.set_xlabel(r"$\theta/\pi$")
+    ax.set_ylabel(r"$\lambda(\theta)$")
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(p.with_name(p.stem + "_lambda" + p.suffix), dpi=150)
+    plt.close(fig)

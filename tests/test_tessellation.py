@@ -1,0 +1,208 @@
+"""Tessellated assemblies (MODEL.md protocol 4, enumjam.tessellation): each test states its identity."""
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from enumjam import potentials as P
+from enumjam import tessellation as T
+from enumjam.errors import EnumjamError
+
+
+@pytest.fixture(scope="module")
+def packing():
+    """A hypostatic, rattler-free N=4 flw packing at eps_bb = 0.1 (stand-in for a catalog entry)."""
+    cell, seed = T.hypostatic_packing(4, eps_bb=0.1)
+    return cell
+
+
+@pytest.fixture(scope="module")
+def asm2(packing):
+    return T.build(packing, 2)
+
+
+def _translated(cell):
+    c = cell.copy()
+    ctr = c.center()
+    c.pos = c.pos - ctr
+    c.verts = c.verts - ctr
+    c.clamp_vertices()
+    return c
+
+
+# ------------------------------------------------------------------ one cell is the cell
+def test_one_cell_assembly_is_the_single_cell(packing):
+    """1x1 assembly == the single cell (translated to the origin, vertices clamped): same U, F, H, G."""
+    from enumjam.mechanics.elastic import G_theta
+
+    a = T.build(packing, 1)
+    ref = _translated(packing)
+    assert a.counts()["n_vertices"] == 4 and a.counts()["n_springs"] == 4
+    # same vertices in the cell's ccw order (the assembly numbers them by grid point)
+    np.testing.assert_allclose(a.cell.verts[a.cell.cell_verts[0]], ref.verts[ref.cell_verts[0]], atol=1e-12)
+    np.testing.assert_allclose(a.cell.pos, ref.pos, atol=1e-12)
+    # DOF permutation assembly -> single cell
+    vmap = np.empty(4, dtype=int)
+    vmap[a.cell.cell_verts[0]] = ref.cell_verts[0]
+    blocks = np.r_[np.arange(ref.n), ref.n + vmap]
+    perm = np.ravel(np.c_[2 * blocks, 2 * blocks + 1])
+    np.testing.assert_array_equal(a.cell.free, ref.free[perm])
+    U1, F1 = P.energy_forces(a.cell)
+    U0, F0 = P.energy_forces(ref)
+    assert U1 == pytest.approx(U0, rel=1e-6)
+    np.testing.assert_allclose(F1, F0[perm], atol=1e-12 * np.abs(F0).max() + 1e-15)
+    H0 = P.hessian(ref, free_only=False)
+    np.testing.assert_allclose(P.hessian(a.cell, free_only=False), H0[np.ix_(perm, perm)], atol=1e-9)
+    th = T.theta_grid(8)
+    G_asm = T.linear_response(a.cell).G(th)
+    G_single = G_theta(packing, th)        # the single-cell mechanics (issue 4)
+    np.testing.assert_allclose(G_asm, G_single, rtol=1e-7)
+
+
+# ------------------------------------------------------------------ counting
+def test_2x2_counts(asm2):
+    """(n+1)^2 vertices, 2n(n+1) springs each once, free DOFs = 2 * disks + 2 * inner vertices."""
+    c = asm2.cell
+    cnt = asm2.counts()
+    assert cnt["n_cells"] == 4 and cnt["n_vertices"] == 9 and cnt["n_springs"] == 12
+    assert cnt["n_free_dof"] == 2 * c.n + 2 * 1
+    assert len({tuple(sorted(s)) for s in c.springs.tolist()}) == 12
+    # every wall of every cell is a spring, and the central vertex belongs to all four cells
+    walls = {tuple(sorted((cv[i], cv[(i + 1) % 4]))) for cv in c.cell_verts.tolist() for i in range(4)}
+    assert walls == {tuple(sorted(s)) for s in c.springs.tolist()}
+    center = T.grid_id(1, 1, 2)
+    assert sum(center in cv for cv in c.cell_verts.tolist()) == 4
+    assert set(T.boundary_vertices(2, 2).tolist()) == set(range(9)) - {center}
+    # every spring keeps the single cell's rest length (the jammed L0, shrunk alike by the re-jam)
+    assert np.ptp(c.rest) < 1e-12 * c.rest.mean()
+
+
+def test_release_adds_free_dofs_and_rectangles(packing):
+    """Released outer vertices are free; an n_rows x n_cols assembly has 2 R C + R + C springs."""
+    a = T.build(packing, 2, 3, release=[0, 5], p_target=None)
+    assert a.counts()["n_springs"] == 2 * 2 * 3 + 2 + 3
+    assert a.counts()["n_vertices"] == 3 * 4
+    assert a.counts()["n_free_dof"] == 2 * a.cell.n + 2 * (1 * 2) + 2 * 2
+    v = a.released_vertices()
+    assert a.cell.free[2 * a.cell.n + 2 * v].all()
+    assert T.parse_release("m1,m3", 6, 6) == sorted(T.side_midpoints(6, 6)[i] for i in (0, 2))
+    with pytest.raises(EnumjamError):
+        T.parse_release("99", 2, 2)
+    with pytest.raises(EnumjamError):
+        T.parse_release("x", 2, 2)
+
+
+def test_built_assembly_is_relaxed_at_the_target(asm2):
+    """After building: free forces ~0 and granular pressure at 1e-7 within 1e-4; total stress reported."""
+    c = asm2.cell
+    _, F = P.energy_forces(c)
+    assert np.abs(F[c.free]).max() < 1e-12
+    rep = T.stress_report(c)
+    assert abs(rep["pressure"] - 1e-7) < 1e-4 * 1e-7
+    S = P.stress(c)
+    assert rep["pressure_total"] == pytest.approx(0.5 * (S[0, 0] + S[1, 1]))
+
+
+# ------------------------------------------------------------------ derivatives
+def test_forces_and_hessian_finite_differences(asm2):
+    """F = -dU/dx and H = -dF/dx on the 2x2 assembly (perturbed off equilibrium, overlaps ~1e-2)."""
+    c = asm2.cell.copy()
+    c.affine(np.eye(2) * 0.99, scale_rest=False)       # compress: every contact overlaps clearly
+    rng = np.random.default_rng(1)
+    x0 = c.x + 1e-3 * rng.standard_normal(c.ndof_total)
+    _, F = P.energy_forces(c, x0)
+    h = 1e-6
+    idx = rng.choice(c.ndof_total, 24, replace=False)
+    for i in idx:
+        xp, xm = x0.copy(), x0.copy()
+        xp[i] += h
+        xm[i] -= h
+        g = (P.energy(c, xp) - P.energy(c, xm)) / (2 * h)
+        assert -g == pytest.approx(F[i], abs=1e-7 + 1e-5 * abs(F[i]))
+    H = P.hessian(c, x0, free_only=False)
+    for i in idx[:12]:
+        xp, xm = x0.copy(), x0.copy()
+        xp[i] += h
+        xm[i] -= h
+        col = -(P.energy_forces(c, xp)[1] - P.energy_forces(c, xm)[1]) / (2 * h)
+        np.testing.assert_allclose(H[:, i], col, atol=1e-6)
+
+
+# ------------------------------------------------------------------ linear response = shear
+@pytest.mark.parametrize("theta", [0.0, 0.3, 1.1])
+def test_linear_equals_shear_on_2x2(asm2, theta):
+    """G(theta) by linear response equals the shear protocol's slope, 1 - R^2 tiny; the non-affine
+    measure F_xy - gamma of every cell follows the linear-response displacement."""
+    lr = T.linear_response(asm2.cell)
+    G_lin = lr.G(theta)[0]
+    r = T.shear_protocol(asm2.cell, theta, n_steps=8, dgamma=5e-9)
+    assert r["G"] == pytest.approx(G_lin, rel=1e-6)
+    assert r["one_minus_r2"] < 1e-10
+    na_lin = T.nonaffine_linear(asm2.cell, lr, theta, r["gamma"][1:])
+    scale = np.abs(na_lin).max()
+    np.testing.assert_allclose(r["nonaffine"][-1], na_lin[-1], atol=0.05 * scale + 1e-16)
+
+
+def test_sparse_dense_and_mechanics_linear_response_agree(asm2):
+    """Sparse (splu) and dense (Cholesky) solves, and enumjam.mechanics.elastic on the same Cell."""
+    from enumjam.mechanics.elastic import elastic
+
+    th = T.theta_grid(6)
+    Gd = T.linear_response(asm2.cell, sparse=False).G(th)
+    Gs = T.linear_response(asm2.cell, sparse=True).G(th)
+    Gm = elastic(asm2.cell, prepared=True).G(th)
+    np.testing.assert_allclose(Gs, Gd, rtol=1e-9)
+    np.testing.assert_allclose(Gm, Gd, rtol=1e-7)
+
+
+def test_falk_langer_recovers_an_affine_map(packing):
+    """Eq. d2min: for vertices moved by an affine map F, the fit returns F; clamped 1x1 has F_xy = gamma."""
+    rng = np.random.default_rng(0)
+    r0 = rng.standard_normal((4, 2))
+    F = np.array([[1.01, 0.02], [-0.005, 0.99]])
+    np.testing.assert_allclose(T.falk_langer(r0 - r0.mean(0), (r0 - r0.mean(0)) @ F.T), F, atol=1e-14)
+    a = T.build(packing, 1)
+    r = T.shear_protocol(a.cell, 0.2, n_steps=3, dgamma=1e-8)
+    assert np.abs(r["nonaffine"]).max() < 1e-12
+
+
+def test_mixed_layout_and_bad_input(packing):
+    """A layout maps positions to packings; non-flw or mismatched input is a one-line EnumjamError."""
+    from enumjam.cell import square_cell
+
+    other = packing.copy()
+    a = T.build({"A": packing, "B": other}, 2, 2, layout=[["A", "B"], ["B", "A"]], p_target=None)
+    assert a.layout.tolist() == [[0, 1], [1, 0]] and a.counts()["n_cells"] == 4
+    fxw = square_cell("fxw", np.array([0.5, 0.5]), np.array([[0.6, 0.6], [1.5, 1.5]]), 2.0)
+    with pytest.raises(EnumjamError):
+        T.build(fxw, 2)
+    with pytest.raises(EnumjamError):
+        T.build(packing, 2, layout=[[0]])
+    with pytest.raises(EnumjamError):
+        T.build(packing, 0)
+
+
+def test_compression_sweep_and_cli(packing, tmp_path, capsys):
+    """`enumjam tessellate --cell` JSON: counts, modulus fields, nonaffine [theta][step][cell]."""
+    from enumjam.cli import main
+    from enumjam.io import cell_to_dict
+
+    f = tmp_path / "cell.json"
+    f.write_text(json.dumps(cell_to_dict(packing)))
+    rc = main(["tessellate", "--cell", str(f), "--size", "2", "--theta-steps", "3",
+               "--pressures", "1e-7:1e-5:3", "--json", "--no-single", "--plot", str(tmp_path / "a.png")])
+    assert rc == 0
+    d = json.loads(capsys.readouterr().out)
+    for k in ("theta", "pressures", "G", "G0", "lambda", "lambda_a", "lambda_dc", "theta_0", "fit_r2",
+              "rearrangements", "method", "C", "nonaffine", "n_cells", "n_vertices", "n_springs", "n_free_dof"):
+        assert k in d
+    assert (d["n_cells"], d["n_vertices"], d["n_springs"], d["n_free_dof"]) == (4, 9, 12, 34)
+    na = np.array(d["nonaffine"]["F_xy_minus_gamma"])
+    assert na.shape == (3, 10, 4)
+    assert np.allclose(np.array(d["pressure_measured"]), d["pressures"], rtol=1e-4)
+    # C[2][2] is G(0) (stiffness for F = I + [[e_xx, gamma], [0, e_yy]])
+    assert np.allclose([C[2][2] for C in d["C"]], np.array(d["G"])[:, 0], rtol=1e-12)
+    assert (tmp_path / "a.png").exists() and (tmp_path / "a_lambda.png").exists()
+    assert main(["tessellate", "--cell", str(f), "--size", "2", "--release", "42"]) == 2
