@@ -23,7 +23,6 @@ packings the contact equations |d_c| = sigma_c determine the jamming point direc
 """
 from __future__ import annotations
 
-import cmath
 from dataclasses import dataclass, field
 
 import mpmath as mp
@@ -44,6 +43,7 @@ class Topology:
     pb_corner: list                # (j, v): corner contact with vertex block v
     gauge: np.ndarray              # (n_rigid, n_unknown)
     forces_on: np.ndarray = field(default=None)  # which DOFs' forces are equations (== unknown)
+    arrays: object = field(default=None, repr=False)
 
 
 def topology(cell: Cell, net: ContactNetwork | None = None) -> Topology:
@@ -66,119 +66,170 @@ def topology(cell: Cell, net: ContactNetwork | None = None) -> Topology:
         else:
             pb_corner.append((j, va if kind == 1 else vb))
     Q = rigid_modes(cell, keep)
-    return Topology(cell, np.flatnonzero(keep), pp, pb_int, pb_corner, Q.T.copy(), np.flatnonzero(keep))
+    topo = Topology(cell, np.flatnonzero(keep), pp, pb_int, pb_corner, Q.T.copy(), np.flatnonzero(keep))
+    topo.arrays = _arrays(topo)
+    return topo
 
 
-# ------------------------------------------------------------------ residual, generic scalar code
-def _residual(topo: Topology, X: list, rho, p_target, sqrt):
-    """Forces on the unknown DOFs and rho^2 p - p_target, for scalars of any numeric type."""
+# ------------------------------------------------------------------ residual, generic batched code
+@dataclass
+class _Arrays:
+    """The contact network as index arrays, for the batched residual."""
+    pp_j: np.ndarray
+    pp_k: np.ndarray
+    pp_sx: np.ndarray          # lattice image shift of each pp contact
+    pp_sy: np.ndarray
+    pp_sig: np.ndarray
+    pp_moving: np.ndarray      # False for self-image contacts (no force)
+    co_j: np.ndarray
+    co_v: np.ndarray
+    co_R: np.ndarray
+    in_j: np.ndarray
+    in_a: np.ndarray
+    in_b: np.ndarray
+    in_s: np.ndarray
+    in_R: np.ndarray
+    sp_i: np.ndarray
+    sp_k: np.ndarray
+    sp_L: np.ndarray
+    poly_a: np.ndarray         # shoelace edges (vertex blocks) of every cell
+    poly_b: np.ndarray
+
+
+def _arrays(topo: Topology) -> _Arrays:
+    c = topo.cell
+    L = c.lattice
+    I = np.int64
+    pp = np.array(topo.pp, dtype=I).reshape(-1, 4)
+    co = np.array(topo.pb_corner, dtype=I).reshape(-1, 2)
+    it = np.array(topo.pb_int, dtype=float).reshape(-1, 4)
+    n = c.n
+    pa = np.array([n + int(cv[i]) for cv in c.cell_verts for i in range(4)], dtype=I)
+    pb = np.array([n + int(cv[(i + 1) % 4]) for cv in c.cell_verts for i in range(4)], dtype=I)
+    return _Arrays(
+        pp[:, 0], pp[:, 1], pp[:, 2] * L[0, 0] + pp[:, 3] * L[0, 1], pp[:, 2] * L[1, 0] + pp[:, 3] * L[1, 1],
+        c.radii[pp[:, 0]] + c.radii[pp[:, 1]], pp[:, 0] != pp[:, 1],
+        co[:, 0], co[:, 1], c.radii[co[:, 0]],
+        it[:, 0].astype(I), it[:, 1].astype(I), it[:, 2].astype(I), it[:, 3], c.radii[it[:, 0].astype(I)],
+        n + c.springs[:, 0].astype(I), n + c.springs[:, 1].astype(I), c.rest.astype(float), pa, pb)
+
+
+def _scatter(F, idx, vals):
+    np.add.at(F, (slice(None), idx), vals)
+
+
+def _residual(topo: Topology, X, rho, p_target, sqrt):
+    """Forces on the unknown DOFs and rho^2 p - p_target for a batch of states.
+
+    X: (m, ndof) array, rho: (m,) array, of complex128 or of mpmath numbers (object arrays);
+    returns (m, n_unknown + 1).  Every formula is the one of `enumjam.potentials` for a fixed
+    contact list, each contact acting as a two-sided spring.
+    """
     cell = topo.cell
-    zero = X[0] * 0
-    F = [zero] * len(X)
+    a = topo.arrays
     eps_pp, eps_pb, eps_bb = cell.eps_pp, cell.eps_pb, cell.eps_bb
-    L = cell.lattice
-    vir = zero
-    for j, k, n1, n2 in topo.pp:
-        dx = X[2 * j] - X[2 * k] + (n1 * L[0, 0] + n2 * L[0, 1])
-        dy = X[2 * j + 1] - X[2 * k + 1] + (n1 * L[1, 0] + n2 * L[1, 1])
-        sig = rho * (cell.radii[j] + cell.radii[k])
+    F = X * 0
+    rho = rho[:, None]
+    # disk-disk (with image shifts)
+    dx = X[:, 2 * a.pp_j] - X[:, 2 * a.pp_k] + a.pp_sx
+    dy = X[:, 2 * a.pp_j + 1] - X[:, 2 * a.pp_k + 1] + a.pp_sy
+    r = sqrt(dx * dx + dy * dy)
+    sig = rho * a.pp_sig
+    fm = eps_pp * (1 - r / sig) / (sig * r)
+    vir = (fm * r * r).sum(axis=1)
+    mv = a.pp_moving
+    for blk, sign in ((a.pp_j[mv], 1), (a.pp_k[mv], -1)):
+        _scatter(F, 2 * blk, sign * (fm * dx)[:, mv])
+        _scatter(F, 2 * blk + 1, sign * (fm * dy)[:, mv])
+    # disk-corner (a central pair with the vertex)
+    if len(a.co_j):
+        dx = X[:, 2 * a.co_j] - X[:, 2 * a.co_v]
+        dy = X[:, 2 * a.co_j + 1] - X[:, 2 * a.co_v + 1]
         r = sqrt(dx * dx + dy * dy)
-        fm = eps_pp * (1 - r / sig) / (sig * r)
-        vir = vir + fm * r * r
-        if j != k:
-            F[2 * j] += fm * dx
-            F[2 * j + 1] += fm * dy
-            F[2 * k] -= fm * dx
-            F[2 * k + 1] -= fm * dy
-    for j, v in topo.pb_corner:
-        dx = X[2 * j] - X[2 * v]
-        dy = X[2 * j + 1] - X[2 * v + 1]
-        R = rho * cell.radii[j]
-        r = sqrt(dx * dx + dy * dy)
+        R = rho * a.co_R
         fm = eps_pb * (1 - r / R) / (R * r)
-        vir = vir + fm * r * r
-        F[2 * j] += fm * dx
-        F[2 * j + 1] += fm * dy
-        F[2 * v] -= fm * dx
-        F[2 * v + 1] -= fm * dy
-    for j, va, vb, s in topo.pb_int:
-        wx, wy = X[2 * j] - X[2 * va], X[2 * j + 1] - X[2 * va + 1]
-        ex, ey = X[2 * vb] - X[2 * va], X[2 * vb + 1] - X[2 * va + 1]
+        vir = vir + (fm * r * r).sum(axis=1)
+        for blk, sign in ((a.co_j, 1), (a.co_v, -1)):
+            _scatter(F, 2 * blk, sign * fm * dx)
+            _scatter(F, 2 * blk + 1, sign * fm * dy)
+    # disk-wall interior: h = s (w x e) / |e|, forces -U'(h) grad h (see potentials/walls.py)
+    if len(a.in_j):
+        wx = X[:, 2 * a.in_j] - X[:, 2 * a.in_a]
+        wy = X[:, 2 * a.in_j + 1] - X[:, 2 * a.in_a + 1]
+        ex = X[:, 2 * a.in_b] - X[:, 2 * a.in_a]
+        ey = X[:, 2 * a.in_b + 1] - X[:, 2 * a.in_a + 1]
+        s = a.in_s
         c = wx * ey - wy * ex
         l2 = ex * ex + ey * ey
         l = sqrt(l2)
         h = s * c / l
-        R = rho * cell.radii[j]
-        du = -eps_pb / R * (1 - h / R)            # dU/dh
-        gwx, gwy = s * ey / l, -s * ex / l          # dh/dw
-        gex = s * (-wy / l - c * ex / (l2 * l))     # dh/de
+        R = rho * a.in_R
+        du = -eps_pb / R * (1 - h / R)
+        gwx, gwy = s * ey / l, -s * ex / l
+        gex = s * (-wy / l - c * ex / (l2 * l))
         gey = s * (wx / l - c * ey / (l2 * l))
-        vir = vir - du * h                          # f.(p - q) = -U'(h) h
-        F[2 * j] -= du * gwx
-        F[2 * j + 1] -= du * gwy
-        F[2 * va] += du * (gwx + gex)
-        F[2 * va + 1] += du * (gwy + gey)
-        F[2 * vb] -= du * gex
-        F[2 * vb + 1] -= du * gey
-    n = cell.n
-    for s_idx in range(len(cell.springs)):
-        i = n + int(cell.springs[s_idx, 0])
-        k = n + int(cell.springs[s_idx, 1])
-        dx = X[2 * i] - X[2 * k]
-        dy = X[2 * i + 1] - X[2 * k + 1]
+        vir = vir - (du * h).sum(axis=1)
+        for blk, vx, vy in ((a.in_j, -du * gwx, -du * gwy), (a.in_a, du * (gwx + gex), du * (gwy + gey)),
+                            (a.in_b, -du * gex, -du * gey)):
+            _scatter(F, 2 * blk, vx)
+            _scatter(F, 2 * blk + 1, vy)
+    # wall springs (two-sided, rest lengths fixed in the radius-scaling picture)
+    if len(a.sp_i):
+        dx = X[:, 2 * a.sp_i] - X[:, 2 * a.sp_k]
+        dy = X[:, 2 * a.sp_i + 1] - X[:, 2 * a.sp_k + 1]
         r = sqrt(dx * dx + dy * dy)
-        L0 = cell.rest[s_idx]
-        fm = eps_bb * (1 - r / L0) / (L0 * r)
-        F[2 * i] += fm * dx
-        F[2 * i + 1] += fm * dy
-        F[2 * k] -= fm * dx
-        F[2 * k + 1] -= fm * dy
+        fm = eps_bb * (1 - r / a.sp_L) / (a.sp_L * r)
+        for blk, sign in ((a.sp_i, 1), (a.sp_k, -1)):
+            _scatter(F, 2 * blk, sign * fm * dx)
+            _scatter(F, 2 * blk + 1, sign * fm * dy)
     if cell.periodic:
-        A = abs(float(np.linalg.det(L)))
+        A = abs(float(np.linalg.det(cell.lattice)))
     else:
-        A = zero
-        for cv in cell.cell_verts:
-            for i in range(4):
-                a, b = n + int(cv[i]), n + int(cv[(i + 1) % 4])
-                A = A + (X[2 * a] * X[2 * b + 1] - X[2 * b] * X[2 * a + 1]) / 2
-    p = rho * rho * vir / (2 * A)
-    return [F[i] for i in topo.forces_on] + [p - p_target]
+        A = ((X[:, 2 * a.poly_a] * X[:, 2 * a.poly_b + 1] - X[:, 2 * a.poly_b] * X[:, 2 * a.poly_a + 1]) / 2).sum(axis=1)
+    p = rho[:, 0] * rho[:, 0] * vir / (2 * A)
+    return np.concatenate([F[:, topo.forces_on], (p - p_target)[:, None]], axis=1)
 
 
-def _full_state(topo, x0, u, ctype):
-    X = [ctype(v) for v in x0]
-    for m, idx in enumerate(topo.unknown):
-        X[idx] = u[m]
-    return X
+_MP_SQRT = np.frompyfunc(mp.sqrt, 1, 1)
+_MP_REAL = np.frompyfunc(lambda z: z.real, 1, 1)
+_MP_IMAG = np.frompyfunc(lambda z: z.imag, 1, 1)
+
+
+def _kit(precision):
+    """(sqrt, element constructor, real part, imaginary part, complex step h) of a precision."""
+    if precision == "float64":
+        return np.sqrt, complex, np.real, np.imag, 1e-30
+    return _MP_SQRT, mp.mpc, _MP_REAL, _MP_IMAG, mp.mpf(10) ** (-mp.mp.dps - 5)
+
+
+def _complex_step(topo, x0, u, residual, precision):
+    """Residual r(u) and Jacobian dr/du by the complex step, all columns in one batch.
+
+    ``residual(X, rho)`` takes a batch of full states (m, ndof) and size factors (m,).
+    """
+    sqrt, ctype, re, im, h = _kit(precision)
+    nu = len(u)
+    dtype = complex if precision == "float64" else object
+    U = np.empty((nu + 1, nu), dtype=dtype)
+    U[:] = np.array([ctype(v) for v in u], dtype=dtype)
+    for k in range(nu):
+        U[k + 1, k] = U[k + 1, k] + ctype(0, 1) * h
+    X = np.empty((nu + 1, len(x0)), dtype=dtype)
+    X[:] = np.array([ctype(v) for v in x0], dtype=dtype)
+    X[:, topo.unknown] = U[:, :-1]
+    R = residual(X, U[:, -1], sqrt)
+    return re(R[0]), im(R[1:]).T / h
 
 
 def _system(topo, x0, u, p_target, precision):
-    """Residual vector r(u) and its complex-step Jacobian, u = (unknowns..., rho)."""
-    nu = len(u)
-    if precision == "float64":
-        sqrt, ctype, h = cmath.sqrt, complex, 1e-30
-    else:
-        sqrt, ctype, h = mp.sqrt, mp.mpc, mp.mpf(10) ** (-mp.mp.dps - 5)
-    uc = [ctype(v) for v in u]
-
-    def res(vec):
-        X = _full_state(topo, x0, vec[:-1], ctype)
-        return _residual(topo, X, vec[-1], p_target, sqrt)
-
-    r0 = res(uc)
-    cols = []
-    for k in range(nu):
-        v = list(uc)
-        v[k] = v[k] + ctype(0, 1) * h
-        cols.append([ri.imag / h for ri in res(v)])
-    r = [ri.real for ri in r0]
-    # gauge rows: t_k . (z - z0) = 0
-    z0 = [x0[i] for i in topo.unknown]
-    for t in topo.gauge:
-        r.append(sum(tk * (u[m] - z0[m]) for m, tk in enumerate(t)))
-        for k in range(nu):
-            cols[k].append(t[k] if k < len(t) else 0.0)
-    return r, cols
+    """Residual vector r(u) and Jacobian (with the gauge rows), u = (unknowns..., rho)."""
+    r, J = _complex_step(topo, x0, u, lambda X, rho, sq: _residual(topo, X, rho, p_target, sq), precision)
+    z0 = np.array([x0[i] for i in topo.unknown], dtype=r.dtype)
+    ug = np.array(u[:-1], dtype=r.dtype)
+    g = topo.gauge.astype(r.dtype) if precision != "float64" else topo.gauge
+    rg = g @ (ug - z0) if len(g) else np.zeros(0, dtype=r.dtype)
+    Jg = np.concatenate([g, np.zeros((len(g), 1), dtype=g.dtype)], axis=1) if len(g) else np.zeros((0, len(u)))
+    return list(np.concatenate([r, rg])), np.concatenate([J, Jg.astype(J.dtype)], axis=0)
 
 
 @dataclass
@@ -234,7 +285,7 @@ def newton(topo: Topology, p_target, precision="float64", dps=50, x_start=None, 
     u = [x0[i] for i in topo.unknown] + [rho]
     hist = []
     for _ in range(max_iter):
-        r, cols = _system(topo, x0, u, p_target, precision)
+        r, J = _system(topo, x0, u, p_target, precision)
         nres = len(r) - len(topo.gauge)
         hist.append(max(abs(v) for v in r[:nres]))
         if hist[-1] < tol:
@@ -242,14 +293,11 @@ def newton(topo: Topology, p_target, precision="float64", dps=50, x_start=None, 
         if len(hist) > 2 and hist[-1] >= 0.5 * hist[-2]:
             break          # no longer converging: at the floor of the working precision
         if precision == "float64":
-            J = np.array(cols).T
-            du = np.linalg.lstsq(J, -np.array(r), rcond=None)[0]
+            du = np.linalg.lstsq(J.astype(float), -np.array(r, dtype=float), rcond=None)[0]
             u = [a + b for a, b in zip(u, du)]
         else:
-            J = mp.matrix(cols).T
-            rv = mp.matrix(r)
-            JT = J.T
-            du = mp.lu_solve(JT * J, -(JT * rv))
+            Jm = mp.matrix(J.tolist())
+            du = mp.lu_solve(Jm.T * Jm, -(Jm.T * mp.matrix(r)))
             u = [a + du[k] for k, a in enumerate(u)]
     x = list(x0)
     for m, idx in enumerate(topo.unknown):
@@ -319,6 +367,28 @@ def phi_j_float(cell: Cell, p_target: float = 1e-7, net: ContactNetwork | None =
     return 2 * _phi(topo, x2, r2, "float64") - _phi(topo, x1, r1, "float64")
 
 
+def _contact_residual(topo: Topology, X, rho, sqrt):
+    """|d_c| / (rho sigma_c) - 1 for every contact, and r / L0 - 1 for every spring (batched)."""
+    a = topo.arrays
+    rho = rho[:, None]
+    out = []
+    dx = X[:, 2 * a.pp_j] - X[:, 2 * a.pp_k] + a.pp_sx
+    dy = X[:, 2 * a.pp_j + 1] - X[:, 2 * a.pp_k + 1] + a.pp_sy
+    out.append(sqrt(dx * dx + dy * dy) / (rho * a.pp_sig) - 1)
+    dx = X[:, 2 * a.co_j] - X[:, 2 * a.co_v]
+    dy = X[:, 2 * a.co_j + 1] - X[:, 2 * a.co_v + 1]
+    out.append(sqrt(dx * dx + dy * dy) / (rho * a.co_R) - 1)
+    wx = X[:, 2 * a.in_j] - X[:, 2 * a.in_a]
+    wy = X[:, 2 * a.in_j + 1] - X[:, 2 * a.in_a + 1]
+    ex = X[:, 2 * a.in_b] - X[:, 2 * a.in_a]
+    ey = X[:, 2 * a.in_b + 1] - X[:, 2 * a.in_a + 1]
+    out.append(a.in_s * (wx * ey - wy * ex) / sqrt(ex * ex + ey * ey) / (rho * a.in_R) - 1)
+    dx = X[:, 2 * a.sp_i] - X[:, 2 * a.sp_k]         # free springs are at rest at p -> 0
+    dy = X[:, 2 * a.sp_i + 1] - X[:, 2 * a.sp_k + 1]
+    out.append(sqrt(dx * dx + dy * dy) / a.sp_L - 1)
+    return np.concatenate(out, axis=1)
+
+
 def jamming_point_contacts(cell: Cell, net: ContactNetwork | None = None, dps: int = 50):
     """phi_J from the contact equations |d_c| = rho sigma_c (plus gauge), Gauss-Newton in mpmath.
 
@@ -331,50 +401,21 @@ def jamming_point_contacts(cell: Cell, net: ContactNetwork | None = None, dps: i
     topo = topology(cell, net)
     mp.mp.dps = dps
     x0 = [mp.mpf(v) for v in cell.x]
-    c = topo.cell
-    n = c.n
-    L = c.lattice
-
-    def res(u, ctype, sqrt):
-        X = _full_state(topo, x0, u[:-1], ctype)
-        rho = u[-1]
-        out = []
-        for j, k, n1, n2 in topo.pp:
-            dx = X[2 * j] - X[2 * k] + (n1 * L[0, 0] + n2 * L[0, 1])
-            dy = X[2 * j + 1] - X[2 * k + 1] + (n1 * L[1, 0] + n2 * L[1, 1])
-            out.append(sqrt(dx * dx + dy * dy) / (rho * (c.radii[j] + c.radii[k])) - 1)
-        for j, v in topo.pb_corner:
-            dx, dy = X[2 * j] - X[2 * v], X[2 * j + 1] - X[2 * v + 1]
-            out.append(sqrt(dx * dx + dy * dy) / (rho * c.radii[j]) - 1)
-        for j, va, vb, s in topo.pb_int:
-            wx, wy = X[2 * j] - X[2 * va], X[2 * j + 1] - X[2 * va + 1]
-            ex, ey = X[2 * vb] - X[2 * va], X[2 * vb + 1] - X[2 * va + 1]
-            out.append(s * (wx * ey - wy * ex) / sqrt(ex * ex + ey * ey) / (rho * c.radii[j]) - 1)
-        for s_idx in range(len(c.springs)):       # free springs stay at rest at p -> 0
-            i, k = n + int(c.springs[s_idx, 0]), n + int(c.springs[s_idx, 1])
-            dx, dy = X[2 * i] - X[2 * k], X[2 * i + 1] - X[2 * k + 1]
-            out.append(sqrt(dx * dx + dy * dy) / c.rest[s_idx] - 1)
-        return out
-
-    u = [x0[i] for i in topo.unknown] + [mp.mpf(1)]
-    z0 = [x0[i] for i in topo.unknown]
-    h = mp.mpf(10) ** (-dps - 5)
+    z0 = np.array([x0[i] for i in topo.unknown], dtype=object)
+    g = topo.gauge.astype(object)
+    u = list(z0) + [mp.mpf(1)]
+    tol = mp.mpf(10) ** (-(dps - 8))
     for _ in range(60):
-        r = res([mp.mpc(v) for v in u], mp.mpc, mp.sqrt)
-        cols = []
-        for k in range(len(u)):
-            v = [mp.mpc(a) for a in u]
-            v[k] += mp.mpc(0, 1) * h
-            cols.append([ri.imag / h for ri in res(v, mp.mpc, mp.sqrt)])
-        r = [ri.real for ri in r]
-        for t in topo.gauge:
-            r.append(sum(tk * (u[m] - z0[m]) for m, tk in enumerate(t)))
-            for k in range(len(u)):
-                cols[k].append(t[k] if k < len(t) else 0)
-        if max(abs(v) for v in r) < mp.mpf(10) ** (-(dps - 8)):
+        r, J = _complex_step(topo, x0, u, lambda X, rho, sq: _contact_residual(topo, X, rho, sq), "mp")
+        if len(g):
+            r = np.concatenate([r, g @ (np.array(u[:-1], dtype=object) - z0)])
+            J = np.concatenate([J, np.concatenate([g, np.zeros((len(g), 1), dtype=object)], axis=1)])
+        if max(abs(v) for v in r) < tol:
             break
-        J = mp.matrix(cols).T
-        du = mp.lu_solve(J.T * J, -(J.T * mp.matrix(r)))
-        u = [a + du[k] for k, a in enumerate(u)]
-    X = _full_state(topo, x0, u[:-1], mp.mpf)
+        Jm = mp.matrix(J.tolist())
+        du = mp.lu_solve(Jm.T * Jm, -(Jm.T * mp.matrix(list(r))))
+        u = [v + du[k] for k, v in enumerate(u)]
+    X = list(x0)
+    for m, idx in enumerate(topo.unknown):
+        X[idx] = u[m]
     return _phi(topo, X, u[-1], "mp")
