@@ -37,6 +37,34 @@ def n_dof(bc: str, n_prime: int) -> int:
     return int(expr.subs({Np: n_prime, Nv: N_V, NB: N_B[bc]}))
 
 
+#: the pieces of the count (Appendix A): positions of the non-rattler disks, wall vertices, wall
+#: constraints, rigid-body motions, and the size degree of freedom (fixed diameter ratio)
+def components(bc: str) -> dict:
+    """Symbolic pieces of the Maxwell count for one cell: {name: contribution}.
+
+    pbc: 2N' disk coordinates, -2 rigid translations (no vertices, no walls), +1 size.
+    fxw, flw: 2N' disk coordinates, 2N_v vertex coordinates, -N_B wall constraints (flw: the four
+    spring lengths; fxw: the four lengths and one angle, which with the lengths fixes the shape),
+    -3 rigid-body motions (two translations, one rotation), +1 size.
+    """
+    if bc == "pbc":
+        return {"disks": 2 * Np, "vertices": sp.Integer(0), "wall_constraints": sp.Integer(0),
+                "rigid_body": sp.Integer(-2), "size": sp.Integer(1)}
+    if bc in ("fxw", "flw"):
+        return {"disks": 2 * Np, "vertices": 2 * Nv, "wall_constraints": -NB,
+                "rigid_body": sp.Integer(-3), "size": sp.Integer(1)}
+    raise ValueError(f"unknown boundary {bc!r}")
+
+
+def n_dof_from_components(bc: str, substitute: bool = True) -> sp.Expr:
+    """Sum of `components`; with ``substitute`` N_v = 4 and N_B of the boundary are inserted, giving
+    pbc 2N' - 1, fxw 2N' + 1, flw 2N' + 2 (the closed forms of Appendix A)."""
+    expr = sum(components(bc).values())
+    if substitute and bc in N_B:
+        expr = expr.subs({Nv: N_V, NB: N_B[bc]})
+    return sp.expand(expr)
+
+
 def stability(bc: str, n_prime: int, n_contacts: int) -> str:
     """'isostatic' (N_c = N_d), 'hypostatic' (N_c < N_d) or 'hyperstatic' (N_c > N_d)."""
     nd = n_dof(bc, n_prime)

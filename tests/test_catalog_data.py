@@ -65,3 +65,19 @@ def test_entries_reproduce_from_their_seed(bc):
         assert net.stable and net.n_contacts == e["n_contacts"]
         assert phi_j_float(res.cell, cat["p_target"], net=net) == pytest.approx(float(mp.mpf(e["phi_J"])),
                                                                                  rel=1e-11)
+
+
+# The paper's published N = 4 results (Results, "Jammed configurations" and "Contact Number"): an
+# external reference, not a number enumjam computed.  (N', N_c) of every distinct packing.
+PAPER_N4 = {
+    "pbc": [(4, 7), (4, 8), (4, 9)],
+    "fxw": [(4, 9)] * 4 + [(3, 7), (2, 5)],
+    "flw": [(4, 9)] * 5 + [(4, 13), (3, 7)],
+}
+
+
+@pytest.mark.parametrize("bc", ["pbc", "fxw", "flw"])
+def test_n4_packings_match_the_paper(bc):
+    cat = C.load(ROOT / bc / "N4.json")
+    found = sorted((cat["n"] - e["n_rattlers"], e["n_contacts"]) for e in cat["packings"])
+    assert found == sorted(PAPER_N4[bc])
