@@ -10,6 +10,21 @@ steps in a row dt <- min(dt f_inc, dt_max) and alpha <- alpha f_alpha.  Clamped 
 Converged when the largest free force component max_i |F_i| < ftol (units eps_pp / sigma_s).  The
 default ftol = 1e-13 is ~1e-6 of the contact forces at p = 1e-7, well inside the quadratic basin of
 the Newton refinement in `enumjam.refine`.
+
+Speed (none of this changes a single bit of the trajectory):
+
+* Forces come from a Verlet candidate list (``skin``): the pp image pairs and pb disk-wall pairs
+  closer than touching + skin when the list was built, kept in the loop order of
+  `enumjam.potentials.forces` so that every sum is accumulated in the same order and the forces,
+  energy and virial are bitwise those of `potentials.forces` (pairs left out of the list cannot
+  overlap, so they contribute exactly nothing there either; `tests/test_fire.py` checks equality).
+  The list is rebuilt when the accumulated displacement bound 2 D (D = sum over steps of
+  sqrt(2) dt max_i |v_i|) reaches S skin - (1 - S) sigma_max, S the product of the affine scale
+  factors applied since the build (`_nl_valid`).
+* The FIRE state (v, dt, alpha, counters) lives in a small array ``st`` so that a minimization can
+  be stopped at a loose tolerance and resumed at a tighter one; resuming reproduces the
+  uninterrupted run bit for bit (the jamming loop uses this, `enumjam.protocols`).
+* The loops run over the free DOFs only; the clamped ones carry exactly zero force and velocity.
 """
 from __future__ import annotations
 
@@ -20,11 +35,22 @@ import numpy as np
 from numba import njit
 
 from .potentials import forces
+from .potentials.pairs import image_range, inverse2
 
 
 @dataclass
 class FireParams:
-    """Every FIRE 2.0 parameter (times in units sqrt(m sigma_s^2 / eps_pp))."""
+    """Every FIRE 2.0 parameter (times in units sqrt(m sigma_s^2 / eps_pp)).
+
+    ``skin`` (length, sigma_s) only sets how often the candidate list is rebuilt: results do not
+    depend on it.  ``ftol_decide`` and ``decide_safety`` are used by the jamming loop only: after a
+    compression FIRE is run to ftol_decide, then ftol_decide/100, ... and finally ftol (each stage
+    resumes the previous one exactly); at a loose stage the compression is decided early when the
+    pressure is above the target band by more than C fmax (N + V) / (2 A), see
+    `enumjam.protocols.jam_loop`.  Off by default (ftol_decide = 0): FIRE can linger near a
+    saddle with small forces and a steady pressure and then unjam, so no force-residual bound makes
+    the early decision safe (counterexample in jam_loop's doc).
+    """
     ftol: float = 1e-13        # max |F_i| over free DOFs at convergence
     dt_start: float = 0.05
     dt_max: float = 0.5
@@ -36,17 +62,467 @@ class FireParams:
     n_delay: int = 5
     max_steps: int = 200_000
     n_uphill_max: int = 2000   # give up after this many uphill steps in a row
+    skin: float = 0.3          # Verlet candidate-list skin (speed only)
+    # jamming loop only (`enumjam.protocols.jam_loop`): early decisions at loose tolerances
+    ftol_decide: float = 0.0   # loosest tolerance of the ladder ftol_decide, /100, ..., ftol (0: off)
+    decide_safety: float = 1e4  # C in the pressure error bound C fmax (N + V) / (2 A)
 
     def array(self) -> np.ndarray:
         return np.array([getattr(self, f.name) for f in fields(self)], dtype=np.float64)
 
 
+_DEFAULTS = FireParams().array()
+
+
 @njit(cache=True)
+def FireParams_default():
+    return _DEFAULTS.copy()
+
+
+# indices into the parameter array
+P_FTOL, P_DT, P_DTMAX, P_DTMIN, P_FINC, P_FDEC, P_ASTART, P_FALPHA, P_NDELAY, P_MAXSTEPS, P_NUP, \
+    P_SKIN, P_FTOL_DECIDE, P_SAFETY = range(14)
+# indices into the FIRE state array ``st``
+S_DT, S_ALPHA, S_NPOS, S_NNEG, S_STEP, S_U, S_W, S_WB, S_FMAX, S_VMAX, S_NEEDF = range(11)
+# indices into the candidate-list bookkeeping array ``nlb``: cumulative scale, displacement bound,
+# largest contact distance sigma_max, valid flag, number of builds (diagnostic)
+B_S, B_D, B_SIGMAX, B_OK, B_NBUILD = range(5)
+
+
+# Kernels of the hot loop are compiled with error_model='numpy' and inlined into `fire_run`: a
+# call to a function that may raise (Numba's default float division) costs ~100 ns of argument
+# reference counting per call, more than the whole force evaluation of a small cell.
+_fast = dict(cache=True, error_model="numpy")
+
+
+@njit(inline="always", **_fast)
+def _closest(px, py, ax, ay, bx, by):
+    """`potentials.walls._closest` (closest point of segment a-b to p and its parameter t)."""
+    ex, ey = bx - ax, by - ay
+    l2 = ex * ex + ey * ey
+    t = ((px - ax) * ex + (py - ay) * ey) / l2
+    if t <= 0.0:
+        return ax, ay, 0.0
+    if t >= 1.0:
+        return bx, by, 1.0
+    return ax + t * ex, ay + t * ey, t
+
+
+# ------------------------------------------------------------------ candidate (Verlet) list
+@njit(**_fast)
+def nl_build(x, radii, lattice, cell_start, cell_verts, n, periodic, skin):
+    """Candidate pairs within contact distance + skin, in the loop order of `potentials.forces`.
+
+    Returns (pp, pimg, pstart, pb): pp (P, 2) disk pairs; for pbc pimg (I, 2) the absolute lattice
+    images (relative image minus the wrap of the pair) with pair p's images at
+    pstart[p]:pstart[p+1]; pb (B, 3) rows (vertex block a, vertex block b, disk) in the
+    (cell, wall, disk) order of `potentials.walls.pb_forces`.
+    """
+    if periodic:
+        inv = inverse2(lattice)
+        reach = 2.0 * radii.max() + skin
+        k1, k2 = image_range(lattice, reach)
+        a00, a01, a10, a11 = lattice[0, 0], lattice[0, 1], lattice[1, 0], lattice[1, 1]
+        npair = n * (n + 1) // 2
+        pp = np.empty((npair, 2), dtype=np.int64)
+        pstart = np.zeros(npair + 1, dtype=np.int64)
+        pimg = np.empty((npair * (2 * k1 + 1) * (2 * k2 + 1), 2), dtype=np.int64)
+        cp = 0
+        ci = 0
+        for j in range(n):
+            for k in range(j, n):
+                dx0 = x[2 * j] - x[2 * k]
+                dy0 = x[2 * j + 1] - x[2 * k + 1]
+                s1 = inv[0, 0] * dx0 + inv[0, 1] * dy0
+                s2 = inv[1, 0] * dx0 + inv[1, 1] * dy0
+                w1 = math.floor(s1 + 0.5)
+                w2 = math.floor(s2 + 0.5)
+                s1 -= w1
+                s2 -= w2
+                bx = a00 * s1 + a01 * s2
+                by = a10 * s1 + a11 * s2
+                lim = radii[j] + radii[k] + skin
+                c0 = ci
+                for n1 in range(-k1, k1 + 1):
+                    for n2 in range(-k2, k2 + 1):
+                        if j == k and (n1 < 0 or (n1 == 0 and n2 <= 0)):
+                            continue
+                        dx = bx + n1 * a00 + n2 * a01
+                        dy = by + n1 * a10 + n2 * a11
+                        if dx * dx + dy * dy < lim * lim:
+                            pimg[ci, 0] = n1 - int(w1)
+                            pimg[ci, 1] = n2 - int(w2)
+                            ci += 1
+                if ci > c0:
+                    pp[cp, 0] = j
+                    pp[cp, 1] = k
+                    cp += 1
+                    pstart[cp] = ci
+        pb = np.empty((0, 3), dtype=np.int64)
+        return pp[:cp], pimg[:ci], pstart[:cp + 1], pb
+    cap = 0
+    capb = 0
+    for c in range(len(cell_start) - 1):
+        m = cell_start[c + 1] - cell_start[c]
+        cap += m * (m - 1) // 2
+        capb += 4 * m
+    pp = np.empty((cap, 2), dtype=np.int64)
+    cp = 0
+    for c in range(len(cell_start) - 1):
+        for j in range(cell_start[c], cell_start[c + 1]):
+            for k in range(j + 1, cell_start[c + 1]):
+                dx = x[2 * j] - x[2 * k]
+                dy = x[2 * j + 1] - x[2 * k + 1]
+                lim = radii[j] + radii[k] + skin
+                if dx * dx + dy * dy < lim * lim:
+                    pp[cp, 0] = j
+                    pp[cp, 1] = k
+                    cp += 1
+    pb = np.empty((capb if len(cell_verts) > 0 else 0, 3), dtype=np.int64)
+    cb = 0
+    if len(cell_verts) > 0:
+        for c in range(len(cell_start) - 1):
+            for i in range(4):
+                va = n + cell_verts[c, i]
+                vb = n + cell_verts[c, (i + 1) % 4]
+                ax, ay = x[2 * va], x[2 * va + 1]
+                bx, by = x[2 * vb], x[2 * vb + 1]
+                for j in range(cell_start[c], cell_start[c + 1]):
+                    px, py = x[2 * j], x[2 * j + 1]
+                    qx, qy, t = _closest(px, py, ax, ay, bx, by)
+                    dx, dy = px - qx, py - qy
+                    lim = radii[j] + skin
+                    if dx * dx + dy * dy < lim * lim:
+                        pb[cb, 0] = va
+                        pb[cb, 1] = vb
+                        pb[cb, 2] = j
+                        cb += 1
+    pstart = np.zeros(1, dtype=np.int64)
+    return pp[:cp], np.zeros((0, 2), dtype=np.int64), pstart, pb[:cb]
+
+
+@njit(inline="always", **_fast)
+def _nl_valid(nlb, skin):
+    """True while no pair left out of the list can have come into contact (see module doc)."""
+    S = nlb[B_S]
+    return nlb[B_OK] > 0.0 and 2.0 * nlb[B_D] < 0.999 * (S * skin - (1.0 - S) * nlb[B_SIGMAX])
+
+
+# ------------------------------------------------------------------ FIRE 2.0
+@njit(**_fast)
+def fire_init(prm):
+    """A fresh FIRE state array (dt = dt_start, alpha = alpha_start, counters 0, forces pending)."""
+    st = np.zeros(11)
+    st[S_DT] = prm[P_DT]
+    st[S_ALPHA] = prm[P_ASTART]
+    st[S_NEEDF] = 1.0
+    return st
+
+
+@njit(**_fast)
+def _fire_steps(x, v, F, st, fidx, radii, lattice, inv, springs, rest, eps, periodic, n, prm, ftol,
+                max_steps, pp, pimg, pstart, pb, has_walls, nlb):
+    """The FIRE 2.0 step loop on a fixed candidate list (no array is created or rebound here).
+
+    Returns 0 converged, 1 max_steps, 2 too many uphill steps in a row, 3 non-finite energy,
+    4 the candidate list went stale (forces pending at x; rebuild and call again).
+    """
+    dt_max, dt_min = prm[P_DTMAX], prm[P_DTMIN]
+    f_inc, f_dec, alpha_start, f_alpha = prm[P_FINC], prm[P_FDEC], prm[P_ASTART], prm[P_FALPHA]
+    n_delay, n_up_max, skin = int(prm[P_NDELAY]), int(prm[P_NUP]), prm[P_SKIN]
+    dt = st[S_DT]
+    alpha = st[S_ALPHA]
+    n_pos = int(st[S_NPOS])
+    n_neg = int(st[S_NNEG])
+    step = int(st[S_STEP])
+    vmax = st[S_VMAX]
+    need_f = st[S_NEEDF] > 0.0
+    U = st[S_U]
+    W = st[S_W]
+    Wb = st[S_WB]
+    D = nlb[B_D]
+    lim = 0.999 * (nlb[B_S] * skin - (1.0 - nlb[B_S]) * nlb[B_SIGMAX])
+    sq2 = math.sqrt(2.0)
+    fmax = st[S_FMAX]
+    status = 1
+    while True:
+        if need_f:
+            # ---- forces: `potentials.forces` over the candidate list, same expressions and
+            # accumulation order, hence bitwise the same F, U, W, Wb (written out here: an inlined
+            # call with array arguments costs reference counting on every step)
+            F[:] = 0.0
+            U = 0.0
+            W = 0.0
+            e = eps[0]
+            if periodic:
+                a00, a01, a10, a11 = lattice[0, 0], lattice[0, 1], lattice[1, 0], lattice[1, 1]
+                for p in range(len(pp)):
+                    j = pp[p, 0]
+                    k = pp[p, 1]
+                    dx0 = x[2 * j] - x[2 * k]
+                    dy0 = x[2 * j + 1] - x[2 * k + 1]
+                    s1 = inv[0, 0] * dx0 + inv[0, 1] * dy0
+                    s2 = inv[1, 0] * dx0 + inv[1, 1] * dy0
+                    w1 = math.floor(s1 + 0.5)
+                    w2 = math.floor(s2 + 0.5)
+                    s1 -= w1
+                    s2 -= w2
+                    bx = a00 * s1 + a01 * s2
+                    by = a10 * s1 + a11 * s2
+                    sig = radii[j] + radii[k]
+                    sig2 = sig * sig
+                    iw1 = int(w1)
+                    iw2 = int(w2)
+                    for q in range(pstart[p], pstart[p + 1]):
+                        n1 = pimg[q, 0] + iw1
+                        n2 = pimg[q, 1] + iw2
+                        dx = bx + n1 * a00 + n2 * a01
+                        dy = by + n1 * a10 + n2 * a11
+                        r2 = dx * dx + dy * dy
+                        if r2 < sig2:
+                            r = math.sqrt(r2)
+                            d = 1.0 - r / sig
+                            U += 0.5 * e * d * d
+                            fm = e * d / (sig * r)
+                            W += fm * r2
+                            if j != k:
+                                F[2 * j] += fm * dx
+                                F[2 * j + 1] += fm * dy
+                                F[2 * k] -= fm * dx
+                                F[2 * k + 1] -= fm * dy
+            else:
+                for p in range(len(pp)):
+                    j = pp[p, 0]
+                    k = pp[p, 1]
+                    dx = x[2 * j] - x[2 * k]
+                    dy = x[2 * j + 1] - x[2 * k + 1]
+                    sig = radii[j] + radii[k]
+                    r2 = dx * dx + dy * dy
+                    if r2 < sig * sig:
+                        r = math.sqrt(r2)
+                        d = 1.0 - r / sig
+                        U += 0.5 * e * d * d
+                        fm = e * d / (sig * r)
+                        W += fm * r2
+                        F[2 * j] += fm * dx
+                        F[2 * j + 1] += fm * dy
+                        F[2 * k] -= fm * dx
+                        F[2 * k + 1] -= fm * dy
+            if has_walls:
+                u = 0.0
+                w = 0.0
+                e = eps[1]
+                for p in range(len(pb)):
+                    va = pb[p, 0]
+                    vb = pb[p, 1]
+                    j = pb[p, 2]
+                    ax, ay = x[2 * va], x[2 * va + 1]
+                    bx, by = x[2 * vb], x[2 * vb + 1]
+                    px, py = x[2 * j], x[2 * j + 1]
+                    R = radii[j]
+                    qx, qy, t = _closest(px, py, ax, ay, bx, by)
+                    dx, dy = px - qx, py - qy
+                    h2 = dx * dx + dy * dy
+                    if h2 < R * R:
+                        h = math.sqrt(h2)
+                        d = 1.0 - h / R
+                        u += 0.5 * e * d * d
+                        fm = e * d / (R * h)
+                        w += fm * h2
+                        fx, fy = fm * dx, fm * dy
+                        F[2 * j] += fx
+                        F[2 * j + 1] += fy
+                        F[2 * va] -= (1.0 - t) * fx
+                        F[2 * va + 1] -= (1.0 - t) * fy
+                        F[2 * vb] -= t * fx
+                        F[2 * vb + 1] -= t * fy
+                U += u
+                W += w
+            Wb = 0.0
+            if len(springs) > 0:
+                u = 0.0
+                Wb = 0.0
+                e = eps[2]
+                for s in range(len(springs)):
+                    i = n + springs[s, 0]
+                    k = n + springs[s, 1]
+                    dx = x[2 * i] - x[2 * k]
+                    dy = x[2 * i + 1] - x[2 * k + 1]
+                    r = math.sqrt(dx * dx + dy * dy)
+                    L0 = rest[s]
+                    d = 1.0 - r / L0
+                    u += 0.5 * e * d * d
+                    fm = e * d / (L0 * r)
+                    Wb += fm * r * r
+                    F[2 * i] += fm * dx
+                    F[2 * i + 1] += fm * dy
+                    F[2 * k] -= fm * dx
+                    F[2 * k + 1] -= fm * dy
+                U += u
+            need_f = False
+        fmax = 0.0
+        P = 0.0
+        for q in range(len(fidx)):
+            i = fidx[q]
+            a = abs(F[i])
+            if a > fmax:
+                fmax = a
+            P += F[i] * v[i]
+        if fmax < ftol:
+            status = 0 if U == U else 3
+            break
+        if step >= max_steps:
+            status = 1
+            break
+        if P > 0.0:
+            n_pos += 1
+            n_neg = 0
+            if n_pos > n_delay:
+                dt = min(dt * f_inc, dt_max)
+                alpha *= f_alpha
+        else:
+            n_pos = 0
+            n_neg += 1
+            if n_neg > n_up_max:
+                status = 2
+                break
+            if step >= n_delay:
+                dt = max(dt * f_dec, dt_min)
+                alpha = alpha_start
+            for q in range(len(fidx)):
+                i = fidx[q]
+                x[i] -= 0.5 * dt * v[i]
+                v[i] = 0.0
+            D += 0.5 * dt * vmax * sq2
+        # semi-implicit Euler with FIRE mixing
+        vn = 0.0
+        fn = 0.0
+        for q in range(len(fidx)):
+            i = fidx[q]
+            v[i] += dt * F[i]
+            vn += v[i] * v[i]
+            fn += F[i] * F[i]
+        vmax = 0.0
+        if fn > 0.0:
+            mix = alpha * math.sqrt(vn / fn)
+            for q in range(len(fidx)):
+                i = fidx[q]
+                v[i] = (1.0 - alpha) * v[i] + mix * F[i]
+                x[i] += dt * v[i]
+                a = abs(v[i])
+                if a > vmax:
+                    vmax = a
+        else:
+            for q in range(len(fidx)):
+                i = fidx[q]
+                x[i] += dt * v[i]
+                a = abs(v[i])
+                if a > vmax:
+                    vmax = a
+        D += dt * vmax * sq2
+        step += 1
+        need_f = True
+        if not 2.0 * D < lim:
+            status = 4
+            break
+    st[S_DT] = dt
+    st[S_ALPHA] = alpha
+    st[S_NPOS] = n_pos
+    st[S_NNEG] = n_neg
+    st[S_STEP] = step
+    st[S_FMAX] = fmax
+    st[S_VMAX] = vmax
+    st[S_NEEDF] = 1.0 if need_f else 0.0
+    st[S_U] = U
+    st[S_W] = W
+    st[S_WB] = Wb
+    nlb[B_D] = D
+    return status
+
+
+@njit(**_fast)
+def fire_run(x, v, F, st, fidx, radii, lattice, cell_start, cell_verts, springs, rest, eps,
+             periodic, n, prm, ftol, max_steps, nl, nlb):
+    """Advance FIRE 2.0 from the state (x, v, F, st) until max |F_free| < ftol or max_steps.
+
+    A fresh ``st`` (`fire_init`) starts a minimization; a state left by a previous call is
+    continued exactly (so stopping at a loose ftol and resuming at a tight one reproduces one
+    uninterrupted run).  ``nl`` = (pp, pimg, pstart, pb) is the candidate list with bookkeeping
+    ``nlb``; it is rebuilt here when stale and the current one is returned.  Returns (status, nl):
+    0 converged, 1 max_steps, 2 too many uphill steps in a row, 3 non-finite energy (coincident
+    disks).  U, W, Wb and fmax of the last force evaluation are in st.
+    """
+    skin = prm[P_SKIN]
+    has_walls = len(cell_verts) > 0
+    inv = inverse2(lattice) if periodic else np.zeros((2, 2))
+    pp, pimg, pstart, pb = nl
+    while True:
+        if not _nl_valid(nlb, skin):
+            pp, pimg, pstart, pb = nl_build(x, radii, lattice, cell_start, cell_verts, n, periodic, skin)
+            nlb[B_S] = 1.0
+            nlb[B_D] = 0.0
+            nlb[B_OK] = 1.0
+            nlb[B_NBUILD] += 1.0
+        status = _fire_steps(x, v, F, st, fidx, radii, lattice, inv, springs, rest, eps, periodic, n,
+                             prm, ftol, max_steps, pp, pimg, pstart, pb, has_walls, nlb)
+        if status != 4:
+            return status, (pp, pimg, pstart, pb)
+
+
+@njit(**_fast)
+def nl_new(radii):
+    """An empty, invalid candidate list and its bookkeeping (the first `fire_run` builds it)."""
+    nlb = np.zeros(5)
+    nlb[B_S] = 1.0
+    nlb[B_SIGMAX] = 2.0 * radii.max()
+    z2 = np.zeros((0, 2), dtype=np.int64)
+    return (z2, z2.copy(), np.zeros(1, dtype=np.int64), np.zeros((0, 3), dtype=np.int64)), nlb
+
+
+@njit(**_fast)
+def free_index(free):
+    return np.flatnonzero(free)
+
+
+@njit(**_fast)
+def list_forces(x, radii, lattice, cell_start, cell_verts, springs, rest, eps, periodic, n, F,
+                skin=0.3):
+    """F, (U, W, Wb) as FIRE computes them (candidate list built at x): equals `potentials.forces`
+    bit for bit (checked in tests/test_fire.py)."""
+    prm = FireParams_default()
+    prm[P_SKIN] = skin
+    st = fire_init(prm)
+    nl, nlb = nl_new(radii)
+    v = np.zeros(len(x))
+    fire_run(x, v, F, st, np.zeros(0, dtype=np.int64), radii, lattice, cell_start, cell_verts,
+             springs, rest, eps, periodic, n, prm, -1.0, 0, nl, nlb)
+    return st[S_U], st[S_W], st[S_WB]
+
+
+@njit(**_fast)
 def fire_minimize(x, free, radii, lattice, cell_start, cell_verts, springs, rest, eps, periodic, n,
                   prm):
     """Minimize U over the free DOFs of x (modified in place).
 
     Returns (n_steps, max_free_force, U, granular_virial_trace, spring_virial_trace, converged).
+    """
+    m = len(x)
+    F = np.zeros(m)
+    v = np.zeros(m)
+    st = fire_init(prm)
+    nl, nlb = nl_new(radii)
+    status, nl = fire_run(x, v, F, st, free_index(free), radii, lattice, cell_start, cell_verts,
+                          springs, rest, eps, periodic, n, prm, prm[P_FTOL], int(prm[P_MAXSTEPS]),
+                          nl, nlb)
+    return int(st[S_STEP]), st[S_FMAX], st[S_U], st[S_W], st[S_WB], status == 0
+
+
+@njit(cache=True)
+def reference_fire_minimize(x, free, radii, lattice, cell_start, cell_verts, springs, rest, eps,
+                            periodic, n, prm):
+    """The plain FIRE 2.0 loop calling `potentials.forces` on every step (no list, no fusion).
+
+    Kept as the reference that `fire_minimize` must reproduce bit for bit (tests, benchmarks).
     """
     ftol, dt, dt_max, dt_min = prm[0], prm[1], prm[2], prm[3]
     f_inc, f_dec, alpha_start, f_alpha = prm[4], prm[5], prm[6], prm[7]
@@ -93,7 +569,6 @@ def fire_minimize(x, free, radii, lattice, cell_start, cell_verts, springs, rest
             for i in range(m):
                 x[i] -= 0.5 * dt * v[i]
                 v[i] = 0.0
-        # semi-implicit Euler with FIRE mixing
         vn = 0.0
         fn = 0.0
         for i in range(m):

@@ -1,0 +1,118 @@
+"""FIRE 2.0 and the jamming protocol (issue 2).  Speed is never asserted here."""
+from __future__ import annotations
+
+from collections import Counter
+
+import numpy as np
+import pytest
+
+from enumjam.cell import random_cell
+from enumjam.contacts import analyze
+from enumjam.fire import (FireParams, fire_minimize, list_forces, minimize,
+                          reference_fire_minimize)
+from enumjam.potentials import energy_forces, forces
+from enumjam.protocols import jam
+
+BCS = ("pbc", "fxw", "flw")
+
+
+def hard_start(bc, n, seed):
+    """Random centres at phi = 0.95: heavy overlaps everywhere (pbc: disks wider than L/2)."""
+    return random_cell(bc, n, 1.4, seed, 0.95)
+
+
+@pytest.mark.parametrize("bc", BCS)
+@pytest.mark.parametrize("n", [2, 4, 8])
+def test_fire_reaches_tolerance_from_hard_starts(bc, n):
+    for seed in range(3):
+        cell = hard_start(bc, n, seed)
+        steps, fmax, U, ok = minimize(cell, FireParams())
+        assert ok, (bc, n, seed, steps, fmax)
+        _, F = energy_forces(cell)
+        assert np.abs(F[cell.free]).max() < 1e-13
+        assert fmax < 1e-13
+        # clamped vertices (fxw) never move
+        if bc == "fxw":
+            assert np.array_equal(cell.verts, hard_start(bc, n, seed).verts)
+
+
+@pytest.mark.parametrize("bc", BCS)
+def test_list_forces_bitwise_equal_to_potentials(bc):
+    """The candidate-list force path of FIRE is potentials.forces, bit for bit."""
+    for seed in range(4):
+        for phi in (0.3, 0.8, 1.1):
+            cell = random_cell(bc, 6, 1.4, seed, phi)
+            x = cell.x
+            F1 = np.zeros_like(x)
+            F2 = np.zeros_like(x)
+            a = forces(x, *cell.kernel_args(), F1)
+            b = list_forces(x, *cell.kernel_args(), F2, 0.3)
+            assert a == b
+            assert np.array_equal(F1, F2)
+
+
+@pytest.mark.parametrize("bc", BCS)
+def test_fire_trajectory_bitwise_equal_to_plain_loop(bc):
+    """List, fused loops, free-DOF indexing: the same trajectory as the plain FIRE 2.0 loop."""
+    prm = FireParams(max_steps=3000).array()
+    for seed in range(2):
+        cell = hard_start(bc, 6, seed)
+        x1, x2 = cell.x, cell.x
+        r1 = fire_minimize(x1, cell.free, *cell.kernel_args(), prm)
+        r2 = reference_fire_minimize(x2, cell.free, *cell.kernel_args(), prm)
+        assert r1 == r2
+        assert np.array_equal(x1, x2)
+
+
+@pytest.mark.parametrize("bc", BCS)
+def test_jam_reproducible(bc):
+    a = jam(bc, 4, seed=5)
+    b = jam(bc, 4, seed=5)
+    assert a.ok and b.ok
+    assert np.array_equal(a.cell.x, b.cell.x)
+    assert a.n_fire_steps == b.n_fire_steps and a.n_compressions == b.n_compressions
+    assert abs(a.pressure - 1e-7) < 1e-4 * 1e-7
+    assert a.n_early == 0
+
+
+@pytest.mark.parametrize("bc", BCS)
+def test_early_decisions_verified_and_exact(bc):
+    """Opt-in early decisions: each one is re-checked; when all are right the run is bitwise the
+    plain run (the restored state is the one the plain protocol restores)."""
+    plain = jam(bc, 4, seed=5)
+    early = jam(bc, 4, seed=5, fire=FireParams(ftol_decide=1e-9), check=True)
+    assert early.n_early > 0
+    assert early.n_mismatch == 0
+    assert np.array_equal(early.cell.x, plain.cell.x)
+    assert early.n_fire_steps < plain.n_fire_steps
+
+
+def _packings(bc, protocol, seeds):
+    """Counter of (phi at target to 1e-6, contact count) over the stable jammed cells."""
+    out = Counter()
+    for s in seeds:
+        r = jam(bc, 4, seed=s, protocol=protocol)
+        if not r.ok:
+            continue
+        net = analyze(r.cell)
+        if net.stable:
+            out[(round(r.cell.phi(), 6), net.n_contacts)] += 1
+    return out
+
+
+@pytest.mark.parametrize("bc", BCS)
+def test_paper_and_fast_protocols_reach_the_same_packings(bc):
+    """Distinct N=4 packings (phi at target to 1e-6 plus contact count) of both protocols.
+
+    Over 60 seeds each: every packing found at least 3 times by one protocol is found by the
+    other (frequencies differ between protocols, MODEL.md; a packing seen once or twice in 60 may
+    be missed by chance), and at most one rare packing is missing from either side.
+    """
+    seeds = range(60)
+    paper = _packings(bc, "paper", seeds)
+    fast = _packings(bc, "fast", seeds)
+    for a, b in ((paper, fast), (fast, paper)):
+        for key, count in a.items():
+            if count >= 3:
+                assert key in b, (key, sorted(paper.items()), sorted(fast.items()))
+    assert len(set(paper) ^ set(fast)) <= 1, (sorted(paper.items()), sorted(fast.items()))
