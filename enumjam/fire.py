@@ -36,6 +36,7 @@ from numba import njit
 
 from .potentials import forces
 from .potentials.pairs import image_range, inverse2
+from .potentials.walls import _closest
 
 
 @dataclass
@@ -95,20 +96,6 @@ B_S, B_D, B_SIGMAX, B_OK, B_NBUILD = range(5)
 _fast = dict(cache=True, error_model="numpy")
 
 
-@njit(inline="always", **_fast)
-def _closest(px, py, ax, ay, bx, by):
-    """`potentials.walls._closest` (closest point of segment a-b to p and its parameter t)."""
-    ex, ey = bx - ax, by - ay
-    l2 = ex * ex + ey * ey
-    t = ((px - ax) * ex + (py - ay) * ey) / l2
-    if t <= 0.0:
-        return ax, ay, 0.0
-    if t >= 1.0:
-        return bx, by, 1.0
-    return ax + t * ex, ay + t * ey, t
-
-
-# ------------------------------------------------------------------ candidate (Verlet) list
 @njit(**_fast)
 def nl_build(x, radii, lattice, cell_start, cell_verts, n, periodic, skin):
     """Candidate pairs within contact distance + skin, in the loop order of `potentials.forces`.
@@ -588,9 +575,37 @@ def reference_fire_minimize(x, free, radii, lattice, cell_start, cell_verts, spr
         step += 1
 
 
+def stiffest(cell) -> float:
+    """Largest single-interaction stiffness of the cell: eps_pp/sigma_min^2, eps_pb/R_min^2,
+    eps_bb/L0_min^2 (units eps_pp/sigma_s^2, unit masses)."""
+    k = cell.eps_pp / (2 * cell.radii.min()) ** 2
+    if cell.nv:
+        k = max(k, cell.eps_pb / cell.radii.min() ** 2)
+    if len(cell.rest):
+        k = max(k, cell.eps_bb / cell.rest.min() ** 2)
+    return k
+
+
+def params_for(cell, params: FireParams | None = None) -> FireParams:
+    """FIRE parameters for ``cell``: the given ones, or the defaults with every time step scaled by
+    min(1, 2 / sqrt(k_max)) so that stiff walls or springs (eps_pb, eps_bb >> 1) stay stable.
+
+    At the default stiffnesses k_max = eps_pb / R_small^2 = 4, so the defaults are unchanged.
+    """
+    if params is not None:
+        return params
+    p = FireParams()
+    f = min(1.0, 2.0 / math.sqrt(stiffest(cell)))
+    if f < 1.0:
+        p.dt_start *= f
+        p.dt_max *= f
+        p.dt_min *= f
+    return p
+
+
 def minimize(cell, params: FireParams | None = None):
     """Relax the free DOFs of ``cell`` in place; returns (n_steps, max_force, U, converged)."""
-    params = params or FireParams()
+    params = params_for(cell, params)
     x = cell.x
     steps, fmax, U, _, _, ok = fire_minimize(x, cell.free, *cell.kernel_args(), params.array())
     cell.set_x(x)

@@ -20,7 +20,7 @@ from numba import njit
 
 from .cell import Cell, random_cell, validate
 from .errors import EnumjamError
-from .fire import (B_OK, B_S, P_FTOL, P_FTOL_DECIDE, P_MAXSTEPS, P_SAFETY, S_FMAX, S_STEP, S_W,
+from .fire import (params_for, B_OK, B_S, P_FTOL, P_FTOL_DECIDE, P_MAXSTEPS, P_SAFETY, S_FMAX, S_STEP, S_W,
                    FireParams, fire_init, fire_run, free_index, nl_new)
 from .potentials import polygon_area
 
@@ -192,7 +192,7 @@ def jam_cell(cell: Cell, p_target: float = 1e-7, p_tol: float = 1e-4, dphi: floa
              fire: FireParams | None = None, max_compressions: int = 200_000,
              check: bool = False) -> JamResult:
     """Run protocol 1 on ``cell`` (modified in place); ``check`` verifies every early decision."""
-    fire = fire or FireParams()
+    fire = params_for(cell, fire)
     t0 = time.perf_counter()
     x = cell.x
     lattice = cell.lattice.copy()

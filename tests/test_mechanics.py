@@ -263,3 +263,19 @@ def test_linear_fit_quality():
     x = np.arange(5.0)
     a, b, q = linear_fit(x, 2 + 3 * x)
     assert np.allclose([a, b], [2, 3]) and q < 1e-25
+
+
+def test_saddle_states_are_flagged_and_left_out_of_fits():
+    """An isostatic N=4 pbc packing compressed to p = 1e-2 relaxes onto a saddle of U (same contact
+    network, a negative Hessian eigenvalue): it must be reported as unstable, not fitted."""
+    from enumjam.mechanics.compression import compress_series, modulus_study
+    from enumjam.protocols import jam
+    from enumjam.refine import refine
+
+    c = refine(jam("pbc", 4, seed=1).cell).cell
+    states = compress_series(c, [1e-7, 1e-3, 1e-2])
+    assert [s.rearranged for s in states] == [False, False, False]
+    assert states[0].stable and states[0].min_eig > 0
+    assert not states[-1].stable and states[-1].min_eig < 0
+    out = modulus_study(c, [0.0, 0.4], [1e-7, 1e-3, 1e-2])
+    assert out["n_used"] == 2 and [u["pressure"] for u in out["unstable"]] == [1e-2]

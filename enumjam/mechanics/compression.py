@@ -5,7 +5,9 @@ From the packing at jamming onset, every vertex is clamped and the cell is compr
 (disks, vertices and rest lengths L0) with disk-only FIRE to pressures log-spaced from 1e-7 to 1e-2
 (`enumjam.protocols.compress_to`), each state Newton-polished.  The contact network (pp image pairs,
 pb pairs and the rattlers) at each pressure is compared with the one at onset: a change is a
-rearrangement, reported and left out of every fit.  Then, per angle,
+rearrangement, reported and left out of every fit.  A state that is not a minimum (the Hessian with
+rattlers and rigid modes removed has an eigenvalue <= 1e-12: FIRE stopped on a saddle) is reported
+under ``unstable`` and left out as well.  Then, per angle,
 
     G_c(theta, p) = G_c0(theta) + lambda_c(theta) p                     (paper, Sec. III B)
     lambda_c(theta) = lambda_a sin(4 (theta - theta_0)) + lambda_dc      (fitted in sin 4t, cos 4t, 1)
@@ -81,6 +83,13 @@ class State:
     stress_total: np.ndarray = None
     lost: list = field(default_factory=list)
     gained: list = field(default_factory=list)
+    stable: bool = True      # Hessian (rigid modes out) positive definite: a minimum, not a saddle
+    min_eig: float = float("nan")
+
+    @property
+    def usable(self) -> bool:
+        """On the onset geometrical family and mechanically stable: enters the fits."""
+        return self.stable and not self.rearranged
 
 
 def compress_series(cell: Cell, pressures, p_tol: float = 1e-4, fire: FireParams | None = None) -> list:
@@ -112,11 +121,20 @@ def compress_series(cell: Cell, pressures, p_tol: float = 1e-4, fire: FireParams
         pairs0 = set(key0[0]) | set(key0[1])
         pairs = set(key[0]) | set(key[1])
         St = P.stress(c)
+        net = analyze(c)
+        ev = net.eigenvalues
         out.append(State(float(pt), P.pressure(c), 0.5 * float(St[0, 0] + St[1, 1]), c.phi(), c.copy(),
                          key, key != key0, key != prev, fmax, len(key[2]), St,
-                         sorted(pairs0 - pairs), sorted(pairs - pairs0)))
+                         sorted(pairs0 - pairs), sorted(pairs - pairs0), net.stable,
+                         float(ev[0]) if len(ev) else float("nan")))
         prev = key
     return out
+
+
+def unstable_states(states) -> list:
+    """Report of each pressure whose relaxed state is not a minimum (a saddle: negative eigenvalue)."""
+    return [{"index": i, "pressure": s.target, "min_eigenvalue": s.min_eig}
+            for i, s in enumerate(states) if not s.stable]
 
 
 def rearrangements(states) -> list:
@@ -220,13 +238,14 @@ def modulus_study(cell: Cell, thetas, pressures, method: str = "linear", shear_k
     t1 = time.perf_counter()
     G, Cs = G_map(states, thetas, method, shear_kw)
     t2 = time.perf_counter()
-    use = np.array([not s.rearranged for s in states])
+    use = np.array([s.usable for s in states])
     out = {"method": method, "bc": cell.bc, "n": cell.n, "eps_pb": cell.eps_pb, "eps_bb": cell.eps_bb,
            "theta": np.asarray(thetas).tolist(), "pressures": [s.target for s in states],
            "pressure_measured": [s.pressure for s in states],
            "pressure_total": [s.pressure_total for s in states],
            "phi": [s.phi for s in states], "G": G.tolist(),
-           "rearrangements": rearrangements(states), "n_used": int(use.sum())}
+           "rearrangements": rearrangements(states), "unstable": unstable_states(states),
+           "n_used": int(use.sum())}
     if use.sum() >= 2:
         G0, lam, q = fit_lambda(out["pressures"], G, use)
         la, th0, ldc, r2 = fit_sinusoid(thetas, lam) if len(thetas) >= 3 else (np.nan,) * 4

@@ -23,8 +23,9 @@ import numpy as np
 from numba import njit
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always", error_model="numpy")
 def _closest(px, py, ax, ay, bx, by):
+    """Closest point q of segment a-b to p and its parameter t (clamped to the end points)."""
     ex, ey = bx - ax, by - ay
     l2 = ex * ex + ey * ey
     t = ((px - ax) * ex + (py - ay) * ey) / l2

@@ -1,0 +1,869 @@
+"""The paper's single-cell results checked on every N=4 packing of the catalog (issues 4 and 6).
+
+1. `linear` against `shear` G_c(theta) at p = 1e-7, 1e-5, 1e-3 for every rattler-free packing; G(theta)
+   from the rotated C(0) (with the prestress term of docs/mechanics.md, Eq. E3) against direct G.
+2. G_c(theta) against p (11 pressures 1e-7..1e-2, 32 angles, `linear`), rearrangements and the stability
+   of every compressed state, lambda_c(theta) with fit quality over several pressure ranges, the
+   sinusoid fit (lambda_a, theta_0, lambda_dc) and the period-pi components.
+3. Quartic modes of every packing (hypostatic flw: N_d - N_c of them; isostatic/hyperstatic none).
+4. Boundary-stiffness sweeps: eps_pb/eps_pp for fxw, eps_bb/eps_pp for flw (paper Fig. boundarystiffness).
+5. `enumjam tessellate` on the catalog entries of the hypostatic rattler-free flw packings, and
+   `enumjam analyze` on the three catalogs (companion files checked).
+
+Writes docs/findings_n4.md and docs/figures/n4_*.png; prints the tables.
+
+    python benchmarks/findings_n4.py [--pbc FILE] [--fxw FILE] [--flw FILE] [--skip-cli]
+
+Catalog defaults: catalog/<bc>/N4.json.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from benchmarks._results import machine  # noqa: E402
+from enumjam import catalog as CAT  # noqa: E402
+from enumjam import potentials as P  # noqa: E402
+from enumjam.errors import EnumjamError  # noqa: E402
+from enumjam.mechanics.compression import (G_map, compress_series, fit_lambda, fit_sinusoid,  # noqa: E402
+                                           modulus_study, network_key, pressure_grid, theta_grid,
+                                           with_stiffness)
+from enumjam.mechanics.elastic import (C33_closed_form, elastic, mechanics_cell, relax,  # noqa: E402
+                                       rotate_C, rotated_stress_yy)
+from enumjam.mechanics.modes import quartic_analysis  # noqa: E402
+from enumjam.mechanics.shear import linear_fit, shear_modulus  # noqa: E402
+from enumjam.plot import plt  # noqa: E402
+
+DOCS = ROOT / "docs"
+FIG = DOCS / "figures"
+BCS = ("pbc", "fxw", "flw")
+DPI = 110
+
+
+# ------------------------------------------------------------------ helpers
+def table(header, rows):
+    out = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    out += ["| " + " | ".join(str(v) for v in r) + " |" for r in rows]
+    return "\n".join(out)
+
+
+def f(x, fmt=".3g"):
+    if x is None:
+        return "-"
+    if isinstance(x, (float, np.floating)) and not np.isfinite(x):
+        return "nan"
+    return format(x, fmt)
+
+
+def paper_config(bc, e):
+    """The paper's configuration number where N_c / N' identify it (Fig. fourparticle_config)."""
+    nc, nr = e["n_contacts"], e["n_rattlers"]
+    if bc == "pbc":
+        return {7: "1", 8: "2", 9: "3"}.get(nc, "?")
+    if bc == "fxw":
+        return {1: "5", 2: "6"}.get(nr, "1-4")
+    if nr:
+        return "7"
+    return "6" if e["stability"] == "hyperstatic" else "1-5"
+
+
+def positive_ranges(theta, lam):
+    """theta/pi intervals (grid points) where lambda > 0, as text."""
+    pos = np.asarray(lam) > 0
+    if not pos.any():
+        return "none"
+    if pos.all():
+        return "all"
+    t = np.asarray(theta) / np.pi
+    out, j, n = [], 0, len(t)
+    while j < n:
+        if pos[j]:
+            k = j
+            while k + 1 < n and pos[k + 1]:
+                k += 1
+            out.append(f"{t[j]:.3f}-{t[k]:.3f}")
+            j = k + 1
+        else:
+            j += 1
+    return ", ".join(out)
+
+
+def fourier5(theta, lam):
+    t = np.asarray(theta)
+    A = np.c_[np.ones_like(t), np.cos(2 * t), np.sin(2 * t), np.cos(4 * t), np.sin(4 * t)]
+    c, *_ = np.linalg.lstsq(A, lam, rcond=None)
+    res = lam - A @ c
+    tot = np.sum((lam - lam.mean()) ** 2)
+    return c, (1 - np.sum(res ** 2) / tot if tot > 0 else 1.0)
+
+
+def min_eig(state):
+    return elastic(mechanics_cell(state.cell), prepared=True).min_eig
+
+
+def lam_fits(pr, G, use, th):
+    G0, lam, q = fit_lambda(pr, G, use)
+    la, th0, ldc, r2 = fit_sinusoid(th, lam)
+    c5, r2_5 = fourier5(th, lam)
+    fit = G0[None, :] + lam[None, :] * pr[:, None]
+    dev = float(np.abs((G - fit)[use]).max() / np.abs(G[use]).max())
+    return {"G0": G0, "lam": lam, "1mR2": q, "la": la, "th0": th0, "ldc": ldc, "r2": r2, "c5": c5,
+            "r2_5": r2_5, "dev": dev}
+
+
+def rattler_free(cat):
+    return [e for e in sorted(cat["packings"], key=lambda e: e["id"]) if int(e["n_rattlers"]) == 0]
+
+
+# ------------------------------------------------------------------ 1. linear vs shear, C(0) rotation
+def part1(cats, md):
+    P3 = [1e-7, 1e-5, 1e-3]
+    th16, th8 = theta_grid(16), theta_grid(8)
+    rows, crow = [], []
+    worst = {"scale": 0.0, "point": 0.0, "one_sided": 0.0, "C": 0.0, "C_shear": 0.0}
+    for bc in BCS:
+        cat = cats[bc]
+        for e in rattler_free(cat):
+            states = compress_series(CAT.entry_cell(cat, e["id"]), P3)
+            for s in states:
+                mc = mechanics_cell(s.cell)
+                relax(mc)
+                el = elastic(mc, prepared=True)
+                Gl = el.G(th16)
+                sh = [shear_modulus(mc, t, prepared=True) for t in th16]
+                Gs = np.array([r.G for r in sh])
+                Go = np.array([shear_modulus(mc, t, prepared=True, centered=False).G for t in th16[::2]])
+                scale = np.abs(Gl).max()
+                d = np.abs(Gs - Gl)
+                mask = np.abs(Gl) > 0.01 * scale
+                e_scale = d.max() / scale
+                e_point = (d[mask] / np.abs(Gl[mask])).max()
+                e_one = np.abs(Go - Gl[::2]).max() / scale
+                q = max(r.one_minus_r2 for r in sh)
+                chg = sum(r.network_changed for r in sh)
+                rows.append([bc, e["id"], f"{s.target:.0e}", f(scale, ".4g"), f(e_scale, ".1e"),
+                             f(e_point, ".1e"), f"{mask.sum()}/{len(th16)}", f(e_one, ".1e"), f(q, ".0e"), chg])
+                worst["scale"] = max(worst["scale"], e_scale)
+                worst["point"] = max(worst["point"], e_point)
+                worst["one_sided"] = max(worst["one_sided"], e_one)
+                # C(0) rotated (paper App. B) + prestress vs direct G (Eq. E2) and vs shear, 8 angles
+                GC = el.G_from_C(th8)
+                GD = el.G(th8)
+                C33 = np.array([rotate_C(el.C, t)[2, 2] for t in th8])
+                closed = np.abs(C33_closed_form(el.C, th8) - C33).max() / scale
+                eC = np.abs(GC - GD).max() / scale
+                eCs = np.abs(GC - Gs[::2]).max() / scale
+                noP = np.abs(C33 - GD).max()
+                sy = np.abs(rotated_stress_yy(el.stress, th8)).max()
+                worst["C"] = max(worst["C"], eC)
+                worst["C_shear"] = max(worst["C_shear"], eCs)
+                crow.append([bc, e["id"], f"{s.target:.0e}", f(eC, ".1e"), f(eCs, ".1e"), f(closed, ".1e"),
+                             f(noP, ".2e"), f(noP / sy if sy > 0 else np.nan, ".6f"), f(noP / s.pressure, ".3f"),
+                             f(s.pressure_total / s.pressure, ".3f")])
+    hdr = ["bc", "id", "p", "max_th abs(G)", "max abs(dG)/max abs(G)", "pointwise max rel (abs(G) > 1% of max)",
+           "angles in pointwise", "one-sided paper protocol /max abs(G)", "max 1-R^2 (shear fit)",
+           "network changed"]
+    md.append("## 1. `linear` against `shear`, and G(theta) from the rotated C(0)\n")
+    md.append("16 angles theta = j pi/32. `shear`: 10 steps of d gamma = 5e-9 centred on gamma = 0 (library "
+              "default), FIRE + Newton per step, linear fit of Sigma(gamma). Error measured as max over theta of "
+              "|G_shear - G_linear| divided by the cell's G scale max_theta |G_linear| (column 5); pointwise "
+              "|dG|/|G| over the angles where |G| exceeds 1 % of that scale (column 6; G(theta) crosses zero "
+              "for some cells). Column 8: the paper's one-sided protocol (gamma = 0..10 d gamma) at 8 angles.\n")
+    md.append(table(hdr, rows))
+    md.append(f"\nWorst over all {len(rows)} (packing, pressure) pairs: scale-relative {worst['scale']:.1e}, "
+              f"pointwise {worst['point']:.1e}, one-sided protocol {worst['one_sided']:.1e}.\n")
+    md.append("G(theta) from C(0) (Green-strain Voigt stiffness at theta = 0) rotated by the paper's R(theta) "
+              "(Appendix B) plus the prestress term, G = C33(theta) - Sigma'_yy(theta), against the direct "
+              "linear-response G(theta) (Eq. E2, from D) and against `shear`, 8 angles theta = j pi/16; "
+              "'closed form' checks the paper's Eq. (c33_rot) against the matrix rotation; the last two "
+              "columns give what the paper's rule G = C33(theta) without the prestress term misses "
+              "(max over theta |C33 - G|, that divided by max_theta |Sigma'_yy(theta)| of the total stress, and by the "
+              "granular pressure p); last column the total (pp + pb + bb) pressure over p: for flw at 1e-7 it "
+              "vanishes (the catalog state is force-balanced with free vertices), so there G = C33 exactly.\n")
+    md.append(table(["bc", "id", "p", "abs(G_C - G_direct)/max abs(G)", "abs(G_C - G_shear)/max abs(G)",
+                     "closed form vs R^T C R", "max abs(C33 - G)", "/ max abs(Sigma'_yy)", "/ p",
+                     "p_total / p"], crow))
+    md.append(f"\nWorst: rotated C(0) vs direct {worst['C']:.1e}, vs shear {worst['C_shear']:.1e}.\n")
+    print("\n".join(md[-5:]))
+    return worst
+
+
+# ------------------------------------------------------------------ 2. G(theta, p) and lambda(theta)
+def study(cell, pr, th):
+    states = compress_series(cell, pr)
+    G, Cs = G_map(states, th, "linear")
+    me = np.array([min_eig(s) for s in states])
+    rearr = np.array([s.rearranged for s in states])
+    S = np.array([s.stress_total for s in states])
+    return states, G, me, rearr, S
+
+
+def part2(cats, md):
+    pr = pressure_grid(1e-7, 1e-2, 11)
+    th = theta_grid(32)
+    res = {}
+    rows_a, rows_b, rows_c, rows_d = [], [], [], []
+    for bc in BCS:
+        cat = cats[bc]
+        for e in rattler_free(cat):
+            cell = CAT.entry_cell(cat, e["id"])
+            states, G, me, rearr, S = study(cell, pr, th)
+            lib = modulus_study(cell, th, pr, "linear")
+            use_lib = ~rearr
+            stable = me > 0
+            use_st = use_lib & stable
+            use_low = use_st & (pr <= 1e-4 * (1 + 1e-9))
+            fl = lam_fits(pr, G, use_lib, th)
+            fs = lam_fits(pr, G, use_st, th)
+            fw = lam_fits(pr, G, use_low, th)
+            # period-pi part predicted from the stress anisotropy (exact, docs/mechanics.md)
+            _, d1, _ = linear_fit(pr[use_st], 0.5 * (S[use_st, 0, 0] - S[use_st, 1, 1]))
+            _, d2, _ = linear_fit(pr[use_st], S[use_st, 0, 1])
+            lam_libpkg = np.array(lib["lambda"])
+            res[(bc, e["id"])] = {"G": G, "me": me, "rearr": rearr, "lib": fl, "st": fs, "low": fw,
+                                  "lib_json": lib, "pi_stress": (d1, d2), "entry": e}
+            rows_a.append([bc, e["id"], paper_config(bc, e), e["stability"], int(rearr.sum()),
+                           int((~stable).sum()), ", ".join(f"{p:.0e}" for p in pr[~stable]) or "-",
+                           f(me.min(), ".2e"), f(np.abs(lam_libpkg - fl["lam"]).max(), ".0e")])
+            rows_b.append([bc, e["id"], f(fl["1mR2"].max(), ".1e"), f(fs["1mR2"].max(), ".1e"),
+                           f(np.median(fs["1mR2"]), ".1e"), f(fw["1mR2"].max(), ".1e"), f(np.median(fw["1mR2"]), ".1e"),
+                           f(fs["dev"], ".1e"), f(fw["dev"], ".1e"),
+                           f(np.abs(fs["lam"] - fw["lam"]).max() / np.abs(fw["lam"]).max(), ".2f")])
+            for tag, ft in (("stable 1e-7..1e-2", fs), ("p <= 1e-4", fw)):
+                c5 = ft["c5"]
+                rows_c.append([bc, e["id"], tag, f(ft["la"], ".4g"), f(ft["th0"] / np.pi, ".4f"), f(ft["ldc"], ".4g"),
+                               f(ft["r2"], ".4f"), f(np.hypot(c5[1], c5[2]), ".4g"), f(c5[1], ".4g"), f(c5[2], ".4g"),
+                               ("< 1e-12" if 1 - ft["r2_5"] < 1e-12 else f(1 - ft["r2_5"], ".1e"))])
+            c5 = fs["c5"]
+            rows_d.append([bc, e["id"], paper_config(bc, e), f(fs["lam"].min(), ".4g"), f(fs["lam"].max(), ".4g"),
+                           f"{(fs['lam'] > 0).mean():.2f}", positive_ranges(th, fs["lam"]),
+                           f"{(fw['lam'] > 0).mean():.2f}", positive_ranges(th, fw["lam"]),
+                           f(max(abs(c5[1] - d1), abs(c5[2] - d2)), ".0e")])
+            if (~stable).any() or rearr.any():
+                res[(bc, e["id"])]["note"] = True
+    md.append("## 2. G_c(theta) against p, lambda_c(theta)\n")
+    md.append(f"Protocol 2 (every vertex clamped, affine compression, disk-only FIRE + Newton) from the catalog "
+              f"entry at 1e-7 to the 11 pressures {pr[0]:.0e}..{pr[-1]:.0e} (log-spaced), `linear` G at 32 angles "
+              f"theta = j pi/64. 'rearranged': contact network differs from onset (library detection). "
+              f"'unstable': the smallest eigenvalue of the disk Hessian (rattlers removed, rigid modes "
+              f"projected out) of the compressed state is negative, i.e. the state reached is a saddle, not a "
+              f"packing; the library does not check this (see Bugs). Last column: |lambda of `modulus_study` - "
+              f"our fit over the same pressures| (consistency).\n")
+    md.append(table(["bc", "id", "paper cfg", "stability", "rearranged states", "unstable states", "at p",
+                     "min eig over p", "lib vs ours"], rows_a))
+    md.append("\n**Linearity of G in p.** 1 - R^2 of G = G0 + lambda p per angle (worst angle): over every "
+              "non-rearranged pressure (the library's `lambda`), over the stable ones, over the stable ones "
+              "with p <= 1e-4; 'max dev' = max |G - fit| / max |G| over the fitted points; the last column "
+              "max_theta |lambda(stable full) - lambda(p <= 1e-4)| / max |lambda(p <= 1e-4)|. The worst-angle 1 - R^2 "
+              "is large where lambda(theta) ~ 0 (G hardly varies with p, R^2 is then meaningless): the median "
+              "over the 32 angles and 'max dev' are the fair measures.\n")
+    md.append(table(["bc", "id", "1-R^2 library range", "1-R^2 stable 1e-7..1e-2", "median", "1-R^2 p<=1e-4",
+                     "median",
+                     "max dev full", "max dev p<=1e-4", "lambda full vs low"], rows_b))
+    md.append("\n**Sinusoid fits.** lambda(theta) = lambda_a sin(4(theta - theta_0)) + lambda_dc (paper, 3 "
+              "parameters, R^2 given) and the 5-term fit with the period-pi part a2 cos 2theta + b2 sin 2theta "
+              "(amplitude A_pi = hypot(a2, b2)); 1 - R^2 of the 5-term fit shows that nothing else is there.\n")
+    md.append(table(["bc", "id", "pressures", "lambda_a", "theta_0/pi", "lambda_dc", "R^2 (3-par)", "A_pi",
+                     "a2 (cos 2t)", "b2 (sin 2t)", "1-R^2 (5-term)"], rows_c))
+    md.append("\n**Sign of lambda.** Over the stable states 1e-7..1e-2 (the paper's range) and over p <= 1e-4; "
+              "fraction of the 32 angles with lambda > 0 and the theta/pi ranges (grid points). Last column: "
+              "the fitted period-pi coefficients against d/dp[(Sxx - Syy)/2] and d/dp[Sxy] of the total stress "
+              "(the prestress prediction, max abs difference).\n")
+    md.append(table(["bc", "id", "paper cfg", "min lambda", "max lambda", "frac > 0 (full)", "theta/pi with "
+                     "lambda > 0 (full)", "frac > 0 (p<=1e-4)", "theta/pi, p<=1e-4", "period-pi vs stress"], rows_d))
+    print("\n".join(md[-9:]))
+    return res, pr, th
+
+
+def fig_G_p(res, pr, th, picks, path):
+    fig, axs = plt.subplots(1, 3, figsize=(10.5, 3.2))
+    cols = plt.cm.coolwarm(np.linspace(0, 1, len(th)))
+    for ax, key in zip(axs, picks):
+        r = res[key]
+        G = r["G"]
+        bad = (r["me"] <= 0) | r["rearr"]
+        for j in range(len(th)):
+            ax.semilogx(pr[~bad], G[~bad, j], "-o", color=cols[j], lw=0.8, ms=2)
+            if bad.any():
+                ax.semilogx(pr[bad], G[bad, j], "x", color=cols[j], ms=4)
+        ax.set_xlabel("$p$")
+        ax.set_ylabel(r"$G_c(\theta)$")
+        e = r["entry"]
+        ax.set_title(f"{key[0]} id {key[1]} (paper cfg {paper_config(key[0], e)}), {e['stability']}"
+                     + (", x: unstable" if bad.any() else ""), fontsize=8)
+        if bad.any():
+            lo, hi = G[~bad].min(), G[~bad].max()
+            ax.set_ylim(lo - 0.1 * (hi - lo), hi + 0.1 * (hi - lo))
+    fig.suptitle(r"$G_c(\theta)$ vs $p$, $\theta$ from 0 (blue) to $\pi/2$ (red), linear response", fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path, dpi=DPI)
+    plt.close(fig)
+
+
+MARK = ["o", "x", "^", "s", "D", "<", ">", "v"]
+
+
+def fig_lambda(res, th, path):
+    fig, axs = plt.subplots(1, 3, figsize=(10.5, 3.2))
+    tt = np.linspace(0, 0.5, 200)
+    for ax, bc in zip(axs, BCS):
+        keys = [k for k in res if k[0] == bc]
+        for i, k in enumerate(keys):
+            ft = res[k]["st"]
+            (ln,) = ax.plot(th / np.pi, ft["lam"], MARK[i % len(MARK)], ms=3.5, mfc="none", label=f"id {k[1]}")
+            c5 = ft["c5"]
+            t = tt * np.pi
+            ax.plot(tt, c5[0] + c5[1] * np.cos(2 * t) + c5[2] * np.sin(2 * t) + c5[3] * np.cos(4 * t)
+                    + c5[4] * np.sin(4 * t), "-", lw=0.7, color=ln.get_color())
+            ax.plot(tt, ft["la"] * np.sin(4 * (t - ft["th0"])) + ft["ldc"], ":", lw=0.7, color=ln.get_color())
+        ax.axhline(0, ls="--", color="k", lw=0.7)
+        ax.set_xlabel(r"$\theta/\pi$")
+        ax.set_ylabel(r"$\lambda_c(\theta)$")
+        ax.set_title(f"{bc}: stable states 1e-7..1e-2", fontsize=8)
+        if bc == "pbc":
+            ax.set_yscale("symlog", linthresh=1.0)
+        ax.legend(fontsize=6, ncol=2)
+    fig.suptitle(r"$\lambda_c(\theta)$; solid: 5-term fit (with period $\pi$), dotted: paper's sinusoid", fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path, dpi=DPI)
+    plt.close(fig)
+
+
+# ------------------------------------------------------------------ 3. quartic modes
+def part3(cats, md):
+    rows = []
+    ok = True
+    fig_rec = None
+    for bc in BCS:
+        cat = cats[bc]
+        for e in sorted(cat["packings"], key=lambda e: e["id"]):
+            cell = CAT.entry_cell(cat, e["id"])
+            hypo = e["stability"] == "hypostatic"
+            q = quartic_analysis(cell, scan_all=not hypo)
+            ev = np.array(q["eigenvalues"])
+            nsmall = int((ev < 1e-3).sum())
+            qm = q["quartic_modes"]
+            good = q["n_quartic"] == q["expected_quartic"]
+            ok &= good
+            rows.append([bc, e["id"], paper_config(bc, e), q["stability"], q["n_contacts"], q["n_dof"],
+                         q["expected_quartic"], q["n_quartic"], nsmall, len(q["scanned"]),
+                         ", ".join(f(m["eigenvalue"], ".2e") for m in qm) or "-",
+                         ", ".join(f(m["exponent_small"], ".3f") for m in qm) or
+                         (f(min(s["exponent_small"] for s in q["scanned"]), ".3f") + "-" +
+                          f(max(s["exponent_small"] for s in q["scanned"]), ".3f") if q["scanned"] else "-"),
+                         ", ".join(f(m["exponent_large"], ".3f") for m in qm) or "-",
+                         ", ".join(f(m["delta_c"], ".2e") for m in qm) or "-",
+                         f(ev[ev >= 1e-3].min() if (ev >= 1e-3).any() else np.nan, ".3g"),
+                         f(np.abs(q["zero_eigenvalues"]).max() if q["n_zero"] else 0.0, ".0e"),
+                         f(q["residual_force_mp"], ".0e"), "yes" if good else "**NO**"])
+            if bc == "flw" and hypo and e["n_rattlers"] == 0 and fig_rec is None:
+                fig_rec = (e["id"], quartic_analysis(cell, scan_all=True))
+    md.append("## 3. Quartic modes\n")
+    md.append("`enumjam.mechanics.modes.quartic_analysis` on the catalog entry (flw vertices free, rattlers "
+              "removed, rigid-body modes projected out, Delta U in mpmath, 50 digits, delta = 1e-10..1e-2, 41 "
+              "points). Hypostatic packings: the modes with eigenvalue < 1e-3 scanned; all others: every "
+              "non-trivial mode scanned (`--all`), so 'none quartic' is tested, not assumed. 'small alpha' = "
+              "exponent over the first decade of delta (for non-quartic packings the range over all modes); "
+              "'large alpha' = largest local exponent beyond delta_c.\n")
+    md.append(table(["bc", "id", "paper cfg", "stability", "N_c", "N_d", "N_d - N_c", "quartic", "eig < 1e-3",
+                     "modes scanned", "quartic eigenvalue", "small alpha", "large alpha", "delta_c",
+                     "smallest quadratic eig", "max abs rigid eig", "mp residual force", "match"], rows))
+    print("\n".join(md[-3:]))
+    return ok, fig_rec
+
+
+def fig_quartic(fig_rec, path):
+    pid, rec = fig_rec
+    fig, (a, b) = plt.subplots(1, 2, figsize=(8.5, 3.3))
+    zero = np.abs(rec["zero_eigenvalues"])
+    ev = np.asarray(rec["eigenvalues"])
+    nz = len(zero)
+    qm = {q["mode"] for q in rec["quartic_modes"]}
+    cols = plt.cm.viridis(np.linspace(0, 0.9, len(ev)))
+    a.semilogy(np.arange(1, nz + 1), np.maximum(zero, 1e-30), "o", color="0.5", label="rigid body (|.|)")
+    for i, lam in enumerate(ev):
+        a.semilogy(nz + i + 1, lam, "s" if i in qm else "o", color=cols[i], ms=7 if i in qm else 5)
+    a.set_xlabel("$i$")
+    a.set_ylabel(r"$\lambda^M_i$")
+    a.legend(fontsize=7)
+    a.set_title("(a) sorted eigenvalues of the dynamical matrix", fontsize=8)
+    d = np.asarray(rec["deltas"])
+    for s in rec["scanned"]:
+        b.loglog(d, np.abs(s["dU"]), "o-" if s["quartic"] else "-", ms=2.5, lw=0.8, color=cols[s["mode"]])
+    q = [s for s in rec["scanned"] if s["quartic"]][0]
+    du = np.asarray(q["dU"])
+    b.loglog(d[:20], du[0] * (d[:20] / d[0]) ** 2 * 3, "k--", lw=0.9, label="slope 2")
+    b.loglog(d[-14:], du[-1] * (d[-14:] / d[-1]) ** 4 * 3, "k-.", lw=0.9, label="slope 4")
+    b.axvline(q["delta_c"], color="r", lw=0.6, ls=":", label=rf"$\delta_c$ = {q['delta_c']:.1e}")
+    b.set_xlabel(r"$\delta$")
+    b.set_ylabel(r"$\Delta U$")
+    b.legend(fontsize=7)
+    b.set_title("(b) energy along the eigenvectors (squares/dots: quartic)", fontsize=8)
+    fig.suptitle(f"flw N=4 id {pid} (hypostatic), catalog entry at p = 1e-7", fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path, dpi=DPI)
+    plt.close(fig)
+
+
+# ------------------------------------------------------------------ 4. boundary stiffness
+def sweep_point(cell, kw, pr, th, split_bb=False):
+    key0 = network_key(cell)
+    try:
+        c = with_stiffness(cell, **kw)
+    except EnumjamError as exc:   # reported, not fatal
+        return {"failed": str(exc)}
+    preserved = network_key(c)[:2] == key0[:2]
+    states, G, me, rearr, S = study(c, pr, th)
+    use = (~rearr) & (me > 0)
+    ft = lam_fits(pr, G, use, th)
+    out = {"preserved": preserved, "rearr": int(rearr.sum()), "unstable": int((me <= 0).sum()), "ft": ft,
+           "p": P.pressure(c)}
+    if split_bb:   # springs act only on the clamped vertices: G = G_gran + eps_bb g_bb exactly
+        for s in states:
+            s.cell.eps_bb = 0.0
+        Gg, _ = G_map(states, th, "linear")
+        out["gran"] = lam_fits(pr, Gg, use, th)
+        out["bb_per_eps"] = (ft["lam"] - out["gran"]["lam"]) / c.eps_bb
+        out["G0bb_per_eps"] = (ft["G0"] - out["gran"]["G0"]) / c.eps_bb
+        phi = np.array([s.phi for s in states])
+        out["dlnphi"] = linear_fit(pr[use], np.log(phi[use]))[1]
+    return out
+
+
+def part4(cats, md, values):
+    pr = pressure_grid(1e-7, 1e-2, 11)
+    th = theta_grid(32)
+    sw = {}
+    for bc, name in (("fxw", "eps_pb"), ("flw", "eps_bb")):
+        cat = cats[bc]
+        for e in rattler_free(cat):
+            cell = CAT.entry_cell(cat, e["id"])
+            for v in values:
+                sw[(bc, e["id"], v)] = sweep_point(cell, {name: v}, pr, th, split_bb=(bc == "flw"))
+    md.append("## 4. Boundary stiffness (paper Fig. boundarystiffness)\n")
+    md.append("`with_stiffness` re-balances the catalog entry at the new stiffness (expand, re-jam to 1e-7 with "
+              "the boundary as loaded), then protocol 2 and `linear` G at 32 angles, 11 pressures; lambda fitted "
+              "over the stable, non-rearranged states 1e-7..1e-2. fxw: eps_pb/eps_pp varied (eps_bb irrelevant, "
+              "vertices fixed); flw: eps_bb/eps_pp varied at eps_pb = 1. 'net kept': the onset contact network "
+              "survived the re-balancing. 'lam>0': fraction of the 32 angles with lambda > 0.\n")
+    for bc, name in (("fxw", "eps_pb"), ("flw", "eps_bb")):
+        rows = []
+        for e in rattler_free(cats[bc]):
+            for v in values:
+                r = sw[(bc, e["id"], v)]
+                if "failed" in r:
+                    rows.append([e["id"], f(v, "g"), f"**{r['failed']}**"] + ["-"] * (9 + 8 * (bc == "flw")))
+                    continue
+                ft = r["ft"]
+                row = [e["id"], f(v, "g"), "yes" if r["preserved"] else "**no**", r["rearr"], r["unstable"],
+                       f(ft["ldc"], ".4g"), f(ft["la"], ".4g"), f(ft["th0"] / np.pi, ".4f"), f(ft["r2"], ".3f"),
+                       f(ft["lam"].min(), ".4g"), f(ft["lam"].max(), ".4g"), f"{(ft['lam'] > 0).mean():.2f}"]
+                if bc == "flw":
+                    g = r["gran"]
+                    j = int(np.argmax(r["bb_per_eps"]))
+                    row += [f(g["ldc"], ".4g"), f(g["la"], ".4g"), f(g["lam"].max(), ".4g"),
+                            f(r["bb_per_eps"].min(), ".4g"), f(r["bb_per_eps"].max(), ".4g"),
+                            f(r["G0bb_per_eps"].min(), ".3g"), f(r["bb_per_eps"][j] / r["G0bb_per_eps"][j], ".3g"),
+                            f(r["dlnphi"], ".3g")]
+                rows.append(row)
+        hdr = ["id", name, "net kept", "rearranged", "unstable", "lambda_dc", "lambda_a", "theta_0/pi", "R^2",
+               "min lambda", "max lambda", "lam>0"]
+        if bc == "flw":
+            hdr += ["granular lambda_dc", "granular lambda_a", "granular max lambda",
+                    "min d lambda/d eps_bb", "max d lambda/d eps_bb", "min g_bb0", "lambda_bb/g_bb0 at max",
+                    "d ln phi/dp"]
+        md.append(f"### {bc}: {name}/eps_pp\n")
+        if bc == "flw":
+            md.append("With every vertex clamped the springs see only the affine motion of the vertices, so "
+                      "G = G_gran + eps_bb g_bb(theta, p) exactly at fixed geometry; 'granular' = G with the "
+                      "spring energy switched off on the same states, d lambda/d eps_bb = (lambda - "
+                      "lambda_gran)/eps_bb; g_bb0(theta) = the spring part of G0 per unit eps_bb. The spring "
+                      "part of G is eps_bb x (affine stretch of the walls)^2 / A with the walls at their rest "
+                      "length (L0 scales with the compression), so it grows as 1/A: lambda_bb ~ g_bb0 d ln phi/dp "
+                      "(compare the last two columns).\n")
+        md.append(table(hdr, rows))
+        md.append("")
+        # convergence at large stiffness
+        conv = []
+        for e in rattler_free(cats[bc]):
+            ra, rb = sw[(bc, e["id"], values[-2])], sw[(bc, e["id"], values[-1])]
+            if "failed" in ra or "failed" in rb:
+                conv.append(f"id {e['id']}: re-jam failed")
+                continue
+            a, b = ra["ft"], rb["ft"]
+            conv.append(f"id {e['id']}: lambda_dc {a['ldc']:.4g} -> {b['ldc']:.4g}, lambda_a {a['la']:.4g} -> "
+                        f"{b['la']:.4g}")
+        md.append(f"{name} {values[-2]:g} -> {values[-1]:g}: " + "; ".join(conv) + ".\n")
+    print("\n".join(md[-12:]))
+    return sw, pr, th
+
+
+def fig_stiffness(sw, cats, values, path):
+    fig, axs = plt.subplots(2, 3, figsize=(10.5, 6.0))
+    th = theta_grid(32)
+    for row, (bc, name) in enumerate((("fxw", r"\epsilon_{pb}"), ("flw", r"\epsilon_{bb}"))):
+        ids = [e["id"] for e in rattler_free(cats[bc])]
+        ex = ids[0]
+        ax = axs[row, 0]
+        cols = plt.cm.plasma(np.linspace(0, 0.85, len(values)))
+        for v, c in zip(values, cols):
+            if "failed" not in sw[(bc, ex, v)]:
+                ax.plot(th / np.pi, sw[(bc, ex, v)]["ft"]["lam"], "-o", ms=2, lw=0.8, color=c, label=f"{v:g}")
+        ax.axhline(0, ls="--", color="k", lw=0.7)
+        ax.set_xlabel(r"$\theta/\pi$")
+        ax.set_ylabel(r"$\lambda_c$")
+        if bc == "flw":
+            ax.set_yscale("symlog", linthresh=1.0)
+        ax.set_title(f"({'ad'[row]}) {bc} id {ex}: ${name}/\\epsilon_{{pp}}$", fontsize=8)
+        ax.legend(fontsize=6, ncol=2)
+        for k, (key, lab) in enumerate((("ldc", r"\lambda_{c,dc}"), ("la", r"\lambda_{c,a}"))):
+            ax = axs[row, 1 + k]
+            for i, pid in enumerate(ids):
+                get = (lambda part: [sw[(bc, pid, v)][part][key] if "failed" not in sw[(bc, pid, v)] else np.nan
+                                     for v in values])
+                (ln,) = ax.plot(values, get("ft"), "-" + MARK[i], ms=4,
+                                mfc="none", lw=0.8, label=f"id {pid}")
+                if bc == "flw":
+                    ax.plot(values, get("gran"), "--", lw=0.8,
+                            color=ln.get_color())
+            ax.set_xscale("log")
+            if bc == "flw":
+                ax.set_yscale("symlog", linthresh=0.1)
+            ax.set_xlabel(f"${name}/\\epsilon_{{pp}}$")
+            ax.set_ylabel(f"${lab}$")
+            ax.set_title(f"({'be'[row] if k == 0 else 'cf'[row]}) {bc}" +
+                         (" (dashed: granular part only)" if bc == "flw" else ""), fontsize=8)
+            ax.legend(fontsize=6)
+    fig.tight_layout()
+    fig.savefig(path, dpi=DPI)
+    plt.close(fig)
+
+
+# ------------------------------------------------------------------ 5. CLI: tessellate, analyze
+def cli(args, timeout=600):
+    t0 = time.perf_counter()
+    p = subprocess.run([sys.executable, "-m", "enumjam", *args], capture_output=True, text=True, timeout=timeout,
+                       cwd=str(ROOT))
+    return p.returncode, p.stdout, p.stderr, time.perf_counter() - t0
+
+
+def part5(cats, paths, md, res2):
+    md.append("## 5. The catalog path end to end: `enumjam tessellate` and `enumjam analyze`\n")
+    flw = cats["flw"]
+    ids = [e["id"] for e in rattler_free(flw) if e["stability"] == "hypostatic"]
+    rows, problems = [], []
+    tmp = Path(tempfile.mkdtemp(prefix="findings_n4_"))
+    for pid in ids:
+        for n in (2, 3):
+            a = ["tessellate", "--catalog", str(paths["flw"]), "--id", str(pid), "--size", str(n), "--method",
+                 "linear", "--eps-bb", "0.1", "--theta-steps", "8", "--pressures", "1e-7:1e-2:6", "--json"]
+            if pid == ids[0] and n == 2:
+                a += ["--plot", str(tmp / "tess.png")]
+            rc, out, err, sec = cli(a)
+            if rc != 0:
+                rows.append([pid, n, rc, "-", "-", "-", "-", "-", "-", "-", f"{sec:.1f}", err.strip()[-200:]])
+                problems.append(f"tessellate id {pid} size {n}: rc {rc}: {err.strip()[-300:]}")
+                continue
+            d = json.loads(out)
+            ndisk = d["n_disks"]
+            exp = ((n + 1) ** 2, 2 * n * n + 2 * n, 2 * ndisk + 2 * (n - 1) ** 2)
+            got = (d["n_vertices"], d["n_springs"], d["n_free_dof"])
+            sc = (d.get("single_cell") or {}).get(str(pid)) or {}
+            lam = np.array(d["lambda"]) if d.get("lambda") is not None else None
+            rms05 = "-"
+            single = sc.get("0.05")
+            if single is not None and lam is not None and len(single) == len(lam):
+                rms05 = f(float(np.sqrt(np.mean((lam - np.array(single)) ** 2))), ".3g")
+            nonaff = d.get("nonaffine", {}).get("max_abs")
+            nonaff = f(float(np.max(nonaff)), ".1e") if nonaff is not None else "-"
+            plot_ok = "-"
+            if "--plot" in a:
+                plot_ok = "ok" if (tmp / "tess.png").exists() and (tmp / "tess_lambda.png").exists() else "**missing**"
+            rows.append([pid, n, rc, f"{got}", "ok" if got == exp else f"**expected {exp}**",
+                         (", ".join(f"{r_['pressure']:.0e} ({len(r_['cells'])} cells)" for r_ in d["rearrangements"])
+                          or "none"), f(d.get("lambda_dc"), ".4g"), f(d.get("lambda_a"), ".4g"),
+                         rms05, nonaff, f"{sec:.1f}", plot_ok])
+            if got != exp:
+                problems.append(f"tessellate id {pid} size {n}: counts {got}, expected {exp}")
+    md.append("`python -m enumjam tessellate --catalog FLW --id K --size n --method linear --eps-bb 0.1 "
+              "--theta-steps 8 --pressures 1e-7:1e-2:6 --json` for every hypostatic rattler-free flw packing "
+              "(the paper's eps_bb = 0.1 for assemblies). Counts (vertices, springs, free DOFs) against "
+              "(n+1)^2, 2n^2 + 2n, 2 N_disks + 2 (n-1)^2; 'rms vs single 0.05': rms over theta of the "
+              "assembly's lambda minus the single cell's at eps_bb = 0.05 (from the JSON's `single_cell`); "
+              "'nonaffine' = max |F_xy - gamma| over cells, steps, pressures and angles (linear response).\n")
+    md.append(table(["id", "n", "rc", "counts", "check", "rearrangements", "lambda_dc", "lambda_a",
+                     "rms vs single 0.05", "nonaffine", "seconds", "plot / stderr"], rows))
+    md.append("")
+    # ---- analyze
+    arows = []
+    for bc in BCS:
+        out = tmp / f"{bc}.mechanics.json"
+        rc, so, err, sec = cli(["analyze", "--catalog", str(paths[bc]), "--out", str(out)])
+        if rc != 0:
+            arows.append([bc, rc, "-", "-", "-", "-", "-", "-", f"{sec:.1f}", err.strip()[-200:]])
+            problems.append(f"analyze {bc}: rc {rc}: {err.strip()[-300:]}")
+            continue
+        txt = out.read_text()
+        nan_in = ("NaN" in txt) or ("Infinity" in txt)
+        doc = json.loads(txt)
+        cat = cats[bc]
+        want = [e["id"] for e in rattler_free(cat)]
+        got = [p["id"] for p in doc["packings"]]
+        skipped = [s["id"] for s in doc["skipped"]]
+        want_sk = [e["id"] for e in cat["packings"] if e["n_rattlers"] > 0]
+        dlam, dG0, qbad = 0.0, 0.0, []
+        flag_unstable = []
+        for p in doc["packings"]:
+            r = res2.get((bc, p["id"]))
+            if r is not None:
+                dlam = max(dlam, float(np.abs(np.array(p["lambda"]) - r["lib"]["lam"]).max()))
+                dG0 = max(dG0, float(np.abs(np.array(p["G0"]) - r["lib"]["G0"]).max()))
+                if (r["me"] <= 0).any():
+                    flag_unstable.append(p["id"])
+            if p["n_quartic"] != p["expected_quartic"]:
+                qbad.append(p["id"])
+        ok_fields = all(k in doc for k in ("format", "theta", "pressures", "packings", "skipped"))
+        arows.append([bc, rc, f"{got} / {want}", f"{sorted(skipped)} / {sorted(want_sk)}", f(dlam, ".0e"),
+                      f(dG0, ".0e"), qbad or "none", "yes" if nan_in else "no",
+                      f"{sec:.1f}", (f"packings {flag_unstable} include unstable states, not flagged"
+                                     if flag_unstable else "-") + ("" if ok_fields else "; fields missing")])
+        if got != want or sorted(skipped) != sorted(want_sk):
+            problems.append(f"analyze {bc}: packings {got} (want {want}), skipped {skipped} (want {want_sk})")
+        if flag_unstable:
+            problems.append(f"analyze {bc}: lambda of packings {flag_unstable} is fitted through compressed "
+                            f"states that are saddles (negative Hessian eigenvalue); the companion file does not say so")
+        if nan_in:
+            problems.append(f"analyze {bc}: companion JSON contains NaN/Infinity (not strict JSON)")
+    md.append("`python -m enumjam analyze --catalog CAT --out TMP/<bc>.mechanics.json` (the default writes "
+              "beside the catalog, `<stem>.mechanics.json`). Checked: packings analysed = rattler-free ids, "
+              "skipped = ids with rattlers, lambda and G0 equal to the fits of section 2 over the same "
+              "pressures, n_quartic = N_d - N_c, strict JSON.\n")
+    md.append(table(["bc", "rc", "analysed / expected", "skipped / expected", "max abs dlambda vs sec. 2",
+                     "max abs dG0", "quartic mismatch", "NaN in JSON", "seconds", "remarks"], arows))
+    md.append("")
+    print("\n".join(md[-8:]))
+    return problems
+
+
+# ------------------------------------------------------------------ main
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    for bc in BCS:
+        ap.add_argument(f"--{bc}", default=str(ROOT / "catalog" / bc / "N4.json"), metavar="FILE",
+                        help=f"{bc} N=4 catalog (default catalog/{bc}/N4.json)")
+    ap.add_argument("--stiffness", default="0.1,0.3,1,3,10,30,100", help="eps/eps_pp values of section 4")
+    ap.add_argument("--skip-cli", action="store_true", help="skip section 5 (subprocess runs)")
+    args = ap.parse_args(argv)
+    FIG.mkdir(parents=True, exist_ok=True)
+    t0 = time.perf_counter()
+    paths = {bc: Path(getattr(args, bc)) for bc in BCS}
+    cats = {bc: CAT.load(paths[bc]) for bc in BCS}
+    values = [float(v) for v in args.stiffness.split(",")]
+    md = ["# N=4 findings: the paper's single-cell results on every packing\n",
+          f"Written by `benchmarks/findings_n4.py` ({machine()}). Catalogs: "
+          + ", ".join(f"`{paths[bc]}` ({len(cats[bc]['packings'])} packings, "
+                      f"{cats[bc].get('samples', '?')} samples)" for bc in BCS)
+          + ". Units eps_pp, sigma_s. 'paper cfg' = the paper's configuration number in Fig. fourparticle_config "
+            "where N_c and N' identify it (otherwise the range it must be in). Rattler-free packings only in "
+            "sections 1, 2, 4 (as the paper).\n"]
+    summary_at = len(md)
+    md.append("")   # placeholder for the summary
+    timings = {}
+    t = time.perf_counter()
+    w1 = part1(cats, md)
+    timings["1"] = time.perf_counter() - t
+    t = time.perf_counter()
+    res2, pr, th = part2(cats, md)
+    picks = [("pbc", [e["id"] for e in rattler_free(cats["pbc"]) if e["stability"] == "isostatic"][0])]
+    fx = max((k for k in res2 if k[0] == "fxw"), key=lambda k: (res2[k]["st"]["lam"] > 0).mean())
+    fl = [k for k in res2 if k[0] == "flw" and res2[k]["entry"]["stability"] == "hypostatic"][0]
+    picks += [fx, fl]
+    fig_G_p(res2, pr, th, picks, FIG / "n4_G_vs_p.png")
+    fig_lambda(res2, th, FIG / "n4_lambda_theta.png")
+    md.append(f"Figures: `figures/n4_G_vs_p.png` (G vs p for {', '.join(f'{a} id {b}' for a, b in picks)}), "
+              "`figures/n4_lambda_theta.png` (lambda vs theta/pi, every rattler-free packing).\n")
+    md.append("![G vs p](figures/n4_G_vs_p.png)\n\n![lambda vs theta](figures/n4_lambda_theta.png)\n")
+    timings["2"] = time.perf_counter() - t
+    t = time.perf_counter()
+    ok3, fig_rec = part3(cats, md)
+    fig_quartic(fig_rec, FIG / "n4_quartic.png")
+    md.append(f"\n![quartic modes](figures/n4_quartic.png)\n\nFigure `figures/n4_quartic.png`: flw id {fig_rec[0]}, "
+              "every non-trivial mode scanned.\n")
+    timings["3"] = time.perf_counter() - t
+    t = time.perf_counter()
+    sw, _, _ = part4(cats, md, values)
+    fig_stiffness(sw, cats, values, FIG / "n4_stiffness.png")
+    md.append("![boundary stiffness](figures/n4_stiffness.png)\n")
+    timings["4"] = time.perf_counter() - t
+    problems = []
+    if not args.skip_cli:
+        t = time.perf_counter()
+        problems = part5(cats, paths, md, res2)
+        timings["5"] = time.perf_counter() - t
+
+    # ---------------------------------------------------------------- data-driven summary
+    S = ["## Summary (computed by this run)\n"]
+    S.append(f"* linear vs shear: worst |dG| / max_theta |G| = {w1['scale']:.1e} over every rattler-free packing "
+             f"and p = 1e-7, 1e-5, 1e-3 (target 1e-6); pointwise where |G| > 1 % of its scale {w1['point']:.1e}; "
+             f"the paper's one-sided protocol {w1['one_sided']:.1e}. Rotated C(0) + prestress vs direct G: "
+             f"{w1['C']:.1e} (vs shear {w1['C_shear']:.1e}).")
+    unst = {k: pr[res2[k]["me"] <= 0].tolist() for k in res2 if (res2[k]["me"] <= 0).any()}
+    rear = {k: int(res2[k]["rearr"].sum()) for k in res2 if res2[k]["rearr"].any()}
+    S.append(f"* Rearrangements (contact changes) along compression to 1e-2: "
+             f"{rear or 'none in any packing'}; compressed states that are not stable (negative Hessian "
+             f"eigenvalue): {({f'{a} id {b}': v for (a, b), v in unst.items()}) or 'none'}.")
+    worst_full = max(res2.values(), key=lambda r: r["st"]["1mR2"].max())
+    worst_low = max(r["low"]["1mR2"].max() for r in res2.values())
+    med_full = max(np.median(r["st"]["1mR2"]) for r in res2.values())
+    med_low = max(np.median(r["low"]["1mR2"]) for r in res2.values())
+    dev_full = max(r["st"]["dev"] for r in res2.values())
+    dev_low = max(r["low"]["dev"] for r in res2.values())
+    S.append(f"* G linear in p: over the stable states 1e-7..1e-2 worst-angle 1 - R^2 = "
+             f"{worst_full['st']['1mR2'].max():.2e} (id {worst_full['entry']['id']} of {worst_full['lib_json']['bc']}), "
+             f"worst median over angles {med_full:.1e}, max |G - fit| / max |G| = {dev_full:.1e}; over p <= 1e-4: "
+             f"{worst_low:.1e}, {med_low:.1e}, {dev_low:.1e}.")
+    r3 = [r["st"]["r2"] for r in res2.values()]
+    r5 = [1 - r["st"]["r2_5"] for r in res2.values()]
+    S.append(f"* lambda(theta): R^2 of the paper's period-pi/2 sinusoid {min(r3):.3f}..{max(r3):.4f}; with the "
+             f"period-pi terms added (exactly the stress anisotropy) 1 - R^2 <= {max(max(r5), 1e-16):.0e}.")
+    for bc in BCS:
+        ks = [k for k in res2 if k[0] == bc]
+        S.append(f"* {bc}: " + "; ".join(
+            f"id {k[1]} (cfg {paper_config(bc, res2[k]['entry'])}) lambda > 0 at "
+            f"{positive_ranges(th, res2[k]['st']['lam'])} [p <= 1e-4: {positive_ranges(th, res2[k]['low']['lam'])}]"
+            for k in ks) + ".")
+    S.append(f"* Quartic modes: n_quartic = N_d - N_c for every packing of every boundary: {'yes' if ok3 else 'NO'}.")
+    fl_ids = [e["id"] for e in rattler_free(cats["flw"])]
+    big = values[-1]
+    okb = [pid for pid in fl_ids if "failed" not in sw[("flw", pid, big)]]
+    allneg = [pid for pid in okb if (sw[("flw", pid, big)]["ft"]["lam"] < 0).all()]
+    S.append(f"* flw at eps_bb = {big:g}: lambda < 0 for all theta in ids {allneg or 'none'} of {okb}; "
+             f"lambda_dc = " + ", ".join(f"{sw[('flw', pid, big)]['ft']['ldc']:.3g}" for pid in okb) + ".")
+    fails = [f"{a} id {b} at {v:g}: {r['failed']}" for (a, b, v), r in sw.items() if "failed" in r]
+    if fails:
+        S.append("* Boundary-stiffness re-balancing failed (`with_stiffness`, see Bugs): " + "; ".join(fails) + ".")
+    if problems:
+        S.append("* CLI problems: " + "; ".join(problems))
+    S.append(f"* Run time {time.perf_counter() - t0:.0f} s (sections: " +
+             ", ".join(f"{k}: {v:.0f} s" for k, v in timings.items()) + ").\n")
+    md[summary_at] = "\n".join(S)
+    (DOCS / "findings_n4.md").write_text("\n".join(md) + "\n" + NOTES)
+    print("\n".join(S))
+    print(f"wrote {DOCS / 'findings_n4.md'} and docs/figures/n4_*.png")
+    return 0
+
+
+NOTES = r"""
+## Discussion: where the results differ from the paper (written from the run on the N=4 catalogs)
+
+The tables above are regenerated by every run; this section was written from the run on the 2000-sample
+N=4 catalogs whose ids the committed catalogs carry. Paper configurations are identified by N_c and N'
+where possible: pbc id 1 = cfg 1 (isostatic, N_c = 7), id 0 = cfg 2 (N_c = 8), id 2 = cfg 3 (N_c = 9);
+fxw ids 0, 2 = cfgs 5, 6 (rattlers); flw id 1 = cfg 6 (hyperstatic, N_c = 13), id 0 = cfg 7 (rattler).
+The four rattler-free fxw and five hypostatic flw packings cannot be matched one-to-one to the paper's
+numbering from the text alone.
+
+1. **linear vs shear** meets the 1e-6 target relative to the cell's G scale (worst 1.5e-7), at every
+   angle, pressure and boundary. Pointwise (|dG|/|G| where |G| > 1 % of the scale) the worst is 4.6e-6
+   (pbc id 1, whose G(theta = 0) is ~ -17 p, i.e. G is close to zero there): the 1e-6 relative target
+   is not met pointwise near the zeros of G(theta), as expected from an absolute float64 error ~1e-9.
+   The paper's one-sided protocol (gamma = 0..10 d gamma) is worse, up to 3.4e-6 of the scale (above the
+   target), because it measures G at gamma ~ 5 d gamma. G from the rotated C(0) equals the direct G to
+   1e-13 **only with the prestress term**; the paper's rule G = C33(theta) misses by exactly
+   max_theta |Sigma'_yy| = 1.0-1.7 p (pbc, fxw, compressed flw). At flw onset the total stress vanishes
+   (free vertices, force balance), so there G = C33 exactly.
+2. **G linear in p?** Not over 1e-7..1e-2. Up to p = 1e-4 G is linear to 1 - R^2 <= 5e-6 (median over
+   angles) and |G - fit| <= 3e-4 of the G scale; over the full range the median 1 - R^2 reaches 1.7e-2
+   (pbc id 2) and G deviates from the straight line by up to 11 % of its scale, so the full-range slope
+   (the paper's definition) and the slope at p <= 1e-4 differ by up to 99 % (pbc id 2: lambda_dc -20.0 vs
+   -10.4; pbc id 1: -13.3 vs -9.2). No contact change occurs in any of the 13 rattler-free packings up
+   to 1e-2, but **pbc id 1 (cfg 1) loses stability between p = 7e-3 and 1e-2**: the state that
+   protocol 2 reaches at 1e-2 has a negative Hessian eigenvalue (-3.9e-3) and G(0) = +1.31 instead of
+   ~ -0.5; the library counts it as usable (no rearrangement), so `enumjam modulus` / `analyze` give
+   lambda(theta) in [-1.3, +122] for this cell, against [-25.6, -1.25] with that state excluded and
+   [-17.3, -1.2] at p <= 1e-4 (see Bugs).
+   The worst-angle 1 - R^2 (up to 0.8) is meaningless where lambda(theta) ~ 0.
+3. **lambda sinusoidal with period pi/2?** Only approximately. lambda(theta) holds exactly five Fourier
+   terms: the paper's 1, sin 4theta, cos 4theta, and a period-pi part a2 cos 2theta + b2 sin 2theta that
+   equals d/dp [(Sxx - Syy)/2] and d/dp [Sxy] of the total stress (agreement < 1e-13). Its amplitude is
+   comparable to lambda_a in several cells (fxw id 1: A_pi = 0.56 vs lambda_a = 0.57; flw id 2: 0.50 vs
+   0.34; pbc id 0: 0.90 vs 2.30), and the paper's three-parameter fit has R^2 = 0.62-0.9999 (worst flw
+   id 2, fxw id 1: 0.79). With the two period-pi terms 1 - R^2 < 1e-12 everywhere. The paper's
+   lambda_a ~ |lambda_dc| holds roughly: ratio 0.6-1.8 except fxw id 1 (3.6) and flw id 1 (12,
+   lambda_dc ~ 0); pbc 0.9-1.6.
+4. **pbc lambda < 0?** Yes for cfg 1 (id 1) and cfg 3 (id 2) at every angle (stable states), and cfg 2
+   (id 0) has lambda > 0 for theta/pi = 0.172-0.297 (0.188-0.281 at p <= 1e-4): this agrees with the
+   paper's "except configuration 2 in 0.2 <~ theta/pi <~ 0.3". With the library's full-range fit the
+   unstable 1e-2 state of id 1 would make its lambda positive at most angles.
+5. **fxw and flw with lambda > 0 ranges?** flw: all six rattler-free packings have a range of theta with
+   lambda > 0 (from two grid angles, id 5, to 69 % of the angles, id 2; id 2 even has lambda_dc > 0).
+   fxw: only one of the four (id 1: theta/pi = 0.031-0.109 and 0.406-0.484, 31-38 % of the angles at
+   eps_pb >= 1); ids 3, 4, 5 have lambda < 0 at every angle (max -0.16, -0.42, -0.21). The paper's "large
+   theta ranges where lambda > 0" for fxw holds for one cell only.
+6. **Quartic modes**: as the paper. Every hypostatic flw packing (ids 0, 2-6, including the one with a
+   rattler) has exactly N_d - N_c = 1 quartic mode, eigenvalue 1.4-2.9e-7 (~ 2 p), exponent 2.000 over the
+   first decade, rising to 3.86-3.91 beyond delta_c = 1.7-1.9e-3; the next eigenvalue is >= 0.108.
+   Isostatic and hyperstatic packings (all pbc, all fxw, flw id 1; every mode scanned) show none: every
+   mode has exponent 2.000.
+7. **eps_pb sweep (fxw)**: as the paper. lambda_dc and lambda_a converge for eps_pb/eps_pp >~ 10 (30 -> 100
+   changes < 1.3 %), and id 1 keeps a finite range of lambda > 0 in the stiff limit (the paper says this
+   of its cfg 4, so our id 1 is probably its cfg 4). At eps_pb = 0.1 id 1 has one rearranged pressure.
+8. **eps_bb sweep (flw)**: **opposite to the paper.** lambda does not converge at large eps_bb: lambda_dc
+   and lambda_a grow linearly in eps_bb (eps_bb = 100: lambda_dc = 16-42, lambda > 0 at every angle for
+   every packing that could be re-balanced; already at eps_bb = 10 lambda > 0 at all angles for all six).
+   flw id 3 at eps_bb = 100 could not be re-balanced (FIRE failure, see Bugs); it had lambda_dc = 33.4 in
+   an earlier run made while fire.py / protocols.py were being edited by another session. Reason: with every vertex clamped
+   (MODEL.md protocols 2, 3) the springs enter only through the affine motion of the vertices, G = G_gran +
+   eps_bb g_bb(theta, p) exactly; the walls stay at their rest length (L0 scales with the compression) so
+   g_bb ~ 1/A grows with p, d lambda/d eps_bb = g_bb0 d ln phi/dp >= 0 at every angle (checked: the two
+   columns agree, e.g. 1.89 vs 1.87 for id 1). The granular part lambda_gran does not depend on eps_bb at
+   all (the re-balanced onset geometry changes by ~1e-6), and is < 0 at all theta only for id 6. The
+   paper's statement ("lambda < 0 for all theta at large eps_bb for all N=4 FLW configurations, like PBC")
+   is therefore not reproduced in this model, neither with the total stress (MODEL.md) nor with the
+   granular stress alone. Its Fig. boundarystiffness (d-f) would need a protocol in which the wall
+   stiffness changes the cell's response through the vertex motion (vertices relaxing), which MODEL.md
+   excludes.
+9. **Tessellation from the catalog**: `enumjam tessellate --catalog ... --id K --size 2|3` runs for every
+   hypostatic rattler-free flw packing, with the right counts; with eps_bb = 0.1 the 3x3 assemblies of
+   ids 4 and 5 rearrange at p = 1e-2 (8 and 2 of the 9 cells), reported and left out of the fits; lambda
+   of the assemblies is within rms 0.006-0.013 of the single cell at eps_bb = 0.05 when no pressure is
+   dropped, 0.06-0.08 when the 1e-2 point is dropped (the assembly is then fitted over 1e-7..1e-3 and the
+   single cell over 1e-7..1e-2, and G is curved: item 2).
+
+## Bugs and problems found (not fixed here: enumjam/ is not this script's to edit)
+
+* **Unstable compressed states are used silently** (`enumjam.mechanics.compression.compress_series`, and so
+  `modulus_study`, `enumjam modulus`, `enumjam analyze`). A state whose disk Hessian has a negative
+  eigenvalue is a saddle, not a packing; the network key does not change, so it is neither flagged nor
+  excluded. Reproducer:
+  `enumjam modulus --catalog catalog/pbc/N4.json --id 1 --theta-steps 8 --json` (same with
+  /tmp/cat4/pbc.json) gives
+  `rearrangements: []`, G(theta = 0) = -0.082 at p = 3.2e-3 and +1.309 at 1e-2, and lambda(0) = +122
+  (lambda_onset(0) = -17.2). In Python: `s = compress_series(entry_cell(load(...), 1), [1e-7, 1e-2])[-1];
+  elastic(mechanics_cell(s.cell), prepared=True).min_eig` = -3.9e-3; a kick of 1e-3 along that mode and
+  FIRE lower U by 1.4e-5 at the same contact network (p -> 9.2e-3, G(0) = -0.49). Suggested fix:
+  compute the lowest eigenvalue after the Newton polish; if negative, kick along it and re-minimize, and
+  report the state as a rearrangement ('instability') and exclude it from the fits, like a contact change.
+  The companion file of `analyze` then carries this lambda without a warning (section 5 table).
+* **`with_stiffness` fails for stiff springs**: `enumjam modulus --catalog /tmp/cat4/flw.json --id 3
+  --eps-bb 100` exits 2 with "re-jamming at eps_pb=1, eps_bb=100 failed": `protocols.jam_cell` returns
+  status 3 (FIRE did not converge) at its second compression (same with the committed HEAD f8b2fa6 and
+  with the working-tree fire.py / protocols.py of 23:25). Probably the FIRE time step is too large for
+  eps_bb = 100 with unit masses (the spring frequency grows as sqrt(eps_bb)); eps_bb <= 30 works for every
+  packing, and flw ids 1, 2, 4, 5, 6 work at 100.
+* Minor: the docstring of `with_stiffness` says the cell is expanded by d phi/phi = 1e-6; the code
+  uses steps of 1e-5 (docs/mechanics.md says 1e-5).
+"""
+
+if __name__ == "__main__":
+    sys.exit(main())
