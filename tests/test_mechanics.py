@@ -279,3 +279,32 @@ def test_saddle_states_are_flagged_and_left_out_of_fits():
     assert not states[-1].stable and states[-1].min_eig < 0
     out = modulus_study(c, [0.0, 0.4], [1e-7, 1e-3, 1e-2])
     assert out["n_used"] == 2 and [u["pressure"] for u in out["unstable"]] == [1e-2]
+
+
+def test_paper_spring_convention_is_the_literal_printed_stress():
+    """G_paper - G = -2 sum_stretched g_s must equal the finite-difference derivative of the printed
+    paper spring stress minus that of the signed one, under affine simple shear of a clamped flw cell."""
+    from enumjam import potentials as P
+    from enumjam.mechanics.conventions import (paper_G, spring_shear_moduli, spring_terms_paper_literal,
+                                               stretched)
+    from enumjam.protocols import jam
+
+    cell = jam("flw", 4, seed=5).cell
+    cell.clamp_vertices()
+    assert stretched(cell).any()                          # disks push the walls out at jamming
+    thetas = np.array([0.0, 0.3, 0.9])
+    g = spring_shear_moduli(cell, thetas)
+    # the springs are stretched by only ~1e-7 at p = 1e-7: the stencil must not flip any of them
+    # (the printed convention is discontinuous at the rest length)
+    h = 1e-9
+    for t, th in enumerate(thetas):
+        def shear_stresses(gam):
+            c = cell.copy()
+            c.rotate(th)
+            c.shear(gam)
+            return -spring_terms_paper_literal(c)[0, 1], -P.stress_terms(c)["bb"][0, 1]
+        (pp, sp), (pm, sm) = shear_stresses(h), shear_stresses(-h)
+        d_paper, d_signed = (pp - pm) / (2 * h), (sp - sm) / (2 * h)
+        assert d_signed == pytest.approx(g[:, t].sum(), rel=1e-5, abs=1e-8)
+        G = np.array([1.0])
+        assert paper_G(cell, [th], G)[0] - 1.0 == pytest.approx(d_paper - d_signed, rel=1e-5, abs=1e-8)

@@ -270,6 +270,15 @@ def modulus_study(cell: Cell, thetas, pressures, method: str = "linear", shear_k
             _, lam_low, q_low = fit_lambda(pr, G, low)
             out["lambda_onset"] = lam_low.tolist()
             out["lambda_onset_1mR2"] = q_low.tolist()
+        if len(cell.springs):
+            # the same moduli under the paper's unsigned spring stress (mechanics/conventions.py)
+            from .conventions import paper_G
+            Gp = np.array([paper_G(s.cell, thetas, G[i]) for i, s in enumerate(states)])
+            _, lam_p, _ = fit_lambda(out["pressures"], Gp, use)
+            out["G_paper_springs"] = Gp.tolist()
+            out["lambda_paper_springs"] = lam_p.tolist()
+            out["lambda_paper_springs_fit"] = dict(zip(("lambda_a", "theta_0", "lambda_dc", "fit_r2"),
+                                                       fit_sinusoid(thetas, lam_p))) if len(thetas) >= 3 else None
     else:
         out.update({"G0": None, "lambda": None, "lambda_fit_1mR2": None, "lambda_a": None,
                     "theta_0": None, "lambda_dc": None, "fit_r2": None})
