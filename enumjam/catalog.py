@@ -123,8 +123,10 @@ class ResumeLog:
 
 def build(meta: dict, classes: list, samples: dict, n_samples: int) -> dict:
     """The catalog document from the log's classes and the samples 0..n_samples-1 finished so far."""
-    done = [samples[i] for i in sorted(samples) if i < n_samples]
     counts = {e["id"]: 0 for e in classes}
+    # samples of a class whose entry is still being computed are left out until it is there
+    done = [samples[i] for i in sorted(samples) if i < n_samples and (samples[i]["class"] < 0
+                                                                      or samples[i]["class"] in counts)]
     rejected = failed = 0
     for s in done:
         c = s["class"]
@@ -135,7 +137,7 @@ def build(meta: dict, classes: list, samples: dict, n_samples: int) -> dict:
         else:
             counts[c] += 1
     entries = []
-    for e in classes:
+    for e in sorted(classes, key=lambda e: e["id"]):
         e = dict(e)
         e["count"] = counts[e["id"]]
         if e["count"]:

@@ -4,9 +4,10 @@ Sample i of a run with base seed K jams the cell of seed ``K * 1_000_000 + i`` (
 `enumjam jam --seed <seed>` reproduces any sample).  Workers compute `process_sample` (jam, contact
 analysis, stability test, float64 refinement, contact graph): a pure function of the seed.  The main
 process consumes the results strictly in sample order, so serial, local-parallel and dask runs give the
-same catalog, and does the per-class work there: a sample whose graph and phi_J match a known class only
-adds to its count; a new class is refined in mpmath (positions at the target pressure and phi_J to
-``dps`` digits) and put in its canonical orientation.
+same catalog: a sample whose graph and phi_J match a known class only adds to its count; a new class gets
+its id at once and its expensive entry (mpmath refinement at the target pressure, phi_J to ``dps``
+digits, canonical orientation: `new_entry`) is computed as a task of its own on the same workers.  An
+interrupt can leave a class without its entry; a resumed run recomputes it from its first sample.
 """
 from __future__ import annotations
 
@@ -134,9 +135,18 @@ class Classifier:
             self.add(e)
 
     def add(self, e: dict):
-        G = graph_from_edges(len(e["labels"]), e["labels"], e["graph"], len(e["vertices"]) > 0)
-        self.by_hash[graph_hash(G)].append((e["id"], float(e["phi_J_float"]), G))
-        self.next_id = max(self.next_id, e["id"] + 1)
+        self._add(e["id"], e["labels"], e["graph"], len(e["vertices"]) > 0, float(e["phi_J_float"]))
+
+    def add_result(self, res: dict) -> int:
+        """Register a sample of a new class (before its entry is computed); returns its id."""
+        pid = self.next_id
+        self._add(pid, res["labels"], res["edges"], len(res["cell"]["vertices"]) > 0, res["phi_J"])
+        return pid
+
+    def _add(self, pid, labels, edges, walled, phi):
+        G = graph_from_edges(len(labels), labels, edges, walled)
+        self.by_hash[graph_hash(G)].append((pid, phi, G))
+        self.next_id = max(self.next_id, pid + 1)
 
     def match(self, res: dict):
         G = graph_from_edges(len(res["labels"]), res["labels"], res["edges"], len(res["cell"]["vertices"]) > 0)
@@ -147,62 +157,77 @@ class Classifier:
         return None
 
 
-def _ordered(results_iter):
-    """Yield (i, result) strictly in increasing i from an iterator of (i, result) in any order."""
-    pending = {}
-    nxt = None
-    for i, r in results_iter:
-        pending[i] = r
-        if nxt is None:
-            nxt = min(pending)
-        while nxt in pending:
-            yield nxt, pending.pop(nxt)
-            nxt += 1
+class _Done:
+    """A finished future (serial runs compute at submission)."""
+
+    def __init__(self, fn, *args):
+        self._r = fn(*args)
+
+    def result(self):
+        return self._r
+
+    def done(self):
+        return True
 
 
-def _serial(todo, args):
-    for i, seed in todo:
-        yield i, process_sample(*args[:3], seed, *args[3:])
+class Runner:
+    """Where tasks run: this process, a local process pool, or a dask.distributed scheduler."""
+
+    def __init__(self, workers: int = 1, scheduler: str | None = None):
+        self.workers, self.scheduler = workers, scheduler
+        self._ex = self._client = None
+
+    def __enter__(self):
+        if self.scheduler:
+            try:
+                from distributed import Client
+            except ImportError:
+                raise EnumjamError("--scheduler needs dask.distributed: pip install 'enumjam[dask]'") from None
+            try:
+                self._client = Client(self.scheduler, timeout=10)
+            except Exception as exc:  # noqa: BLE001 - any connection failure is a user error here
+                raise EnumjamError(f"cannot reach the dask scheduler at {self.scheduler}: {exc}") from None
+            self.window = 8 * max(1, sum(self._client.nthreads().values()))
+        elif self.workers > 1:
+            self._ex = ProcessPoolExecutor(max_workers=self.workers, mp_context=multiprocessing.get_context("fork"))
+            self.window = 8 * self.workers
+        else:
+            self.window = 1
+        return self
+
+    def submit(self, fn, *args):
+        if self._client is not None:
+            return self._client.submit(fn, *args, pure=False)
+        if self._ex is not None:
+            return self._ex.submit(fn, *args)
+        return _Done(fn, *args)
+
+    def __exit__(self, *exc):
+        if self._client is not None:
+            self._client.close()
+        if self._ex is not None:
+            self._ex.shutdown(wait=True, cancel_futures=True)
+        return False
 
 
-def _windowed(submit, todo, window):
-    """Keep ``window`` tasks in flight; yield (i, result) in submission order."""
+def _windowed(runner: Runner, todo, args):
+    """Keep ``runner.window`` samples in flight; yield (i, result) in sample order."""
     it = iter(todo)
     futs = collections.deque()
+
+    def submit(i, seed):
+        futs.append((i, runner.submit(process_sample, *args[:3], seed, *args[3:])))
+
     for i, seed in it:
-        futs.append((i, submit(seed)))
-        if len(futs) >= window:
+        submit(i, seed)
+        if len(futs) >= runner.window:
             break
     while futs:
         i, f = futs.popleft()
         yield i, f.result()
         nxt = next(it, None)
         if nxt is not None:
-            futs.append((nxt[0], submit(nxt[1])))
-
-
-def _pool(todo, args, workers):
-    ctx = multiprocessing.get_context("fork")
-    with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as ex:
-        yield from _windowed(lambda seed: ex.submit(process_sample, *args[:3], seed, *args[3:]), todo,
-                             8 * workers)
-
-
-def _dask(todo, args, address):
-    try:
-        from distributed import Client
-    except ImportError:
-        raise EnumjamError("--scheduler needs dask.distributed: pip install 'enumjam[dask]'") from None
-    try:
-        client = Client(address, timeout=10)
-    except Exception as exc:  # noqa: BLE001 - any connection failure is a user error here
-        raise EnumjamError(f"cannot reach the dask scheduler at {address}: {exc}") from None
-    try:
-        window = 8 * max(1, sum(client.nthreads().values()))
-        yield from _windowed(lambda seed: client.submit(process_sample, *args[:3], seed, *args[3:], pure=False),
-                             todo, window)
-    finally:
-        client.close()
+            submit(*nxt)
 
 
 def enumerate_packings(bc: str, n: int, samples: int, out, seed: int = 0, ratio: float = 1.4,
@@ -226,45 +251,63 @@ def enumerate_packings(bc: str, n: int, samples: int, out, seed: int = 0, ratio:
             "seed_rule": f"sample i uses seed {seed} * {SEED_STRIDE} + i"}
     log = C.ResumeLog(C.log_path(out), meta)
     log.classes[:] = [with_margins(e, meta) for e in log.classes]
+    args = (bc, n, ratio, eps_pb, eps_bb, protocol, p_target)
+    # classes whose per-class work an interrupt cut short: redo them from their first sample's seed
+    known = {e["id"] for e in log.classes}
+    first_seed = {}
+    for i in sorted(log.samples):
+        c = log.samples[i]["class"]
+        if c >= 0 and c not in known:
+            first_seed.setdefault(c, log.samples[i]["seed"])
+    for pid, sd in sorted(first_seed.items()):
+        log.add_class(new_entry(pid, process_sample(*args[:3], sd, *args[3:]), p_target, dps))
     clf = Classifier(log.classes)
     todo = [(i, sample_seed(seed, i)) for i in range(samples) if i not in log.samples]
-    args = (bc, n, ratio, eps_pb, eps_bb, protocol, p_target)
-    if scheduler:
-        source = _dask(todo, args, scheduler)
-    elif workers > 1:
-        source = _pool(todo, args, workers)
-    else:
-        source = _serial(todo, args)
     bar = None
     if progress:
         from tqdm import tqdm
         bar = tqdm(total=samples, initial=samples - len(todo), desc=f"{bc} N={n}", unit="sample",
                    dynamic_ncols=True)
+    pending = {}            # class id -> future of its catalog entry (the expensive per-class work)
+
+    def harvest(block):
+        for pid in sorted(pending):
+            if block or pending[pid].done():
+                log.add_class(pending.pop(pid).result())
+
     last = time.monotonic()
+    finished = False
     try:
-        for i, res in _ordered(source):
-            if res["status"] == "failed":
-                cls = -2
-            elif res["status"] == "rejected":
-                cls = -1
-            else:
-                cls = clf.match(res)
-                if cls is None:
-                    e = new_entry(clf.next_id, res, p_target, dps)
-                    log.add_class(e)
-                    clf.add(e)
-                    cls = e["id"]
-            log.add_sample(i, res["seed"], cls)
-            if bar is not None:
-                bar.update(1)
-                bar.set_postfix(classes=len(log.classes))
-            if time.monotonic() - last > write_every:
-                log.sync()
-                C.atomic_write_json(out, C.build(meta, log.classes, log.samples, samples))
-                last = time.monotonic()
+        with Runner(workers, scheduler) as runner:
+            for i, res in _windowed(runner, todo, args):
+                if res["status"] == "failed":
+                    cls = -2
+                elif res["status"] == "rejected":
+                    cls = -1
+                else:
+                    cls = clf.match(res)
+                    if cls is None:
+                        cls = clf.add_result(res)
+                        pending[cls] = runner.submit(new_entry, cls, res, p_target, dps)
+                log.add_sample(i, res["seed"], cls)
+                harvest(block=False)
+                if bar is not None:
+                    bar.update(1)
+                    bar.set_postfix(classes=clf.next_id)
+                if time.monotonic() - last > write_every:
+                    log.sync()
+                    C.atomic_write_json(out, C.build(meta, log.classes, log.samples, samples))
+                    last = time.monotonic()
+            harvest(block=True)
+            finished = True
     finally:
         if bar is not None:
             bar.close()
+        if not finished:
+            try:
+                harvest(block=False)
+            except Exception:  # noqa: BLE001 - an interrupted worker: its class is redone on resume
+                pass
         log.sync()
         cat = C.build(meta, log.classes, log.samples, samples)
         C.atomic_write_json(out, cat)

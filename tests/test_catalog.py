@@ -117,3 +117,18 @@ def test_completeness_estimates_behave():
     assert c["singletons"] == 0 and c["chao1"] == 3 and c["good_turing_unseen"] == 0 and c["complete"]
     c = C.completeness([1, 1, 2, 7], 11)
     assert c["chao1"] > c["classes"] and c["good_turing_unseen"] == pytest.approx(2 / 11) and not c["complete"]
+
+
+def test_class_entry_lost_in_an_interrupt_is_recomputed(serial, tmp_path):
+    """A kill between a new class's first sample and its (asynchronous) entry leaves samples that name
+    a class the log does not hold: resuming recomputes that entry from the first sample's seed."""
+    out = tmp_path / "N4.json"
+    enumerate_packings(out=out, **ARGS)
+    log = C.log_path(out)
+    lines = log.read_text().splitlines()
+    class_lines = [k for k, x in enumerate(lines) if '"type":"class"' in x]
+    drop = class_lines[-1]
+    log.write_text("".join(x + "\n" for k, x in enumerate(lines) if k != drop))
+    assert len(C.load(out)["packings"]) == len(serial["packings"])     # the old file is intact
+    resumed = enumerate_packings(out=out, **ARGS)
+    assert essence(resumed) == essence(serial)
