@@ -181,6 +181,8 @@ def validate(bc: str, n: int, ratio: float = 1.4, eps_pb: float = 1.0, eps_bb: f
             raise EnumjamError(f"stiffness {name} must be > 0, got {val}")
     if p_target is not None and not (0.0 < p_target < 1.0):
         raise EnumjamError(f"target pressure must lie in (0, 1), got {p_target}")
+    if p_target is not None and p_target < 1e-14:
+        raise EnumjamError(f"target pressure {p_target} is below the float64 force floor (use >= 1e-14)")
 
 
 def square_cell(bc: str, radii: np.ndarray, pos: np.ndarray, L: float, eps_pb=1.0, eps_bb=1.0,

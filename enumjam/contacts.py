@@ -41,6 +41,12 @@ class ContactNetwork:
     loaded_rattlers: list = field(default_factory=list)  # rattlers that overlap something
 
     @property
+    def ambiguous(self) -> bool:
+        """A near-contact is as close to touching as the weakest contact overlaps: the network is then
+        a matter of threshold (min_gap < max(1e-9, 0.1 min_overlap))."""
+        return bool(self.min_gap < max(1e-9, 0.1 * self.min_overlap))
+
+    @property
     def n_rattlers(self) -> int:
         return len(self.rattlers)
 

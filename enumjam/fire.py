@@ -590,7 +590,9 @@ def params_for(cell, params: FireParams | None = None) -> FireParams:
     """FIRE parameters for ``cell``: the given ones, or the defaults with every time step scaled by
     min(1, 2 / sqrt(k_max)) so that stiff walls or springs (eps_pb, eps_bb >> 1) stay stable.
 
-    At the default stiffnesses k_max = eps_pb / R_small^2 = 4, so the defaults are unchanged.
+    The force tolerance is raised by the same factor squared (k_max / 4): the rounding noise of the forces
+    grows with the stiffness.  At the default stiffnesses k_max = eps_pb / R_small^2 = 4, so the
+    defaults are unchanged.
     """
     if params is not None:
         return params
@@ -600,6 +602,8 @@ def params_for(cell, params: FireParams | None = None) -> FireParams:
         p.dt_start *= f
         p.dt_max *= f
         p.dt_min *= f
+        # float64 force noise grows with the stiffness (k |x| u): keep ftol above it
+        p.ftol /= f * f
     return p
 
 

@@ -243,6 +243,8 @@ class Refined:
     precision: str
     lattice: list = None        # canonical lattice entries (row-major; pbc), same precision as x
     rest: list = None           # canonical spring rest lengths (flw)
+    converged: bool = True      # final residual below the precision's tolerance (see `newton`)
+    network_ok: bool = True     # the refined state has exactly the contact network that was held fixed
 
     @property
     def max_force(self):
@@ -269,9 +271,31 @@ def _phi(topo, x, rho, precision):
     return disks / A
 
 
+def _residual_norm(topo, x0, u, p_target, precision):
+    """Euclidean norm of the force and pressure residuals at u (no Jacobian): what Gauss-Newton
+    decreases, so the backtracking test."""
+    if precision == "float64":
+        X = np.array(x0, dtype=float)[None, :].copy()
+        X[0, topo.unknown] = np.array(u[:-1], dtype=float)
+        R = _residual(topo, X, np.array([float(u[-1])]), p_target, np.sqrt)
+        return float(np.sqrt((R[0] ** 2).sum()))
+    X = np.array(x0, dtype=object)[None, :].copy()
+    X[0, topo.unknown] = np.array(u[:-1], dtype=object)
+    R = _residual(topo, X, np.array([u[-1]], dtype=object), p_target, _MP_SQRT)
+    return mp.sqrt(sum(v * v for v in R[0]))
+
+
 def newton(topo: Topology, p_target, precision="float64", dps=50, x_start=None, rho_start=1.0,
-           max_iter=60, tol=None):
-    """Gauss-Newton on the fixed-network equations; returns (x, rho, residual history)."""
+           max_iter=200, tol=None):
+    """Gauss-Newton with backtracking on the fixed-network equations.
+
+    Returns (x, rho, residual history, converged).  A step is halved (up to 12 times) until the
+    residual decreases: along a quartic mode the full step can overshoot, and where the cubic term
+    dominates (a state far out along a quartic mode, e.g. from FIRE at low p) convergence is only
+    linear, so the floor test applies only below the converged tolerance.  Iteration stops at ``tol``,
+    at the floor of the working precision, or after three steps without progress.  ``converged`` means
+    the final residual is below max(tol, 1e-6 p) in float64 and max(tol, 10^(-dps/2) p) in mpmath.
+    """
     x0 = list(topo.cell.x) if x_start is None else list(x_start)
     if precision != "float64":
         mp.mp.dps = dps
@@ -279,30 +303,41 @@ def newton(topo: Topology, p_target, precision="float64", dps=50, x_start=None, 
         p_target = mp.mpf(p_target)
         rho = mp.mpf(rho_start)
         tol = mp.mpf(10) ** (-(dps - 8)) if tol is None else tol
+        ok_tol = max(tol, mp.mpf(10) ** (-(dps // 2)) * p_target)
     else:
         rho = float(rho_start)
         tol = 5e-14 if tol is None else tol
+        ok_tol = max(tol, 1e-6 * p_target)
     u = [x0[i] for i in topo.unknown] + [rho]
     hist = []
     for _ in range(max_iter):
         r, J = _system(topo, x0, u, p_target, precision)
         nres = len(r) - len(topo.gauge)
         hist.append(max(abs(v) for v in r[:nres]))
+        norm = _residual_norm(topo, x0, u, p_target, precision)
         if hist[-1] < tol:
             break
-        if len(hist) > 2 and hist[-1] >= 0.5 * hist[-2]:
+        if len(hist) > 2 and hist[-1] >= 0.5 * hist[-2] and hist[-1] < ok_tol:
             break          # no longer converging: at the floor of the working precision
+        if len(hist) > 4 and not min(hist[-4:-1]) > hist[-1]:
+            break          # three steps without progress: stalled
         if precision == "float64":
-            du = np.linalg.lstsq(J.astype(float), -np.array(r, dtype=float), rcond=None)[0]
-            u = [a + b for a, b in zip(u, du)]
+            du = list(np.linalg.lstsq(J.astype(float), -np.array(r, dtype=float), rcond=None)[0])
         else:
             Jm = mp.matrix(J.tolist())
-            du = mp.lu_solve(Jm.T * Jm, -(Jm.T * mp.matrix(r)))
-            u = [a + du[k] for k, a in enumerate(u)]
+            sol = mp.lu_solve(Jm.T * Jm, -(Jm.T * mp.matrix(r)))
+            du = [sol[k] for k in range(len(u))]
+        step = 1.0 if precision == "float64" else mp.mpf(1)
+        for _ in range(12):
+            trial = [a + step * b for a, b in zip(u, du)]
+            if _residual_norm(topo, x0, trial, p_target, precision) < norm:
+                break
+            step = step / 2
+        u = trial
     x = list(x0)
     for m, idx in enumerate(topo.unknown):
         x[idx] = u[m]
-    return x, u[-1], hist
+    return x, u[-1], hist, bool(hist[-1] < ok_tol)
 
 
 def _canonical_cell(topo: Topology, x, rho) -> Cell:
@@ -321,21 +356,28 @@ def refine(cell: Cell, p_target: float = 1e-7, precision: str = "float64", dps: 
     if not p_target > 0:
         raise EnumjamError(f"refinement needs a positive target pressure, got {p_target}")
     topo = topology(cell, net)
-    x, rho, hist = newton(topo, p_target, precision, dps)
+    x, rho, hist, ok = newton(topo, p_target, precision, dps)
     xc = [v / rho for v in x]
     lat = [v / rho for v in np.asarray(cell.lattice, dtype=object).ravel()] if cell.periodic else []
     rest = [v / rho for v in np.asarray(cell.rest, dtype=object)]
-    return Refined(_canonical_cell(topo, x, rho), rho, xc, hist, _phi(topo, x, rho, precision),
-                   p_target, precision, lat, rest)
+    out = Refined(_canonical_cell(topo, x, rho), rho, xc, hist, _phi(topo, x, rho, precision),
+                  p_target, precision, lat, rest, ok)
+    # every held contact must still overlap and no other pair may: otherwise the fixed-network
+    # solution is not a state of the real (one-sided) potential
+    before = analyze(cell, with_hessian=False) if net is None else net
+    after = analyze(out.cell, with_hessian=False)
+    out.network_ok = sorted(map(str, after.edges())) == sorted(map(str, before.edges())) and \
+        after.rattlers == before.rattlers
+    return out
 
 
 def jamming_point(cell: Cell, dps: int = 50, net: ContactNetwork | None = None,
-                  p_start: float = 1e-7, factor: float = 1e-6):
+                  p_start: float | None = None, factor: float = 1e-6):
     """phi_J in mpmath at working precision ``dps``.
 
     Isostatic and hyperstatic packings: the contact equations (`jamming_point_contacts`).
     Hypostatic packings (quartic modes leave the contact equations underdetermined): continuation of
-    the force-balance solution from p_start down to p_J = 10^-(dps - 10) by factors ``factor``, with
+    the force-balance solution from p_start (default: the cell's own pressure) down to p_J = 10^-(dps - 10) by factors ``factor``, with
     40 guard digits; phi(p) = phi_J + O(p), so phi(p_J) is phi_J to ~dps - 10 digits.
     """
     net = analyze(cell, with_hessian=False) if net is None else net
@@ -344,13 +386,20 @@ def jamming_point(cell: Cell, dps: int = 50, net: ContactNetwork | None = None,
     # Along a quartic mode the force is ~ k u + c u^3 with k ~ p, so a force residual eps fixes u only to
     # eps / k: work with 40 guard digits so that eps / k stays far below 10^-dps at p_J.
     work = dps + 40
+    if p_start is None:                     # continue from the cell's own pressure
+        from .potentials import pressure
+        p_start = pressure(cell)
     topo = topology(cell, net)
     mp.mp.dps = work
     p_final = mp.mpf(10) ** (-(dps - 10))
     p = mp.mpf(p_start)
     x, rho = None, 1.0
     while True:
-        x, rho, hist = newton(topo, p, "mp", work, x_start=x, rho_start=rho)
+        x, rho, hist, ok = newton(topo, p, "mp", work, x_start=x, rho_start=rho)
+        if not ok:
+            raise EnumjamError(f"jamming point: the force-balance continuation did not converge at p = "
+                               f"{mp.nstr(p, 3)} (a state far out along a quartic mode: refine it from "
+                               f"a higher pressure first)")
         if p <= p_final:
             break
         p = max(p * factor, p_final)
@@ -362,8 +411,8 @@ def jamming_point(cell: Cell, dps: int = 50, net: ContactNetwork | None = None,
 def phi_j_float(cell: Cell, p_target: float = 1e-7, net: ContactNetwork | None = None) -> float:
     """phi_J in float64 by Richardson extrapolation of phi(p) from p_t and p_t/2."""
     topo = topology(cell, net)
-    x1, r1, _ = newton(topo, p_target)
-    x2, r2, _ = newton(topo, p_target / 2, x_start=x1, rho_start=r1)
+    x1, r1, _, _ = newton(topo, p_target)
+    x2, r2, _, _ = newton(topo, p_target / 2, x_start=x1, rho_start=r1)
     return 2 * _phi(topo, x2, r2, "float64") - _phi(topo, x1, r1, "float64")
 
 

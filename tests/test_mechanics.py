@@ -308,3 +308,24 @@ def test_paper_spring_convention_is_the_literal_printed_stress():
         assert d_signed == pytest.approx(g[:, t].sum(), rel=1e-5, abs=1e-8)
         G = np.array([1.0])
         assert paper_G(cell, [th], G)[0] - 1.0 == pytest.approx(d_paper - d_signed, rel=1e-5, abs=1e-8)
+
+
+def test_a_failed_top_compression_keeps_the_family_below_it(monkeypatch):
+    """Protocol 2 failing at the highest pressure must not discard the packing: the series stops there,
+    says so, and lambda is fitted over the pressures reached."""
+    import enumjam.protocols as protocols
+    from enumjam.mechanics.compression import modulus_study
+    from enumjam.protocols import jam
+
+    real = protocols.compress_to
+
+    def failing(cell, p_target, **kw):
+        res = real(cell, p_target, **kw)
+        if p_target > 5e-3:
+            res.status = 1
+        return res
+
+    monkeypatch.setattr(protocols, "compress_to", failing)
+    out = modulus_study(jam("fxw", 4, seed=1).cell, [0.0, 0.5], [1e-7, 1e-5, 1e-3, 1e-2])
+    assert out["compression_failed"] == {"pressure": 1e-2, "status": 1}
+    assert out["pressures"] == [1e-7, 1e-5, 1e-3] and out["n_used"] == 3 and out["lambda"] is not None

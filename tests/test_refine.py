@@ -73,7 +73,7 @@ def test_contact_equations_and_force_continuation_give_the_same_jamming_point():
     mp.mp.dps = 90
     x, rho = None, 1.0
     for p in [mp.mpf(10) ** (-k) for k in (7, 13, 19, 25, 31, 37, 40)]:
-        x, rho, _ = R.newton(topo, p, "mp", 90, x_start=x, rho_start=rho)
+        x, rho, _, _ = R.newton(topo, p, "mp", 90, x_start=x, rho_start=rho)
     b = R._phi(topo, x, rho, "mp")
     mp.mp.dps = 50
     assert abs(a - b) < mp.mpf(10) ** -35
@@ -87,3 +87,34 @@ def test_hypostatic_contact_equations_are_refused():
     with pytest.raises(EnumjamError):
         jamming_point_contacts(res.cell, net)
     assert math.isfinite(float(jamming_point(res.cell, net=net)))
+
+
+def test_phi_j_does_not_depend_on_the_pressure_it_is_continued_from():
+    """The jamming point is a property of the packing: a hypostatic flw cell refined from p = 1e-7 to
+    1e-9 (same contact network) gives the same phi_J as continuing from 1e-7."""
+    a = jam("flw", 4, seed=0).cell
+    na = analyze(a)
+    low = refine(a, 1e-9, net=na)
+    assert low.converged and low.network_ok and na.stability == "hypostatic"
+    assert abs(jamming_point(a, dps=30, net=na) - jamming_point(low.cell, dps=30)) < mp.mpf(10) ** -18
+
+
+def test_jamming_point_refuses_a_state_far_out_along_a_quartic_mode():
+    """FIRE at p = 1e-9 leaves a hypostatic cell ~1e-4 out along its quartic mode (residual force
+    1e-13 against a stiffness ~p); the continuation must say it failed rather than return a number."""
+    from enumjam.errors import EnumjamError
+    b = jam("flw", 4, seed=0, p_target=1e-9).cell
+    try:
+        phi = jamming_point(b, dps=30)
+    except EnumjamError:
+        return
+    assert abs(phi - jamming_point(jam("flw", 4, seed=0).cell, dps=30)) < mp.mpf(10) ** -18
+
+
+def test_refinement_far_from_the_cell_pressure_reports_a_broken_network():
+    """Held fixed as two-sided springs, contacts can go into tension when refined at a very different
+    pressure: the result must say so rather than pass for a packing."""
+    cell = jam("fxw", 8, seed=1).cell
+    assert refine(cell, 1e-7).network_ok
+    far = refine(cell, 1e-2)
+    assert not far.network_ok

@@ -58,7 +58,9 @@ def analyze_catalog(cat: dict, thetas, pressures, entry_cell) -> dict:
             "G0": m["G0"], "lambda": m["lambda"], "lambda_fit_1mR2": m["lambda_fit_1mR2"],
             "lambda_onset": m.get("lambda_onset"), "lambda_a": m["lambda_a"], "theta_0": m["theta_0"],
             "lambda_dc": m["lambda_dc"], "fit_r2": m["fit_r2"], "lambda_fourier": m.get("lambda_fourier"),
-            "rearrangements": m["rearrangements"], "n_used": m["n_used"], "G": m["G"], "C": m["C"],
+            "rearrangements": m["rearrangements"], "unstable": m["unstable"],
+            "compression_failed": m["compression_failed"], "pressures": m["pressures"],
+            "n_used": m["n_used"], "G": m["G"], "C": m["C"],
             "seconds": time.perf_counter() - t0,
         })
     return {"format": "enumjam-mechanics-1", "bc": cat.get("bc"), "n": cat.get("n"),

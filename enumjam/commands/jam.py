@@ -1,6 +1,8 @@
 """`enumjam jam`: jam one seeded cell to the target pressure (MODEL.md protocol 1)."""
 from __future__ import annotations
 
+import numpy as np
+
 from ..cell import BOUNDARIES
 from ..errors import EnumjamError
 from .common import emit_json, positive_float
@@ -43,7 +45,8 @@ def jam_report(res, ratio, seed) -> dict:
         "n_contacts": net.n_contacts, "n_rattlers": net.n_rattlers, "rattlers": net.rattlers,
         "n_dof": net.n_dof, "stability": net.stability, "stable": net.stable,
         "max_force": float(abs(F[cell.free]).max()) if cell.free.any() else 0.0,
-        "min_overlap": net.min_overlap, "min_gap": net.min_gap,
+        "min_overlap": net.min_overlap, "min_gap": net.min_gap if np.isfinite(net.min_gap) else None,
+        "ambiguous": net.ambiguous,
         "contacts": net.edges(), "status": res.status, "n_compressions": res.n_compressions,
         "n_fire_steps": res.n_fire_steps, "seconds": res.seconds,
     }

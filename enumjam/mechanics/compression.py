@@ -92,8 +92,17 @@ class State:
         return self.stable and not self.rearranged
 
 
+class Series(list):
+    """The states of a compression; ``failed`` says at which pressure protocol 2 stopped, if it did."""
+    failed = None
+
+
 def compress_series(cell: Cell, pressures, p_tol: float = 1e-4, fire: FireParams | None = None) -> list:
-    """Protocol 2 from the onset packing ``cell`` (not modified) to each pressure, in increasing order."""
+    """Protocol 2 from the onset packing ``cell`` (not modified) to each pressure, in increasing order.
+
+    If the compression fails at some pressure after two or more states were reached, the series stops
+    there (``Series.failed``) instead of discarding the packing.
+    """
     pressures = np.sort(np.asarray(pressures, dtype=float))
     c = cell.copy()
     if c.n_cells != 1:
@@ -106,7 +115,7 @@ def compress_series(cell: Cell, pressures, p_tol: float = 1e-4, fire: FireParams
     newton_polish(c)
     key0 = network_key(c)
     prev = key0
-    out = []
+    out = Series()
     for pt in pressures:
         p = P.pressure(c)
         if pt < p * (1 - p_tol):
@@ -115,6 +124,9 @@ def compress_series(cell: Cell, pressures, p_tol: float = 1e-4, fire: FireParams
             from ..protocols import compress_to
             res = compress_to(c, pt, p_tol=p_tol, fire=fire)
             if not res.ok:
+                if len(out) >= 2:          # keep the family up to here and say where it stopped
+                    out.failed = {"pressure": float(pt), "status": int(res.status)}
+                    break
                 raise EnumjamError(f"compression to p = {pt:g} failed (status {res.status})")
         fmax = newton_polish(c)
         key = network_key(c)
@@ -245,6 +257,7 @@ def modulus_study(cell: Cell, thetas, pressures, method: str = "linear", shear_k
            "pressure_total": [s.pressure_total for s in states],
            "phi": [s.phi for s in states], "G": G.tolist(),
            "rearrangements": rearrangements(states), "unstable": unstable_states(states),
+           "compression_failed": states.failed,
            "n_used": int(use.sum())}
     if use.sum() >= 2:
         G0, lam, q = fit_lambda(out["pressures"], G, use)

@@ -1,0 +1,652 @@
+"""Ensemble statistics of the catalog: the paper's Fig. hyperhypoprob and Fig. posprob.
+
+    python benchmarks/catalog_statistics.py [--catalog-dir catalog] [--out-dir DIR] [--time-budget 480]
+                                            [--max-per-file K] [--jobs 2] [--write-companions] [--fresh]
+
+Every distinct packing of catalog/<bc>/N<n>.json is weighted by its ``count`` (samples that landed in
+it), so the statistics are probabilities over the sampled ensemble (accepted samples; the rejected
+and failed samples of the generator are reported, not counted).
+
+1. P(isostatic / hyperstatic / hypostatic), P(N_c) and P(N_c - N_d) per boundary and N, and the number
+   of distinct packings (with the generator's completeness estimate).
+2. P_+ = probability that a rattler-free cell has lambda_c(theta) > 0 on a nonzero range of
+   theta in [0, pi/2) (the paper's range), with lambda from `enumjam analyze` (linear response,
+   protocol 2 compression 1e-7..1e-2, saddle states and rearrangements excluded):
+     * `low`   : G = G0 + lambda p refitted over the usable pressures p <= 1e-4,
+     * `onset` : the companion's `lambda_onset` (usable pressures within x100 of the lowest, p <= 1e-5),
+     * `full`  : the companion's `lambda` (every usable pressure 1e-7..1e-2, the paper's definition).
+   lambda(theta) holds exactly the five Fourier terms 1, cos 2t, sin 2t, cos 4t, sin 4t
+   (docs/mechanics.md), so "a nonzero range" is decided on that interpolant on a fine grid
+   (max_theta lambda > 1e-6 max|lambda|), and also reported on the raw theta grid.
+   Packings with rattlers are excluded, as in the paper.
+
+`enumjam analyze` is run as a subprocess on sub-catalogs (chunks of the rattler-free packings, most
+frequent first) written into --out-dir (default benchmarks/catalog_statistics_out/, never catalog/);
+per-packing results are cached there (keyed by id and phi_J, and the analyze settings), so a rerun only
+analyses packings that are new.  When the time budget runs out the remaining packings are left
+unanalysed: P_+ is then given over the analysed weight together with the bounds obtained by assuming
+every unanalysed packing negative / positive.  With --write-companions the full companion file is
+also written beside each catalog (`enumjam analyze --catalog FILE`, default path).
+
+Writes docs/catalog_statistics.md and docs/figures/stats_{structure,contacts,posprob}.png.
+"""
+from __future__ import annotations
+
+import argparse
+import hashlib
+import itertools
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from concurrent.futures import ThreadPoolExecutor, as_completed
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+
+from enumjam.errors import EnumjamError  # noqa: E402
+
+BCS = ("pbc", "fxw", "flw")
+NS = (2, 4, 6, 8)
+STABS = ("isostatic", "hyperstatic", "hypostatic")
+DEFS = ("low", "onset", "full")
+P_LOW = 1e-4
+FINE = np.linspace(0.0, np.pi / 2, 2001)[:-1]        # the paper's theta range [0, pi/2)
+POS_TOL = 1e-6                                       # relative to max |lambda|
+PAPER_COUNTS = {("pbc", 2): 1, ("fxw", 2): 1, ("flw", 2): 1, ("pbc", 4): 3, ("fxw", 4): 6, ("flw", 4): 7}
+
+
+# ----------------------------------------------------------------------------------------- catalog
+def load_catalogs(cdir: Path):
+    from enumjam import catalog as C
+    out = {}
+    for bc in BCS:
+        for n in NS:
+            f = cdir / bc / f"N{n}.json"
+            if not f.exists():
+                out[bc, n] = {"status": "missing", "path": f}
+                continue
+            try:
+                cat = C.load(f)
+            except EnumjamError as exc:
+                out[bc, n] = {"status": f"unreadable: {exc}", "path": f}
+                continue
+            req = cat.get("samples_requested")
+            partial = (req is not None and cat["samples"] < req) or not cat["completeness"].get("complete", False)
+            out[bc, n] = {"status": "partial" if partial else "complete", "path": f, "cat": cat,
+                          "mtime": f.stat().st_mtime}
+    return out
+
+
+def fingerprint(e) -> str:
+    return hashlib.sha1((str(e["id"]) + "|" + str(e["phi_J"]) + "|" + json.dumps(e["positions"])).encode()).hexdigest()[:16]
+
+
+def structure_stats(cat):
+    P = cat["packings"]
+    w = np.array([e["count"] for e in P], dtype=float)
+    W = w.sum()
+    res = {"distinct": len(P), "weight": int(W), "samples": cat["samples"], "rejected": cat["rejected"],
+           "failed": cat["failed"], "samples_requested": cat.get("samples_requested"),
+           "completeness": cat["completeness"]}
+    for s in STABS:
+        m = np.array([e["stability"] == s for e in P])
+        res[f"P_{s}"] = float(w[m].sum() / W) if W else float("nan")
+        res[f"n_{s}"] = int(m.sum())
+    nc, dn = {}, {}
+    for e, wi in zip(P, w):
+        nc[e["n_contacts"]] = nc.get(e["n_contacts"], 0.0) + wi / W
+        d = e["n_contacts"] - e["n_dof"]
+        dn[d] = dn.get(d, 0.0) + wi / W
+    res["P_Nc"] = dict(sorted(nc.items()))
+    res["P_excess"] = dict(sorted(dn.items()))
+    r = np.array([e["n_rattlers"] > 0 for e in P])
+    res["n_rattler_packings"] = int(r.sum())
+    res["P_rattler"] = float(w[r].sum() / W) if W else float("nan")
+    return res
+
+
+# ------------------------------------------------------------------------------------- mechanics
+def analyze_settings(args):
+    return {"theta_steps": args.theta_steps, "pressures": args.pressures}
+
+
+RAW_KEYS = ("id", "stability", "n_contacts", "n_dof", "n_quartic", "expected_quartic", "G0", "lambda",
+            "lambda_onset", "lambda_a", "lambda_dc", "theta_0", "fit_r2", "rearrangements", "n_used", "G", "seconds")
+
+
+def cache_path(out_dir: Path, bc, n):
+    return out_dir / f"{bc}_N{n}.results.json"
+
+
+def read_cache(out_dir, bc, n, settings):
+    f = cache_path(out_dir, bc, n)
+    if not f.exists():
+        return {}
+    try:
+        d = json.loads(f.read_text())
+    except json.JSONDecodeError:
+        return {}
+    if d.get("settings") != settings or d.get("cache_format") != 2:
+        return {}
+    return d.get("packings", {})
+
+
+def write_cache(out_dir, bc, n, settings, packings):
+    f = cache_path(out_dir, bc, n)
+    tmp = f.with_name(f.name + ".tmp")
+    tmp.write_text(json.dumps({"cache_format": 2, "settings": settings, "packings": packings}))
+    os.replace(tmp, f)
+
+
+def run_analyze(sub_catalog: Path, out: Path, settings, log):
+    cmd = [sys.executable, "-m", "enumjam", "analyze", "--catalog", str(sub_catalog), "--out", str(out),
+           "--theta-steps", str(settings["theta_steps"]), "--pressures", settings["pressures"]]
+    t0 = time.perf_counter()
+    r = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True)
+    dt = time.perf_counter() - t0
+    if r.returncode != 0:
+        log(f"    analyze failed (rc {r.returncode}): {r.stderr.strip().splitlines()[-1:]}")
+        return None, dt
+    return json.loads(out.read_text()), dt
+
+
+def infer_use(p, pack):
+    """Mask of the pressures entering the companion's fit: not rearranged, not unstable.
+
+    The companion file of `enumjam analyze` lists the rearrangements but not the saddle states
+    (`unstable`, dropped by analyze.py), so the unstable ones are recovered as the subset of
+    n_base - n_used non-rearranged pressures whose omission reproduces the companion's lambda."""
+    G = np.asarray(pack["G"], dtype=float)
+    base = np.ones(len(p), dtype=bool)
+    for r in pack.get("rearrangements") or []:
+        base[r["index"]] = False
+    lam = pack.get("lambda")
+    if lam is None:
+        return base & False, "no fit (fewer than 2 usable pressures)", []
+    lam = np.asarray(lam, dtype=float)
+    k = int(base.sum()) - int(pack["n_used"])
+    if k == 0:
+        return base, "", []
+    idx = np.flatnonzero(base)[::-1]                   # try the highest pressures first
+    scale = max(np.abs(lam).max(), 1e-12)
+    for combo in itertools.combinations(idx, k):
+        use = base.copy()
+        use[list(combo)] = False
+        if use.sum() < 2:
+            continue
+        _, l2 = fit(p, G, use)
+        if np.abs(l2 - lam).max() <= 1e-7 * scale:
+            return use, "", sorted(float(p[i]) for i in combo)
+    return base, f"could not identify the {k} excluded (unstable) pressure(s)", []
+
+
+def fit(p, G, use):
+    x = p[use]
+    X = np.c_[np.ones_like(x), x]
+    coef, *_ = np.linalg.lstsq(X, G[use], rcond=None)
+    return coef[0], coef[1]
+
+
+def fourier5(theta, lam):
+    t = np.asarray(theta, dtype=float)
+    A = np.c_[np.ones_like(t), np.cos(2 * t), np.sin(2 * t), np.cos(4 * t), np.sin(4 * t)]
+    c, *_ = np.linalg.lstsq(A, lam, rcond=None)
+    Af = np.c_[np.ones_like(FINE), np.cos(2 * FINE), np.sin(2 * FINE), np.cos(4 * FINE), np.sin(4 * FINE)]
+    resid = float(np.abs(A @ c - lam).max())
+    return Af @ c, resid
+
+
+def positivity(theta, lam):
+    lam = np.asarray(lam, dtype=float)
+    scale = float(np.abs(lam).max())
+    fine, resid = fourier5(theta, lam)
+    tol = POS_TOL * scale
+    return {"pos": bool(fine.max() > tol), "pos_grid": bool((lam > tol).any()),
+            "frac_pos": float((fine > tol).mean()), "max": float(fine.max()), "min": float(fine.min()),
+            "marginal": bool(abs(fine.max()) <= 0.02 * float(np.median(np.abs(lam)))), "fourier_resid": resid / max(scale, 1e-300)}
+
+
+def summarize_packing(doc, pack):
+    p = np.asarray(doc["pressures"], dtype=float)
+    theta = np.asarray(doc["theta"], dtype=float)
+    G = np.asarray(pack["G"], dtype=float)
+    use, warn, unstable = infer_use(p, pack)
+    r = {"id": pack["id"], "stability": pack["stability"], "n_used": pack["n_used"],
+         "n_rearranged": len(pack.get("rearrangements") or []), "unstable_p": unstable, "warn": warn,
+         "seconds": pack.get("seconds")}
+    lams = {}
+    if pack.get("lambda") is not None:
+        lams["full"] = np.asarray(pack["lambda"], dtype=float)
+        _, l2 = fit(p, G, use)
+        r["refit_full_err"] = float(np.abs(l2 - lams["full"]).max() / max(np.abs(lams["full"]).max(), 1e-300))
+    if pack.get("lambda_onset") is not None:
+        lams["onset"] = np.asarray(pack["lambda_onset"], dtype=float)
+    low = use & (p <= P_LOW * (1 + 1e-9))
+    if low.sum() >= 2:
+        _, lams["low"] = fit(p, G, low)
+        r["n_low"] = int(low.sum())
+    for k, lam in lams.items():
+        r[k] = positivity(theta, lam)
+        r[k]["lambda_dc"] = float(np.mean(lam))
+    return r
+
+
+def plan_file(bc, n, info, args, settings):
+    """Rattler-free packings of one catalog file, their cached summaries and the chunks still to analyse."""
+    cat = info["cat"]
+    cache = {} if args.fresh else read_cache(args.out_dir, bc, n, settings)
+    free = [e for e in cat["packings"] if e["n_rattlers"] == 0]
+    todo = [e for e in sorted(free, key=lambda e: -e["count"])
+            if cache.get(str(e["id"]), {}).get("fp") != fingerprint(e)]
+    if args.max_per_file is not None:
+        done_n = len(free) - len(todo)
+        todo = todo[:max(0, args.max_per_file - done_n)]
+    chunks = [todo[i:i + args.chunk] for i in range(0, len(todo), args.chunk)]
+    return {"bc": bc, "n": n, "info": info, "free": free, "cache": cache, "chunks": chunks,
+            "analysed_now": 0, "analyse_seconds": 0.0, "skipped_budget": 0}
+
+
+def run_all(plans, args, settings, log, deadline):
+    """Run every chunk of every file (smallest N first) on --jobs workers until the deadline."""
+    tmpd = Path(tempfile.mkdtemp(prefix="run_", dir=args.out_dir))
+    jobs = [(pl, ci, ch) for pl in plans for ci, ch in enumerate(pl["chunks"])]
+    # smallest N first, and within one N the files round-robin (a time-out then thins every boundary)
+    jobs.sort(key=lambda j: (j[0]["n"], j[1], BCS.index(j[0]["bc"])))
+
+    def work(job):
+        pl, ci, chunk = job
+        if time.time() > deadline:
+            return job, None, 0.0
+        sub = dict(pl["info"]["cat"])
+        sub["packings"] = chunk
+        tag = f"{pl['bc']}_N{pl['n']}_chunk{ci}"
+        sp = tmpd / f"{tag}.json"
+        sp.write_text(json.dumps(sub))
+        doc, dt = run_analyze(sp, tmpd / f"{tag}.mechanics.json", settings, log)
+        return job, doc, dt
+
+    with ThreadPoolExecutor(max_workers=max(1, args.jobs)) as ex:
+        futs = [ex.submit(work, j) for j in jobs]
+        for fu in as_completed(futs):
+            (pl, ci, chunk), doc, dt = fu.result()
+            if doc is None:
+                pl["skipped_budget"] += len(chunk)
+                continue
+            pl["analyse_seconds"] += dt
+            fps = {e["id"]: fingerprint(e) for e in chunk}
+            for pack in doc["packings"]:
+                raw = {k: pack.get(k) for k in RAW_KEYS}
+                pl["cache"][str(pack["id"])] = {"id": pack["id"], "fp": fps[pack["id"]], "raw": raw,
+                                                "theta": doc["theta"], "pressures": doc["pressures"]}
+                pl["analysed_now"] += 1
+            for sk in doc["skipped"]:                   # errors (no rattlers here by construction)
+                pl["cache"][str(sk["id"])] = {"id": sk["id"], "fp": fps[sk["id"]], "error": sk["reason"]}
+            write_cache(args.out_dir, pl["bc"], pl["n"], settings, pl["cache"])
+            log(f"    {pl['bc']} N{pl['n']} chunk {ci}: {len(chunk)} packings in {dt:.1f} s "
+                f"(elapsed {time.time() - (deadline - args.time_budget):.0f} s)")
+    for f in tmpd.iterdir():
+        f.unlink()
+    tmpd.rmdir()
+
+
+def write_companion(pl, settings, log):
+    from enumjam.commands.analyze import companion_path
+    info = pl["info"]
+    comp = companion_path(info["path"])
+    if comp.exists() and comp.stat().st_mtime >= info["mtime"]:
+        return
+    t0 = time.perf_counter()
+    subprocess.run([sys.executable, "-m", "enumjam", "analyze", "--catalog", str(info["path"]),
+                    "--theta-steps", str(settings["theta_steps"]), "--pressures", settings["pressures"]],
+                   cwd=ROOT, check=False, capture_output=True)
+    log(f"    companion {comp} written in {time.perf_counter() - t0:.1f} s")
+
+
+def file_results(pl):
+    """Per-packing summaries, recomputed from the cached companion data on every run."""
+    valid = {str(e["id"]): fingerprint(e) for e in pl["free"]}
+    out = {}
+    for k, v in pl["cache"].items():
+        if valid.get(k) != v.get("fp"):
+            continue
+        out[k] = v if "error" in v else summarize_packing(v, v["raw"])
+    return out
+
+
+def posprob(cat, free, results, half_phis=()):
+    w = {e["id"]: e["count"] for e in cat["packings"]}
+    W_all = sum(w.values())
+    W_free = sum(w[e["id"]] for e in free)
+    out = {"n_free": len(free), "n_rattler": len(cat["packings"]) - len(free), "W_free": W_free,
+           "W_rattler": W_all - W_free}
+    ok = [r for r in results.values() if "error" not in r]
+    out["n_error"] = sum(1 for r in results.values() if "error" in r)
+    out["errors"] = [(r["id"], r["error"]) for r in results.values() if "error" in r]
+    out["n_unstable_cells"] = sum(1 for r in ok if r.get("unstable_p"))
+    out["n_rearranged_cells"] = sum(1 for r in ok if r.get("n_rearranged"))
+    out["warnings"] = [(r["id"], r["warn"]) for r in ok if r.get("warn")]
+    for d in DEFS:
+        have = [r for r in ok if d in r]
+        Wa = sum(w[r["id"]] for r in have)
+        Wp = sum(w[r["id"]] for r in have if r[d]["pos"])
+        Wg = sum(w[r["id"]] for r in have if r[d]["pos_grid"])
+        npos = sum(1 for r in have if r[d]["pos"])
+        out[d] = {"n": len(have), "W": Wa, "P": Wp / Wa if Wa else float("nan"),
+                  "P_grid": Wg / Wa if Wa else float("nan"),
+                  "lo": Wp / W_free if W_free else float("nan"),
+                  "hi": (Wp + W_free - Wa) / W_free if W_free else float("nan"),
+                  "coverage": Wa / W_free if W_free else float("nan"),
+                  "n_pos": npos, "frac_distinct": npos / len(have) if have else float("nan"),
+                  "n_marginal": sum(1 for r in have if r[d]["marginal"]),
+                  "mean_frac_theta": (sum(w[r["id"]] * r[d]["frac_pos"] for r in have) / Wa) if Wa else float("nan")}
+        out[d]["pos_ids"] = sorted(r["id"] for r in have if r[d]["pos"])
+        # positive cells whose phi_J equals that of a packing with N/2 disks (1e-9 relative): supercells
+        phi = {e["id"]: float(e["phi_J"]) for e in cat["packings"]}
+        sup = [i for i in out[d]["pos_ids"] if any(abs(phi[i] - q) <= 1e-9 * q for q in half_phis)]
+        out[d]["super_ids"] = sup
+        Ws = sum(w[i] for i in sup)
+        out[d]["P_nosuper"] = (Wp - Ws) / (Wa - Ws) if Wa > Ws else float("nan")
+    # packings whose sign verdict differs between definitions
+    out["disagree_low_full"] = sorted(r["id"] for r in ok if "low" in r and "full" in r
+                                      and r["low"]["pos"] != r["full"]["pos"])
+    out["max_fourier_resid"] = max([r[d]["fourier_resid"] for r in ok for d in DEFS if d in r] or [0.0])
+    out["max_refit_err"] = max([r.get("refit_full_err", 0.0) for r in ok] or [0.0])
+    secs = [r["seconds"] for r in ok if r.get("seconds") is not None]
+    out["sec_per_packing"] = float(np.mean(secs)) if secs else float("nan")
+    return out
+
+
+NOTES = """* Weights: `count` = samples of the generator that landed in the class; P(.) = sum of counts over the
+  accepted samples (`samples - rejected - failed`).  Stability and N_c - N_d use N' = N - N_r (MODEL.md,
+  `analytic/maxwell.py`), so packings with rattlers do enter section 1 (as in the paper's Fig. hyperhypoprob)
+  but not section 2 (as the paper's mechanics).
+* Usable pressures: not rearranged (companion `rearrangements`) and not a saddle.  The companion file of
+  `enumjam analyze` does **not** carry the `unstable` list that `modulus_study` returns (analyze.py copies a
+  fixed set of keys and leaves it out), so the saddle-excluded pressures are recovered here as the subset of
+  the non-rearranged pressures, n_base - n_used of them, whose omission reproduces the companion's `lambda`
+  (column 'saddle-excluded cells'; a packing where no subset matches is listed in the notes).
+  Reproducer: `enumjam analyze --catalog catalog/pbc/N4.json --out /tmp/x.json` gives id 1 `n_used` 10,
+  `rearrangements` [] and no `unstable` key, while `enumjam modulus --catalog catalog/pbc/N4.json --id 1
+  --json` reports `unstable` [{index 10, pressure 0.01, min_eigenvalue -3.9e-3}].
+* `lambda_onset` of the companion is the fit over the usable pressures within a factor 100 of the lowest
+  one, i.e. p <= 1e-5 on the default 11-point grid, not p <= 1e-4; the `low` column is therefore our own
+  refit from the companion's G(theta, p) over p <= 1e-4 (1e-7 .. 1e-4, 7 points when none is excluded).
+* theta range: the paper's [0, pi/2).  lambda(theta) is not pi/2-periodic (period-pi prestress part,
+  docs/mechanics.md), so the range matters; the 5-term interpolant is exact to the residual quoted above."""
+
+
+# --------------------------------------------------------------------------------------- output
+def f3(x):
+    return "-" if x is None or (isinstance(x, float) and np.isnan(x)) else f"{x:.3f}"
+
+
+def markdown(cats, S, M, meta):
+    L = ["# Catalog ensemble statistics (paper Figs. hyperhypoprob and posprob)", "",
+         f"Written by `benchmarks/catalog_statistics.py` ({meta['when']}, {meta['cmd']}); run time "
+         f"{meta['seconds']:.0f} s. Every distinct packing is weighted by its `count`, i.e. probabilities over "
+         "the accepted samples of the catalog (rejected / failed samples are not in the ensemble). "
+         "Catalog files are read as they are at run time: **partial** = the generator had not finished "
+         "(samples < samples_requested, or its completeness test fails).", ""]
+    L += ["## 1. Contact statistics (Fig. hyperhypoprob)", "",
+          "| bc | N | file | samples (accepted / rejected / failed) | distinct | paper distinct | iso / hyper / hypo (distinct) "
+          "| P(iso) | P(hyper) | P(hypo) | P(rattler) | singletons | Chao1 |",
+          "|" + "---|" * 13]
+    for bc in BCS:
+        for n in NS:
+            info = cats[bc, n]
+            if "cat" not in info:
+                L.append(f"| {bc} | {n} | {info['status']} | - | - | {PAPER_COUNTS.get((bc, n), '-')} | - | - | - | - | - | - | - |")
+                continue
+            s = S[bc, n]
+            c = s["completeness"]
+            L.append(f"| {bc} | {n} | {info['status']} | {s['weight']} / {s['rejected']} / {s['failed']} "
+                     f"(of {s['samples_requested']}) | {s['distinct']} | {PAPER_COUNTS.get((bc, n), '-')} | "
+                     f"{s['n_isostatic']} / {s['n_hyperstatic']} / {s['n_hypostatic']} | {f3(s['P_isostatic'])} | "
+                     f"{f3(s['P_hyperstatic'])} | {f3(s['P_hypostatic'])} | {f3(s['P_rattler'])} | "
+                     f"{c.get('singletons')} | {c.get('chao1', float('nan')):.1f} |")
+    L += ["", "P(N_c) (contact number at onset, rattlers excluded from N_c as in the catalog) and "
+          "P(N_c - N_d) (N_d = Maxwell count with N' = N - N_r):", "",
+          "| bc | N | P(N_c) | P(N_c - N_d) |", "|---|---|---|---|"]
+    for bc in BCS:
+        for n in NS:
+            if (bc, n) not in S:
+                continue
+            s = S[bc, n]
+            L.append(f"| {bc} | {n} | " + ", ".join(f"{k}: {v:.3f}" for k, v in s["P_Nc"].items()) + " | "
+                     + ", ".join(f"{k:+d}: {v:.3f}" for k, v in s["P_excess"].items()) + " |")
+    L += ["", "![structure](figures/stats_structure.png)", "", "![contacts](figures/stats_contacts.png)", ""]
+    L += ["## 2. P_+ (Fig. posprob)", "",
+          f"lambda_c(theta) from `enumjam analyze` (linear response, {meta['settings']['theta_steps']} angles "
+          f"theta = j pi/{2 * meta['settings']['theta_steps']}, pressures {meta['settings']['pressures']}); "
+          "`low` = own refit over the usable pressures p <= 1e-4, `onset` = the companion's `lambda_onset` "
+          "(p <= 1e-5), `full` = the companion's `lambda` (1e-7..1e-2, the paper's definition). "
+          "A cell counts as positive when the 5-term Fourier interpolant of lambda(theta) exceeds "
+          f"{POS_TOL:g} max|lambda| somewhere in [0, pi/2). P_+ is the count-weighted fraction of the analysed "
+          "rattler-free cells; [lo, hi] bounds it when not every rattler-free packing was analysed "
+          "(unanalysed ones taken negative / positive). 'grid' = the same on the raw theta grid. "
+          "'distinct' = unweighted fraction of distinct packings.", "",
+          "| bc | N | rattler-free distinct (weight) | with rattlers: distinct (weight) | analysed | coverage | "
+          "P_+ low | [lo, hi] | P_+ onset | P_+ full | grid low / full | distinct + low / full | "
+          "mean theta-fraction > 0 (low) | marginal: abs(max lambda) < 2% of median abs(lambda) (low/full) | saddle-excluded cells | rearranged cells | s/packing |",
+          "|" + "---|" * 17]
+    for bc in BCS:
+        for n in NS:
+            if (bc, n) not in M:
+                continue
+            m = M[bc, n]
+            lo, on, fu = m["low"], m["onset"], m["full"]
+            L.append(f"| {bc} | {n} | {m['n_free']} ({m['W_free']}) | {m['n_rattler']} ({m['W_rattler']}) | "
+                     f"{lo['n']}/{m['n_free']} | {f3(lo['coverage'])} | **{f3(lo['P'])}** | [{f3(lo['lo'])}, {f3(lo['hi'])}] | "
+                     f"{f3(on['P'])} | **{f3(fu['P'])}** | {f3(lo['P_grid'])} / {f3(fu['P_grid'])} | "
+                     f"{lo['n_pos']}/{lo['n']} / {fu['n_pos']}/{fu['n']} | {f3(lo['mean_frac_theta'])} | "
+                     f"{lo['n_marginal']}/{fu['n_marginal']} | {m['n_unstable_cells']} | {m['n_rearranged_cells']} | "
+                     f"{m['sec_per_packing']:.2f} |")
+    notes = []
+    for (bc, n), m in M.items():
+        if m["disagree_low_full"]:
+            notes.append(f"{bc} N={n}: low and full disagree on the sign for ids {m['disagree_low_full']}")
+        if m["errors"]:
+            notes.append(f"{bc} N={n}: analyze errors {m['errors']}")
+        if m["warnings"]:
+            notes.append(f"{bc} N={n}: {m['warnings']}")
+    for (bc, n), m in M.items():
+        for d in ("low", "full"):
+            if m[d]["super_ids"]:
+                notes.append(f"{bc} N={n} ({d}): {len(m[d]['super_ids'])} of the {m[d]['n_pos']} positive cells have the "
+                             f"phi_J of an N={n // 2} packing (supercells), ids {m[d]['super_ids']}; P_+ without them "
+                             f"{m[d]['P_nosuper']:.3f}")
+        if m["low"]["n"] and m["low"]["n"] <= 12:
+            notes.append(f"{bc} N={n}: positive ids (low) {m['low']['pos_ids']}, (full) {m['full']['pos_ids']} "
+                         f"of {m['n_free']} rattler-free")
+    if notes:
+        L += [""] + [f"* {t}" for t in notes]
+    rmax = max([m["max_fourier_resid"] for m in M.values()] or [0])
+    emax = max([m["max_refit_err"] for m in M.values()] or [0])
+    L += ["", f"Checks: the 5-term Fourier form reproduces lambda on the grid to {rmax:.1e} of max|lambda| "
+          f"(worst packing); our refit over the inferred usable pressures reproduces the companion's `lambda` "
+          f"to {emax:.1e}.", "", "![posprob](figures/stats_posprob.png)", ""]
+    L += ["## 3. The paper's claims", ""] + [f"* {c}" for c in meta["claims"]] + [""]
+    L += ["## Timing", "", meta["timing"], ""]
+    L += ["## Method notes and library problems", "", NOTES, ""]
+    return "\n".join(L)
+
+
+def claims(cats, S, M):
+    out = []
+    # hypostatic only with flw
+    hyp = {(bc, n): S[bc, n]["n_hypostatic"] for (bc, n) in S}
+    bad = [f"{bc} N={n}" for (bc, n), k in hyp.items() if k and bc != "flw"]
+    flw = [f"N={n}: {k}" for (bc, n), k in sorted(hyp.items()) if bc == "flw"]
+    out.append(("**Hypostatic packings only with flw**: " + ("yes" if not bad else f"NO ({', '.join(bad)})")
+                + f" in the files read; hypostatic distinct packings with flw: {', '.join(flw)}."))
+    # decreasing with N
+    for bc in BCS:
+        ns = [n for n in NS if (bc, n) in S]
+        seq = [(n, S[bc, n]["P_hyperstatic"] + S[bc, n]["P_hypostatic"]) for n in ns]
+        txt = ", ".join(f"N={n}: {v:.3f}" for n, v in seq)
+        mono = all(a[1] >= b[1] for a, b in zip(seq, seq[1:]))
+        zero = all(v == 0 for _, v in seq)
+        sep = "; ".join(f"N={n}: hyper {S[bc, n]['P_hyperstatic']:.3f}, hypo {S[bc, n]['P_hypostatic']:.3f}" for n in ns)
+        out.append(f"**P(hyper) + P(hypo) decreasing with N**, {bc}: {txt} -> "
+                   + ("zero at every N (all isostatic)" if zero else "monotone non-increasing" if mono else "NOT monotone")
+                   + (" (only one N)" if len(seq) < 2 else "") + f" [{sep}]"
+                   + "; partial files: " + (", ".join(f"N={n}" for n in ns if cats[bc, n]['status'] != 'complete') or "none") + ".")
+    # P_+ pbc N>=6
+    for d in ("low", "full"):
+        pb = [(n, M["pbc", n][d]) for n in NS if ("pbc", n) in M and n >= 6]
+        if pb:
+            txt = ", ".join(f"N={n}: {x['P']:.3f} ({x['n_pos']} of {x['n']} analysed distinct, bounds [{x['lo']:.3f}, {x['hi']:.3f}])"
+                            for n, x in pb)
+            ok = all(x["n_pos"] == 0 for _, x in pb)
+            out.append(f"**P_+ = 0 for pbc, N >= 6** ({d}): {txt} -> " + ("yes (among the analysed)" if ok else "NO"))
+        else:
+            out.append(f"**P_+ = 0 for pbc, N >= 6** ({d}): no pbc N >= 6 data yet.")
+    for bc in ("fxw", "flw"):
+        for d in ("low", "full"):
+            seq = [(n, M[bc, n][d]["P"]) for n in NS if (bc, n) in M and M[bc, n][d]["n"]]
+            txt = ", ".join(f"N={n}: {v:.3f}" for n, v in seq)
+            nz = all(v > 0 for _, v in seq)
+            dec = all(a[1] >= b[1] for a, b in zip(seq, seq[1:]))
+            out.append(f"**{bc} P_+ decreasing but nonzero for N <= 8** ({d}): {txt} -> "
+                       + ("nonzero" if nz else "ZERO somewhere") + ", " + ("non-increasing" if dec else "NOT monotone")
+                       + ("" if len(seq) > 1 else " (only one N)") + ".")
+    return out
+
+
+def figures(S, M, fig_dir: Path):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    fig_dir.mkdir(parents=True, exist_ok=True)
+    mk = {"pbc": ("tab:blue", "o"), "fxw": ("tab:red", "x"), "flw": ("m", "^")}
+    # structure
+    fig, ax = plt.subplots(1, 4, figsize=(13, 3.2))
+    for bc in BCS:
+        ns = [n for n in NS if (bc, n) in S]
+        if not ns:
+            continue
+        c, m = mk[bc]
+        for k, s in enumerate(STABS):
+            ax[k].plot(ns, [S[bc, n][f"P_{s}"] for n in ns], marker=m, color=c, label=bc)
+        ax[3].semilogy(ns, [S[bc, n]["distinct"] for n in ns], marker=m, color=c, label=bc)
+    for k, s in enumerate(STABS):
+        ax[k].set_title(f"P({s})")
+        ax[k].set_ylim(-0.03, 1.03)
+    ax[3].set_title("distinct packings")
+    for a in ax:
+        a.set_xlabel("N")
+        a.set_xticks(NS)
+    ax[0].legend()
+    fig.tight_layout()
+    fig.savefig(fig_dir / "stats_structure.png", dpi=110)
+    plt.close(fig)
+    # contacts: P(N_c - N_d) vs N
+    fig, ax = plt.subplots(1, 3, figsize=(12, 3.2), sharey=True)
+    for k, bc in enumerate(BCS):
+        ns = [n for n in NS if (bc, n) in S]
+        ex = sorted({d for n in ns for d in S[bc, n]["P_excess"]})
+        for d in ex:
+            ax[k].plot(ns, [S[bc, n]["P_excess"].get(d, 0.0) for n in ns], marker="o", label=f"N_c-N_d={d:+d}",
+                       color=plt.cm.tab10((d + 2) % 10))
+        ax[k].set_title(bc)
+        ax[k].set_xlabel("N")
+        ax[k].set_xticks(NS)
+        ax[k].legend(fontsize=7)
+    ax[0].set_ylabel("P")
+    fig.tight_layout()
+    fig.savefig(fig_dir / "stats_contacts.png", dpi=110)
+    plt.close(fig)
+    # posprob
+    fig, ax = plt.subplots(figsize=(5, 3.5))
+    for bc in BCS:
+        c, m = mk[bc]
+        for d, ls, dx, mfc in (("low", "-", 0.0, c), ("full", ":", 0.12, "none")):
+            ns = [n for n in NS if (bc, n) in M and M[bc, n][d]["n"]]
+            if not ns:
+                continue
+            y = np.array([M[bc, n][d]["P"] for n in ns])
+            lo = np.array([M[bc, n][d]["lo"] for n in ns])
+            hi = np.array([M[bc, n][d]["hi"] for n in ns])
+            ax.errorbar(np.array(ns) + dx, y, yerr=[y - lo, hi - y], marker=m, color=c, ls=ls, capsize=3, mfc=mfc,
+                        label=f"{bc} ({'p<=1e-4' if d == 'low' else 'full range'})")
+    ax.set_xlabel("N")
+    ax.set_ylabel("P_+")
+    ax.set_xticks(NS)
+    ax.set_ylim(-0.03, 1.03)
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(fig_dir / "stats_posprob.png", dpi=110)
+    plt.close(fig)
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--catalog-dir", type=Path, default=ROOT / "catalog")
+    ap.add_argument("--out-dir", type=Path, default=ROOT / "benchmarks" / "catalog_statistics_out",
+                    help="sub-catalogs, companion chunks and the per-packing cache (never catalog/)")
+    ap.add_argument("--doc", type=Path, default=ROOT / "docs" / "catalog_statistics.md")
+    ap.add_argument("--fig-dir", type=Path, default=ROOT / "docs" / "figures")
+    ap.add_argument("--time-budget", type=float, default=480.0, help="seconds for new `enumjam analyze` runs")
+    ap.add_argument("--max-per-file", type=int, default=None, help="analyse at most K packings per file (most frequent first)")
+    ap.add_argument("--chunk", type=int, default=40, help="packings per `enumjam analyze` subprocess")
+    ap.add_argument("--jobs", type=int, default=2)
+    ap.add_argument("--theta-steps", type=int, default=32)
+    ap.add_argument("--pressures", default="1e-7:1e-2:11")
+    ap.add_argument("--write-companions", action="store_true",
+                    help="also write the full companion file beside each catalog (catalog/<bc>/N<n>.mechanics.json)")
+    ap.add_argument("--fresh", action="store_true", help="ignore the cache in --out-dir")
+    ap.add_argument("--no-figures", action="store_true")
+    args = ap.parse_args(argv)
+    t_start = time.time()
+    args.out_dir = args.out_dir.resolve()
+    if args.out_dir.is_relative_to(args.catalog_dir.resolve()):
+        raise SystemExit("--out-dir must not lie inside the catalog directory")
+    args.out_dir.mkdir(parents=True, exist_ok=True)
+    settings = analyze_settings(args)
+    log = lambda s: print(s, flush=True)  # noqa: E731
+
+    cats = load_catalogs(args.catalog_dir)
+    S = {k: structure_stats(v["cat"]) for k, v in cats.items() if "cat" in v}
+    for (bc, n), v in cats.items():
+        log(f"{bc} N{n}: {v['status']}" + (f", {S[bc, n]['distinct']} packings, {S[bc, n]['weight']} accepted samples"
+                                           if (bc, n) in S else ""))
+    deadline = t_start + args.time_budget
+    plans = [plan_file(bc, n, cats[bc, n], args, settings) for n in NS for bc in BCS if "cat" in cats[bc, n]]
+    log(f"to analyse: {sum(len(c) for pl in plans for c in pl['chunks'])} packings in "
+        f"{sum(len(pl['chunks']) for pl in plans)} chunks")
+    run_all(plans, args, settings, log, deadline)
+    M, timing_rows = {}, []
+    for pl in plans:
+        if args.write_companions:
+            write_companion(pl, settings, log)
+        half = cats.get((pl["bc"], pl["n"] // 2), {}).get("cat")
+        half_phis = [float(e["phi_J"]) for e in half["packings"]] if half else []
+        M[pl["bc"], pl["n"]] = posprob(pl["info"]["cat"], pl["free"], file_results(pl), half_phis)
+        timing_rows.append((pl["bc"], pl["n"], len(pl["free"]), pl["analysed_now"], pl["analyse_seconds"],
+                            M[pl["bc"], pl["n"]]["sec_per_packing"], pl["skipped_budget"]))
+    total = time.time() - t_start
+    timing = ("| bc | N | rattler-free packings | analysed in this run | subprocess seconds (summed over jobs) | "
+              "analyze seconds per packing (in-process, from the companion) | left out (time budget) |\n|---|---|---|---|---|---|---|\n"
+              + "\n".join(f"| {bc} | {n} | {k} | {a} | {s:.1f} | {p:.2f} | {b} |" for bc, n, k, a, s, p, b in timing_rows)
+              + f"\n\nTotal wall time {total:.0f} s with --jobs {args.jobs} and --time-budget {args.time_budget:g} s "
+              "(a cached rerun only analyses new packings).")
+    meta = {"when": time.strftime("%Y-%m-%d %H:%M"), "cmd": "`python benchmarks/catalog_statistics.py "
+            + " ".join(argv if argv is not None else sys.argv[1:]) + "`", "seconds": total, "settings": settings,
+            "claims": claims(cats, S, M), "timing": timing}
+    md = markdown(cats, S, M, meta)
+    if not args.no_figures:
+        figures(S, M, args.fig_dir)
+    args.doc.parent.mkdir(parents=True, exist_ok=True)
+    args.doc.write_text(md)
+    print(md)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
