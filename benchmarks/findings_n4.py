@@ -628,8 +628,8 @@ def part5(cats, paths, md, res2):
             if r is not None:
                 dlam = max(dlam, float(np.abs(np.array(p["lambda"]) - r["lib"]["lam"]).max()))
                 dG0 = max(dG0, float(np.abs(np.array(p["G0"]) - r["lib"]["G0"]).max()))
-                if (r["me"] <= 0).any():
-                    flag_unstable.append(p["id"])
+                if (r["me"] <= 0).any() and not p.get("unstable"):
+                    flag_unstable.append(p["id"])     # saddles fitted without the file saying so
             if p["n_quartic"] != p["expected_quartic"]:
                 qbad.append(p["id"])
         ok_fields = all(k in doc for k in ("format", "theta", "pressures", "packings", "skipped"))

@@ -12,6 +12,8 @@
   Hessian over the free DOFs has smallest eigenvalue > ``eig_tol``, and no rattler overlaps anything
   (a disk whose contacts do not span the plane but carry force is a load-bearing chain, e.g. two disks
   in a row between opposite walls: it reaches the target pressure but buckles, so it is rejected).
+  "Carry force" means an overlap above 1e-3 of the median contact overlap: a genuine rattler can rest
+  on a neighbour with an overlap at the FIRE residual level (~1e-13 against ~1e-8 at p = 1e-7).
 """
 from __future__ import annotations
 
@@ -23,6 +25,8 @@ from analytic.maxwell import n_dof as maxwell_n_dof
 from analytic.maxwell import stability as maxwell_stability
 
 from . import potentials as P
+
+LOADED_FRACTION = 1e-3   # a rattler overlap above this fraction of the median contact overlap is load
 
 
 @dataclass
@@ -141,8 +145,14 @@ def analyze(cell, margin: float = 0.05, eig_tol: float = 1e-12, with_hessian: bo
     net = ContactNetwork(pp, pb, rat, nc, nd, stab, float(min(overl)) if overl else 0.0,
                          float(gaps.min()) if len(gaps) else float("inf"))
     # a "rattler" that overlaps something carries load (a chain between walls): not a packing
-    net.loaded_rattlers = sorted({int(j) for (j, k) in it.pp_ij[cpp] for j in (j, k) if j in rset}
-                                 | {int(j) for j in it.pb_jab[cpb, 0] if j in rset})
+    # ... but a rattler resting on a neighbour with an overlap at the FIRE residual level (~1e-13,
+    # six orders below the contact overlaps at p_t) carries no load: only overlaps above
+    # LOADED_FRACTION x the median contact overlap make a rattler load-bearing
+    floor = LOADED_FRACTION * float(np.median(overl)) if overl else 0.0
+    lp = cpp & (ov_pp > floor)
+    lb = cpb & (ov_pb > floor)
+    net.loaded_rattlers = sorted({int(j) for (j, k) in it.pp_ij[lp] for j in (j, k) if j in rset}
+                                 | {int(j) for j in it.pb_jab[lb, 0] if j in rset})
     if with_hessian:
         keep = cell.free.copy()
         for j in rat:

@@ -45,3 +45,18 @@ def test_jam_is_reproducible_and_reaches_target(bc):
     assert np.array_equal(a.cell.x, b.cell.x)
     assert abs(a.pressure - 1e-7) < 1e-4 * 1e-7
     assert abs(pressure(a.cell) - a.pressure) < 1e-4 * 1e-7
+
+
+def test_a_rattler_resting_at_the_residual_level_is_not_a_load_bearing_chain():
+    """pbc N=8 seed 19: disk 1 is a rattler touching two neighbours with overlaps ~5e-14 (the FIRE
+    residual), six orders below the contact overlaps; the full Hessian, rattler included, is positive
+    definite, so this is a mechanically stable packing with a rattler, not a rejected chain."""
+    from enumjam import potentials as P
+    from enumjam.contacts import complement, rigid_modes
+
+    cell = jam("pbc", 8, seed=19).cell
+    net = analyze(cell)
+    assert 1 in net.rattlers and net.loaded_rattlers == [] and net.stable
+    H = P.hessian(cell)
+    B = complement(rigid_modes(cell, cell.free.copy()), len(H))
+    assert np.linalg.eigvalsh(B.T @ H @ B)[0] > 1e-3

@@ -118,9 +118,9 @@ def compress_series(cell: Cell, pressures, p_tol: float = 1e-4, fire: FireParams
     out = Series()
     for pt in pressures:
         p = P.pressure(c)
-        if pt < p * (1 - p_tol):
+        if pt < p * (1 - 10 * p_tol):
             raise EnumjamError(f"pressure {pt:g} lies below the pressure {p:.4g} already reached")
-        if abs(p - pt) >= p_tol * pt:
+        if pt > p and abs(p - pt) >= p_tol * pt:     # (a state just above pt already counts as pt)
             from ..protocols import compress_to
             res = compress_to(c, pt, p_tol=p_tol, fire=fire)
             if not res.ok:
