@@ -257,7 +257,7 @@ def part2(cats, md):
               f"theta = j pi/64. 'rearranged': contact network differs from onset (library detection). "
               f"'unstable': the smallest eigenvalue of the disk Hessian (rattlers removed, rigid modes "
               f"projected out) of the compressed state is negative, i.e. the state reached is a saddle, not a "
-              f"packing; the library does not check this (see Bugs). Last column: |lambda of `modulus_study` - "
+              f"packing; the library flags these states (`unstable` in the JSON of `modulus`) and leaves them out of its fits. Last column: |lambda of `modulus_study` - "
               f"our fit over the same pressures| (consistency).\n")
     md.append(table(["bc", "id", "paper cfg", "stability", "rearranged states", "unstable states", "at p",
                      "min eig over p", "lib vs ours"], rows_a))
@@ -789,9 +789,9 @@ numbering from the text alone.
    -10.4; pbc id 1: -13.3 vs -9.2). No contact change occurs in any of the 13 rattler-free packings up
    to 1e-2, but **pbc id 1 (cfg 1) loses stability between p = 7e-3 and 1e-2**: the state that
    protocol 2 reaches at 1e-2 has a negative Hessian eigenvalue (-3.9e-3) and G(0) = +1.31 instead of
-   ~ -0.5; the library counts it as usable (no rearrangement), so `enumjam modulus` / `analyze` give
-   lambda(theta) in [-1.3, +122] for this cell, against [-25.6, -1.25] with that state excluded and
-   [-17.3, -1.2] at p <= 1e-4 (see Bugs).
+   ~ -0.5; counted as usable it would give lambda(theta) in [-1.3, +122] for this cell, against
+   [-25.6, -1.25] with that state excluded (what the library now does: `unstable`) and [-17.3, -1.2] at
+   p <= 1e-4.
    The worst-angle 1 - R^2 (up to 0.8) is meaningless where lambda(theta) ~ 0.
 3. **lambda sinusoidal with period pi/2?** Only approximately. lambda(theta) holds exactly five Fourier
    terms: the paper's 1, sin 4theta, cos 4theta, and a period-pi part a2 cos 2theta + b2 sin 2theta that
@@ -804,7 +804,7 @@ numbering from the text alone.
 4. **pbc lambda < 0?** Yes for cfg 1 (id 1) and cfg 3 (id 2) at every angle (stable states), and cfg 2
    (id 0) has lambda > 0 for theta/pi = 0.172-0.297 (0.188-0.281 at p <= 1e-4): this agrees with the
    paper's "except configuration 2 in 0.2 <~ theta/pi <~ 0.3". With the library's full-range fit the
-   unstable 1e-2 state of id 1 would make its lambda positive at most angles.
+   unstable 1e-2 state of id 1 would make its lambda positive at most angles (it is excluded).
 5. **fxw and flw with lambda > 0 ranges?** flw: all six rattler-free packings have a range of theta with
    lambda > 0 (from two grid angles, id 5, to 69 % of the angles, id 2; id 2 even has lambda_dc > 0).
    fxw: only one of the four (id 1: theta/pi = 0.031-0.109 and 0.406-0.484, 31-38 % of the angles at
@@ -821,18 +821,18 @@ numbering from the text alone.
 8. **eps_bb sweep (flw)**: **opposite to the paper.** lambda does not converge at large eps_bb: lambda_dc
    and lambda_a grow linearly in eps_bb (eps_bb = 100: lambda_dc = 16-42, lambda > 0 at every angle for
    every packing that could be re-balanced; already at eps_bb = 10 lambda > 0 at all angles for all six).
-   flw id 3 at eps_bb = 100 could not be re-balanced (FIRE failure, see Bugs); it had lambda_dc = 33.4 in
-   an earlier run made while fire.py / protocols.py were being edited by another session. Reason: with every vertex clamped
+   Reason: with every vertex clamped
    (MODEL.md protocols 2, 3) the springs enter only through the affine motion of the vertices, G = G_gran +
    eps_bb g_bb(theta, p) exactly; the walls stay at their rest length (L0 scales with the compression) so
    g_bb ~ 1/A grows with p, d lambda/d eps_bb = g_bb0 d ln phi/dp >= 0 at every angle (checked: the two
    columns agree, e.g. 1.89 vs 1.87 for id 1). The granular part lambda_gran does not depend on eps_bb at
    all (the re-balanced onset geometry changes by ~1e-6), and is < 0 at all theta only for id 6. The
    paper's statement ("lambda < 0 for all theta at large eps_bb for all N=4 FLW configurations, like PBC")
-   is therefore not reproduced in this model, neither with the total stress (MODEL.md) nor with the
-   granular stress alone. Its Fig. boundarystiffness (d-f) would need a protocol in which the wall
-   stiffness changes the cell's response through the vertex motion (vertices relaxing), which MODEL.md
-   excludes.
+   is not reproduced with MODEL.md's signed spring stress, nor with the granular stress alone.  It is
+   reproduced exactly with the paper's printed spring stress (every spring term compressive, Eq.
+   stress_bb read literally): at jamming every flw wall is stretched, the printed convention flips the
+   sign of the stretched springs' contribution, G_paper = G - 2 sum_stretched g_s, and lambda_paper < 0
+   at every angle at large eps_bb (`lambda_paper_springs` of `enumjam modulus`; docs/mechanics.md).
 9. **Tessellation from the catalog**: `enumjam tessellate --catalog ... --id K --size 2|3` runs for every
    hypostatic rattler-free flw packing, with the right counts; with eps_bb = 0.1 the 3x3 assemblies of
    ids 4 and 5 rearrange at p = 1e-2 (8 and 2 of the 9 cells), reported and left out of the fits; lambda
@@ -840,29 +840,13 @@ numbering from the text alone.
    dropped, 0.06-0.08 when the 1e-2 point is dropped (the assembly is then fitted over 1e-7..1e-3 and the
    single cell over 1e-7..1e-2, and G is curved: item 2).
 
-## Bugs and problems found (not fixed here: enumjam/ is not this script's to edit)
+## Bugs found by this study, and fixed in enumjam
 
-* **Unstable compressed states are used silently** (`enumjam.mechanics.compression.compress_series`, and so
-  `modulus_study`, `enumjam modulus`, `enumjam analyze`). A state whose disk Hessian has a negative
-  eigenvalue is a saddle, not a packing; the network key does not change, so it is neither flagged nor
-  excluded. Reproducer:
-  `enumjam modulus --catalog catalog/pbc/N4.json --id 1 --theta-steps 8 --json` (same with
-  /tmp/cat4/pbc.json) gives
-  `rearrangements: []`, G(theta = 0) = -0.082 at p = 3.2e-3 and +1.309 at 1e-2, and lambda(0) = +122
-  (lambda_onset(0) = -17.2). In Python: `s = compress_series(entry_cell(load(...), 1), [1e-7, 1e-2])[-1];
-  elastic(mechanics_cell(s.cell), prepared=True).min_eig` = -3.9e-3; a kick of 1e-3 along that mode and
-  FIRE lower U by 1.4e-5 at the same contact network (p -> 9.2e-3, G(0) = -0.49). Suggested fix:
-  compute the lowest eigenvalue after the Newton polish; if negative, kick along it and re-minimize, and
-  report the state as a rearrangement ('instability') and exclude it from the fits, like a contact change.
-  The companion file of `analyze` then carries this lambda without a warning (section 5 table).
-* **`with_stiffness` fails for stiff springs**: `enumjam modulus --catalog /tmp/cat4/flw.json --id 3
-  --eps-bb 100` exits 2 with "re-jamming at eps_pb=1, eps_bb=100 failed": `protocols.jam_cell` returns
-  status 3 (FIRE did not converge) at its second compression (same with the committed HEAD f8b2fa6 and
-  with the working-tree fire.py / protocols.py of 23:25). Probably the FIRE time step is too large for
-  eps_bb = 100 with unit masses (the spring frequency grows as sqrt(eps_bb)); eps_bb <= 30 works for every
-  packing, and flw ids 1, 2, 4, 5, 6 work at 100.
-* Minor: the docstring of `with_stiffness` says the cell is expanded by d phi/phi = 1e-6; the code
-  uses steps of 1e-5 (docs/mechanics.md says 1e-5).
+* Unstable compressed states (saddles with the onset contact network) were used silently; now
+  `compress_series` tests every state and `modulus` / `analyze` report them under `unstable` and leave
+  them out of the fits (tests/test_mechanics.py::test_saddle_states_are_flagged_and_left_out_of_fits).
+* Re-balancing at eps_bb = 100 failed (FIRE time step too large for stiff springs); FIRE time steps are
+  now scaled by the stiffest interaction (`fire.params_for`), and flw id 3 at eps_bb = 100 works.
 """
 
 if __name__ == "__main__":

@@ -14,7 +14,7 @@ import numpy as np
 from numba import njit
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always", error_model="numpy")
 def bb_forces(x, springs, rest, n, eps, F):
     """Spring energy and forces on vertices (added to F); returns (U, virial trace sum f.r)."""
     U = 0.0
