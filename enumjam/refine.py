@@ -377,8 +377,10 @@ def jamming_point(cell: Cell, dps: int = 50, net: ContactNetwork | None = None,
 
     Isostatic and hyperstatic packings: the contact equations (`jamming_point_contacts`).
     Hypostatic packings (quartic modes leave the contact equations underdetermined): continuation of
-    the force-balance solution from p_start (default: the cell's own pressure) down to p_J = 10^-(dps - 10) by factors ``factor``, with
-    40 guard digits; phi(p) = phi_J + O(p), so phi(p_J) is phi_J to ~dps - 10 digits.
+    the force-balance solution from p_start (default: the cell's own pressure) down to
+    p_J = 10^-(dps - 10) by factors ``factor`` (a step that does not converge is retried with the square
+    root of the factor), with 40 guard digits; phi(p) = phi_J + O(p), so phi(p_J) is phi_J to
+    ~dps - 10 digits.
     """
     net = analyze(cell, with_hessian=False) if net is None else net
     if net.n_contacts >= net.n_dof:
@@ -394,15 +396,25 @@ def jamming_point(cell: Cell, dps: int = 50, net: ContactNetwork | None = None,
     p_final = mp.mpf(10) ** (-(dps - 10))
     p = mp.mpf(p_start)
     x, rho = None, 1.0
+    x_good, rho_good, p_good = None, 1.0, None
+    f_now = mp.mpf(factor)
     while True:
-        x, rho, hist, ok = newton(topo, p, "mp", work, x_start=x, rho_start=rho)
+        xt, rt, hist, ok = newton(topo, p, "mp", work, x_start=x_good, rho_start=rho_good)
         if not ok:
-            raise EnumjamError(f"jamming point: the force-balance continuation did not converge at p = "
-                               f"{mp.nstr(p, 3)} (a state far out along a quartic mode: refine it from "
-                               f"a higher pressure first)")
+            # too long a step down in p along a quartic mode: halve it (in log p) from the last solution
+            f_now = mp.sqrt(f_now)
+            if p_good is None or f_now > mp.mpf("0.5"):
+                raise EnumjamError(f"jamming point: the force-balance continuation did not converge at "
+                                   f"p = {mp.nstr(p, 3)} (a state far out along a quartic mode: refine it "
+                                   f"from a higher pressure first)")
+            p = max(p_good * f_now, p_final)
+            continue
+        x_good, rho_good, p_good = xt, rt, p
         if p <= p_final:
             break
-        p = max(p * factor, p_final)
+        f_now = mp.mpf(factor)
+        p = max(p * f_now, p_final)
+    x, rho = x_good, rho_good
     phi = _phi(topo, x, rho, "mp")
     mp.mp.dps = dps
     return +phi

@@ -27,6 +27,14 @@ from .errors import EnumjamError
 SEED_STRIDE = 1_000_000
 
 
+def _rattler_fire():
+    from .fire import FireParams
+    return FireParams(ftol=1e-300)     # a rattler's force is exactly zero once it touches nothing
+
+
+RATTLER_FIRE = _rattler_fire()
+
+
 def sample_seed(base: int, i: int) -> int:
     return base * SEED_STRIDE + i
 
@@ -63,9 +71,12 @@ def new_entry(pid: int, res: dict, p_target: float, dps: int) -> dict:
     cell = cell_from_dict(res["cell"])
     net = analyze(cell, with_hessian=False)
     rm = refine(cell, p_target, precision="mp", dps=dps, net=net)
-    phi_j = jamming_point(cell, dps=dps, net=net)
+    # rattlers are not part of the refined network: let them move off any residual-level overlap
+    x_mp = relax_rattlers(rm, net.rattlers)
+    # the continuation to p -> 0 starts from the refined state (FIRE leaves quartic modes far out)
+    phi_j = jamming_point(rm.cell, dps=dps, net=net)
     tr = canonical_transform(rm.cell)
-    pos, verts, rest = apply_transform(rm.cell, rm.x, rm.lattice, rm.rest, tr)
+    pos, verts, rest = apply_transform(rm.cell, x_mp, rm.lattice, rm.rest, tr)
     order = list(tr[2])
     inv = {int(old): new for new, old in enumerate(order)}
     G = graph_from_edges(cell.n, res["labels"], res["edges"], cell.nv > 0)
@@ -89,9 +100,30 @@ def new_entry(pid: int, res: dict, p_target: float, dps: int) -> dict:
         "lattice": [decimal(v, digits) for v in rm.lattice],
         "rest": [decimal(v, digits) for v in rest],
         "seed": res["seed"], "phi_J_float": res["phi_J"],
-        "refine_residuals": [float(h) for h in rm.residuals],
+        "refine_residuals": [float(h) for h in rm.residuals], "rattlers_relaxed": True,
         **contact_margins(rm.cell),
     }
+
+
+def relax_rattlers(rm, rattlers) -> list:
+    """The refined DOFs with every rattler relaxed by FIRE, all other bodies held: a rattler resting on
+    a neighbour at the residual level (~1e-13 overlap) would otherwise push it once the disks have been
+    resized by the refinement.  Rattler coordinates are then float64, the rest keep their precision."""
+    if not rattlers:
+        return list(rm.x)
+    from .fire import minimize
+
+    c = rm.cell.copy()
+    c.free[:] = False
+    for j in rattlers:
+        c.free[2 * j: 2 * j + 2] = True
+    minimize(c, RATTLER_FIRE)           # until the rattlers' forces vanish exactly (no overlap left)
+    x = list(rm.x)
+    xr = c.x
+    for j in rattlers:
+        x[2 * j], x[2 * j + 1] = float(xr[2 * j]), float(xr[2 * j + 1])
+    rm.cell.set_x(np.array([float(v) for v in x]))
+    return x
 
 
 def contact_margins(cell) -> dict:
@@ -112,11 +144,27 @@ def contact_margins(cell) -> dict:
 
 
 def with_margins(entry: dict, meta: dict) -> dict:
-    """Fill in `contact_margins` for an entry logged before they were recorded."""
-    if "min_overlap" in entry:
+    """Bring an entry logged by an earlier version up to date: relax its rattlers (`relax_rattlers`)
+    and fill in `contact_margins`.  Deterministic, so resumed and fresh runs agree."""
+    if entry.get("rattlers_relaxed") and "min_overlap" in entry:
         return entry
+    from .fire import minimize
+
     cell = C.entry_cell({"bc": meta["bc"], "eps_pb": meta["eps_pb"], "eps_bb": meta["eps_bb"],
                          "packings": [entry]}, entry["id"])
+    entry = dict(entry)
+    if entry["rattlers"] and not entry.get("rattlers_relaxed"):
+        c = cell.copy()
+        c.free[:] = False
+        for j in entry["rattlers"]:
+            c.free[2 * j: 2 * j + 2] = True
+        minimize(c, RATTLER_FIRE)
+        pos = [list(p) for p in entry["positions"]]
+        for j in entry["rattlers"]:
+            pos[j] = [repr(float(c.pos[j, 0])), repr(float(c.pos[j, 1]))]
+        entry["positions"] = pos
+        cell = c
+    entry["rattlers_relaxed"] = True
     return {**entry, **contact_margins(cell)}
 
 

@@ -44,7 +44,10 @@ def test_entries_are_consistent_stable_packings(path):
         keep = cell.free.copy()
         for j in net.rattlers:
             keep[2 * j: 2 * j + 2] = False
-        assert np.abs(F[keep]).max() < 1e-15
+        # float64 evaluation floor: positions rounded to float64 (2.2e-16 x |x|) times the stiffest
+        # contact (eps_pb / R_small^2 = 4), a few contacts per disk
+        floor = 16 * 2.2e-16 * 4 * max(1.0, float(np.abs(cell.x).max()))
+        assert np.abs(F[keep]).max() < floor
         assert float(mp.mpf(e["phi_at_target"])) == pytest.approx(cell.phi(), rel=1e-14)
 
 
