@@ -89,5 +89,5 @@ def run(args):
         for p in doc["packings"]:
             lam = p["lambda"] or [float("nan")]
             print(f"  id {p['id']:>3} {p['stability']:>11}  quartic {p['n_quartic']} (expected {p['expected_quartic']})  "
-                  f"lambda in [{min(lam):.3g}, {max(lam):.3g}]  rearrangements {len(p['rearrangements'])}")
+                  f"lambda in [{min(lam):.3g}, {max(lam):.3g}]  rearrangements {len(p['rearrangements'])}  unstable {len(p['unstable'])}")
     return 0
