@@ -169,6 +169,10 @@ def infer_use(p, pack):
     lam = pack.get("lambda")
     if lam is None:
         return base & False, "no fit (fewer than 2 usable pressures)", []
+    if "unstable" in pack:                              # newer companions list the saddle states
+        for u in pack["unstable"]:
+            base[u["index"]] = False
+        return base, "", sorted(float(u["pressure"]) for u in pack["unstable"])
     lam = np.asarray(lam, dtype=float)
     k = int(base.sum()) - int(pack["n_used"])
     if k == 0:
@@ -213,7 +217,8 @@ def positivity(theta, lam):
 
 
 def summarize_packing(doc, pack):
-    p = np.asarray(doc["pressures"], dtype=float)
+    # a compression that failed part-way stops the packing's series early: its own pressures
+    p = np.asarray(pack.get("pressures") or doc["pressures"], dtype=float)
     theta = np.asarray(doc["theta"], dtype=float)
     G = np.asarray(pack["G"], dtype=float)
     use, warn, unstable = infer_use(p, pack)
