@@ -221,6 +221,7 @@ def summarize_packing(doc, pack):
     p = np.asarray(pack.get("pressures") or doc["pressures"], dtype=float)
     theta = np.asarray(doc["theta"], dtype=float)
     G = np.asarray(pack["G"], dtype=float)
+    p = p[:len(G)]                      # a truncated series is a prefix of the requested pressures
     use, warn, unstable = infer_use(p, pack)
     r = {"id": pack["id"], "stability": pack["stability"], "n_used": pack["n_used"],
          "n_rearranged": len(pack.get("rearrangements") or []), "unstable_p": unstable, "warn": warn,
