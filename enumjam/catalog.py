@@ -136,16 +136,22 @@ def build(meta: dict, classes: list, samples: dict, n_samples: int) -> dict:
             failed += 1
         else:
             counts[c] += 1
-    entries = []
+    entries, unverified = [], []
     for e in sorted(classes, key=lambda e: e["id"]):
         e = dict(e)
         e["count"] = counts[e["id"]]
-        if e["count"]:
+        if not e["count"]:
+            continue
+        if e.get("verified", True):
             entries.append(e)
-    ok = len(done) - rejected - failed
+        else:       # not a catalog packing until its representative is repaired: listed, with its seed
+            unverified.append({"id": e["id"], "seed": e["seed"], "count": e["count"], "reason": e["verify_reason"]})
+    n_unverified = sum(u["count"] for u in unverified)
+    ok = len(done) - rejected - failed - n_unverified
     return {
         "format": FORMAT, "version": __version__, **{k: v for k, v in meta.items() if k != "type"},
         "samples": len(done), "samples_requested": n_samples, "rejected": rejected, "failed": failed,
+        "unverified_samples": n_unverified, "unverified": unverified,
         "completeness": completeness([e["count"] for e in entries], ok),
         "by_stability": {s: sum(1 for e in entries if e["stability"] == s)
                          for s in ("isostatic", "hypostatic", "hyperstatic")},

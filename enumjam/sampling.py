@@ -88,7 +88,7 @@ def new_entry(pid: int, res: dict, p_target: float, dps: int) -> dict:
             relabel[f"w{a if (a + 1) % 4 == b else b}"] = f"w{i}"
     G = nx_relabel(G, relabel)
     digits = dps - 10
-    return {
+    entry = {
         "id": pid, "phi_J": decimal(phi_j, digits), "phi_at_target": decimal(rm.phi, digits),
         "n_contacts": res["n_contacts"], "n_rattlers": res["n_rattlers"],
         "rattlers": sorted(inv[j] for j in res["rattlers"]), "n_dof": res["n_dof"],
@@ -103,6 +103,9 @@ def new_entry(pid: int, res: dict, p_target: float, dps: int) -> dict:
         "refine_residuals": [float(h) for h in rm.residuals], "rattlers_relaxed": True,
         **contact_margins(rm.cell),
     }
+    stored = C.entry_cell({"bc": cell.bc, "eps_pb": cell.eps_pb, "eps_bb": cell.eps_bb, "packings": [entry]}, pid)
+    entry["verified"], entry["verify_reason"] = verify(entry, stored)
+    return entry
 
 
 def relax_rattlers(rm, rattlers) -> list:
@@ -143,10 +146,28 @@ def contact_margins(cell) -> dict:
             "max_force": float(abs(F[keep]).max()) if keep.any() else 0.0}
 
 
+def verify(entry: dict, cell) -> tuple:
+    """Is the stored representative the packing the samples were classified as?  Its contact network
+    (after rattler removal) must be the entry's, it must be stable, and phi_J < phi_at_target."""
+    import mpmath as mp
+
+    from .contacts import analyze
+    net = analyze(cell)
+    reasons = []
+    if net.n_contacts != entry["n_contacts"] or sorted(net.rattlers) != sorted(entry["rattlers"]):
+        reasons.append(f"refined state has {net.n_contacts} contacts and rattlers {net.rattlers}, the samples "
+                       f"{entry['n_contacts']} and {entry['rattlers']} (the refinement changed the network)")
+    elif not net.stable:
+        reasons.append("refined state is not mechanically stable")
+    if not mp.mpf(entry["phi_J"]) < mp.mpf(entry["phi_at_target"]):
+        reasons.append("phi_J >= phi at the target pressure (the p -> 0 continuation left the family)")
+    return (not reasons), "; ".join(reasons)
+
+
 def with_margins(entry: dict, meta: dict) -> dict:
     """Bring an entry logged by an earlier version up to date: relax its rattlers (`relax_rattlers`)
     and fill in `contact_margins`.  Deterministic, so resumed and fresh runs agree."""
-    if entry.get("rattlers_relaxed") and "min_overlap" in entry:
+    if entry.get("rattlers_relaxed") and "min_overlap" in entry and "verified" in entry:
         return entry
     from .fire import minimize
 
@@ -165,6 +186,8 @@ def with_margins(entry: dict, meta: dict) -> dict:
         entry["positions"] = pos
         cell = c
     entry["rattlers_relaxed"] = True
+    if "verified" not in entry:
+        entry["verified"], entry["verify_reason"] = verify(entry, cell)
     return {**entry, **contact_margins(cell)}
 
 

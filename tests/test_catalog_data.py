@@ -28,7 +28,10 @@ def test_small_catalogs_are_committed():
 @pytest.mark.parametrize("path", FILES, ids=[f"{p.parent.name}-{p.stem}" for p in FILES])
 def test_entries_are_consistent_stable_packings(path):
     cat = C.load(path)
-    assert sum(e["count"] for e in cat["packings"]) + cat["rejected"] + cat["failed"] == cat["samples"]
+    unverified = cat.get("unverified_samples", 0)
+    assert sum(e["count"] for e in cat["packings"]) + cat["rejected"] + cat["failed"] + unverified == cat["samples"]
+    for u in cat.get("unverified", []):          # listed apart, each with its seed and the reason
+        assert u["reason"] and isinstance(u["seed"], int) and u["count"] >= 1
     assert cat["samples"] >= min(cat["samples_requested"], 1)
     for e in cat["packings"]:
         n_prime = cat["n"] - e["n_rattlers"]
