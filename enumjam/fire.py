@@ -35,7 +35,7 @@ import numpy as np
 from numba import njit
 
 from .potentials import forces
-from .potentials.pairs import image_range, inverse2
+from .potentials.pairs import image_range, inverse2, min_image
 from .potentials.springs import bb_forces
 from .potentials.walls import _closest
 
@@ -121,14 +121,7 @@ def nl_build(x, radii, lattice, cell_start, cell_verts, n, periodic, skin):
             for k in range(j, n):
                 dx0 = x[2 * j] - x[2 * k]
                 dy0 = x[2 * j + 1] - x[2 * k + 1]
-                s1 = inv[0, 0] * dx0 + inv[0, 1] * dy0
-                s2 = inv[1, 0] * dx0 + inv[1, 1] * dy0
-                w1 = math.floor(s1 + 0.5)
-                w2 = math.floor(s2 + 0.5)
-                s1 -= w1
-                s2 -= w2
-                bx = a00 * s1 + a01 * s2
-                by = a10 * s1 + a11 * s2
+                bx, by, _, _, w1, w2 = min_image(dx0, dy0, inv, lattice)
                 lim = radii[j] + radii[k] + skin
                 c0 = ci
                 for n1 in range(-k1, k1 + 1):
@@ -249,14 +242,7 @@ def _fire_steps(x, v, F, st, fidx, radii, lattice, inv, springs, rest, eps, peri
                     k = pp[p, 1]
                     dx0 = x[2 * j] - x[2 * k]
                     dy0 = x[2 * j + 1] - x[2 * k + 1]
-                    s1 = inv[0, 0] * dx0 + inv[0, 1] * dy0
-                    s2 = inv[1, 0] * dx0 + inv[1, 1] * dy0
-                    w1 = math.floor(s1 + 0.5)
-                    w2 = math.floor(s2 + 0.5)
-                    s1 -= w1
-                    s2 -= w2
-                    bx = a00 * s1 + a01 * s2
-                    by = a10 * s1 + a11 * s2
+                    bx, by, _, _, w1, w2 = min_image(dx0, dy0, inv, lattice)
                     sig = radii[j] + radii[k]
                     sig2 = sig * sig
                     iw1 = int(w1)

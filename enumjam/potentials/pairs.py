@@ -43,6 +43,21 @@ def inverse2(m):
     return out
 
 
+@njit(cache=True, inline="always", error_model="numpy")
+def min_image(dx0, dy0, inv, lattice):
+    """Wrap a separation d0 into the cell: fractional s = L^-1 d0 - w, w = round(L^-1 d0).
+
+    Returns (bx, by, s1, s2, w1, w2) with (bx, by) = L s.  Inlined, so callers in hot loops pay no call.
+    """
+    s1 = inv[0, 0] * dx0 + inv[0, 1] * dy0
+    s2 = inv[1, 0] * dx0 + inv[1, 1] * dy0
+    w1 = math.floor(s1 + 0.5)
+    w2 = math.floor(s2 + 0.5)
+    s1 -= w1
+    s2 -= w2
+    return lattice[0, 0] * s1 + lattice[0, 1] * s2, lattice[1, 0] * s1 + lattice[1, 1] * s2, s1, s2, w1, w2
+
+
 @njit(cache=True)
 def pp_forces_cells(x, radii, cell_start, eps, F):
     """Disk-disk energy, forces (added to F) and granular virial trace sum f.r, within each cell."""
@@ -82,12 +97,7 @@ def pp_forces_pbc(x, radii, lattice, eps, F):
         for k in range(j, n):
             dx0 = x[2 * j] - x[2 * k]
             dy0 = x[2 * j + 1] - x[2 * k + 1]
-            s1 = inv[0, 0] * dx0 + inv[0, 1] * dy0
-            s2 = inv[1, 0] * dx0 + inv[1, 1] * dy0
-            s1 -= math.floor(s1 + 0.5)
-            s2 -= math.floor(s2 + 0.5)
-            bx = a00 * s1 + a01 * s2
-            by = a10 * s1 + a11 * s2
+            bx, by, _, _, _, _ = min_image(dx0, dy0, inv, lattice)
             sig = radii[j] + radii[k]
             sig2 = sig * sig
             for n1 in range(-k1, k1 + 1):
@@ -154,12 +164,7 @@ def pp_list_pbc(x, radii, lattice, margin):
         for k in range(j, n):
             dx0 = x[2 * j] - x[2 * k]
             dy0 = x[2 * j + 1] - x[2 * k + 1]
-            s1 = inv[0, 0] * dx0 + inv[0, 1] * dy0
-            s2 = inv[1, 0] * dx0 + inv[1, 1] * dy0
-            w1 = math.floor(s1 + 0.5)
-            w2 = math.floor(s2 + 0.5)
-            s1 -= w1
-            s2 -= w2
+            _, _, s1, s2, w1, w2 = min_image(dx0, dy0, inv, lattice)
             sig = radii[j] + radii[k]
             for n1 in range(-k1, k1 + 1):
                 for n2 in range(-k2, k2 + 1):
