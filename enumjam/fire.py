@@ -36,7 +36,6 @@ from numba import njit
 
 from .potentials import forces
 from .potentials.pairs import image_range, inverse2, min_image
-from .potentials.springs import bb_forces
 from .potentials.walls import _closest
 
 
@@ -314,7 +313,24 @@ def _fire_steps(x, v, F, st, fidx, radii, lattice, inv, springs, rest, eps, peri
                 W += w
             Wb = 0.0
             if len(springs) > 0:
-                u, Wb = bb_forces(x, springs, rest, n, eps[2], F)   # inlined (springs.py)
+                # `potentials.springs.bb_forces`, written out: measured faster here than inlining it
+                u = 0.0
+                e = eps[2]
+                for s in range(len(springs)):
+                    i = n + springs[s, 0]
+                    k = n + springs[s, 1]
+                    dx = x[2 * i] - x[2 * k]
+                    dy = x[2 * i + 1] - x[2 * k + 1]
+                    r = math.sqrt(dx * dx + dy * dy)
+                    L0 = rest[s]
+                    d = 1.0 - r / L0
+                    u += 0.5 * e * d * d
+                    fm = e * d / (L0 * r)
+                    Wb += fm * r * r
+                    F[2 * i] += fm * dx
+                    F[2 * i + 1] += fm * dy
+                    F[2 * k] -= fm * dx
+                    F[2 * k + 1] -= fm * dy
                 U += u
             need_f = False
         fmax = 0.0
