@@ -11,25 +11,21 @@
 
 Writes docs/tessellation_results.md and docs/figures/tess_*.png.
 
-    python benchmarks/lockin.py [--pressures 6] [--sizes 2,4,6,8]
+    python studies/lockin.py [--pressures 6] [--sizes 2,4,6,8]
 """
 from __future__ import annotations
 
 import argparse
-import json
-import sys
 import time
 from pathlib import Path
 
 import numpy as np
 
+from enumjam import tessellation as T
+from enumjam.plot import draw_cell, plt
+from enumjam.report import machine, table
+
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
-
-from benchmarks._results import machine, table  # noqa: E402
-from enumjam import tessellation as T  # noqa: E402
-from enumjam.plot import draw_cell, plt  # noqa: E402
-
 DOCS = ROOT / "docs"
 FIG = DOCS / "figures"
 
@@ -51,8 +47,8 @@ def main(argv=None):
     pressures = T.pressure_grid(1e-7, 1e-2, args.pressures)
     th = T.theta_grid(args.theta_steps)
     out = {"seed": seed, "theta": th, "pressures": pressures}
-    md = [f"# Tessellated assemblies: lock-in, non-affine motion, released outer vertices\n",
-          f"Written by `benchmarks/lockin.py` ({machine()}). Packing: the first hypostatic, rattler-free "
+    md = ["# Tessellated assemblies: lock-in, non-affine motion, released outer vertices\n",
+          f"Written by `studies/lockin.py` ({machine()}). Packing: the first hypostatic, rattler-free "
           f"N=4 `flw` cell of `enumjam.protocols.jam('flw', 4, seed=s, eps_bb=0.1)` (seed {seed}), "
           f"eps_pb = 1, eps_bb = 0.1; pressures {', '.join(f'{p:.1e}' for p in pressures)}; "
           f"theta = j pi/{2 * len(th)}; `linear` method unless said.\n"]

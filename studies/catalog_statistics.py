@@ -1,6 +1,6 @@
 """Ensemble statistics of the catalog: the paper's Fig. hyperhypoprob and Fig. posprob.
 
-    python benchmarks/catalog_statistics.py [--catalog-dir catalog] [--out-dir DIR] [--time-budget 480]
+    python studies/catalog_statistics.py [--catalog-dir catalog] [--out-dir DIR] [--time-budget 480]
                                             [--max-per-file K] [--jobs 2] [--write-companions] [--fresh]
 
 Every distinct packing of catalog/<bc>/N<n>.json is weighted by its ``count`` (samples that landed in
@@ -21,7 +21,7 @@ and failed samples of the generator are reported, not counted).
    Packings with rattlers are excluded, as in the paper.
 
 `enumjam analyze` is run as a subprocess on sub-catalogs (chunks of the rattler-free packings, most
-frequent first) written into --out-dir (default benchmarks/catalog_statistics_out/, never catalog/);
+frequent first) written into --out-dir (default studies/catalog_statistics_out/, never catalog/);
 per-packing results are cached there (keyed by id and phi_J, and the analyze settings), so a rerun only
 analyses packings that are new.  When the time budget runs out the remaining packings are left
 unanalysed: P_+ is then given over the analysed weight together with the bounds obtained by assuming
@@ -46,10 +46,10 @@ from pathlib import Path
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT))
+from enumjam.errors import EnumjamError
+from enumjam.fourier import design, fourier_fit
 
-from enumjam.errors import EnumjamError  # noqa: E402
+ROOT = Path(__file__).resolve().parent.parent
 
 BCS = ("pbc", "fxw", "flw")
 NS = (2, 4, 6, 8)
@@ -198,12 +198,9 @@ def fit(p, G, use):
 
 
 def fourier5(theta, lam):
-    t = np.asarray(theta, dtype=float)
-    A = np.c_[np.ones_like(t), np.cos(2 * t), np.sin(2 * t), np.cos(4 * t), np.sin(4 * t)]
-    c, *_ = np.linalg.lstsq(A, lam, rcond=None)
-    Af = np.c_[np.ones_like(FINE), np.cos(2 * FINE), np.sin(2 * FINE), np.cos(4 * FINE), np.sin(4 * FINE)]
-    resid = float(np.abs(A @ c - lam).max())
-    return Af @ c, resid
+    """The 5-term series (1, cos 2t, sin 2t, cos 4t, sin 4t) on the FINE grid, and its max residual."""
+    c, fitted, _ = fourier_fit(theta, lam)
+    return design(FINE) @ c, float(np.abs(fitted - lam).max())
 
 
 def positivity(theta, lam):
@@ -394,7 +391,7 @@ def f3(x):
 
 def markdown(cats, S, M, meta):
     L = ["# Catalog ensemble statistics (paper Figs. hyperhypoprob and posprob)", "",
-         f"Written by `benchmarks/catalog_statistics.py` ({meta['when']}, {meta['cmd']}); run time "
+         f"Written by `studies/catalog_statistics.py` ({meta['when']}, {meta['cmd']}); run time "
          f"{meta['seconds']:.0f} s. Every distinct packing is weighted by its `count`, i.e. probabilities over "
          "the accepted samples of the catalog (rejected / failed samples are not in the ensemble). "
          "Catalog files are read as they are at run time: **partial** = the generator had not finished "
@@ -594,7 +591,7 @@ def figures(S, M, fig_dir: Path):
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--catalog-dir", type=Path, default=ROOT / "catalog")
-    ap.add_argument("--out-dir", type=Path, default=ROOT / "benchmarks" / "catalog_statistics_out",
+    ap.add_argument("--out-dir", type=Path, default=ROOT / "studies" / "catalog_statistics_out",
                     help="sub-catalogs, companion chunks and the per-packing cache (never catalog/)")
     ap.add_argument("--doc", type=Path, default=ROOT / "docs" / "catalog_statistics.md")
     ap.add_argument("--fig-dir", type=Path, default=ROOT / "docs" / "figures")
@@ -642,7 +639,7 @@ def main(argv=None):
               + "\n".join(f"| {bc} | {n} | {k} | {a} | {s:.1f} | {p:.2f} | {b} |" for bc, n, k, a, s, p, b in timing_rows)
               + f"\n\nTotal wall time {total:.0f} s with --jobs {args.jobs} and --time-budget {args.time_budget:g} s "
               "(a cached rerun only analyses new packings).")
-    meta = {"when": time.strftime("%Y-%m-%d %H:%M"), "cmd": "`python benchmarks/catalog_statistics.py "
+    meta = {"when": time.strftime("%Y-%m-%d %H:%M"), "cmd": "`python studies/catalog_statistics.py "
             + " ".join(argv if argv is not None else sys.argv[1:]) + "`", "seconds": total, "settings": settings,
             "claims": claims(cats, S, M), "timing": timing}
     md = markdown(cats, S, M, meta)

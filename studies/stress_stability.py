@@ -1,10 +1,10 @@
 """Stress tests of numerical stability (jamming, refinement, linear response, rejection checks).
 
-    python benchmarks/stress_stability.py            # default run (~2.5 min on 2 shared cores)
-    python benchmarks/stress_stability.py --quick    # N <= 8, 1 seed (~1.5 min)
-    python benchmarks/stress_stability.py --seeds 5  # more seeds per setting
+    python studies/stress_stability.py            # default run (~2.5 min on 2 shared cores)
+    python studies/stress_stability.py --quick    # N <= 8, 1 seed (~1.5 min)
+    python studies/stress_stability.py --seeds 5  # more seeds per setting
 
-Prints four tables and rewrites the ``stress_stability`` section of benchmarks/RESULTS.md.
+Prints four tables and rewrites the ``stress_stability`` section of studies/RESULTS.md.
 Nothing under enumjam/ is changed; docs/stability.md interprets the numbers.
 
 A. `enumjam.protocols.jam` (paper protocol unless marked ``fast``) over seeds at extreme settings,
@@ -33,7 +33,6 @@ for _v in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_v, "1")
 
 import argparse  # noqa: E402
-import sys  # noqa: E402
 import time  # noqa: E402
 import warnings  # noqa: E402
 from collections import Counter, defaultdict  # noqa: E402
@@ -42,9 +41,6 @@ from pathlib import Path  # noqa: E402
 import mpmath as mp  # noqa: E402
 import numpy as np  # noqa: E402
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-
-from benchmarks._results import machine, table, write_section  # noqa: E402
 from enumjam import potentials as P  # noqa: E402
 from enumjam import refine as R  # noqa: E402
 from enumjam.cell import square_cell  # noqa: E402
@@ -52,6 +48,9 @@ from enumjam.contacts import analyze  # noqa: E402
 from enumjam.errors import EnumjamError  # noqa: E402
 from enumjam.mechanics import elastic as E  # noqa: E402
 from enumjam.protocols import STATUS, jam  # noqa: E402
+from enumjam.report import machine, table, write_section  # noqa: E402
+
+RESULTS = Path(__file__).with_name("RESULTS.md")
 
 BCS = ("pbc", "fxw", "flw")
 # name: (ratio, eps_pb, eps_bb, p_target, protocol)
@@ -422,7 +421,7 @@ def main():
     hd, td = part_d(recs, log)
     total = time.perf_counter() - T
     md = [f"## stress_stability: numerical stability stress tests ({machine()})",
-          f"`python benchmarks/stress_stability.py{' --quick' if a.quick else ''}"
+          f"`python studies/stress_stability.py{' --quick' if a.quick else ''}"
           f"{' --seeds %d' % a.seeds if a.seeds else ''}`: {seeds} seed(s) per (setting, boundary, N), "
           f"{len(recs)} jams, {total:.0f} s total. Interpretation: docs/stability.md.",
           "", "### A. jamming (status 0 ok, 1 bisection exhausted, 2 too many compressions, 3 FIRE did not converge)",
@@ -438,8 +437,8 @@ def main():
     md = "\n".join(md)
     print("\n" + md)
     if not a.no_write:
-        write_section("stress_stability", md)
-        print(f"\nwrote the stress_stability section of {Path(__file__).with_name('RESULTS.md')}")
+        write_section(RESULTS, "stress_stability", md)
+        print(f"\nwrote the stress_stability section of {RESULTS}")
 
 
 if __name__ == "__main__":

@@ -12,7 +12,7 @@
 
 Writes docs/findings_n4.md and docs/figures/n4_*.png; prints the tables.
 
-    python benchmarks/findings_n4.py [--pbc FILE] [--fxw FILE] [--flw FILE] [--skip-cli]
+    python studies/findings_n4.py [--pbc FILE] [--fxw FILE] [--flw FILE] [--skip-cli]
 
 Catalog defaults: catalog/<bc>/N4.json.
 """
@@ -28,22 +28,29 @@ from pathlib import Path
 
 import numpy as np
 
+from enumjam import catalog as CAT
+from enumjam import potentials as P
+from enumjam.errors import EnumjamError
+from enumjam.fourier import fourier_fit
+from enumjam.mechanics.compression import (
+    G_map,
+    compress_series,
+    fit_lambda,
+    fit_sinusoid,
+    modulus_study,
+    network_key,
+    pressure_grid,
+    theta_grid,
+    with_stiffness,
+)
+from enumjam.mechanics.elastic import C33_closed_form, elastic, mechanics_cell, relax, rotate_C, rotated_stress_yy
+from enumjam.mechanics.modes import quartic_analysis
+from enumjam.mechanics.shear import linear_fit, shear_modulus
+from enumjam.plot import plt
+from enumjam.report import machine, table
+from enumjam.report import num as f
+
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
-
-from benchmarks._results import machine  # noqa: E402
-from enumjam import catalog as CAT  # noqa: E402
-from enumjam import potentials as P  # noqa: E402
-from enumjam.errors import EnumjamError  # noqa: E402
-from enumjam.mechanics.compression import (G_map, compress_series, fit_lambda, fit_sinusoid,  # noqa: E402
-                                           modulus_study, network_key, pressure_grid, theta_grid,
-                                           with_stiffness)
-from enumjam.mechanics.elastic import (C33_closed_form, elastic, mechanics_cell, relax,  # noqa: E402
-                                       rotate_C, rotated_stress_yy)
-from enumjam.mechanics.modes import quartic_analysis  # noqa: E402
-from enumjam.mechanics.shear import linear_fit, shear_modulus  # noqa: E402
-from enumjam.plot import plt  # noqa: E402
-
 DOCS = ROOT / "docs"
 FIG = DOCS / "figures"
 BCS = ("pbc", "fxw", "flw")
@@ -51,20 +58,6 @@ DPI = 110
 
 
 # ------------------------------------------------------------------ helpers
-def table(header, rows):
-    out = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
-    out += ["| " + " | ".join(str(v) for v in r) + " |" for r in rows]
-    return "\n".join(out)
-
-
-def f(x, fmt=".3g"):
-    if x is None:
-        return "-"
-    if isinstance(x, (float, np.floating)) and not np.isfinite(x):
-        return "nan"
-    return format(x, fmt)
-
-
 def paper_config(bc, e):
     """The paper's configuration number where N_c / N' identify it (Fig. fourparticle_config)."""
     nc, nr = e["n_contacts"], e["n_rattlers"]
@@ -98,15 +91,6 @@ def positive_ranges(theta, lam):
     return ", ".join(out)
 
 
-def fourier5(theta, lam):
-    t = np.asarray(theta)
-    A = np.c_[np.ones_like(t), np.cos(2 * t), np.sin(2 * t), np.cos(4 * t), np.sin(4 * t)]
-    c, *_ = np.linalg.lstsq(A, lam, rcond=None)
-    res = lam - A @ c
-    tot = np.sum((lam - lam.mean()) ** 2)
-    return c, (1 - np.sum(res ** 2) / tot if tot > 0 else 1.0)
-
-
 def min_eig(state):
     return elastic(mechanics_cell(state.cell), prepared=True).min_eig
 
@@ -114,7 +98,7 @@ def min_eig(state):
 def lam_fits(pr, G, use, th):
     G0, lam, q = fit_lambda(pr, G, use)
     la, th0, ldc, r2 = fit_sinusoid(th, lam)
-    c5, r2_5 = fourier5(th, lam)
+    c5, _, r2_5 = fourier_fit(th, lam)           # 1, cos 2t, sin 2t, cos 4t, sin 4t
     fit = G0[None, :] + lam[None, :] * pr[:, None]
     dev = float(np.abs((G - fit)[use]).max() / np.abs(G[use]).max())
     return {"G0": G0, "lam": lam, "1mR2": q, "la": la, "th0": th0, "ldc": ldc, "r2": r2, "c5": c5,
@@ -670,7 +654,7 @@ def main(argv=None):
     cats = {bc: CAT.load(paths[bc]) for bc in BCS}
     values = [float(v) for v in args.stiffness.split(",")]
     md = ["# N=4 findings: the paper's single-cell results on every packing\n",
-          f"Written by `benchmarks/findings_n4.py` ({machine()}). Catalogs: "
+          f"Written by `studies/findings_n4.py` ({machine()}). Catalogs: "
           + ", ".join(f"`{paths[bc]}` ({len(cats[bc]['packings'])} packings, "
                       f"{cats[bc].get('samples', '?')} samples)" for bc in BCS)
           + ". Units eps_pp, sigma_s. 'paper cfg' = the paper's configuration number in Fig. fourparticle_config "
