@@ -12,7 +12,11 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from analytic import maxwell, mixed_derivatives as MD, quartic as Q, stiffness as S, two_disk as T
+from analytic import maxwell
+from analytic import mixed_derivatives as MD
+from analytic import quartic as Q
+from analytic import stiffness as S
+from analytic import two_disk as T
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
@@ -77,7 +81,10 @@ def test_closed_form_gamma_derivatives_against_finite_differences():
     assert sp.simplify(c0 - 2 * sp.pi * (1 - 1 / sp.sqrt(2)) ** 2) == 0
     th = np.linspace(0, np.pi, 9)
     h = 1e-3
-    f = lambda g: T.phi_J(th, g)
+
+    def f(g):
+        return T.phi_J(th, g)
+
     d1 = (f(h) - f(-h)) / (2 * h)
     d2 = (f(h) - 2 * f(0.0) + f(-h)) / h ** 2
     # Richardson with 2h removes the O(h^2) error
@@ -168,9 +175,11 @@ def test_rotation_numeric_random_symmetric():
 
 
 @pytest.fixture(scope="module")
-def fxw4():
-    from enumjam.protocols import jam
-    res = jam("fxw", 4, seed=3, p_target=1e-4, protocol="fast")
+def fxw4(catalog_cell, catalog_ids):
+    """A rattler-free fxw N=4 catalog packing compressed to p = 1e-4 (protocol 2), where the prestress
+    term of G(theta) is 4e-4 of max |C| (4e-7 at the catalog's p = 1e-7)."""
+    from enumjam.protocols import compress_to
+    res = compress_to(catalog_cell("fxw", 4, catalog_ids("fxw", 4, n_rattlers=0)[0]), 1e-4)
     assert res.ok
     return res.cell
 

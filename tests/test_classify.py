@@ -1,14 +1,15 @@
-"""Classification: symmetric images of a packing are one class; equal graphs with different phi_J are not."""
+"""Classification: symmetric images of a packing are one class; equal graphs with different phi_J are not.
+
+The packings are the committed catalog's N=4 entries (fixtures in conftest.py), refined at p_t = 1e-7."""
 import copy
 
 import numpy as np
 import pytest
 
-from enumjam.classify import (apply_transform, canonical_transform, contact_graph, graph_edges, same_graph)
+from enumjam.classify import apply_transform, canonical_transform, contact_graph, graph_edges, same_graph
 from enumjam.contacts import analyze
 from enumjam.io import cell_to_dict
-from enumjam.protocols import jam
-from enumjam.refine import phi_j_float, refine
+from enumjam.refine import phi_j_float
 from enumjam.sampling import Classifier
 
 
@@ -44,11 +45,10 @@ def transformed(cell, op, perm):
     return c
 
 
-@pytest.mark.parametrize("bc,seed", [("pbc", 1), ("fxw", 1), ("flw", 5)])
+@pytest.mark.parametrize("bc", ["pbc", "fxw", "flw"])
 @pytest.mark.parametrize("op", [(1, False), (2, True), (3, True), (0, True)])
-def test_rotated_reflected_relabelled_packing_is_the_same_class(bc, seed, op):
-    res = jam(bc, 4, seed=seed)
-    cell = refine(res.cell, 1e-7).cell
+def test_rotated_reflected_relabelled_packing_is_the_same_class(bc, op, catalog_cell, catalog_ids):
+    cell = catalog_cell(bc, 4, catalog_ids(bc, 4, n_rattlers=0)[0])
     rec, G = describe(cell)
     perm = np.array([1, 0, 3, 2])                     # swap the two small and the two large disks
     other = transformed(cell, op, perm)
@@ -65,9 +65,8 @@ def test_rotated_reflected_relabelled_packing_is_the_same_class(bc, seed, op):
     assert np.allclose(pa, pb, atol=1e-9)
 
 
-def test_same_graph_different_phi_j_are_kept_apart():
-    res = jam("fxw", 4, seed=1)
-    cell = refine(res.cell, 1e-7).cell
+def test_same_graph_different_phi_j_are_kept_apart(catalog_cell, catalog_ids):
+    cell = catalog_cell("fxw", 4, catalog_ids("fxw", 4, n_rattlers=0)[0])
     rec, _ = describe(cell)
     entry = {"id": 7, "labels": rec["labels"], "graph": rec["edges"], "vertices": rec["cell"]["vertices"],
              "phi_J_float": rec["phi_J"]}
@@ -78,9 +77,22 @@ def test_same_graph_different_phi_j_are_kept_apart():
     assert clf.match(shifted) is None
 
 
-def test_different_graphs_are_different_classes():
-    a = refine(jam("pbc", 4, seed=0).cell, 1e-7).cell   # hyperstatic, 8 contacts
-    b = refine(jam("pbc", 4, seed=1).cell, 1e-7).cell   # isostatic, 7 contacts
+def test_different_graphs_are_different_classes(catalog_cell, catalog_ids):
+    a = catalog_cell("pbc", 4, catalog_ids("pbc", 4, stability="hyperstatic")[0])
+    b = catalog_cell("pbc", 4, catalog_ids("pbc", 4, stability="isostatic")[0])
     ra, Ga = describe(a)
     rb, Gb = describe(b)
     assert ra["n_contacts"] != rb["n_contacts"] and not same_graph(Ga, Gb)
+    clf = Classifier([{"id": 0, "labels": ra["labels"], "graph": ra["edges"], "vertices": ra["cell"]["vertices"],
+                       "phi_J_float": ra["phi_J"]}])
+    assert clf.match(rb) is None
+
+
+@pytest.mark.parametrize("bc", ["pbc", "fxw", "flw"])
+def test_distinct_catalog_entries_are_distinct_classes(bc, catalog_cell, catalog_ids):
+    """Every two N=4 catalog entries differ in contact graph or in phi_J (recomputed from the cells)."""
+    recs = [describe(catalog_cell(bc, 4, pid)) for pid in catalog_ids(bc, 4)]
+    for i in range(len(recs)):
+        for j in range(i):
+            (ri, Gi), (rj, Gj) = recs[i], recs[j]
+            assert not same_graph(Gi, Gj) or abs(ri["phi_J"] - rj["phi_J"]) > 1e-9 * ri["phi_J"]

@@ -1,0 +1,78 @@
+"""Shared fixtures: packings from the committed catalog, and central finite differences.
+
+Tests that need "a packing of kind X" take it from `catalog/<bc>/N<n>.json` by id (the catalog lists
+every distinct packing with its contact count, stability and rattlers, verified by
+tests/test_catalog_data.py) instead of searching seeds for one.  The cells are the catalog's
+canonical representatives at the catalog's target pressure (p_t = 1e-7), already refined.
+
+    def test_x(catalog_cell):
+        cell = catalog_cell("flw", 4, 2)                          # a fresh Cell each call
+    def test_y(catalog_ids):
+        ids = catalog_ids("flw", 4, stability="hypostatic", n_rattlers=0)
+"""
+from __future__ import annotations
+
+from functools import lru_cache
+from pathlib import Path
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from enumjam import catalog as CAT
+
+CATALOG = Path(__file__).resolve().parents[1] / "catalog"
+
+
+@lru_cache(maxsize=None)
+def _load(bc: str, n: int) -> dict:
+    return CAT.load(CATALOG / bc / f"N{n}.json")
+
+
+@pytest.fixture(scope="session")
+def catalog():
+    """catalog(bc, n) -> the parsed catalog file (shared, do not modify)."""
+    return _load
+
+
+@pytest.fixture(scope="session")
+def catalog_cell():
+    """catalog_cell(bc, n, pid) -> a new float64 Cell of packing ``pid`` (`enumjam.catalog.entry_cell`)."""
+    def make(bc: str, n: int, pid: int):
+        return CAT.entry_cell(_load(bc, n), pid)
+    return make
+
+
+@pytest.fixture(scope="session")
+def catalog_ids():
+    """catalog_ids(bc, n, **where) -> sorted ids of the entries whose fields equal ``where``
+    (e.g. stability="hypostatic", n_rattlers=0); fails the test when none matches."""
+    def ids(bc: str, n: int, **where):
+        out = sorted(e["id"] for e in _load(bc, n)["packings"]
+                     if all(e[k] == v for k, v in where.items()))
+        assert out, f"no {bc} N={n} catalog entry with {where}"
+        return out
+    return ids
+
+
+def central_gradient(f, x, h: float):
+    """d f / d x_i by central differences (f(x + h e_i) - f(x - h e_i)) / (2 h); f may return an
+    array, then the result is the Jacobian with one column per x_i.  Error O(h^2 f''')."""
+    x = np.asarray(x, dtype=float)
+    cols = []
+    for i in range(x.size):
+        e = np.zeros_like(x)
+        e.flat[i] = h
+        cols.append((np.asarray(f(x + e)) - np.asarray(f(x - e))) / (2 * h))
+    return np.stack(cols, axis=-1)
+
+
+def central_second(f, x, h: float):
+    """d2 f / d x^2 of a scalar function of one variable by (f(x + h) - 2 f(x) + f(x - h)) / h^2."""
+    return (f(x + h) - 2 * f(x) + f(x - h)) / h ** 2
+
+
+@pytest.fixture(scope="session")
+def numdiff():
+    """numdiff.gradient(f, x, h) and numdiff.second(f, x, h): the finite differences, written once."""
+    return SimpleNamespace(gradient=central_gradient, second=central_second)
