@@ -84,7 +84,8 @@ def load_catalogs(cdir: Path):
 
 
 def fingerprint(e) -> str:
-    return hashlib.sha1((str(e["id"]) + "|" + str(e["phi_J"]) + "|" + json.dumps(e["positions"])).encode()).hexdigest()[:16]
+    key = str(e["id"]) + "|" + str(e["phi_J"]) + "|" + json.dumps(e["positions"])
+    return hashlib.sha1(key.encode()).hexdigest()[:16]
 
 
 def structure_stats(cat):
@@ -210,7 +211,8 @@ def positivity(theta, lam):
     tol = POS_TOL * scale
     return {"pos": bool(fine.max() > tol), "pos_grid": bool((lam > tol).any()),
             "frac_pos": float((fine > tol).mean()), "max": float(fine.max()), "min": float(fine.min()),
-            "marginal": bool(abs(fine.max()) <= 0.02 * float(np.median(np.abs(lam)))), "fourier_resid": resid / max(scale, 1e-300)}
+            "marginal": bool(abs(fine.max()) <= 0.02 * float(np.median(np.abs(lam)))),
+            "fourier_resid": resid / max(scale, 1e-300)}
 
 
 def summarize_packing(doc, pack):
@@ -397,14 +399,16 @@ def markdown(cats, S, M, meta):
          "Catalog files are read as they are at run time: **partial** = the generator had not finished "
          "(samples < samples_requested, or its completeness test fails).", ""]
     L += ["## 1. Contact statistics (Fig. hyperhypoprob)", "",
-          "| bc | N | file | samples (accepted / rejected / failed) | distinct | paper distinct | iso / hyper / hypo (distinct) "
+          "| bc | N | file | samples (accepted / rejected / failed) | distinct | paper distinct "
+          "| iso / hyper / hypo (distinct) "
           "| P(iso) | P(hyper) | P(hypo) | P(rattler) | singletons | Chao1 |",
           "|" + "---|" * 13]
     for bc in BCS:
         for n in NS:
             info = cats[bc, n]
             if "cat" not in info:
-                L.append(f"| {bc} | {n} | {info['status']} | - | - | {PAPER_COUNTS.get((bc, n), '-')} | - | - | - | - | - | - | - |")
+                L.append(f"| {bc} | {n} | {info['status']} | - | - | {PAPER_COUNTS.get((bc, n), '-')} "
+                         "| - | - | - | - | - | - | - |")
                 continue
             s = S[bc, n]
             c = s["completeness"]
@@ -436,7 +440,8 @@ def markdown(cats, S, M, meta):
           "'distinct' = unweighted fraction of distinct packings.", "",
           "| bc | N | rattler-free distinct (weight) | with rattlers: distinct (weight) | analysed | coverage | "
           "P_+ low | [lo, hi] | P_+ onset | P_+ full | grid low / full | distinct + low / full | "
-          "mean theta-fraction > 0 (low) | marginal: abs(max lambda) < 2% of median abs(lambda) (low/full) | saddle-excluded cells | rearranged cells | s/packing |",
+          "mean theta-fraction > 0 (low) | marginal: abs(max lambda) < 2% of median abs(lambda) (low/full) | "
+          "saddle-excluded cells | rearranged cells | s/packing |",
           "|" + "---|" * 17]
     for bc in BCS:
         for n in NS:
@@ -445,7 +450,8 @@ def markdown(cats, S, M, meta):
             m = M[bc, n]
             lo, on, fu = m["low"], m["onset"], m["full"]
             L.append(f"| {bc} | {n} | {m['n_free']} ({m['W_free']}) | {m['n_rattler']} ({m['W_rattler']}) | "
-                     f"{lo['n']}/{m['n_free']} | {f3(lo['coverage'])} | **{f3(lo['P'])}** | [{f3(lo['lo'])}, {f3(lo['hi'])}] | "
+                     f"{lo['n']}/{m['n_free']} | {f3(lo['coverage'])} | **{f3(lo['P'])}** | "
+                     f"[{f3(lo['lo'])}, {f3(lo['hi'])}] | "
                      f"{f3(on['P'])} | **{f3(fu['P'])}** | {f3(lo['P_grid'])} / {f3(fu['P_grid'])} | "
                      f"{lo['n_pos']}/{lo['n']} / {fu['n_pos']}/{fu['n']} | {f3(lo['mean_frac_theta'])} | "
                      f"{lo['n_marginal']}/{fu['n_marginal']} | {m['n_unstable_cells']} | {m['n_rearranged_cells']} | "
@@ -461,7 +467,8 @@ def markdown(cats, S, M, meta):
     for (bc, n), m in M.items():
         for d in ("low", "full"):
             if m[d]["super_ids"]:
-                notes.append(f"{bc} N={n} ({d}): {len(m[d]['super_ids'])} of the {m[d]['n_pos']} positive cells have the "
+                notes.append(f"{bc} N={n} ({d}): {len(m[d]['super_ids'])} of the {m[d]['n_pos']} positive cells "
+                             "have the "
                              f"phi_J of an N={n // 2} packing (supercells), ids {m[d]['super_ids']}; P_+ without them "
                              f"{m[d]['P_nosuper']:.3f}")
         if m["low"]["n"] and m["low"]["n"] <= 12:
@@ -495,16 +502,20 @@ def claims(cats, S, M):
         txt = ", ".join(f"N={n}: {v:.3f}" for n, v in seq)
         mono = all(a[1] >= b[1] for a, b in zip(seq, seq[1:]))
         zero = all(v == 0 for _, v in seq)
-        sep = "; ".join(f"N={n}: hyper {S[bc, n]['P_hyperstatic']:.3f}, hypo {S[bc, n]['P_hypostatic']:.3f}" for n in ns)
+        sep = "; ".join(f"N={n}: hyper {S[bc, n]['P_hyperstatic']:.3f}, hypo {S[bc, n]['P_hypostatic']:.3f}"
+                        for n in ns)
+        trend = "zero at every N (all isostatic)" if zero else "monotone non-increasing" if mono else "NOT monotone"
+        partial = ", ".join(f"N={n}" for n in ns if cats[bc, n]['status'] != 'complete') or "none"
         out.append(f"**P(hyper) + P(hypo) decreasing with N**, {bc}: {txt} -> "
-                   + ("zero at every N (all isostatic)" if zero else "monotone non-increasing" if mono else "NOT monotone")
+                   + trend
                    + (" (only one N)" if len(seq) < 2 else "") + f" [{sep}]"
-                   + "; partial files: " + (", ".join(f"N={n}" for n in ns if cats[bc, n]['status'] != 'complete') or "none") + ".")
+                   + "; partial files: " + partial + ".")
     # P_+ pbc N>=6
     for d in ("low", "full"):
         pb = [(n, M["pbc", n][d]) for n in NS if ("pbc", n) in M and n >= 6]
         if pb:
-            txt = ", ".join(f"N={n}: {x['P']:.3f} ({x['n_pos']} of {x['n']} analysed distinct, bounds [{x['lo']:.3f}, {x['hi']:.3f}])"
+            txt = ", ".join(f"N={n}: {x['P']:.3f} ({x['n_pos']} of {x['n']} analysed distinct, "
+                            f"bounds [{x['lo']:.3f}, {x['hi']:.3f}])"
                             for n, x in pb)
             ok = all(x["n_pos"] == 0 for _, x in pb)
             out.append(f"**P_+ = 0 for pbc, N >= 6** ({d}): {txt} -> " + ("yes (among the analysed)" if ok else "NO"))
@@ -596,7 +607,8 @@ def main(argv=None):
     ap.add_argument("--doc", type=Path, default=ROOT / "docs" / "catalog_statistics.md")
     ap.add_argument("--fig-dir", type=Path, default=ROOT / "docs" / "figures")
     ap.add_argument("--time-budget", type=float, default=480.0, help="seconds for new `enumjam analyze` runs")
-    ap.add_argument("--max-per-file", type=int, default=None, help="analyse at most K packings per file (most frequent first)")
+    ap.add_argument("--max-per-file", type=int, default=None,
+                    help="analyse at most K packings per file (most frequent first)")
     ap.add_argument("--chunk", type=int, default=40, help="packings per `enumjam analyze` subprocess")
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--theta-steps", type=int, default=32)
@@ -635,8 +647,10 @@ def main(argv=None):
                             M[pl["bc"], pl["n"]]["sec_per_packing"], pl["skipped_budget"]))
     total = time.time() - t_start
     timing = ("| bc | N | rattler-free packings | analysed in this run | subprocess seconds (summed over jobs) | "
-              "analyze seconds per packing (in-process, from the companion) | left out (time budget) |\n|---|---|---|---|---|---|---|\n"
-              + "\n".join(f"| {bc} | {n} | {k} | {a} | {s:.1f} | {p:.2f} | {b} |" for bc, n, k, a, s, p, b in timing_rows)
+              "analyze seconds per packing (in-process, from the companion) | left out (time budget) |\n"
+              "|---|---|---|---|---|---|---|\n"
+              + "\n".join(f"| {bc} | {n} | {k} | {a} | {s:.1f} | {p:.2f} | {b} |"
+                          for bc, n, k, a, s, p, b in timing_rows)
               + f"\n\nTotal wall time {total:.0f} s with --jobs {args.jobs} and --time-budget {args.time_budget:g} s "
               "(a cached rerun only analyses new packings).")
     meta = {"when": time.strftime("%Y-%m-%d %H:%M"), "cmd": "`python studies/catalog_statistics.py "

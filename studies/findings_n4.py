@@ -241,7 +241,8 @@ def part2(cats, md):
               f"theta = j pi/64. 'rearranged': contact network differs from onset (library detection). "
               f"'unstable': the smallest eigenvalue of the disk Hessian (rattlers removed, rigid modes "
               f"projected out) of the compressed state is negative, i.e. the state reached is a saddle, not a "
-              f"packing; the library flags these states (`unstable` in the JSON of `modulus`) and leaves them out of its fits. Last column: |lambda of `modulus_study` - "
+              "packing; the library flags these states (`unstable` in the JSON of `modulus`) and leaves them "
+              "out of its fits. Last column: |lambda of `modulus_study` - "
               f"our fit over the same pressures| (consistency).\n")
     md.append(table(["bc", "id", "paper cfg", "stability", "rearranged states", "unstable states", "at p",
                      "min eig over p", "lib vs ours"], rows_a))
@@ -513,8 +514,10 @@ def fig_stiffness(sw, cats, values, path):
         for k, (key, lab) in enumerate((("ldc", r"\lambda_{c,dc}"), ("la", r"\lambda_{c,a}"))):
             ax = axs[row, 1 + k]
             for i, pid in enumerate(ids):
-                get = (lambda part: [sw[(bc, pid, v)][part][key] if "failed" not in sw[(bc, pid, v)] else np.nan
-                                     for v in values])
+                def get(part, bc=bc, pid=pid, key=key):
+                    return [sw[(bc, pid, v)][part][key] if "failed" not in sw[(bc, pid, v)] else np.nan
+                            for v in values]
+
                 (ln,) = ax.plot(values, get("ft"), "-" + MARK[i], ms=4,
                                 mfc="none", lw=0.8, label=f"id {pid}")
                 if bc == "flw":
@@ -625,7 +628,8 @@ def part5(cats, paths, md, res2):
             problems.append(f"analyze {bc}: packings {got} (want {want}), skipped {skipped} (want {want_sk})")
         if flag_unstable:
             problems.append(f"analyze {bc}: lambda of packings {flag_unstable} is fitted through compressed "
-                            f"states that are saddles (negative Hessian eigenvalue); the companion file does not say so")
+                            "states that are saddles (negative Hessian eigenvalue); "
+                            "the companion file does not say so")
         if nan_in:
             problems.append(f"analyze {bc}: companion JSON contains NaN/Infinity (not strict JSON)")
     md.append("`python -m enumjam analyze --catalog CAT --out TMP/<bc>.mechanics.json` (the default writes "
@@ -713,7 +717,8 @@ def main(argv=None):
     dev_full = max(r["st"]["dev"] for r in res2.values())
     dev_low = max(r["low"]["dev"] for r in res2.values())
     S.append(f"* G linear in p: over the stable states 1e-7..1e-2 worst-angle 1 - R^2 = "
-             f"{worst_full['st']['1mR2'].max():.2e} (id {worst_full['entry']['id']} of {worst_full['lib_json']['bc']}), "
+             f"{worst_full['st']['1mR2'].max():.2e} "
+             f"(id {worst_full['entry']['id']} of {worst_full['lib_json']['bc']}), "
              f"worst median over angles {med_full:.1e}, max |G - fit| / max |G| = {dev_full:.1e}; over p <= 1e-4: "
              f"{worst_low:.1e}, {med_low:.1e}, {dev_low:.1e}.")
     r3 = [r["st"]["r2"] for r in res2.values()]

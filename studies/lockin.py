@@ -81,18 +81,22 @@ def main(argv=None):
     for n in sizes:
         r = asm_res[n]
         summ.append([n * n, r["n_used"], len(r["rearrangements"]),
-                     "; ".join(f"p={x['pressure']:.0e}: {len(x['cells'])} cells" for x in r["rearrangements"]) or "none",
-                     f"{rms(r['lambda'], single[0.05]['lambda']):.4f}", f"{rms(r['lambda'], single[0.1]['lambda']):.4f}",
+                     "; ".join(f"p={x['pressure']:.0e}: {len(x['cells'])} cells"
+                               for x in r["rearrangements"]) or "none",
+                     f"{rms(r['lambda'], single[0.05]['lambda']):.4f}",
+                     f"{rms(r['lambda'], single[0.1]['lambda']):.4f}",
                      f"{r['lambda_dc']:+.4f}", f"{r['lambda_a']:.4f}", f"{r['theta_0'] / np.pi:.4f}",
                      f"{np.max(r['lambda_fit_1mR2']):.1e}", f"{r['seconds']:.1f}"])
     for e in (0.05, 0.1):
         r = single[e]
         summ.append([f"1 (eps_bb={e})", r["n_used"], len(r["rearrangements"]), "none" if not r["rearrangements"] else
                      "; ".join(f"p={x['pressure']:.0e}" for x in r["rearrangements"]),
-                     f"{rms(r['lambda'], single[0.05]['lambda']):.4f}", f"{rms(r['lambda'], single[0.1]['lambda']):.4f}",
+                     f"{rms(r['lambda'], single[0.05]['lambda']):.4f}",
+                     f"{rms(r['lambda'], single[0.1]['lambda']):.4f}",
                      f"{r['lambda_dc']:+.4f}", f"{r['lambda_a']:.4f}", f"{r['theta_0'] / np.pi:.4f}",
                      f"{np.max(r['lambda_fit_1mR2']):.1e}", "-"])
-    md.append("\n" + table(["cells", "pressures used", "rearranged states", "rearrangements", "rms(lambda - single 0.05)",
+    md.append("\n" + table(["cells", "pressures used", "rearranged states", "rearrangements",
+                            "rms(lambda - single 0.05)",
                             "rms(lambda - single 0.1)", "lambda_dc", "lambda_a", "theta_0/pi", "max 1-R^2 of G(p) fits",
                             "seconds"], summ))
     # G(p) is not exactly linear over five decades, so compare also over one common range: the
@@ -113,7 +117,8 @@ def main(argv=None):
             rows_c.append([f"{t / np.pi:.4f}"] + [f"{lam_c[k][j]:+.4f}" for k in lam_c])
         md.append(table(["theta/pi"] + list(lam_c), rows_c))
         s05, s1 = lam_c["single 0.05"], lam_c["single 0.1"]
-        md.append("\n" + table(["cells", "rms(lambda - single 0.05)", "rms(lambda - single 0.1)", "rms(single 0.1 - single 0.05)"],
+        md.append("\n" + table(["cells", "rms(lambda - single 0.05)", "rms(lambda - single 0.1)",
+                                "rms(single 0.1 - single 0.05)"],
                                 [[k, f"{rms(v, s05):.4f}", f"{rms(v, s1):.4f}", f"{rms(s1, s05):.4f}"]
                                  for k, v in lam_c.items() if "cells" in k]))
         out["lambda_common"] = lam_c
@@ -169,7 +174,8 @@ def main(argv=None):
               f"{absna.max():.2e}, median {np.median(absna):.2e}, min {absna.min():.2e}; i.e. at most "
               f"{absna.max() / sh['gamma'][-1]:.2e} of the applied strain. Linear-response prediction at the same "
               f"strain: max {np.abs(na_lin[-1]).max():.2e}. Over all angles (linear response) and all pressures the "
-              f"largest |F_xy - gamma| / gamma is {np.max(asm_res[n_na]['nonaffine']['max_abs']) / sh['gamma'][-1]:.2e}.\n")
+              "largest |F_xy - gamma| / gamma is "
+              f"{np.max(asm_res[n_na]['nonaffine']['max_abs']) / sh['gamma'][-1]:.2e}.\n")
     md.append("![nonaffine](figures/tess_nonaffine.png)\n")
     out["nonaffine"] = {"gamma": sh["gamma"][1:], "F_xy_minus_gamma": sh["nonaffine"], "linear": na_lin}
 
@@ -228,7 +234,8 @@ def main(argv=None):
         fig.tight_layout()
         fig.savefig(FIG / "tess_release_config.png", dpi=130)
         plt.close(fig)
-        md.append("\n![G(0) released](figures/tess_release_G.png)\n\n![configurations](figures/tess_release_config.png)\n")
+        md.append("\n![G(0) released](figures/tess_release_G.png)\n\n"
+                  "![configurations](figures/tess_release_config.png)\n")
     md.append(f"\nTotal run time {time.perf_counter() - t_start:.0f} s.\n")
     (DOCS / "tessellation_results.md").write_text("\n".join(md))
     print("\n".join(md))

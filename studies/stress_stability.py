@@ -216,7 +216,8 @@ def b_tables(rows):
     agg = defaultdict(list)
     for o in rows:
         agg[(o["setting"], o["stab"] == "hypostatic")].append(o)
-    hdr = ["setting", "hypostatic", "cells", "errors", "f64 Newton fails", "mp Newton fails", "net changed", "max f64 res",
+    hdr = ["setting", "hypostatic", "cells", "errors", "f64 Newton fails", "mp Newton fails", "net changed",
+           "max f64 res",
            "max f64 res / p_t", "max mp res", "max |phi64-phimp|", "max |phi_FIRE-phi|", "max |phiJ64-phiJmp|",
            "max |phiJ64-phiJmp(own p)|", "min lambda_1", "max cond"]
     out = []
@@ -428,9 +429,11 @@ def main():
           "", table(ha, ra),
           "", "FIRE failures (status != 0): state at the stop; 'float64 F floor' is the force noise of a 1-ulp "
           "perturbation of x, to compare with ftol = 1e-13.", "", table(hf, rf) if rf else "none",
-          "", "Rejected (target reached, `analyze(...).stable` False) or ambiguous (min gap < 1e-9):", "", table(hr, rr) if rr else "none",
+          "", "Rejected (target reached, `analyze(...).stable` False) or ambiguous (min gap < 1e-9):", "",
+          table(hr, rr) if rr else "none",
           "", "### B. refinement (one seed per setting, boundary and N <= 8; mp at dps 30)", "", table(hb, tb),
-          "", "Cases with a float64 Newton failure, a changed network, an error, or |phi_J(float64) - phi_J(mp)| > 1e-9:",
+          "", "Cases with a float64 Newton failure, a changed network, an error, or "
+          "|phi_J(float64) - phi_J(mp)| > 1e-9:",
           "", table(hw, tw) if tw else "none",
           "", "### C. linear response (G(0) relative to the refined + polished state)", "", table(hc, tc),
           "", "### D. bad-conditioning inputs", "", table(hd, td)]
