@@ -5,7 +5,7 @@ rotation theta) and the packing fraction phi; U(gamma, phi) is the energy after 
 Shear leaves the area A unchanged.  Along a derivative "at fixed phi" only gamma moves; along one
 "at fixed p" phi moves with gamma so that the (granular virial) pressure stays constant.
 
-Definitions used (MODEL.md): Sigma = -Sigma_xy = (1/A) (dU/dgamma)_phi and G = (dSigma/dgamma)_phi.
+Definitions used (docs/model.md): Sigma = -Sigma_xy = (1/A) (dU/dgamma)_phi and G = (dSigma/dgamma)_phi.
 The pressure follows from scale invariance: the linear-spring energies depend on lengths only through
 r/sigma and d/R, so U depends on the cell size only through phi.  Dilating the cell by (1 + eps)
 at fixed disks gives phi -> phi (1 + eps)^-2, A -> A (1 + eps)^2 and

@@ -368,7 +368,7 @@ def posprob(cat, free, results, half_phis=()):
 
 
 NOTES = """* Weights: `count` = samples of the generator that landed in the class; P(.) = sum of counts over the
-  accepted samples (`samples - rejected - failed`).  Stability and N_c - N_d use N' = N - N_r (MODEL.md,
+  accepted samples (`samples - rejected - failed`).  Stability and N_c - N_d use N' = N - N_r (docs/model.md,
   `analytic/maxwell.py`), so packings with rattlers do enter section 1 (as in the paper's Fig. hyperhypoprob)
   but not section 2 (as the paper's mechanics).
 * Usable pressures: not rearranged (companion `rearrangements`) and not a saddle.  The companion file of

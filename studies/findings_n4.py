@@ -1,4 +1,4 @@
-"""The paper's single-cell results checked on every N=4 packing of the catalog (issues 4 and 6).
+"""The paper's single-cell results checked on every N=4 packing of the catalog.
 
 1. `linear` against `shear` G_c(theta) at p = 1e-7, 1e-5, 1e-3 for every rattler-free packing; G(theta)
    from the rotated C(0) (with the prestress term of docs/mechanics.md, Eq. E3) against direct G.
@@ -103,6 +103,12 @@ def lam_fits(pr, G, use, th):
     dev = float(np.abs((G - fit)[use]).max() / np.abs(G[use]).max())
     return {"G0": G0, "lam": lam, "1mR2": q, "la": la, "th0": th0, "ldc": ldc, "r2": r2, "c5": c5,
             "r2_5": r2_5, "dev": dev}
+
+
+def shown(path: Path) -> str:
+    """A path as the report shows it: relative to the repository when inside it."""
+    p = Path(path).resolve()
+    return str(p.relative_to(ROOT)) if p.is_relative_to(ROOT) else str(path)
 
 
 def rattler_free(cat):
@@ -659,7 +665,7 @@ def main(argv=None):
     values = [float(v) for v in args.stiffness.split(",")]
     md = ["# N=4 findings: the paper's single-cell results on every packing\n",
           f"Written by `studies/findings_n4.py` ({machine()}). Catalogs: "
-          + ", ".join(f"`{paths[bc]}` ({len(cats[bc]['packings'])} packings, "
+          + ", ".join(f"`{shown(paths[bc])}` ({len(cats[bc]['packings'])} packings, "
                       f"{cats[bc].get('samples', '?')} samples)" for bc in BCS)
           + ". Units eps_pp, sigma_s. 'paper cfg' = the paper's configuration number in Fig. fourparticle_config "
             "where N_c and N' identify it (otherwise the range it must be in). Rattler-free packings only in "
@@ -811,13 +817,13 @@ numbering from the text alone.
    and lambda_a grow linearly in eps_bb (eps_bb = 100: lambda_dc = 16-42, lambda > 0 at every angle for
    every packing that could be re-balanced; already at eps_bb = 10 lambda > 0 at all angles for all six).
    Reason: with every vertex clamped
-   (MODEL.md protocols 2, 3) the springs enter only through the affine motion of the vertices, G = G_gran +
+   (docs/model.md, protocols 2, 3) the springs enter only through the affine motion of the vertices, G = G_gran +
    eps_bb g_bb(theta, p) exactly; the walls stay at their rest length (L0 scales with the compression) so
    g_bb ~ 1/A grows with p, d lambda/d eps_bb = g_bb0 d ln phi/dp >= 0 at every angle (checked: the two
    columns agree, e.g. 1.89 vs 1.87 for id 1). The granular part lambda_gran does not depend on eps_bb at
    all (the re-balanced onset geometry changes by ~1e-6), and is < 0 at all theta only for id 6. The
    paper's statement ("lambda < 0 for all theta at large eps_bb for all N=4 FLW configurations, like PBC")
-   is not reproduced with MODEL.md's signed spring stress, nor with the granular stress alone.  It is
+   is not reproduced with the signed spring stress of docs/model.md, nor with the granular stress alone.  It is
    reproduced exactly with the paper's printed spring stress (every spring term compressive, Eq.
    stress_bb read literally): at jamming every flw wall is stretched, the printed convention flips the
    sign of the stretched springs' contribution, G_paper = G - 2 sum_stretched g_s, and lambda_paper < 0

@@ -1,4 +1,4 @@
-"""The physics the tessellation issue asks to show (paper Fig. truss_lockin and truss_loose).
+"""Tessellated assemblies against the paper's Figs. truss_lockin and truss_loose.
 
 1. lambda(theta) of n x n assemblies (4, 16, 36, 64 cells; outer vertices clamped) of one hypostatic
    N=4 flw packing, eps_pb = 1, eps_bb = 0.1, against the single cell at eps_bb = 0.05 and 0.1
