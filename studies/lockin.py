@@ -1,4 +1,4 @@
-"""The physics the tessellation issue asks to show (paper Fig. truss_lockin and truss_loose).
+"""Tessellated assemblies against the paper's Figs. truss_lockin and truss_loose.
 
 1. lambda(theta) of n x n assemblies (4, 16, 36, 64 cells; outer vertices clamped) of one hypostatic
    N=4 flw packing, eps_pb = 1, eps_bb = 0.1, against the single cell at eps_bb = 0.05 and 0.1
@@ -11,25 +11,21 @@
 
 Writes docs/tessellation_results.md and docs/figures/tess_*.png.
 
-    python benchmarks/lockin.py [--pressures 6] [--sizes 2,4,6,8]
+    python studies/lockin.py [--pressures 6] [--sizes 2,4,6,8]
 """
 from __future__ import annotations
 
 import argparse
-import json
-import sys
 import time
 from pathlib import Path
 
 import numpy as np
 
+from enumjam import tessellation as T
+from enumjam.plot import draw_cell, plt
+from enumjam.report import machine, table
+
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
-
-from benchmarks._results import machine, table  # noqa: E402
-from enumjam import tessellation as T  # noqa: E402
-from enumjam.plot import draw_cell, plt  # noqa: E402
-
 DOCS = ROOT / "docs"
 FIG = DOCS / "figures"
 
@@ -51,8 +47,8 @@ def main(argv=None):
     pressures = T.pressure_grid(1e-7, 1e-2, args.pressures)
     th = T.theta_grid(args.theta_steps)
     out = {"seed": seed, "theta": th, "pressures": pressures}
-    md = [f"# Tessellated assemblies: lock-in, non-affine motion, released outer vertices\n",
-          f"Written by `benchmarks/lockin.py` ({machine()}). Packing: the first hypostatic, rattler-free "
+    md = ["# Tessellated assemblies: lock-in, non-affine motion, released outer vertices\n",
+          f"Written by `studies/lockin.py` ({machine()}). Packing: the first hypostatic, rattler-free "
           f"N=4 `flw` cell of `enumjam.protocols.jam('flw', 4, seed=s, eps_bb=0.1)` (seed {seed}), "
           f"eps_pb = 1, eps_bb = 0.1; pressures {', '.join(f'{p:.1e}' for p in pressures)}; "
           f"theta = j pi/{2 * len(th)}; `linear` method unless said.\n"]
@@ -85,18 +81,22 @@ def main(argv=None):
     for n in sizes:
         r = asm_res[n]
         summ.append([n * n, r["n_used"], len(r["rearrangements"]),
-                     "; ".join(f"p={x['pressure']:.0e}: {len(x['cells'])} cells" for x in r["rearrangements"]) or "none",
-                     f"{rms(r['lambda'], single[0.05]['lambda']):.4f}", f"{rms(r['lambda'], single[0.1]['lambda']):.4f}",
+                     "; ".join(f"p={x['pressure']:.0e}: {len(x['cells'])} cells"
+                               for x in r["rearrangements"]) or "none",
+                     f"{rms(r['lambda'], single[0.05]['lambda']):.4f}",
+                     f"{rms(r['lambda'], single[0.1]['lambda']):.4f}",
                      f"{r['lambda_dc']:+.4f}", f"{r['lambda_a']:.4f}", f"{r['theta_0'] / np.pi:.4f}",
                      f"{np.max(r['lambda_fit_1mR2']):.1e}", f"{r['seconds']:.1f}"])
     for e in (0.05, 0.1):
         r = single[e]
         summ.append([f"1 (eps_bb={e})", r["n_used"], len(r["rearrangements"]), "none" if not r["rearrangements"] else
                      "; ".join(f"p={x['pressure']:.0e}" for x in r["rearrangements"]),
-                     f"{rms(r['lambda'], single[0.05]['lambda']):.4f}", f"{rms(r['lambda'], single[0.1]['lambda']):.4f}",
+                     f"{rms(r['lambda'], single[0.05]['lambda']):.4f}",
+                     f"{rms(r['lambda'], single[0.1]['lambda']):.4f}",
                      f"{r['lambda_dc']:+.4f}", f"{r['lambda_a']:.4f}", f"{r['theta_0'] / np.pi:.4f}",
                      f"{np.max(r['lambda_fit_1mR2']):.1e}", "-"])
-    md.append("\n" + table(["cells", "pressures used", "rearranged states", "rearrangements", "rms(lambda - single 0.05)",
+    md.append("\n" + table(["cells", "pressures used", "rearranged states", "rearrangements",
+                            "rms(lambda - single 0.05)",
                             "rms(lambda - single 0.1)", "lambda_dc", "lambda_a", "theta_0/pi", "max 1-R^2 of G(p) fits",
                             "seconds"], summ))
     # G(p) is not exactly linear over five decades, so compare also over one common range: the
@@ -117,7 +117,8 @@ def main(argv=None):
             rows_c.append([f"{t / np.pi:.4f}"] + [f"{lam_c[k][j]:+.4f}" for k in lam_c])
         md.append(table(["theta/pi"] + list(lam_c), rows_c))
         s05, s1 = lam_c["single 0.05"], lam_c["single 0.1"]
-        md.append("\n" + table(["cells", "rms(lambda - single 0.05)", "rms(lambda - single 0.1)", "rms(single 0.1 - single 0.05)"],
+        md.append("\n" + table(["cells", "rms(lambda - single 0.05)", "rms(lambda - single 0.1)",
+                                "rms(single 0.1 - single 0.05)"],
                                 [[k, f"{rms(v, s05):.4f}", f"{rms(v, s1):.4f}", f"{rms(s1, s05):.4f}"]
                                  for k, v in lam_c.items() if "cells" in k]))
         out["lambda_common"] = lam_c
@@ -173,7 +174,8 @@ def main(argv=None):
               f"{absna.max():.2e}, median {np.median(absna):.2e}, min {absna.min():.2e}; i.e. at most "
               f"{absna.max() / sh['gamma'][-1]:.2e} of the applied strain. Linear-response prediction at the same "
               f"strain: max {np.abs(na_lin[-1]).max():.2e}. Over all angles (linear response) and all pressures the "
-              f"largest |F_xy - gamma| / gamma is {np.max(asm_res[n_na]['nonaffine']['max_abs']) / sh['gamma'][-1]:.2e}.\n")
+              "largest |F_xy - gamma| / gamma is "
+              f"{np.max(asm_res[n_na]['nonaffine']['max_abs']) / sh['gamma'][-1]:.2e}.\n")
     md.append("![nonaffine](figures/tess_nonaffine.png)\n")
     out["nonaffine"] = {"gamma": sh["gamma"][1:], "F_xy_minus_gamma": sh["nonaffine"], "linear": na_lin}
 
@@ -232,7 +234,8 @@ def main(argv=None):
         fig.tight_layout()
         fig.savefig(FIG / "tess_release_config.png", dpi=130)
         plt.close(fig)
-        md.append("\n![G(0) released](figures/tess_release_G.png)\n\n![configurations](figures/tess_release_config.png)\n")
+        md.append("\n![G(0) released](figures/tess_release_G.png)\n\n"
+                  "![configurations](figures/tess_release_config.png)\n")
     md.append(f"\nTotal run time {time.perf_counter() - t_start:.0f} s.\n")
     (DOCS / "tessellation_results.md").write_text("\n".join(md))
     print("\n".join(md))

@@ -1,4 +1,4 @@
-"""The paper's single-cell results checked on every N=4 packing of the catalog (issues 4 and 6).
+"""The paper's single-cell results checked on every N=4 packing of the catalog.
 
 1. `linear` against `shear` G_c(theta) at p = 1e-7, 1e-5, 1e-3 for every rattler-free packing; G(theta)
    from the rotated C(0) (with the prestress term of docs/mechanics.md, Eq. E3) against direct G.
@@ -12,7 +12,7 @@
 
 Writes docs/findings_n4.md and docs/figures/n4_*.png; prints the tables.
 
-    python benchmarks/findings_n4.py [--pbc FILE] [--fxw FILE] [--flw FILE] [--skip-cli]
+    python studies/findings_n4.py [--pbc FILE] [--fxw FILE] [--flw FILE] [--skip-cli]
 
 Catalog defaults: catalog/<bc>/N4.json.
 """
@@ -28,22 +28,29 @@ from pathlib import Path
 
 import numpy as np
 
+from enumjam import catalog as CAT
+from enumjam import potentials as P
+from enumjam.errors import EnumjamError
+from enumjam.fourier import fourier_fit
+from enumjam.mechanics.compression import (
+    G_map,
+    compress_series,
+    fit_lambda,
+    fit_sinusoid,
+    modulus_study,
+    network_key,
+    pressure_grid,
+    theta_grid,
+    with_stiffness,
+)
+from enumjam.mechanics.elastic import C33_closed_form, elastic, mechanics_cell, relax, rotate_C, rotated_stress_yy
+from enumjam.mechanics.modes import quartic_analysis
+from enumjam.mechanics.shear import linear_fit, shear_modulus
+from enumjam.plot import plt
+from enumjam.report import machine, table
+from enumjam.report import num as f
+
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
-
-from benchmarks._results import machine  # noqa: E402
-from enumjam import catalog as CAT  # noqa: E402
-from enumjam import potentials as P  # noqa: E402
-from enumjam.errors import EnumjamError  # noqa: E402
-from enumjam.mechanics.compression import (G_map, compress_series, fit_lambda, fit_sinusoid,  # noqa: E402
-                                           modulus_study, network_key, pressure_grid, theta_grid,
-                                           with_stiffness)
-from enumjam.mechanics.elastic import (C33_closed_form, elastic, mechanics_cell, relax,  # noqa: E402
-                                       rotate_C, rotated_stress_yy)
-from enumjam.mechanics.modes import quartic_analysis  # noqa: E402
-from enumjam.mechanics.shear import linear_fit, shear_modulus  # noqa: E402
-from enumjam.plot import plt  # noqa: E402
-
 DOCS = ROOT / "docs"
 FIG = DOCS / "figures"
 BCS = ("pbc", "fxw", "flw")
@@ -51,20 +58,6 @@ DPI = 110
 
 
 # ------------------------------------------------------------------ helpers
-def table(header, rows):
-    out = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
-    out += ["| " + " | ".join(str(v) for v in r) + " |" for r in rows]
-    return "\n".join(out)
-
-
-def f(x, fmt=".3g"):
-    if x is None:
-        return "-"
-    if isinstance(x, (float, np.floating)) and not np.isfinite(x):
-        return "nan"
-    return format(x, fmt)
-
-
 def paper_config(bc, e):
     """The paper's configuration number where N_c / N' identify it (Fig. fourparticle_config)."""
     nc, nr = e["n_contacts"], e["n_rattlers"]
@@ -98,15 +91,6 @@ def positive_ranges(theta, lam):
     return ", ".join(out)
 
 
-def fourier5(theta, lam):
-    t = np.asarray(theta)
-    A = np.c_[np.ones_like(t), np.cos(2 * t), np.sin(2 * t), np.cos(4 * t), np.sin(4 * t)]
-    c, *_ = np.linalg.lstsq(A, lam, rcond=None)
-    res = lam - A @ c
-    tot = np.sum((lam - lam.mean()) ** 2)
-    return c, (1 - np.sum(res ** 2) / tot if tot > 0 else 1.0)
-
-
 def min_eig(state):
     return elastic(mechanics_cell(state.cell), prepared=True).min_eig
 
@@ -114,11 +98,17 @@ def min_eig(state):
 def lam_fits(pr, G, use, th):
     G0, lam, q = fit_lambda(pr, G, use)
     la, th0, ldc, r2 = fit_sinusoid(th, lam)
-    c5, r2_5 = fourier5(th, lam)
+    c5, _, r2_5 = fourier_fit(th, lam)           # 1, cos 2t, sin 2t, cos 4t, sin 4t
     fit = G0[None, :] + lam[None, :] * pr[:, None]
     dev = float(np.abs((G - fit)[use]).max() / np.abs(G[use]).max())
     return {"G0": G0, "lam": lam, "1mR2": q, "la": la, "th0": th0, "ldc": ldc, "r2": r2, "c5": c5,
             "r2_5": r2_5, "dev": dev}
+
+
+def shown(path: Path) -> str:
+    """A path as the report shows it: relative to the repository when inside it."""
+    p = Path(path).resolve()
+    return str(p.relative_to(ROOT)) if p.is_relative_to(ROOT) else str(path)
 
 
 def rattler_free(cat):
@@ -257,7 +247,8 @@ def part2(cats, md):
               f"theta = j pi/64. 'rearranged': contact network differs from onset (library detection). "
               f"'unstable': the smallest eigenvalue of the disk Hessian (rattlers removed, rigid modes "
               f"projected out) of the compressed state is negative, i.e. the state reached is a saddle, not a "
-              f"packing; the library flags these states (`unstable` in the JSON of `modulus`) and leaves them out of its fits. Last column: |lambda of `modulus_study` - "
+              "packing; the library flags these states (`unstable` in the JSON of `modulus`) and leaves them "
+              "out of its fits. Last column: |lambda of `modulus_study` - "
               f"our fit over the same pressures| (consistency).\n")
     md.append(table(["bc", "id", "paper cfg", "stability", "rearranged states", "unstable states", "at p",
                      "min eig over p", "lib vs ours"], rows_a))
@@ -529,8 +520,10 @@ def fig_stiffness(sw, cats, values, path):
         for k, (key, lab) in enumerate((("ldc", r"\lambda_{c,dc}"), ("la", r"\lambda_{c,a}"))):
             ax = axs[row, 1 + k]
             for i, pid in enumerate(ids):
-                get = (lambda part: [sw[(bc, pid, v)][part][key] if "failed" not in sw[(bc, pid, v)] else np.nan
-                                     for v in values])
+                def get(part, bc=bc, pid=pid, key=key):
+                    return [sw[(bc, pid, v)][part][key] if "failed" not in sw[(bc, pid, v)] else np.nan
+                            for v in values]
+
                 (ln,) = ax.plot(values, get("ft"), "-" + MARK[i], ms=4,
                                 mfc="none", lw=0.8, label=f"id {pid}")
                 if bc == "flw":
@@ -641,7 +634,8 @@ def part5(cats, paths, md, res2):
             problems.append(f"analyze {bc}: packings {got} (want {want}), skipped {skipped} (want {want_sk})")
         if flag_unstable:
             problems.append(f"analyze {bc}: lambda of packings {flag_unstable} is fitted through compressed "
-                            f"states that are saddles (negative Hessian eigenvalue); the companion file does not say so")
+                            "states that are saddles (negative Hessian eigenvalue); "
+                            "the companion file does not say so")
         if nan_in:
             problems.append(f"analyze {bc}: companion JSON contains NaN/Infinity (not strict JSON)")
     md.append("`python -m enumjam analyze --catalog CAT --out TMP/<bc>.mechanics.json` (the default writes "
@@ -670,8 +664,8 @@ def main(argv=None):
     cats = {bc: CAT.load(paths[bc]) for bc in BCS}
     values = [float(v) for v in args.stiffness.split(",")]
     md = ["# N=4 findings: the paper's single-cell results on every packing\n",
-          f"Written by `benchmarks/findings_n4.py` ({machine()}). Catalogs: "
-          + ", ".join(f"`{paths[bc]}` ({len(cats[bc]['packings'])} packings, "
+          f"Written by `studies/findings_n4.py` ({machine()}). Catalogs: "
+          + ", ".join(f"`{shown(paths[bc])}` ({len(cats[bc]['packings'])} packings, "
                       f"{cats[bc].get('samples', '?')} samples)" for bc in BCS)
           + ". Units eps_pp, sigma_s. 'paper cfg' = the paper's configuration number in Fig. fourparticle_config "
             "where N_c and N' identify it (otherwise the range it must be in). Rattler-free packings only in "
@@ -729,7 +723,8 @@ def main(argv=None):
     dev_full = max(r["st"]["dev"] for r in res2.values())
     dev_low = max(r["low"]["dev"] for r in res2.values())
     S.append(f"* G linear in p: over the stable states 1e-7..1e-2 worst-angle 1 - R^2 = "
-             f"{worst_full['st']['1mR2'].max():.2e} (id {worst_full['entry']['id']} of {worst_full['lib_json']['bc']}), "
+             f"{worst_full['st']['1mR2'].max():.2e} "
+             f"(id {worst_full['entry']['id']} of {worst_full['lib_json']['bc']}), "
              f"worst median over angles {med_full:.1e}, max |G - fit| / max |G| = {dev_full:.1e}; over p <= 1e-4: "
              f"{worst_low:.1e}, {med_low:.1e}, {dev_low:.1e}.")
     r3 = [r["st"]["r2"] for r in res2.values()]
@@ -822,13 +817,13 @@ numbering from the text alone.
    and lambda_a grow linearly in eps_bb (eps_bb = 100: lambda_dc = 16-42, lambda > 0 at every angle for
    every packing that could be re-balanced; already at eps_bb = 10 lambda > 0 at all angles for all six).
    Reason: with every vertex clamped
-   (MODEL.md protocols 2, 3) the springs enter only through the affine motion of the vertices, G = G_gran +
+   (docs/model.md, protocols 2, 3) the springs enter only through the affine motion of the vertices, G = G_gran +
    eps_bb g_bb(theta, p) exactly; the walls stay at their rest length (L0 scales with the compression) so
    g_bb ~ 1/A grows with p, d lambda/d eps_bb = g_bb0 d ln phi/dp >= 0 at every angle (checked: the two
    columns agree, e.g. 1.89 vs 1.87 for id 1). The granular part lambda_gran does not depend on eps_bb at
    all (the re-balanced onset geometry changes by ~1e-6), and is < 0 at all theta only for id 6. The
    paper's statement ("lambda < 0 for all theta at large eps_bb for all N=4 FLW configurations, like PBC")
-   is not reproduced with MODEL.md's signed spring stress, nor with the granular stress alone.  It is
+   is not reproduced with the signed spring stress of docs/model.md, nor with the granular stress alone.  It is
    reproduced exactly with the paper's printed spring stress (every spring term compressive, Eq.
    stress_bb read literally): at jamming every flw wall is stretched, the printed convention flips the
    sign of the stretched springs' contribution, G_paper = G - 2 sum_stretched g_s, and lambda_paper < 0
