@@ -1,6 +1,6 @@
 """Distinct packings: contact-graph isomorphism (networkx) with phi_J as the cross-check.
 
-Graph of a packing (MODEL.md, "Distinct packings"):
+Graph of a packing (docs/model.md, "Distinct packings"):
 * one node per disk, labelled by its size class ('S'/'L', or 'D' when monodisperse) and, for rattlers,
   marked as such (rattlers have no edges, but how many and which sizes rattle is part of the packing);
 * walled cells: four wall nodes 'w0'..'w3' joined in their cyclic order by 'ring' edges, so that an

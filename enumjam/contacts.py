@@ -1,4 +1,4 @@
-"""Contact network, rattlers, Maxwell counting and mechanical stability (MODEL.md, paper App. A).
+"""Contact network, rattlers, Maxwell counting and mechanical stability (docs/model.md, paper App. A).
 
 * A contact is an overlapping pair (r < sigma_jk for pp, h < R_j for pb); each periodic image pair
   is its own contact.  Springs are not contacts (they enter N_d through N_B).
