@@ -12,7 +12,9 @@ import sys
 from .errors import EnumjamError
 
 # subcommand name -> module in enumjam.commands providing register(subparsers) and run(args)
-COMMANDS = ("jam", "enumerate", "catalog", "modes", "modulus", "analyze", "tessellate")
+COMMANDS = ("jam", "enumerate", "catalog", "modes", "modulus", "analyze", "tessellate", "gallery")
+# subcommands that run the Numba kernels (the others only read files)
+COMPUTES = {"jam", "enumerate", "modes", "modulus", "analyze", "tessellate"}
 
 
 class _Parser(argparse.ArgumentParser):
@@ -21,7 +23,10 @@ class _Parser(argparse.ArgumentParser):
 
 
 def build_parser() -> argparse.ArgumentParser:
+    from . import __version__
+
     parser = _Parser(prog="enumjam", description=__doc__.splitlines()[0])
+    parser.add_argument("--version", action="version", version=f"enumjam {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     for name in COMMANDS:
         try:
@@ -38,11 +43,17 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv=None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
+    if args.command in COMPUTES:
+        from .progress import compile_notice
+        compile_notice()
     try:
         return int(args._run(args) or 0)
     except EnumjamError as exc:
         print(f"enumjam: error: {exc}", file=sys.stderr)
         return 2
+    except BrokenPipeError:      # output piped into head & co.: not an error
+        sys.stderr.close()
+        return 0
     except KeyboardInterrupt:
         print("enumjam: interrupted; finished work is saved", file=sys.stderr)
         return 130

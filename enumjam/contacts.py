@@ -6,7 +6,7 @@
   positively span the plane (some half-plane holds them all: largest angular gap >= pi) is a
   rattler; it is removed with its contacts and the test repeated until none is left.
   Self-image contacts of a periodic disk exert no force on it and do not count for this test.
-* N_c counts pp and pb contacts among non-rattlers; N_d = `analytic.maxwell.n_dof`.
+* N_c counts pp and pb contacts among non-rattlers; N_d = `enumjam.analytic.maxwell.n_dof`.
 * Mechanically stable: with rattlers removed and the rigid-body zero modes (pbc: 2 translations;
   flw with free vertices: 2 translations + 1 rotation; clamped cells: none) projected out, the
   Hessian over the free DOFs has smallest eigenvalue > ``eig_tol``, and no rattler overlaps anything
@@ -21,10 +21,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from analytic.maxwell import n_dof as maxwell_n_dof
-from analytic.maxwell import stability as maxwell_stability
-
 from . import potentials as P
+from .analytic.maxwell import n_dof as maxwell_n_dof
+from .analytic.maxwell import stability as maxwell_stability
 
 LOADED_FRACTION = 1e-3   # a rattler overlap above this fraction of the median contact overlap is load
 

@@ -336,9 +336,8 @@ def enumerate_packings(bc: str, n: int, samples: int, out, seed: int = 0, ratio:
     todo = [(i, sample_seed(seed, i)) for i in range(samples) if i not in log.samples]
     bar = None
     if progress:
-        from tqdm import tqdm
-        bar = tqdm(total=samples, initial=samples - len(todo), desc=f"{bc} N={n}", unit="sample",
-                   dynamic_ncols=True)
+        from .progress import progress_bar
+        bar = progress_bar(total=samples, initial=samples - len(todo), desc=f"{bc} N={n}", unit="sample")
     pending = {}            # class id -> future of its catalog entry (the expensive per-class work)
 
     def harvest(block):

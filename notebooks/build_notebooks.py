@@ -25,7 +25,7 @@ NOTEBOOKS = {
 Derived with sympy from the geometry (`analytic/two_disk.py`): the unit square rotated clockwise by
 theta and sheared by gamma, disks in the corners V0 and V2, contact |c2 - c1| = 2r.
 Two misprints of Appendix C are exposed below: the disk centre y_2 and the rotated vertex (1, 0)."""),
-        ("code", SETUP + "\nfrom analytic import two_disk as T"),
+        ("code", SETUP + "\nfrom enumjam.analytic import two_disk as T"),
         ("md", "## Side lengths, corner angle and area (Eqs. length_a, length_b, alpha)"),
         ("code", """g = T.geometry(); pr = T.printed_equations()
 print('a^2 =', g['a2']); print('b^2 =', g['b2']); print('a.b =', g['dot']); print('area =', g['area'])
@@ -62,7 +62,7 @@ ax.set_xlabel('gamma'); ax.set_ylabel('phi_J'); ax.legend(fontsize=7); fig.tight
 R is derived from the body-frame Green strain E_body = Q^T E_lab Q (`analytic/stiffness.py`); the six
 elements are compared with the printed equations, with a numerical tensor rotation, and with enumjam's
 linear response of a rotated N = 4 fxw cell."""),
-        ("code", SETUP + "\nfrom analytic import stiffness as S"),
+        ("code", SETUP + "\nfrom enumjam.analytic import stiffness as S"),
         ("code", """print('R(theta) =', S.R_derived())
 print('derived == printed:', S.check_printed())
 for k, v in S.rotated_elements().items():
@@ -98,7 +98,7 @@ Variables: U(gamma, phi) after relaxing the disks at clamped walls; p = (phi/A) 
 invariance); Sigma = U_gamma / A; G = (dSigma/dgamma)_phi.  The derivation is checked by sympy; the
 three terms are then evaluated for the N = 2 fxw cell from enumjam finite differences (3x3 stencils in
 (gamma, phi), Richardson) and compared with the direct G."""),
-        ("code", SETUP + "\nfrom analytic import mixed_derivatives as MD, two_disk as T"),
+        ("code", SETUP + "\nfrom enumjam.analytic import mixed_derivatives as MD, two_disk as T"),
         ("code", """d = MD.derive()
 print('term1 =', d['term1']); print('term2 =', d['term2']); print('term3 =', d['term3'])
 print('G - (term1 + term2 + term3) =', d['residual'])"""),
@@ -139,7 +139,7 @@ ax.axhline(0, color='k', lw=0.5); ax.set_xlabel('theta / pi'); ax.legend(fontsiz
 Minimal model (`analytic/quartic.py`): two disks in a rigid, freely jointed rhombus of side 1, the
 soft direction being the corner angle.  The largest disks fit at sin(alpha*) = 1/golden ratio, where
 r_max is stationary, so Delta U ~ delta^4 at p = 0 and k2 ~ p at p > 0."""),
-        ("code", SETUP + "\nfrom analytic import quartic as Q"),
+        ("code", SETUP + "\nfrom enumjam.analytic import quartic as Q"),
         ("code", """rel = Q.relaxed_energy(); j = Q.jamming_angle()
 print('s*(alpha) =', rel['s_star']); print('U_rel =', rel['U_rel'])
 print('d r_max/d alpha = 0  <=>', j['polynomial'], '= 0  ->  sin(alpha*) =', j['u'])

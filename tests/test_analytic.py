@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from analytic import maxwell, mixed_derivatives as MD, quartic as Q, stiffness as S, two_disk as T
+from enumjam.analytic import maxwell, mixed_derivatives as MD, quartic as Q, stiffness as S, two_disk as T
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
