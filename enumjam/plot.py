@@ -23,7 +23,7 @@ SMALL, LARGE, RATTLER, CONTACT = "#9ecae1", "#3182bd", "#bdbdbd", "#d62728"
 CONTACT_GID = "contact"     # gid of every contact segment (tests read them back)
 
 
-def _wrap(cell):
+def wrap_periodic(cell):
     """Disk centres wrapped into the periodic box and the whole lattice shifts m that did it."""
     L = cell.lattice
     frac = np.linalg.solve(L, cell.pos.T).T
@@ -43,7 +43,7 @@ def contact_segments(cell, net) -> list:
     """Every contact as ((x0, y0), (x1, y1), expected length): pp to the touched image, pb to the wall."""
     segs = []
     if cell.periodic:
-        pos, _ = _wrap(cell)
+        pos, _ = wrap_periodic(cell)
         L = cell.lattice
         for j, k, n1, n2, ov in net.pp:
             img = n1 * L[:, 0] + n2 * L[:, 1]
@@ -76,7 +76,7 @@ def draw_cell(ax, cell, net=None, shade=None, vertex_colors=None, contacts: bool
     rmin, rmax = cell.radii.min(), cell.radii.max()
     disk_cell = np.repeat(np.arange(cell.n_cells), np.diff(cell.cell_start))
     if cell.periodic:
-        pos, _ = _wrap(cell)
+        pos, _ = wrap_periodic(cell)
         L = cell.lattice
         corners = np.array([[0, 0], L[:, 0], L[:, 0] + L[:, 1], L[:, 1]])
         lo, hi = corners.min(axis=0) - rmax, corners.max(axis=0) + rmax

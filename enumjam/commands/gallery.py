@@ -1,0 +1,34 @@
+"""`enumjam gallery [--out DIR]`: a static HTML gallery of the committed catalogs (`enumjam.gallery`)."""
+from __future__ import annotations
+
+
+def register(sub):
+    p = sub.add_parser("gallery", help="write a static HTML gallery of the catalogs",
+                       description="Write a static site (index.html and one page per boundary and N) drawing "
+                                   "every packing of the committed catalogs with phi_J, N_c, N_r, stability, "
+                                   "count and, when the mechanics companion exists, G0 and lambda; sortable "
+                                   "and filterable in the browser without a server.")
+    p.add_argument("--out", default="gallery", metavar="DIR", help="output folder (default: ./gallery)")
+    p.add_argument("--catalog", action="append", metavar="FILE",
+                   help="only this catalog (file or committed name such as fxw/N4); repeatable "
+                        "(default: every committed catalog)")
+    p.add_argument("--mechanics", metavar="DIR",
+                   help="folder of mechanics companions <bc>/N<n>.mechanics.json (default: beside each catalog)")
+    return p
+
+
+def run(args):
+    import sys
+    import time
+    from pathlib import Path
+
+    from ..gallery import build_gallery
+    from ..library import catalog_files, resolve
+
+    files = [resolve(c) for c in args.catalog] if args.catalog else catalog_files()
+    t0 = time.perf_counter()
+    print(f"gallery: {len(files)} catalogs -> {args.out}/", file=sys.stderr)
+    pages = build_gallery(args.out, files, args.mechanics, log=lambda m: print(m, file=sys.stderr))
+    print(f"gallery: wrote {len(pages)} pages in {time.perf_counter() - t0:.1f} s; open "
+          f"{(Path(args.out) / 'index.html').resolve().as_uri()}")
+    return 0

@@ -1,0 +1,264 @@
+"""A static HTML gallery of the catalogs: one page per (boundary, N) and an index.
+
+Every packing is drawn as inline SVG (disks shaded by size, rattlers grey, contacts red, walls black,
+the periodic box dashed with its faded images; the same contact geometry as `enumjam.plot`), with
+phi_J, N_c / N_d, N_r, stability, count and, when the mechanics companion ``N<n>.mechanics.json``
+(`enumjam analyze`) is found, G0(theta) and lambda(theta) = dG/dp.  Sorting and filtering are plain
+JavaScript inlined into each page (no server, no network: the pages work from file://).
+
+N = 4 pages follow the paper's figure of the N = 4 cells: one strip of configurations numbered 1..k
+in the paper's order (fewest rattlers first, then fewest contacts), and for walled cells a shared
+background colour marks a contact network that the other walled boundary (fxw <-> flw) also has.
+"""
+from __future__ import annotations
+
+import html
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+
+from .plot import CONTACT, LARGE, RATTLER, SMALL, contact_segments, wrap_periodic
+
+ASSETS = Path(__file__).resolve().parent / "gallery_assets"
+BC_NAMES = {"pbc": "periodic boundaries (PBC)", "fxw": "fixed walls (FXW)", "flw": "flexible walls (FLW)"}
+SHARED_COLOURS = ("#fde0dd", "#e5f5e0", "#deebf7", "#fff7bc", "#efedf5", "#fee6ce", "#e0f3f8")
+
+
+# ------------------------------------------------------------------ drawing
+def svg_cell(cell, net, rattlers, px: int = 170) -> str:
+    """An SVG drawing of one cell (y up), ``px`` pixels wide."""
+    rmax = float(cell.radii.max())
+    rmin = float(cell.radii.min())
+    if cell.periodic:
+        pos, _ = wrap_periodic(cell)
+        L = cell.lattice
+        corners = np.array([[0, 0], L[:, 0], L[:, 0] + L[:, 1], L[:, 1]])
+        shifts = [i * L[:, 0] + j * L[:, 1] for i in (-1, 0, 1) for j in (-1, 0, 1)]
+    else:
+        pos = cell.pos
+        corners = cell.verts[cell.cell_verts[0]]
+        shifts = [np.zeros(2)]
+    lo = corners.min(axis=0) - 0.6 * rmax
+    hi = corners.max(axis=0) + 0.6 * rmax
+    w, h = hi - lo
+    out = [f'<svg xmlns="http://www.w3.org/2000/svg" width="{px}" height="{px * h / w:.0f}" '
+           f'viewBox="{lo[0]:.4f} {-hi[1]:.4f} {w:.4f} {h:.4f}"><g transform="scale(1,-1)">']
+    for j, (p, r) in enumerate(zip(pos, cell.radii)):
+        fc = RATTLER if j in rattlers else (SMALL if r <= rmin + 1e-12 else LARGE)
+        for s in shifts:
+            q = p + s
+            if s.any() and ((q + r < lo).any() or (q - r > hi).any()):
+                continue
+            op = "" if not s.any() else ' opacity="0.3"'
+            out.append(f'<circle cx="{q[0]:.4f}" cy="{q[1]:.4f}" r="{r:.4f}" fill="{fc}" stroke="#000" '
+                       f'stroke-width="{0.02 * rmax:.4f}"{op}/>')
+    for a, b, _ in contact_segments(cell, net):
+        out.append(f'<line class="contact" x1="{a[0]:.4f}" y1="{a[1]:.4f}" x2="{b[0]:.4f}" y2="{b[1]:.4f}" '
+                   f'stroke="{CONTACT}" stroke-width="{0.05 * rmax:.4f}" stroke-linecap="round"/>')
+    pts = " ".join(f"{x:.4f},{y:.4f}" for x, y in corners)
+    dash = f' stroke-dasharray="{0.12 * rmax:.3f} {0.08 * rmax:.3f}"' if cell.periodic else ""
+    out.append(f'<polygon points="{pts}" fill="none" stroke="#000" stroke-width="{0.05 * rmax:.4f}"{dash}/>')
+    if not cell.periodic:
+        for x, y in corners:
+            out.append(f'<circle cx="{x:.4f}" cy="{y:.4f}" r="{0.07 * rmax:.4f}" fill="#000"/>')
+    out.append("</g></svg>")
+    return "".join(out)
+
+
+# ------------------------------------------------------------------ data
+def find_mechanics(catalog_file: Path, mechanics_dir: Path | None = None) -> dict | None:
+    """The mechanics companion of a catalog: ``<dir>/<bc>/N<n>.mechanics.json`` when ``mechanics_dir``
+    is given, else beside the catalog file; None when there is none."""
+    name = catalog_file.stem + ".mechanics.json"
+    cands = ([mechanics_dir / catalog_file.parent.name / name, mechanics_dir / name] if mechanics_dir else []) \
+        + [catalog_file.with_name(name)]
+    for c in cands:
+        if c.is_file():
+            try:
+                return json.loads(c.read_text())
+            except (json.JSONDecodeError, UnicodeDecodeError):
+                return None
+    return None
+
+
+def paper_order(entries: list) -> list:
+    """The paper's numbering of the N = 4 configurations: fewest rattlers, then fewest contacts, then phi_J."""
+    return sorted(entries, key=lambda e: (e["n_rattlers"], e["n_contacts"], float(e["phi_J"])))
+
+
+def shared_networks(cat: dict, other: dict | None) -> dict:
+    """id -> colour index for the packings whose contact network (graph with the walls) the other walled
+    catalog (fxw <-> flw) also has; a shared network gets the same index on both pages (its rank in the
+    fxw catalog's paper order)."""
+    if other is None or cat["bc"] == "pbc" or other["bc"] == "pbc":
+        return {}
+    from .classify import graph_from_edges, same_graph
+
+    def graphs(c):
+        return [(e["id"], graph_from_edges(c["n"], e["labels"], e["graph"], True)) for e in paper_order(c["packings"])]
+
+    fxw, flw = (cat, other) if cat["bc"] == "fxw" else (other, cat)
+    g_flw = graphs(flw)
+    out, rank = {}, 0
+    for fid, G in graphs(fxw):
+        match = [lid for lid, H in g_flw if same_graph(G, H)]
+        if not match:
+            continue
+        if cat is fxw:
+            out[fid] = rank
+        else:
+            for lid in match:
+                out[lid] = rank
+        rank += 1
+    return out
+
+
+def _card(e: dict, cat: dict, svg: str, mech: dict | None, number: int | None, shade: int | None) -> str:
+    tot = sum(x["count"] for x in cat["packings"]) or 1
+    phi = float(e["phi_J"])
+    data = {"id": e["id"], "phi": repr(phi), "nc": e["n_contacts"], "nr": e["n_rattlers"],
+            "stab": e["stability"], "count": e["count"]}
+    rows = [f"<b>{'configuration ' + str(number) if number else 'id ' + str(e['id'])}</b>"
+            + (f" <span class='muted'>(id {e['id']})</span>" if number else ""),
+            f"&phi;<sub>J</sub> = {html.escape(e['phi_J'][:12])}",
+            f"N<sub>c</sub> = {e['n_contacts']}, N<sub>d</sub> = {e['n_dof']}, N<sub>r</sub> = {e['n_rattlers']}",
+            f"<span class='stab {e['stability']}'>{e['stability']}</span>",
+            f"count {e['count']} ({100.0 * e['count'] / tot:.2f} %), seed {e['seed']}"]
+    if mech is not None:
+        g0 = [v for v in (mech.get("G0") or []) if v is not None]
+        lam = [v for v in (mech.get("lambda") or []) if v is not None]
+        if g0:
+            data["g0"] = f"{float(np.mean(g0)):.6g}"
+            rows.append(f"G<sub>0</sub>(&theta;) in [{min(g0):.3g}, {max(g0):.3g}]")
+        if lam:
+            data["lam"] = f"{float(np.mean(lam)):.6g}"
+            data["lampos"] = int(max(lam) > 0)
+            rows.append(f"&lambda;(&theta;) in [{min(lam):.3g}, {max(lam):.3g}]")
+    attrs = " ".join(f'data-{k}="{html.escape(str(v))}"' for k, v in data.items())
+    style = f' style="background:{SHARED_COLOURS[shade % len(SHARED_COLOURS)]}"' if shade is not None else ""
+    return (f'<figure class="card" {attrs}{style}>{svg}<figcaption>{"<br>".join(rows)}</figcaption></figure>')
+
+
+def _asset(name: str) -> str:
+    return (ASSETS / name).read_text()
+
+
+def _page(title: str, body: str, script: bool = True) -> str:
+    js = f"<script>\n{_asset('gallery.js')}\n</script>" if script else ""
+    return (f'<!DOCTYPE html>\n<html lang="en"><head><meta charset="utf-8"><title>{html.escape(title)}</title>'
+            f'<meta name="viewport" content="width=device-width, initial-scale=1">'
+            f"<style>\n{_asset('gallery.css')}\n</style></head><body>\n{body}\n{js}\n</body></html>\n")
+
+
+LEGEND = ("<p class='legend'><span class='sw' style='background:{s}'></span>small disk (&sigma; = 1) "
+          "<span class='sw' style='background:{l}'></span>large disk (&sigma; = 1.4) "
+          "<span class='sw' style='background:{r}'></span>rattler <span class='ln'></span>contact; "
+          "walls black, periodic box dashed with faded images</p>").format(s=SMALL, l=LARGE, r=RATTLER)
+
+
+def catalog_page(cat: dict, mech_doc: dict | None, other: dict | None = None) -> str:
+    """The HTML page of one catalog."""
+    from .catalog import entry_cell
+    from .contacts import analyze
+
+    bc, n = cat["bc"], cat["n"]
+    mech = {m["id"]: m for m in (mech_doc or {}).get("packings", [])}
+    paper = n == 4
+    entries = paper_order(cat["packings"]) if paper else sorted(cat["packings"], key=lambda e: e["id"])
+    shades = shared_networks(cat, other) if paper else {}
+    cards = []
+    for k, e in enumerate(entries):
+        cell = entry_cell(cat, e["id"])
+        net = analyze(cell, with_hessian=False)
+        svg = svg_cell(cell, net, set(e["rattlers"]), px=150 if paper else 136)
+        cards.append(_card(e, cat, svg, mech.get(e["id"]), k + 1 if paper else None, shades.get(e["id"])))
+    c = cat["completeness"]
+    has_mech = bool(mech)
+    sort_opts = [("id", "id"), ("phi", "phi_J"), ("count", "count"), ("nc", "N_c"), ("nr", "N_r")]
+    if paper:
+        sort_opts.insert(0, ("paper", "paper order"))
+    if has_mech:
+        sort_opts += [("g0", "mean G0"), ("lam", "mean lambda")]
+    opts = "".join(f'<option value="{v}">{t}</option>' for v, t in sort_opts)
+    mech_filter = ("<label><input type='checkbox' id='lampos'> &lambda;(&theta;) &gt; 0 for some &theta;</label>"
+                   if has_mech else "")
+    shared = ("<p class='muted'>Coloured backgrounds: contact networks that the "
+              f"{'flw' if bc == 'fxw' else 'fxw'} N = 4 cells share (as in the paper's figure of the N = 4 "
+              "cells).</p>" if shades else "")
+    mech_note = ("" if has_mech else "<p class='muted'>No mechanics companion found: run <code>enumjam analyze "
+                 f"--catalog {bc}/N{n}</code> and rebuild the gallery to see G<sub>0</sub> and &lambda;.</p>")
+    body = f"""<header><a href="index.html">&larr; all catalogs</a>
+<h1>{BC_NAMES.get(bc, bc)}, N = {n}</h1>
+<p>{len(entries)} distinct packings from {cat['samples']} samples ({cat['rejected']} rejected, {cat['failed']} failed);
+iso/hypo/hyperstatic {cat['by_stability']['isostatic']}/{cat['by_stability']['hypostatic']}/{cat['by_stability']['hyperstatic']};
+singletons {c['singletons']}, Good-Turing unseen {c['good_turing_unseen']:.1e}, Chao1 {c['chao1']:.1f}.
+Pressure of the drawings p<sub>t</sub> = {cat['p_target']:g}; units &sigma;<sub>s</sub>, &epsilon;<sub>pp</sub>/&sigma;<sub>s</sub><sup>2</sup>.</p>
+{LEGEND}{shared}{mech_note}</header>
+<form id="controls" onsubmit="return false">
+<label>sort <select id="sort">{opts}</select></label>
+<label><input type="checkbox" id="desc"> descending</label>
+<span class="group">stability
+<label><input type="checkbox" class="stab" value="isostatic" checked> iso</label>
+<label><input type="checkbox" class="stab" value="hypostatic" checked> hypo</label>
+<label><input type="checkbox" class="stab" value="hyperstatic" checked> hyper</label></span>
+<label>rattlers <select id="rattlers"><option value="any">any</option><option value="none">none</option>
+<option value="some">some</option></select></label>
+<label>count &ge; <input type="number" id="mincount" value="0" min="0" step="1"></label>
+{mech_filter}
+<span id="shown">{len(entries)} of {len(entries)} shown</span></form>
+<main id="grid" class="{'paper' if paper else 'grid'}">
+{chr(10).join(cards)}
+</main>"""
+    return _page(f"enumjam {bc} N={n}", body)
+
+
+def index_page(rows: list) -> str:
+    trs = "".join(f"<tr><td><a href='{r['href']}'>{r['bc']}</a></td><td>{r['n']}</td><td>{r['packings']}</td>"
+                  f"<td>{r['samples']}</td><td>{r['iso']}/{r['hypo']}/{r['hyper']}</td>"
+                  f"<td>{'yes' if r['mechanics'] else 'no'}</td></tr>" for r in rows)
+    body = f"""<header><h1>enumjam catalog gallery</h1>
+<p>Every distinct mechanically stable packing of N bidisperse disks (half small, &sigma; = 1; half large,
+&sigma; = 1.4) in a periodic cell (pbc), between fixed walls (fxw) or flexible walls (flw), at the target
+pressure of the jamming protocol (docs/model.md).</p></header>
+<table id="index"><thead><tr><th>boundary</th><th>N</th><th>packings</th><th>samples</th>
+<th>iso/hypo/hyper</th><th>mechanics</th></tr></thead><tbody>{trs}</tbody></table>"""
+    return _page("enumjam catalog gallery", body, script=False)
+
+
+def build_gallery(out, files: list, mechanics_dir=None, log=print) -> list:
+    """Write ``index.html`` and ``<bc>_N<n>.html`` for every catalog file into ``out``; return the pages."""
+    from .catalog import load
+
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    cats = {}
+    for f in files:
+        cat = load(f)
+        cats[(cat["bc"], cat["n"])] = (Path(f), cat)
+    rows, pages = [], []
+    for (bc, n), (f, cat) in sorted(cats.items(), key=lambda kv: (["pbc", "fxw", "flw"].index(kv[0][0])
+                                                                  if kv[0][0] in BC_NAMES else 9, kv[0][1])):
+        t0 = time.perf_counter()
+        mech = find_mechanics(f, Path(mechanics_dir) if mechanics_dir else None)
+        other = {"fxw": "flw", "flw": "fxw"}.get(bc)
+        other_cat = cats.get((other, n), (None, None))[1]
+        name = f"{bc}_N{n}.html"
+        _write_text(out / name, catalog_page(cat, mech, other_cat))
+        pages.append(out / name)
+        b = cat["by_stability"]
+        rows.append({"href": name, "bc": bc, "n": n, "packings": len(cat["packings"]), "samples": cat["samples"],
+                     "iso": b["isostatic"], "hypo": b["hypostatic"], "hyper": b["hyperstatic"],
+                     "mechanics": mech is not None})
+        log(f"  {name}: {len(cat['packings'])} packings{' with mechanics' if mech else ''} "
+            f"({time.perf_counter() - t0:.1f} s)")
+    _write_text(out / "index.html", index_page(rows))
+    return [out / "index.html", *pages]
+
+
+def _write_text(path: Path, text: str) -> None:
+    """Write through a temporary file and rename (a reader never sees half a page)."""
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(text, encoding="utf-8")
+    tmp.replace(path)

@@ -1,0 +1,234 @@
+"""The catalog gallery in a real headless browser (Debian's chromium, driven over the DevTools
+protocol with a minimal websocket client): every page loads without console errors, shows as many
+packings as its catalog holds, and the filters and the sort change what is shown as the catalog says."""
+import base64
+import json
+import os
+import shutil
+import socket
+import struct
+import subprocess
+import time
+import urllib.parse
+from pathlib import Path
+
+import pytest
+
+from enumjam.catalog import load
+from enumjam.gallery import build_gallery, paper_order
+from enumjam.library import catalog_files
+
+CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
+pytestmark = pytest.mark.skipif(CHROMIUM is None, reason="chromium is not installed (apt-get install chromium)")
+FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
+         "--disable-component-update", "--disable-sync", "--no-first-run", "--remote-debugging-port=0"]
+
+
+class DevTools:
+    """A DevTools-protocol session over one websocket (RFC 6455 framing, text frames, flat sessions)."""
+
+    def __init__(self, url: str):
+        u = urllib.parse.urlparse(url)
+        self.sock = socket.create_connection((u.hostname, u.port), timeout=60)
+        key = base64.b64encode(os.urandom(16)).decode()
+        self.sock.sendall((f"GET {u.path} HTTP/1.1\r\nHost: {u.hostname}:{u.port}\r\nUpgrade: websocket\r\n"
+                           f"Connection: Upgrade\r\nSec-WebSocket-Key: {key}\r\nSec-WebSocket-Version: 13\r\n\r\n")
+                          .encode())
+        self.buf = b""
+        while b"\r\n\r\n" not in self.buf:
+            self.buf += self.sock.recv(4096)
+        head, self.buf = self.buf.split(b"\r\n\r\n", 1)
+        assert b" 101 " in head.split(b"\r\n")[0], head
+        self.next_id = 0
+        self.events = []
+
+    def _read(self, n):
+        while len(self.buf) < n:
+            chunk = self.sock.recv(1 << 16)
+            if not chunk:
+                raise ConnectionError("devtools socket closed")
+            self.buf += chunk
+        out, self.buf = self.buf[:n], self.buf[n:]
+        return out
+
+    def _recv(self) -> dict:
+        data = b""
+        while True:
+            b0, b1 = self._read(2)
+            n = b1 & 0x7F
+            if n == 126:
+                n = struct.unpack(">H", self._read(2))[0]
+            elif n == 127:
+                n = struct.unpack(">Q", self._read(8))[0]
+            data += self._read(n)
+            if b0 & 0x80:
+                return json.loads(data)
+
+    def _send(self, obj):
+        payload = json.dumps(obj).encode()
+        mask = os.urandom(4)
+        n = len(payload)
+        head = bytes([0x81]) + (bytes([0x80 | n]) if n < 126 else bytes([0x80 | 126]) + struct.pack(">H", n)
+                                if n < 1 << 16 else bytes([0x80 | 127]) + struct.pack(">Q", n))
+        self.sock.sendall(head + mask + bytes(b ^ mask[i % 4] for i, b in enumerate(payload)))
+
+    def call(self, method, session=None, **params):
+        self.next_id += 1
+        msg = {"id": self.next_id, "method": method, "params": params}
+        if session:
+            msg["sessionId"] = session
+        self._send(msg)
+        while True:
+            m = self._recv()
+            if m.get("id") == self.next_id:
+                if "error" in m:
+                    raise RuntimeError(f"{method}: {m['error']}")
+                return m.get("result", {})
+            self.events.append(m)
+
+    def wait_event(self, method, timeout=60):
+        t0 = time.monotonic()
+        while time.monotonic() - t0 < timeout:
+            for i, m in enumerate(self.events):
+                if m.get("method") == method:
+                    return self.events.pop(i)
+            self.events.append(self._recv())
+        raise TimeoutError(method)
+
+
+@pytest.fixture(scope="module")
+def browser(tmp_path_factory):
+    profile = tmp_path_factory.mktemp("chromium-profile")
+    proc = subprocess.Popen([CHROMIUM, *FLAGS, f"--user-data-dir={profile}", "about:blank"],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    port_file = profile / "DevToolsActivePort"
+    t0 = time.monotonic()
+    while not (port_file.is_file() and len(port_file.read_text().splitlines()) >= 2):
+        if time.monotonic() - t0 > 60 or proc.poll() is not None:
+            proc.kill()
+            pytest.fail("chromium did not open its DevTools port")
+        time.sleep(0.1)
+    port, path = port_file.read_text().splitlines()[:2]
+    dt = DevTools(f"ws://127.0.0.1:{port}{path}")
+    try:
+        yield dt
+    finally:
+        try:
+            dt.call("Browser.close")
+        except Exception:  # noqa: BLE001 - the browser may already be gone
+            pass
+        try:
+            proc.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+
+
+def open_page(dt, url):
+    """Load ``url`` in a fresh tab; return (session, console errors and exceptions seen while loading)."""
+    target = dt.call("Target.createTarget", url="about:blank")["targetId"]
+    s = dt.call("Target.attachToTarget", targetId=target, flatten=True)["sessionId"]
+    for dom in ("Runtime", "Log", "Page"):
+        dt.call(f"{dom}.enable", session=s)
+    dt.events.clear()
+    dt.call("Page.navigate", session=s, url=url)
+    dt.wait_event("Page.loadEventFired")
+    dt.call("Runtime.evaluate", session=s, expression="1")      # let pending console events arrive
+    return s, console_errors(dt, s)
+
+
+def console_errors(dt, s) -> list:
+    errs = []
+    for m in dt.events:
+        if m.get("sessionId") != s:
+            continue
+        p = m.get("params", {})
+        if m.get("method") == "Runtime.exceptionThrown":
+            errs.append(p["exceptionDetails"].get("exception", {}).get("description") or p["exceptionDetails"]["text"])
+        elif m.get("method") == "Runtime.consoleAPICalled" and p.get("type") in ("error", "assert", "warning"):
+            errs.append(" ".join(str(a.get("value", a.get("description"))) for a in p.get("args", [])))
+        elif m.get("method") == "Log.entryAdded" and p["entry"]["level"] in ("error", "warning"):
+            errs.append(p["entry"]["text"])
+    return errs
+
+
+def js(dt, s, expr):
+    r = dt.call("Runtime.evaluate", session=s, expression=expr, returnByValue=True)
+    assert "exceptionDetails" not in r, r
+    return r["result"].get("value")
+
+
+VISIBLE = "Array.from(document.querySelectorAll('.card')).filter(c => c.offsetParent !== null).length"
+
+
+@pytest.fixture(scope="module")
+def site(tmp_path_factory):
+    out = tmp_path_factory.mktemp("gallery")
+    files = catalog_files()
+    build_gallery(out, files, log=lambda m: None)
+    return out, {(c["bc"], c["n"]): c for c in map(load, files)}
+
+
+def test_the_checker_sees_console_errors(browser, tmp_path):
+    bad = tmp_path / "bad.html"
+    bad.write_text("<!DOCTYPE html><html><body><script>undefined_function();</script></body></html>")
+    _, errs = open_page(browser, bad.as_uri())
+    assert errs and "undefined_function" in errs[0]
+
+
+def test_index_links_every_catalog(browser, site):
+    out, cats = site
+    s, errs = open_page(browser, (out / "index.html").as_uri())
+    assert errs == []
+    links = js(browser, s, "Array.from(document.querySelectorAll('#index a')).map(a => a.getAttribute('href'))")
+    assert sorted(links) == sorted(f"{bc}_N{n}.html" for bc, n in cats)
+
+
+@pytest.mark.parametrize("key", [(bc, n) for bc in ("pbc", "fxw", "flw") for n in (2, 4, 6, 8)])
+def test_page_shows_the_catalog_and_filters_it(browser, site, key):
+    out, cats = site
+    if key not in cats:
+        pytest.skip(f"no committed catalog {key}")
+    cat = cats[key]
+    s, errs = open_page(browser, (out / f"{key[0]}_N{key[1]}.html").as_uri())
+    assert errs == []
+    packs = cat["packings"]
+    assert js(browser, s, VISIBLE) == len(packs)
+    assert js(browser, s, "document.getElementById('shown').textContent") == f"{len(packs)} of {len(packs)} shown"
+    # every card draws its disks (a pbc drawing adds faded images)
+    n_disks = js(browser, s, "Math.min(...Array.from(document.querySelectorAll('.card svg'))"
+                             ".map(g => g.querySelectorAll('circle:not([opacity])').length))")
+    assert n_disks >= cat["n"]
+    # stability filter: hide the most common class; what remains is what the catalog says
+    stabs = [e["stability"] for e in packs]
+    common = max(set(stabs), key=stabs.count)
+    js(browser, s, f"document.querySelector('input.stab[value={common}]').click()")
+    assert js(browser, s, VISIBLE) == sum(1 for x in stabs if x != common)
+    js(browser, s, f"document.querySelector('input.stab[value={common}]').click()")
+    # count filter: a threshold above the median count
+    counts = sorted(e["count"] for e in packs)
+    thr = counts[len(counts) // 2] + 1
+    js(browser, s, f"(e => {{ e.value = '{thr}'; e.dispatchEvent(new Event('input')); }})"
+                   "(document.getElementById('mincount'))")
+    assert js(browser, s, VISIBLE) == sum(1 for c in counts if c >= thr)
+    if len(packs) > 1 and counts[-1] > counts[0]:
+        assert js(browser, s, VISIBLE) < len(packs)
+    js(browser, s, "(e => { e.value = '0'; e.dispatchEvent(new Event('input')); })(document.getElementById('mincount'))")
+    # rattler filter
+    js(browser, s, "(e => { e.value = 'none'; e.dispatchEvent(new Event('change')); })(document.getElementById('rattlers'))")
+    assert js(browser, s, VISIBLE) == sum(1 for e in packs if e["n_rattlers"] == 0)
+    js(browser, s, "(e => { e.value = 'any'; e.dispatchEvent(new Event('change')); })(document.getElementById('rattlers'))")
+    # sort by phi_J, descending: the shown order is the catalog's
+    js(browser, s, "(e => { e.value = 'phi'; e.dispatchEvent(new Event('change')); })(document.getElementById('sort'))")
+    js(browser, s, "document.getElementById('desc').click()")
+    ids = js(browser, s, "Array.from(document.querySelectorAll('.card')).map(c => +c.dataset.id)")
+    want = [e["id"] for e in sorted(packs, key=lambda e: -float(e["phi_J"]))]
+    assert ids == want
+    if key[1] == 4:   # the paper's figure: configurations 1..k in one strip, in the paper's order
+        js(browser, s, "(e => { e.value = 'paper'; e.dispatchEvent(new Event('change')); })(document.getElementById('sort'))")
+        js(browser, s, "document.getElementById('desc').click()")
+        ids = js(browser, s, "Array.from(document.querySelectorAll('.card')).map(c => +c.dataset.id)")
+        assert ids == [e["id"] for e in paper_order(packs)]
+        tops = js(browser, s, "Array.from(document.querySelectorAll('.card')).map(c => c.getBoundingClientRect().top)")
+        assert max(tops) - min(tops) < 1
+    assert console_errors(browser, s) == []
