@@ -43,8 +43,9 @@ def svg_cell(cell, net, rattlers, px: int = 170) -> str:
     lo = corners.min(axis=0) - 0.6 * rmax
     hi = corners.max(axis=0) + 0.6 * rmax
     w, h = hi - lo
-    out = [f'<svg xmlns="http://www.w3.org/2000/svg" width="{px}" height="{px * h / w:.0f}" '
-           f'viewBox="{lo[0]:.4f} {-hi[1]:.4f} {w:.4f} {h:.4f}"><g transform="scale(1,-1)">']
+    head = (f'<svg xmlns="http://www.w3.org/2000/svg" width="{px}" height="{px * h / w:.0f}" '
+            f'viewBox="{lo[0]:.4f} {-hi[1]:.4f} {w:.4f} {h:.4f}"><g transform="scale(1,-1)">')
+    out = [head]
     for j, (p, r) in enumerate(zip(pos, cell.radii)):
         fc = RATTLER if j in rattlers else (SMALL if r <= rmin + 1e-12 else LARGE)
         for s in shifts:
@@ -152,10 +153,13 @@ def _page(title: str, body: str, script: bool = True) -> str:
             f"<style>\n{_asset('gallery.css')}\n</style></head><body>\n{body}\n{js}\n</body></html>\n")
 
 
-LEGEND = ("<p class='legend'><span class='sw' style='background:{s}'></span>small disk (&sigma; = 1) "
-          "<span class='sw' style='background:{l}'></span>large disk (&sigma; = 1.4) "
-          "<span class='sw' style='background:{r}'></span>rattler <span class='ln'></span>contact; "
-          "walls black, periodic box dashed with faded images</p>").format(s=SMALL, l=LARGE, r=RATTLER)
+def legend(bc: str) -> str:
+    frame = {"pbc": "periodic box dashed, periodic images faded", "fxw": "fixed walls black",
+             "flw": "wall springs black, vertices as dots"}.get(bc, "")
+    return (f"<p class='legend'><span class='sw' style='background:{SMALL}'></span>small disk (&sigma; = 1) "
+            f"<span class='sw' style='background:{LARGE}'></span>large disk (&sigma; = 1.4) "
+            f"<span class='sw' style='background:{RATTLER}'></span>rattler <span class='ln'></span>contact; "
+            f"{frame}</p>")
 
 
 def catalog_page(cat: dict, mech_doc: dict | None, other: dict | None = None) -> str:
@@ -195,7 +199,7 @@ def catalog_page(cat: dict, mech_doc: dict | None, other: dict | None = None) ->
 iso/hypo/hyperstatic {cat['by_stability']['isostatic']}/{cat['by_stability']['hypostatic']}/{cat['by_stability']['hyperstatic']};
 singletons {c['singletons']}, Good-Turing unseen {c['good_turing_unseen']:.1e}, Chao1 {c['chao1']:.1f}.
 Pressure of the drawings p<sub>t</sub> = {cat['p_target']:g}; units &sigma;<sub>s</sub>, &epsilon;<sub>pp</sub>/&sigma;<sub>s</sub><sup>2</sup>.</p>
-{LEGEND}{shared}{mech_note}</header>
+{legend(bc)}{shared}{mech_note}</header>
 <form id="controls" onsubmit="return false">
 <label>sort <select id="sort">{opts}</select></label>
 <label><input type="checkbox" id="desc"> descending</label>

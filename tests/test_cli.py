@@ -48,3 +48,10 @@ def test_bad_input_is_one_line(args):
     lines = [ln for ln in r.stderr.strip().splitlines() if ln]
     assert len(lines) == 1, r.stderr
     assert "Traceback" not in r.stderr and "error" in lines[0]
+
+
+def test_version():
+    import enumjam
+
+    r = run("--version")
+    assert r.returncode == 0 and r.stdout == f"enumjam {enumjam.__version__}\n"

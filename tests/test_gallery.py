@@ -2,6 +2,7 @@
 protocol with a minimal websocket client): every page loads without console errors, shows as many
 packings as its catalog holds, and the filters and the sort change what is shown as the catalog says."""
 import base64
+import contextlib
 import json
 import os
 import shutil
@@ -10,7 +11,6 @@ import struct
 import subprocess
 import time
 import urllib.parse
-from pathlib import Path
 
 import pytest
 
@@ -113,10 +113,8 @@ def browser(tmp_path_factory):
     try:
         yield dt
     finally:
-        try:
+        with contextlib.suppress(Exception):     # the browser may already be gone
             dt.call("Browser.close")
-        except Exception:  # noqa: BLE001 - the browser may already be gone
-            pass
         try:
             proc.wait(timeout=10)
         except subprocess.TimeoutExpired:
@@ -231,4 +229,28 @@ def test_page_shows_the_catalog_and_filters_it(browser, site, key):
         assert ids == [e["id"] for e in paper_order(packs)]
         tops = js(browser, s, "Array.from(document.querySelectorAll('.card')).map(c => c.getBoundingClientRect().top)")
         assert max(tops) - min(tops) < 1
+    assert console_errors(browser, s) == []
+
+
+def test_mechanics_companion_is_shown_and_filterable(browser, tmp_path):
+    """With `enumjam analyze` output, cards show G0 and lambda and the lambda > 0 filter keeps exactly the
+    packings whose lambda(theta) is positive somewhere in the companion."""
+    from enumjam.cli import main
+    from enumjam.library import resolve
+
+    mech = tmp_path / "mech" / "fxw" / "N4.mechanics.json"
+    mech.parent.mkdir(parents=True)
+    assert main(["analyze", "--catalog", str(resolve("fxw/N4")), "--theta-steps", "4",
+                 "--pressures", "1e-7:1e-4:3", "--out", str(mech)]) == 0
+    doc = json.loads(mech.read_text())
+    out = tmp_path / "site"
+    build_gallery(out, [resolve("fxw/N4")], mechanics_dir=tmp_path / "mech", log=lambda m: None)
+    s, errs = open_page(browser, (out / "fxw_N4.html").as_uri())
+    assert errs == []
+    with_g0 = js(browser, s, "document.querySelectorAll('.card[data-g0]').length")
+    assert with_g0 == sum(1 for p in doc["packings"] if p["G0"])
+    js(browser, s, "document.getElementById('lampos').click()")
+    shown = js(browser, s, "Array.from(document.querySelectorAll('.card')).filter(c => c.offsetParent !== null)"
+                           ".map(c => +c.dataset.id)")
+    assert sorted(shown) == sorted(p["id"] for p in doc["packings"] if p["lambda"] and max(p["lambda"]) > 0)
     assert console_errors(browser, s) == []
