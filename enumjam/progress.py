@@ -74,11 +74,15 @@ def progress_bar(total, initial=0, desc="", unit="it"):
 
 
 def _cache_dirs(src: Path) -> list:
-    dirs = [src.parent / "__pycache__"]
+    """Where Numba keeps the cache of ``src``: NUMBA_CACHE_DIR/<folder>_<sha1 of the folder path> when that
+    variable is set (numba.core.caching.UserProvidedCacheLocator), else __pycache__ beside the source."""
+    import hashlib
+
     root = os.environ.get("NUMBA_CACHE_DIR")
-    if root:        # Numba mirrors the source folder under NUMBA_CACHE_DIR
-        dirs.append(Path(root) / str(src.parent.resolve()).lstrip(os.sep))
-    return dirs
+    if root:
+        folder = os.path.dirname(os.path.abspath(src))
+        return [Path(root) / f"{os.path.basename(folder)}_{hashlib.sha1(folder.encode()).hexdigest()}"]
+    return [src.parent / "__pycache__"]
 
 
 def _index_fresh(index: Path, digest: bytes, version: str | None) -> bool:

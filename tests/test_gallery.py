@@ -254,3 +254,16 @@ def test_mechanics_companion_is_shown_and_filterable(browser, tmp_path):
                            ".map(c => +c.dataset.id)")
     assert sorted(shown) == sorted(p["id"] for p in doc["packings"] if p["lambda"] and max(p["lambda"]) > 0)
     assert console_errors(browser, s) == []
+
+
+def test_gallery_never_replaces_foreign_files(tmp_path):
+    from enumjam.cli import main
+
+    out = tmp_path / "site"
+    out.mkdir()
+    (out / "index.html").write_text("mine")
+    assert main(["gallery", "--out", str(out), "--catalog", "pbc/N2"]) == 2
+    assert (out / "index.html").read_text() == "mine"
+    assert main(["gallery", "--out", str(tmp_path / "g"), "--catalog", "pbc/N2"]) == 0
+    assert main(["gallery", "--out", str(tmp_path / "g"), "--catalog", "pbc/N2"]) == 0   # its own: rebuilt
+    assert main(["gallery", "--out", str(tmp_path / "g"), "--catalog", "pbc/N3"]) == 2

@@ -56,3 +56,26 @@ def test_kernels_cold_follows_the_numba_cache(tmp_path):
     assert not PR.kernels_cold(pkg, mods)
     shutil.rmtree(pkg / "potentials" / "__pycache__")          # no cache at all
     assert PR.kernels_cold(pkg, mods)
+
+
+def test_kernels_cold_reads_numba_cache_dir(tmp_path, monkeypatch):
+    import hashlib
+    import os
+
+    import numpy as np
+
+    from enumjam.potentials import pairs
+    pairs.pp_list_cells(np.array([0.0, 0.0, 1.0, 0.0]), np.array([0.5, 0.5]), np.array([0, 2]), 0.0)  # cached
+    pkg = tmp_path / "pkg"
+    (pkg / "potentials").mkdir(parents=True)
+    shutil.copy(PR._PKG / "potentials" / "pairs.py", pkg / "potentials" / "pairs.py")
+    mods = ("potentials/pairs.py",)
+    cache = tmp_path / "numba-cache"
+    monkeypatch.setenv("NUMBA_CACHE_DIR", str(cache))
+    assert PR.kernels_cold(pkg, mods)
+    folder = os.path.abspath(pkg / "potentials")
+    mirror = cache / f"potentials_{hashlib.sha1(folder.encode()).hexdigest()}"
+    mirror.mkdir(parents=True)
+    for f in (PR._PKG / "potentials" / "__pycache__").glob("pairs.*.nbi"):
+        shutil.copy(f, mirror / f.name)
+    assert not PR.kernels_cold(pkg, mods)

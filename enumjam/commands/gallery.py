@@ -22,10 +22,11 @@ def run(args):
     import time
     from pathlib import Path
 
-    from ..gallery import build_gallery
+    from ..gallery import build_gallery, check_out
     from ..library import catalog_files, resolve
 
     files = [resolve(c) for c in args.catalog] if args.catalog else catalog_files()
+    check_out(Path(args.out))
     t0 = time.perf_counter()
     print(f"gallery: {len(files)} catalogs -> {args.out}/", file=sys.stderr)
     pages = build_gallery(args.out, files, args.mechanics, log=lambda m: print(m, file=sys.stderr))
