@@ -44,7 +44,7 @@ def svg_cell(cell, net, rattlers, px: int = 170) -> str:
     hi = corners.max(axis=0) + 0.6 * rmax
     w, h = hi - lo
     head = (f'<svg xmlns="http://www.w3.org/2000/svg" width="{px}" height="{px * h / w:.0f}" '
-            f'viewBox="{lo[0]:.4f} {-hi[1]:.4f} {w:.4f} {h:.4f}"><g transform="scale(1,-1)">')
+            f'viewBox="{lo[0]:.3f} {-hi[1]:.3f} {w:.3f} {h:.3f}"><g transform="scale(1,-1)">')
     out = [head]
     for j, (p, r) in enumerate(zip(pos, cell.radii)):
         fc = RATTLER if j in rattlers else (SMALL if r <= rmin + 1e-12 else LARGE)
@@ -53,17 +53,17 @@ def svg_cell(cell, net, rattlers, px: int = 170) -> str:
             if s.any() and ((q + r < lo).any() or (q - r > hi).any()):
                 continue
             op = "" if not s.any() else ' opacity="0.3"'
-            out.append(f'<circle cx="{q[0]:.4f}" cy="{q[1]:.4f}" r="{r:.4f}" fill="{fc}" stroke="#000" '
-                       f'stroke-width="{0.02 * rmax:.4f}"{op}/>')
+            out.append(f'<circle cx="{q[0]:.3f}" cy="{q[1]:.3f}" r="{r:.3f}" fill="{fc}" stroke="#000" '
+                       f'stroke-width="{0.02 * rmax:.3f}"{op}/>')
     for a, b, _ in contact_segments(cell, net):
-        out.append(f'<line class="contact" x1="{a[0]:.4f}" y1="{a[1]:.4f}" x2="{b[0]:.4f}" y2="{b[1]:.4f}" '
-                   f'stroke="{CONTACT}" stroke-width="{0.05 * rmax:.4f}" stroke-linecap="round"/>')
-    pts = " ".join(f"{x:.4f},{y:.4f}" for x, y in corners)
+        out.append(f'<line class="contact" x1="{a[0]:.3f}" y1="{a[1]:.3f}" x2="{b[0]:.3f}" y2="{b[1]:.3f}" '
+                   f'stroke="{CONTACT}" stroke-width="{0.05 * rmax:.3f}" stroke-linecap="round"/>')
+    pts = " ".join(f"{x:.3f},{y:.3f}" for x, y in corners)
     dash = f' stroke-dasharray="{0.12 * rmax:.3f} {0.08 * rmax:.3f}"' if cell.periodic else ""
-    out.append(f'<polygon points="{pts}" fill="none" stroke="#000" stroke-width="{0.05 * rmax:.4f}"{dash}/>')
+    out.append(f'<polygon points="{pts}" fill="none" stroke="#000" stroke-width="{0.05 * rmax:.3f}"{dash}/>')
     if not cell.periodic:
         for x, y in corners:
-            out.append(f'<circle cx="{x:.4f}" cy="{y:.4f}" r="{0.07 * rmax:.4f}" fill="#000"/>')
+            out.append(f'<circle cx="{x:.3f}" cy="{y:.3f}" r="{0.07 * rmax:.3f}" fill="#000"/>')
     out.append("</g></svg>")
     return "".join(out)
 
