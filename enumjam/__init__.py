@@ -31,5 +31,5 @@ def _source_tree_analytic():
 
 _source_tree_analytic()
 
-from .api import jam, load_catalog, modulus, tessellate  # noqa: F401
-from .cell import BOUNDARIES, Cell, random_cell  # noqa: F401
+from .api import jam, load_catalog, modulus, tessellate  # noqa: E402,F401
+from .cell import BOUNDARIES, Cell, random_cell  # noqa: E402,F401

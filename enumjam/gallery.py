@@ -193,12 +193,14 @@ def catalog_page(cat: dict, mech_doc: dict | None, other: dict | None = None) ->
               "cells).</p>" if shades else "")
     mech_note = ("" if has_mech else "<p class='muted'>No mechanics companion found: run <code>enumjam analyze "
                  f"--catalog {bc}/N{n}</code> and rebuild the gallery to see G<sub>0</sub> and &lambda;.</p>")
+    b = cat["by_stability"]
     body = f"""<header><a href="index.html">&larr; all catalogs</a>
 <h1>{BC_NAMES.get(bc, bc)}, N = {n}</h1>
-<p>{len(entries)} distinct packings from {cat['samples']} samples ({cat['rejected']} rejected, {cat['failed']} failed);
-iso/hypo/hyperstatic {cat['by_stability']['isostatic']}/{cat['by_stability']['hypostatic']}/{cat['by_stability']['hyperstatic']};
+<p>{len(entries)} distinct packings from {cat['samples']} samples ({cat['rejected']} rejected,
+{cat['failed']} failed); iso/hypo/hyperstatic {b['isostatic']}/{b['hypostatic']}/{b['hyperstatic']};
 singletons {c['singletons']}, Good-Turing unseen {c['good_turing_unseen']:.1e}, Chao1 {c['chao1']:.1f}.
-Pressure of the drawings p<sub>t</sub> = {cat['p_target']:g}; units &sigma;<sub>s</sub>, &epsilon;<sub>pp</sub>/&sigma;<sub>s</sub><sup>2</sup>.</p>
+Pressure of the drawings p<sub>t</sub> = {cat['p_target']:g}; units &sigma;<sub>s</sub>,
+&epsilon;<sub>pp</sub>/&sigma;<sub>s</sub><sup>2</sup>.</p>
 {legend(bc)}{shared}{mech_note}</header>
 <form id="controls" onsubmit="return false">
 <label>sort <select id="sort">{opts}</select></label>

@@ -156,6 +156,12 @@ def js(dt, s, expr):
     return r["result"].get("value")
 
 
+def set_value(dt, s, el_id, value, event="change"):
+    """Set a form control's value and fire the event the page listens to."""
+    js(dt, s, f"(e => {{ e.value = '{value}'; e.dispatchEvent(new Event('{event}')); }})"
+              f"(document.getElementById('{el_id}'))")
+
+
 VISIBLE = "Array.from(document.querySelectorAll('.card')).filter(c => c.offsetParent !== null).length"
 
 
@@ -206,24 +212,23 @@ def test_page_shows_the_catalog_and_filters_it(browser, site, key):
     # count filter: a threshold above the median count
     counts = sorted(e["count"] for e in packs)
     thr = counts[len(counts) // 2] + 1
-    js(browser, s, f"(e => {{ e.value = '{thr}'; e.dispatchEvent(new Event('input')); }})"
-                   "(document.getElementById('mincount'))")
+    set_value(browser, s, "mincount", thr, "input")
     assert js(browser, s, VISIBLE) == sum(1 for c in counts if c >= thr)
     if len(packs) > 1 and counts[-1] > counts[0]:
         assert js(browser, s, VISIBLE) < len(packs)
-    js(browser, s, "(e => { e.value = '0'; e.dispatchEvent(new Event('input')); })(document.getElementById('mincount'))")
+    set_value(browser, s, "mincount", 0, "input")
     # rattler filter
-    js(browser, s, "(e => { e.value = 'none'; e.dispatchEvent(new Event('change')); })(document.getElementById('rattlers'))")
+    set_value(browser, s, "rattlers", "none")
     assert js(browser, s, VISIBLE) == sum(1 for e in packs if e["n_rattlers"] == 0)
-    js(browser, s, "(e => { e.value = 'any'; e.dispatchEvent(new Event('change')); })(document.getElementById('rattlers'))")
+    set_value(browser, s, "rattlers", "any")
     # sort by phi_J, descending: the shown order is the catalog's
-    js(browser, s, "(e => { e.value = 'phi'; e.dispatchEvent(new Event('change')); })(document.getElementById('sort'))")
+    set_value(browser, s, "sort", "phi")
     js(browser, s, "document.getElementById('desc').click()")
     ids = js(browser, s, "Array.from(document.querySelectorAll('.card')).map(c => +c.dataset.id)")
     want = [e["id"] for e in sorted(packs, key=lambda e: -float(e["phi_J"]))]
     assert ids == want
     if key[1] == 4:   # the paper's figure: configurations 1..k in one strip, in the paper's order
-        js(browser, s, "(e => { e.value = 'paper'; e.dispatchEvent(new Event('change')); })(document.getElementById('sort'))")
+        set_value(browser, s, "sort", "paper")
         js(browser, s, "document.getElementById('desc').click()")
         ids = js(browser, s, "Array.from(document.querySelectorAll('.card')).map(c => +c.dataset.id)")
         assert ids == [e["id"] for e in paper_order(packs)]

@@ -26,7 +26,8 @@ def test_source_tree_on_pythonpath_imports_enumjam_analytic(tmp_path):
     code = ("import sys, enumjam, enumjam.analytic.maxwell as m; "
             "print(m.__file__); print('analytic' in sys.modules); print(len(enumjam.load_catalog('pbc', 4)))")
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
-    r = subprocess.run([sys.executable, "-c", code], check=False, capture_output=True, text=True, cwd=tmp_path, env=env, timeout=120)
+    r = subprocess.run([sys.executable, "-c", code], check=False, capture_output=True, text=True, cwd=tmp_path,
+                       env=env, timeout=120)
     assert r.returncode == 0, r.stderr
     path, top_level, n = r.stdout.split()
     assert Path(path) == ROOT / "analytic" / "maxwell.py" and top_level == "False" and n == "3"
@@ -35,7 +36,8 @@ def test_source_tree_on_pythonpath_imports_enumjam_analytic(tmp_path):
 def test_wheel_ships_the_catalogs_and_runs_the_quick_start(tmp_path):
     pytest.importorskip("setuptools")
     r = subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", "-q",
-                        "-w", str(tmp_path / "dist"), str(ROOT)], check=False, capture_output=True, text=True, timeout=600)
+                        "-w", str(tmp_path / "dist"), str(ROOT)], check=False, capture_output=True, text=True,
+                       timeout=600)
     if r.returncode != 0:
         pytest.fail(f"pip wheel failed: {r.stderr[-2000:]}")
     wheel = next((tmp_path / "dist").glob("enumjam-*.whl"))

@@ -55,7 +55,8 @@ def test_every_contact_segment_has_the_contact_length(bc, n):
         for a, b in segs:
             assert any(np.allclose(a, c) for c in cell.pos)
             on_disk = any(np.allclose(b, c) for c in cell.pos)
-            on_wall = any(abs((w1 - w0)[0] * (b - w0)[1] - (w1 - w0)[1] * (b - w0)[0]) < 1e-9 * np.linalg.norm(w1 - w0) for w0, w1 in walls)
+            on_wall = any(abs((w1 - w0)[0] * (b - w0)[1] - (w1 - w0)[1] * (b - w0)[0]) < 1e-9 * np.linalg.norm(w1 - w0)
+                          for w0, w1 in walls)
             assert on_disk or on_wall
 
 
