@@ -60,3 +60,17 @@ def test_wheel_ships_the_catalogs_and_runs_the_quick_start(tmp_path):
     assert r.returncode == 0, r.stderr
     where, n = r.stdout.split()
     assert Path(where).is_relative_to(site) and n == "3"
+
+
+def test_catalog_command_works_from_any_directory(tmp_path):
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    r = subprocess.run([sys.executable, "-m", "enumjam", "catalog"], check=False, capture_output=True, text=True,
+                       cwd=tmp_path, env=env, timeout=120)
+    assert r.returncode == 0, r.stderr
+    rows = [ln.split() for ln in r.stdout.splitlines()[2:]]
+    committed = sorted(f"{p.parent.name}/{p.stem}" for p in (ROOT / "catalog").glob("*/N*.json")
+                       if p.name.count(".") == 1)
+    assert sorted(row[0] for row in rows) == committed
+    r = subprocess.run([sys.executable, "-m", "enumjam", "catalog", "fxw/N4"], check=False, capture_output=True,
+                       text=True, cwd=tmp_path, env=env, timeout=120)
+    assert r.returncode == 0 and "fxw N=4" in r.stdout and "6 packings" in r.stdout
