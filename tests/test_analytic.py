@@ -11,12 +11,11 @@ import os
 import numpy as np
 import pytest
 import sympy as sp
-
-from analytic import maxwell
-from analytic import mixed_derivatives as MD
-from analytic import quartic as Q
-from analytic import stiffness as S
-from analytic import two_disk as T
+from enumjam.analytic import maxwell
+from enumjam.analytic import mixed_derivatives as MD
+from enumjam.analytic import quartic as Q
+from enumjam.analytic import stiffness as S
+from enumjam.analytic import two_disk as T
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
