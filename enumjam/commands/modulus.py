@@ -8,7 +8,7 @@ from .modes import add_source_args, load_source
 
 def register(sub):
     p = sub.add_parser("modulus", help="shear modulus G(theta, p), lambda(theta) and the stiffness C(0)",
-                       description="Compress one packing (MODEL.md protocol 2), measure G_c(theta) at each "
+                       description="Compress one packing (docs/model.md protocol 2), measure G_c(theta) at each "
                                    "pressure by linear response or quasistatic shear, fit G = G0 + lambda p "
                                    "and lambda = lambda_a sin(4(theta - theta_0)) + lambda_dc.")
     add_source_args(p)
@@ -24,13 +24,23 @@ def register(sub):
                    help="shear method: the paper's one-sided steps (default: steps both ways from gamma = 0)")
     p.add_argument("--eps-pb", type=positive_float, default=None, help="particle-wall stiffness (re-jams)")
     p.add_argument("--eps-bb", type=positive_float, default=None, help="wall spring stiffness (re-jams)")
+    p.add_argument("--rest", default="fixed", choices=("fixed", "scaled"),
+                   help="flw rest lengths above onset: keep the onset L0 (fixed, default; G and lambda "
+                        "against the total pressure) or shrink L0 with the compression (scaled; granular "
+                        "pressure); docs/model.md protocol 2")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--plot", metavar="FILE.png", help="G vs p coloured by theta and lambda vs theta/pi")
     return p
 
 
 def run(args):
-    from ..mechanics.compression import modulus_study, network_key, parse_pressures, theta_grid, with_stiffness
+    from ..mechanics.compression import (
+        modulus_study,
+        network_key,
+        parse_pressures,
+        theta_grid,
+        with_stiffness,
+    )
 
     cell, label = load_source(args)
     thetas = theta_grid(args.theta_steps)
@@ -46,7 +56,7 @@ def run(args):
         cell = with_stiffness(cell, args.eps_pb, args.eps_bb)
         preserved = network_key(cell)[:2] == key0[:2]
     kw = {"dgamma": args.dgamma, "n_steps": args.shear_steps, "centered": not args.one_sided} if args.method == "shear" else None
-    rec = modulus_study(cell, thetas, pressures, args.method, shear_kw=kw)
+    rec = modulus_study(cell, thetas, pressures, args.method, shear_kw=kw, rest=args.rest)
     rec["source"] = label
     rec["network_preserved_by_eps"] = preserved
     if args.plot:
@@ -54,7 +64,8 @@ def run(args):
     if args.json:
         emit_json(rec)
         return 0
-    print(f"{label}: {cell.bc} N={cell.n}, eps_pb = {cell.eps_pb:g}, eps_bb = {cell.eps_bb:g}, method {args.method}")
+    print(f"{label}: {cell.bc} N={cell.n}, eps_pb = {cell.eps_pb:g}, eps_bb = {cell.eps_bb:g}, method {args.method}, "
+          f"rest {args.rest}, lambda against the {rec['pressure_kind']} pressure")
     print(f"  {len(rec['pressures'])} pressures {rec['pressures'][0]:.1e}..{rec['pressures'][-1]:.1e}, "
           f"{len(thetas)} angles; rearrangements: {len(rec['rearrangements'])}; "
           f"{rec['seconds']['compression']:.2f} s compression, {rec['seconds']['G']:.2f} s G")
@@ -74,8 +85,8 @@ def run(args):
 def save_modulus_plot(rec: dict, path, title=None) -> None:
     """(a) G_c against p coloured by theta (blue 0 .. red pi/2); (b) lambda_c against theta/pi."""
     import numpy as np
-    from .. import plot  # noqa: F401  (selects the Agg backend)
-    import matplotlib.pyplot as plt
+
+    from ..plot import plt  # the Agg backend
 
     th = np.asarray(rec["theta"])
     p = np.asarray(rec["pressures"])

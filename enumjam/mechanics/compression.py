@@ -1,9 +1,21 @@
 """Isotropic compression along the geometrical family and G(theta, p) (paper Methods, Results;
-MODEL.md protocol 2).
+docs/model.md protocol 2).
 
 From the packing at jamming onset, every vertex is clamped and the cell is compressed affinely
-(disks, vertices and rest lengths L0) with disk-only FIRE to pressures log-spaced from 1e-7 to 1e-2
-(`enumjam.protocols.compress_to`), each state Newton-polished.  The contact network (pp image pairs,
+(disks and vertices) with disk-only FIRE to granular pressures log-spaced from 1e-7 to 1e-2
+(`enumjam.protocols.compress_to`), each state Newton-polished.  The flw rest lengths L0 above onset
+follow the reading ``rest`` (docs/model.md, protocol 2):
+
+* ``fixed`` (default): L0 keeps its onset value; the clamped springs are compressed with the cell and
+  carry stress.  G(p) and lambda are fitted against the total pressure p_tot = tr(Sigma_pp + Sigma_pb
+  + Sigma_bb) / 2 (``pressure_kind`` = ``total``), the granular one is reported beside it.
+* ``scaled``: L0 shrinks with the compression, L0 -> s L0, as in protocol 1; the fit uses the granular
+  pressure (``pressure_kind`` = ``granular``).
+
+With every vertex clamped no spring acts on a free degree of freedom, so both readings put the disks
+at exactly the same places (the FIRE parameters are fixed once from the onset cell); they differ only
+in the spring stress and the spring terms of G.  Cells without springs (pbc, fxw) fit against the
+granular pressure, which is then the total one.  The contact network (pp image pairs,
 pb pairs and the rattlers) at each pressure is compared with the one at onset: a change is a
 rearrangement, reported and left out of every fit.  A state that is not a minimum (the Hessian with
 rattlers and rigid modes removed has an eigenvalue <= 1e-12: FIRE stopped on a saddle) is reported
@@ -23,7 +35,7 @@ from .. import potentials as P
 from ..cell import Cell
 from ..contacts import analyze
 from ..errors import EnumjamError
-from ..fire import FireParams
+from ..fire import FireParams, params_for
 from .elastic import elastic, mechanics_cell, newton_polish, relax
 from .shear import linear_fit, shear_modulus
 
@@ -55,6 +67,21 @@ def parse_pressures(text: str) -> np.ndarray:
     if parts[2] != int(parts[2]):
         raise EnumjamError(f"--pressures: the count must be an integer, got {parts[2]}")
     return pressure_grid(parts[0], parts[1], int(parts[2]))
+
+
+RESTS = ("fixed", "scaled")
+
+
+def check_rest(rest: str) -> str:
+    """The reading of the flw rest lengths above onset: ``fixed`` or ``scaled`` (docs/model.md)."""
+    if rest not in RESTS:
+        raise EnumjamError(f"--rest must be one of {', '.join(RESTS)}, got {rest!r}")
+    return rest
+
+
+def pressure_kind(cell: Cell, rest: str) -> str:
+    """``total`` for a cell with springs under ``fixed`` rest lengths, else ``granular``."""
+    return "total" if (len(cell.springs) and check_rest(rest) == "fixed") else "granular"
 
 
 def network_key(cell: Cell) -> tuple:
@@ -97,12 +124,15 @@ class Series(list):
     failed = None
 
 
-def compress_series(cell: Cell, pressures, p_tol: float = 1e-4, fire: FireParams | None = None) -> list:
+def compress_series(cell: Cell, pressures, p_tol: float = 1e-4, fire: FireParams | None = None,
+                    rest: str = "fixed") -> list:
     """Protocol 2 from the onset packing ``cell`` (not modified) to each pressure, in increasing order.
 
-    If the compression fails at some pressure after two or more states were reached, the series stops
-    there (``Series.failed``) instead of discarding the packing.
+    The targets are granular pressures; ``rest`` (``fixed`` or ``scaled``) is the reading of the flw
+    rest lengths (module docstring).  If the compression fails at some pressure after two or more
+    states were reached, the series stops there (``Series.failed``) instead of discarding the packing.
     """
+    check_rest(rest)
     pressures = np.sort(np.asarray(pressures, dtype=float))
     c = cell.copy()
     if c.n_cells != 1:
@@ -112,6 +142,8 @@ def compress_series(cell: Cell, pressures, p_tol: float = 1e-4, fire: FireParams
         c.pos = np.ascontiguousarray(c.pos - ctr)
         c.verts = np.ascontiguousarray(c.verts - ctr)
     c.clamp_vertices()
+    fire = params_for(c, fire)          # one set of FIRE parameters for the whole family
+    rest0 = c.rest.copy()
     newton_polish(c)
     key0 = network_key(c)
     prev = key0
@@ -123,6 +155,8 @@ def compress_series(cell: Cell, pressures, p_tol: float = 1e-4, fire: FireParams
         if pt > p and abs(p - pt) >= p_tol * pt:     # (a state just above pt already counts as pt)
             from ..protocols import compress_to
             res = compress_to(c, pt, p_tol=p_tol, fire=fire)
+            if rest == "fixed":         # compress_to scales L0 with the cell (protocol 1)
+                c.rest = rest0.copy()
             if not res.ok:
                 if len(out) >= 2:          # keep the family up to here and say where it stopped
                     out.failed = {"pressure": float(pt), "status": int(res.status)}
@@ -243,24 +277,35 @@ def with_stiffness(cell: Cell, eps_pb: float | None = None, eps_bb: float | None
 
 
 def modulus_study(cell: Cell, thetas, pressures, method: str = "linear", shear_kw: dict | None = None,
-                  fire: FireParams | None = None) -> dict:
-    """Compression series, G(theta, p), lambda(theta) and the sinusoid fit: the JSON of `enumjam modulus`."""
+                  fire: FireParams | None = None, rest: str = "fixed", states=None) -> dict:
+    """Compression series, G(theta, p), lambda(theta) and the sinusoid fit: the JSON of `enumjam modulus`.
+
+    ``pressure_kind`` names the pressure the fits use (``total`` for flw under ``fixed`` rest lengths,
+    else ``granular``), ``pressure_fit`` holds its values; both pressures are reported
+    (``pressure_measured`` granular, ``pressure_total``).  ``states`` reuses a compression series
+    (`compress_series` with the same ``rest``) instead of compressing again.
+    """
     t0 = time.perf_counter()
-    states = compress_series(cell, pressures, fire=fire)
+    kind = pressure_kind(cell, rest)
+    states = compress_series(cell, pressures, fire=fire, rest=rest) if states is None else states
     t1 = time.perf_counter()
     G, Cs = G_map(states, thetas, method, shear_kw)
     t2 = time.perf_counter()
     use = np.array([s.usable for s in states])
+    pfit = [s.pressure_total if kind == "total" else s.pressure for s in states]
     out = {"method": method, "bc": cell.bc, "n": cell.n, "eps_pb": cell.eps_pb, "eps_bb": cell.eps_bb,
+           "rest": rest, "pressure_kind": kind,
            "theta": np.asarray(thetas).tolist(), "pressures": [s.target for s in states],
            "pressure_measured": [s.pressure for s in states],
+           "pressure_granular": [s.pressure for s in states],
            "pressure_total": [s.pressure_total for s in states],
+           "pressure_fit": pfit,
            "phi": [s.phi for s in states], "G": G.tolist(),
            "rearrangements": rearrangements(states), "unstable": unstable_states(states),
            "compression_failed": states.failed,
            "n_used": int(use.sum())}
     if use.sum() >= 2:
-        G0, lam, q = fit_lambda(out["pressures"], G, use)
+        G0, lam, q = fit_lambda(pfit, G, use)
         la, th0, ldc, r2 = fit_sinusoid(thetas, lam) if len(thetas) >= 3 else (np.nan,) * 4
         out.update({"G0": G0.tolist(), "lambda": lam.tolist(), "lambda_fit_1mR2": q.tolist(),
                     "lambda_a": la, "theta_0": th0, "lambda_dc": ldc, "fit_r2": r2})
@@ -273,21 +318,22 @@ def modulus_study(cell: Cell, thetas, pressures, method: str = "linear", shear_k
             out["lambda_fourier"] = dict(zip(("dc", "cos2", "sin2", "cos4", "sin4"), c5.tolist()))
             # the period-pi part predicted by the prestress: d/dp [(Sxx - Syy)/2 cos 2t + Sxy sin 2t]
             S = np.array([s.stress_total for s in states])
-            _, d1, _ = linear_fit(np.asarray(out["pressures"])[use], 0.5 * (S[use, 0, 0] - S[use, 1, 1]))
-            _, d2, _ = linear_fit(np.asarray(out["pressures"])[use], S[use, 0, 1])
+            pf = np.asarray(pfit)[use]
+            _, d1, _ = linear_fit(pf, 0.5 * (S[use, 0, 0] - S[use, 1, 1]))
+            _, d2, _ = linear_fit(pf, S[use, 0, 1])
             out["lambda_period_pi_from_stress"] = {"cos2": float(d1), "sin2": float(d2)}
         # the slope near onset: usable pressures within a factor 100 of the lowest one
         pr = np.asarray(out["pressures"])
         low = use & (pr <= 100.0 * pr[use].min() * (1 + 1e-9))
         if low.sum() >= 2:
-            _, lam_low, q_low = fit_lambda(pr, G, low)
+            _, lam_low, q_low = fit_lambda(pfit, G, low)
             out["lambda_onset"] = lam_low.tolist()
             out["lambda_onset_1mR2"] = q_low.tolist()
         if len(cell.springs):
             # the same moduli under the paper's unsigned spring stress (mechanics/conventions.py)
             from .conventions import paper_G
             Gp = np.array([paper_G(s.cell, thetas, G[i]) for i, s in enumerate(states)])
-            _, lam_p, _ = fit_lambda(out["pressures"], Gp, use)
+            _, lam_p, _ = fit_lambda(pfit, Gp, use)
             out["G_paper_springs"] = Gp.tolist()
             out["lambda_paper_springs"] = lam_p.tolist()
             out["lambda_paper_springs_fit"] = dict(zip(("lambda_a", "theta_0", "lambda_dc", "fit_r2"),
