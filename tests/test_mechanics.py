@@ -3,6 +3,7 @@ computations (linear response against quasistatic shear or finite differences, t
 against the direct G(theta), mpmath against float64, eigenvalues against Delta U), a symmetry, or
 a count the paper states (N_d - N_c quartic modes)."""
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -134,7 +135,7 @@ def test_physical_rotation_and_reflection(series):
 
 # ------------------------------------------------------------------ compression and lambda
 def test_compression_reaches_targets_and_tracks_network(series, cells):
-    for bc, states in series.items():
+    for states in series.values():
         for s in states:
             assert abs(s.pressure - s.target) < 2e-4 * s.target
             assert s.max_force < 1e-14
@@ -167,8 +168,10 @@ def test_lambda_period_pi_part_is_the_deviatoric_prestress(cells):
     assert abs(f["cos2"] - s["cos2"]) < 1e-6 * scale and abs(f["sin2"] - s["sin2"]) < 1e-6 * scale
     G = np.array(rec["G"])
     assert np.allclose(G[0], rec["G0"], rtol=1e-4)
-    # G linear in p at low pressure: the fit residual is tiny on the scale of G
-    pr = np.array(rec["pressures"])
+    # G linear in p at low pressure: the fit residual is tiny on the scale of G (p: the pressure the
+    # record names, the total one for flw under the default fixed rest lengths)
+    assert rec["pressure_kind"] == "total"
+    pr = np.array(rec["pressure_" + rec["pressure_kind"]])
     fit = np.array(rec["G0"])[None, :] + pr[:, None] * np.array(rec["lambda"])[None, :]
     assert np.abs(G - fit).max() < 1e-7 * np.abs(G).max()
     for key in ("theta", "pressures", "G", "G0", "lambda", "lambda_a", "lambda_dc", "theta_0", "fit_r2",
@@ -201,9 +204,9 @@ def test_mpmath_energy_matches_float64(cells):
     for delta in (1e-3, 1e-2):
         xd = x + delta * m.vectors[:, 0]
         assert abs(float(Em.energy(Em.to_mp(xd))) - P.energy(m.cell, xd)) < 1e-8 * P.energy(m.cell, xd)   # float64 overlaps ~1e-7 carry ~1e-9 relative error
-    U, F = Em.energy(Em.to_mp(x), grad=True)
+    _, F = Em.energy(Em.to_mp(x), grad=True)
     assert np.allclose([float(f) for f in F], P.energy_forces(m.cell)[1], atol=1e-15)
-    X, fres = MD.mp_polish(Em, m)
+    _, fres = MD.mp_polish(Em, m)
     assert fres < 1e-25   # dps 30
 
 
@@ -247,7 +250,11 @@ def test_analyze_catalog_writes_companion(cells, tmp_path):
     doc = analyze_catalog(cat, CP.theta_grid(4), [1e-7, 1e-6], lambda c, i: cells[("fxw", 4)].copy())
     assert [p["id"] for p in doc["packings"]] == [0] and doc["skipped"][0]["id"] == 1
     assert doc["packings"][0]["n_quartic"] == 0 and len(doc["packings"][0]["lambda"]) == 4
-    assert str(companion_path("catalog/fxw/N4.json")) == "catalog/fxw/N4.mechanics.json"
+    # the default companion lies in the user's cache, outside the repository, one per reading
+    root = Path(__file__).resolve().parents[1]
+    for rest in ("fixed", "scaled"):
+        path = companion_path(cat, rest).resolve()
+        assert root not in path.parents and path.name == f"N4.{rest}.mechanics.json"
 
 
 def test_stiffness_change_keeps_the_packing(cells):
@@ -285,8 +292,12 @@ def test_paper_spring_convention_is_the_literal_printed_stress():
     """G_paper - G = -2 sum_stretched g_s must equal the finite-difference derivative of the printed
     paper spring stress minus that of the signed one, under affine simple shear of a clamped flw cell."""
     from enumjam import potentials as P
-    from enumjam.mechanics.conventions import (paper_G, spring_shear_moduli, spring_terms_paper_literal,
-                                               stretched)
+    from enumjam.mechanics.conventions import (
+        paper_G,
+        spring_shear_moduli,
+        spring_terms_paper_literal,
+        stretched,
+    )
     from enumjam.protocols import jam
 
     cell = jam("flw", 4, seed=5).cell
@@ -298,7 +309,7 @@ def test_paper_spring_convention_is_the_literal_printed_stress():
     # (the printed convention is discontinuous at the rest length)
     h = 1e-9
     for t, th in enumerate(thetas):
-        def shear_stresses(gam):
+        def shear_stresses(gam, th=th):
             c = cell.copy()
             c.rotate(th)
             c.shear(gam)
@@ -313,7 +324,7 @@ def test_paper_spring_convention_is_the_literal_printed_stress():
 def test_a_failed_top_compression_keeps_the_family_below_it(monkeypatch):
     """Protocol 2 failing at the highest pressure must not discard the packing: the series stops there,
     says so, and lambda is fitted over the pressures reached."""
-    import enumjam.protocols as protocols
+    from enumjam import protocols
     from enumjam.mechanics.compression import modulus_study
     from enumjam.protocols import jam
 
@@ -329,3 +340,106 @@ def test_a_failed_top_compression_keeps_the_family_below_it(monkeypatch):
     out = modulus_study(jam("fxw", 4, seed=1).cell, [0.0, 0.5], [1e-7, 1e-5, 1e-3, 1e-2])
     assert out["compression_failed"] == {"pressure": 1e-2, "status": 1}
     assert out["pressures"] == [1e-7, 1e-5, 1e-3] and out["n_used"] == 3 and out["lambda"] is not None
+
+
+# ------------------------------------------------------------------ rest lengths above onset
+@pytest.fixture(scope="module")
+def rest_series(cells):
+    """One flw packing at eps_bb = 1 and re-jammed at eps_bb = 100, compressed under both readings."""
+    out = {}
+    for eps in (1.0, 100.0):
+        c = cells[("flw", 4)] if eps == 1.0 else CP.with_stiffness(cells[("flw", 4)], eps_bb=eps)
+        out[eps] = (c, {r: CP.compress_series(c, [1e-7, 1e-4, 1e-2], rest=r) for r in CP.RESTS})
+    return out
+
+
+@pytest.mark.parametrize("eps", [1.0, 100.0])
+def test_fixed_rest_moves_no_disk_and_changes_only_the_spring_stress(rest_series, eps):
+    """Vertices clamped, no spring touches a free DOF: `fixed` puts the disks exactly where `scaled`
+    does; only the spring stress differs (compressed further under `fixed`); `scaled` shrinks L0 by
+    the linear scale of the compression sqrt(A / A0), `fixed` keeps the onset L0."""
+    c, ser = rest_series[eps]
+    A0 = ser["scaled"][0].cell.area()
+    for fx, sc in zip(ser["fixed"], ser["scaled"]):
+        assert np.array_equal(fx.cell.pos, sc.cell.pos) and np.array_equal(fx.cell.verts, sc.cell.verts)
+        tf, ts = P.stress_terms(fx.cell), P.stress_terms(sc.cell)
+        assert np.array_equal(tf["pp"], ts["pp"]) and np.array_equal(tf["pb"], ts["pb"])
+        assert fx.pressure == sc.pressure
+        np.testing.assert_array_equal(fx.cell.rest, c.rest)
+        np.testing.assert_allclose(sc.cell.rest, c.rest * np.sqrt(sc.cell.area() / A0), rtol=1e-12)
+    top_f, top_s = ser["fixed"][-1], ser["scaled"][-1]
+    assert top_f.pressure_total - top_f.pressure > 10 * abs(top_s.pressure_total - top_s.pressure)
+
+
+def test_stress_is_the_strain_derivative_with_fixed_rest(rest_series):
+    """Sigma_ab = -(1/A) dU/d eps_ab (central differences of affine strains, L0 held) on the top state
+    of the stiff cell under `fixed`, where the springs carry most of the stress."""
+    st = rest_series[100.0][1]["fixed"][-1]
+    c = st.cell
+    Sig = P.stress(c)
+    A, h = c.area(), 1e-7
+    for a in range(2):
+        for b in range(2):
+            dU = []
+            for sgn in (1, -1):
+                d = c.copy()
+                F = np.eye(2)
+                F[a, b] += sgn * h
+                d.affine(F, scale_rest=False)
+                dU.append(P.energy(d))
+            fd = -(dU[0] - dU[1]) / (2 * h) / A
+            assert fd == pytest.approx(Sig[a, b], abs=1e-6 * np.abs(Sig).max())
+    assert abs(P.stress_terms(c)["bb"]).max() > 10 * abs(P.stress_terms(c)["pp"]).max()
+
+
+@pytest.mark.parametrize("bc,rest,kind", [("flw", "fixed", "total"), ("flw", "scaled", "granular"),
+                                          ("fxw", "fixed", "granular")])
+def test_lambda_is_fitted_against_the_pressure_the_record_names(cells, bc, rest, kind):
+    """lambda = the least-squares slope of G against rec['pressure_' + pressure_kind] (numpy polyfit);
+    for flw under `fixed` the total pressure, which differs from the granular one; fxw has no springs,
+    so its total pressure is the granular one."""
+    th = CP.theta_grid(4)
+    rec = CP.modulus_study(cells[(bc, 4)], th, [1e-7, 1e-5, 1e-3], rest=rest)
+    assert rec["pressure_kind"] == kind and rec["rest"] == rest
+    p = np.array(rec["pressure_" + kind])
+    np.testing.assert_array_equal(rec["pressure_fit"], p)
+    G = np.array(rec["G"])
+    slopes = [np.polyfit(p, G[:, j], 1)[0] for j in range(len(th))]
+    np.testing.assert_allclose(rec["lambda"], slopes, rtol=1e-7)
+    pg, pt = np.array(rec["pressure_granular"]), np.array(rec["pressure_total"])
+    if bc == "fxw":
+        np.testing.assert_allclose(pt, pg, rtol=1e-12)
+    elif rest == "fixed":
+        other = [np.polyfit(pg, G[:, j], 1)[0] for j in range(len(th))]
+        assert not np.allclose(other, slopes, rtol=1e-2)
+
+
+def test_cli_modulus_names_the_rest_reading(cell_file, capsys):
+    assert main(["modulus", "--cell", str(cell_file), "--theta-steps", "2", "--pressures", "1e-7:1e-5:2",
+                 "--rest", "scaled", "--json"]) == 0
+    rec = json.loads(capsys.readouterr().out)
+    assert rec["rest"] == "scaled" and rec["pressure_kind"] == "granular"
+    with pytest.raises(SystemExit) as ex:        # argparse: usage error, exit 2, one line
+        main(["modulus", "--cell", str(cell_file), "--rest", "bogus"])
+    assert ex.value.code == 2
+    err = capsys.readouterr().err.strip()
+    assert "--rest" in err and "\n" not in err
+
+
+# ------------------------------------------------------------------ bad states (failure mode 8)
+def test_elastic_refuses_a_loaded_chain():
+    """Two disks in a row between fxw walls: both are rattlers by the spanning test but carry load.
+    elastic() refuses to strip them, and with prepared=True the (singular) Hessian is a one-line
+    EnumjamError, not a numpy error or a silent G."""
+    from enumjam.cell import square_cell
+    from enumjam.contacts import analyze
+
+    c = square_cell("fxw", np.array([0.5, 0.5]), np.array([[0.495, 0.99], [1.485, 0.99]]), 1.98)
+    assert analyze(c).loaded_rattlers == [0, 1]
+    with pytest.raises(EnumjamError, match="carry load"):
+        E.elastic(c)
+    with pytest.raises(EnumjamError, match="singular"):
+        E.elastic(c, prepared=True)
+    # a packing without loaded rattlers is unaffected, and its rattler-free copy keeps every disk
+    ok = E.strip_rattlers(jam("fxw", 4, seed=1).cell)
+    assert ok.n == 4 and ok.cell_start.tolist() == [0, 4]

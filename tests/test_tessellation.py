@@ -1,4 +1,4 @@
-"""Tessellated assemblies (MODEL.md protocol 4, enumjam.tessellation): each test states its identity."""
+"""Tessellated assemblies (docs/model.md protocol 4, enumjam.tessellation): each test states its identity."""
 from __future__ import annotations
 
 import json
@@ -9,12 +9,16 @@ import pytest
 from enumjam import potentials as P
 from enumjam import tessellation as T
 from enumjam.errors import EnumjamError
+from enumjam.mechanics.elastic import elastic, mechanics_cell
+from enumjam.mechanics.nonaffine import falk_langer, nonaffine_linear
+from enumjam.mechanics.shear import shear_modulus
+from enumjam.tessellation.sweep import shear_nonaffine
 
 
 @pytest.fixture(scope="module")
 def packing():
     """A hypostatic, rattler-free N=4 flw packing at eps_bb = 0.1 (stand-in for a catalog entry)."""
-    cell, seed = T.hypostatic_packing(4, eps_bb=0.1)
+    cell, _ = T.hypostatic_packing(4, eps_bb=0.1)
     return cell
 
 
@@ -35,7 +39,8 @@ def _translated(cell):
 # ------------------------------------------------------------------ one cell is the cell
 def test_one_cell_assembly_is_the_single_cell(packing):
     """1x1 assembly == the single cell (translated to the origin, vertices clamped): same U, F, H, G."""
-    from enumjam.mechanics.elastic import G_theta
+    from enumjam.mechanics import compression as CP
+    from enumjam.mechanics.elastic import G_theta, elastic
 
     a = T.build(packing, 1)
     ref = _translated(packing)
@@ -56,9 +61,16 @@ def test_one_cell_assembly_is_the_single_cell(packing):
     H0 = P.hessian(ref, free_only=False)
     np.testing.assert_allclose(P.hessian(a.cell, free_only=False), H0[np.ix_(perm, perm)], atol=1e-9)
     th = T.theta_grid(8)
-    G_asm = T.linear_response(a.cell).G(th)
-    G_single = G_theta(packing, th)        # the single-cell mechanics (issue 4)
+    G_asm = elastic(a.cell).G(th)          # the one mechanics stack, on the assembly
+    G_single = G_theta(packing, th)        # ... and on the single cell
     np.testing.assert_allclose(G_asm, G_single, rtol=1e-7)
+    # along the compression (protocol 4 on 1 x 1 = protocol 2): same pressures, same G, same lambda
+    for rest in ("fixed", "scaled"):
+        ra = CP.modulus_study(a.cell, th, [1e-7, 1e-5, 1e-3], rest=rest)
+        rs = CP.modulus_study(packing, th, [1e-7, 1e-5, 1e-3], rest=rest)
+        np.testing.assert_allclose(ra["pressure_fit"], rs["pressure_fit"], rtol=1e-6)
+        np.testing.assert_allclose(ra["G"], rs["G"], rtol=1e-6)
+        np.testing.assert_allclose(ra["lambda"], rs["lambda"], rtol=1e-4, atol=1e-6)
 
 
 # ------------------------------------------------------------------ counting
@@ -133,28 +145,49 @@ def test_forces_and_hessian_finite_differences(asm2):
 # ------------------------------------------------------------------ linear response = shear
 @pytest.mark.parametrize("theta", [0.0, 0.3, 1.1])
 def test_linear_equals_shear_on_2x2(asm2, theta):
-    """G(theta) by linear response equals the shear protocol's slope, 1 - R^2 tiny; the non-affine
-    measure F_xy - gamma of every cell follows the linear-response displacement."""
-    lr = T.linear_response(asm2.cell)
-    G_lin = lr.G(theta)[0]
-    r = T.shear_protocol(asm2.cell, theta, n_steps=8, dgamma=5e-9)
-    assert r["G"] == pytest.approx(G_lin, rel=1e-6)
-    assert r["one_minus_r2"] < 1e-10
-    na_lin = T.nonaffine_linear(asm2.cell, lr, theta, r["gamma"][1:])
+    """The one mechanics stack on an assembly: G(theta) by linear response equals the centred shear
+    protocol's slope (inner vertex free), 1 - R^2 tiny; the non-affine measure F_xy - gamma of every
+    cell in the paper's one-sided shear follows the linear-response displacement."""
+    mc = mechanics_cell(asm2.cell)
+    assert mc.free[2 * mc.n:].sum() == 2                      # the centre vertex relaxes
+    el = elastic(mc, prepared=True)
+    G_lin = el.G(theta)[0]
+    fire = T.assembly_fire(mc)
+    r = shear_modulus(mc, theta, n_steps=8, dgamma=5e-9, fire=fire, prepared=True)
+    assert r.G == pytest.approx(G_lin, rel=1e-6)
+    assert r.one_minus_r2 < 1e-10 and not r.network_changed
+    one = shear_modulus(mc, theta, n_steps=8, dgamma=5e-9, fire=fire, prepared=True, centered=False)
+    na = shear_nonaffine(mc, one)
+    na_lin = nonaffine_linear(mc, el, theta, one.gamma[1:])
     scale = np.abs(na_lin).max()
-    np.testing.assert_allclose(r["nonaffine"][-1], na_lin[-1], atol=0.05 * scale + 1e-16)
+    assert scale > 1e-9 * one.gamma.max()                      # the inner vertex moves non-affinely
+    np.testing.assert_allclose(na[-1], na_lin[-1], atol=0.05 * scale + 1e-16)
 
 
-def test_sparse_dense_and_mechanics_linear_response_agree(asm2):
-    """Sparse (splu) and dense (Cholesky) solves, and enumjam.mechanics.elastic on the same Cell."""
-    from enumjam.mechanics.elastic import elastic
+def test_sparse_and_dense_solves_agree(asm2, monkeypatch):
+    """The same linear response with the sparse (splu) and the dense (reduced eigen/solve) paths."""
+    from enumjam.mechanics import elastic as E
+    from enumjam.mechanics import solve as S
 
     th = T.theta_grid(6)
-    Gd = T.linear_response(asm2.cell, sparse=False).G(th)
-    Gs = T.linear_response(asm2.cell, sparse=True).G(th)
-    Gm = elastic(asm2.cell, prepared=True).G(th)
-    np.testing.assert_allclose(Gs, Gd, rtol=1e-9)
-    np.testing.assert_allclose(Gm, Gd, rtol=1e-7)
+    mc = mechanics_cell(asm2.cell)
+    dense = elastic(mc, prepared=True)
+    monkeypatch.setattr(S, "SPARSE_DOFS", 10)
+    monkeypatch.setattr(E, "SPARSE_DOFS", 10)
+    sparse = elastic(mc, prepared=True)
+    assert (dense.solver, sparse.solver) == ("dense", "sparse")
+    np.testing.assert_allclose(sparse.G(th), dense.G(th), rtol=1e-9)
+    np.testing.assert_allclose(sparse.response, dense.response, atol=1e-9 * np.abs(dense.response).max())
+    assert sparse.min_eig == pytest.approx(dense.min_eig, rel=1e-6)
+
+
+def test_former_entry_points_are_the_mechanics_stack(asm2):
+    """tessellation.linear_response / shear_protocol / nonaffine_linear delegate to enumjam.mechanics."""
+    th = T.theta_grid(4)
+    lr = T.linear_response(asm2.cell)
+    np.testing.assert_array_equal(lr.G(th), elastic(mechanics_cell(asm2.cell), prepared=True).G(th))
+    r = T.shear_protocol(asm2.cell, 0.3, n_steps=4)
+    assert r["G"] == pytest.approx(lr.G(0.3)[0], rel=1e-5) and r["nonaffine"].shape == (4, 4)
 
 
 def test_falk_langer_recovers_an_affine_map(packing):
@@ -162,10 +195,11 @@ def test_falk_langer_recovers_an_affine_map(packing):
     rng = np.random.default_rng(0)
     r0 = rng.standard_normal((4, 2))
     F = np.array([[1.01, 0.02], [-0.005, 0.99]])
-    np.testing.assert_allclose(T.falk_langer(r0 - r0.mean(0), (r0 - r0.mean(0)) @ F.T), F, atol=1e-14)
+    np.testing.assert_allclose(falk_langer(r0 - r0.mean(0), (r0 - r0.mean(0)) @ F.T), F, atol=1e-14)
     a = T.build(packing, 1)
-    r = T.shear_protocol(a.cell, 0.2, n_steps=3, dgamma=1e-8)
-    assert np.abs(r["nonaffine"]).max() < 1e-12
+    mc = mechanics_cell(a.cell)
+    r = shear_modulus(mc, 0.2, n_steps=3, dgamma=1e-8, prepared=True, centered=False)
+    assert np.abs(shear_nonaffine(mc, r)).max() < 1e-12
 
 
 def test_mixed_layout_and_bad_input(packing):
@@ -202,7 +236,9 @@ def test_compression_sweep_and_cli(packing, tmp_path, capsys):
     na = np.array(d["nonaffine"]["F_xy_minus_gamma"])
     assert na.shape == (3, 10, 4)
     assert np.allclose(np.array(d["pressure_measured"]), d["pressures"], rtol=1e-4)
-    # C[2][2] is G(0) (stiffness for F = I + [[e_xx, gamma], [0, e_yy]])
-    assert np.allclose([C[2][2] for C in d["C"]], np.array(d["G"])[:, 0], rtol=1e-12)
+    # C is the Voigt stiffness C(0) of `enumjam modulus`: G(0) = C_33 - Sigma_yy (prestress, total stress)
+    G0 = [C[2][2] - S[1] for C, S in zip(d["C"], d["stress_total"])]
+    assert np.allclose(G0, np.array(d["G"])[:, 0], rtol=1e-9)
+    assert d["rest"] == "fixed" and d["pressure_kind"] == "total"
     assert (tmp_path / "a.png").exists() and (tmp_path / "a_lambda.png").exists()
     assert main(["tessellate", "--cell", str(f), "--size", "2", "--release", "42"]) == 2

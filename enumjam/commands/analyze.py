@@ -1,8 +1,11 @@
 """`enumjam analyze`: mechanics of every rattler-free packing of a catalog, into a companion file.
 
-catalog/fxw/N4.json -> catalog/fxw/N4.mechanics.json holding, per packing, G0(theta), lambda(theta)
-(linear method), the sinusoid fit, the rearrangements found and the number of quartic modes, so
-that later statistics read data instead of recomputing it.
+The companion holds, per packing, G0(theta), lambda(theta) (linear method, rest lengths ``--rest``,
+fitted against the pressure named by ``pressure_kind``), the sinusoid fit, the rearrangements found
+and the number of quartic modes, so that later statistics read data instead of recomputing it.  It
+is written to ``--out FILE``, or by default into the user's cache directory
+($XDG_CACHE_HOME or ~/.cache)/enumjam/mechanics/<bc>/N<n>.<rest>.mechanics.json, never into the
+repository's catalog/ folder.  An existing file is replaced atomically only by a complete document.
 """
 from __future__ import annotations
 
@@ -22,18 +25,26 @@ def register(sub):
     p.add_argument("--catalog", required=True, metavar="FILE", help="catalog file (catalog/{bc}/N{n}.json)")
     p.add_argument("--theta-steps", type=int, default=32, metavar="K")
     p.add_argument("--pressures", default="1e-7:1e-2:11", metavar="LO:HI:K")
-    p.add_argument("--out", metavar="FILE", help="companion file (default: beside the catalog, .mechanics.json)")
+    p.add_argument("--rest", default="fixed", choices=("fixed", "scaled"),
+                   help="flw rest lengths above onset (docs/model.md protocol 2; default fixed)")
+    p.add_argument("--out", metavar="FILE",
+                   help="companion file (default: ~/.cache/enumjam/mechanics/<bc>/N<n>.<rest>.mechanics.json)")
     p.add_argument("--json", action="store_true", help="also print the companion document")
     return p
 
 
-def companion_path(catalog_path) -> Path:
-    """catalog/fxw/N4.json -> catalog/fxw/N4.mechanics.json"""
-    p = Path(catalog_path)
-    return p.with_name(p.stem + ".mechanics.json")
+def cache_dir() -> Path:
+    """($XDG_CACHE_HOME or ~/.cache)/enumjam: outside any repository."""
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    return Path(base) / "enumjam"
 
 
-def analyze_catalog(cat: dict, thetas, pressures, entry_cell) -> dict:
+def companion_path(cat: dict, rest: str = "fixed") -> Path:
+    """Default companion file of a catalog: <cache>/mechanics/<bc>/N<n>.<rest>.mechanics.json."""
+    return cache_dir() / "mechanics" / str(cat.get("bc")) / f"N{cat.get('n')}.{rest}.mechanics.json"
+
+
+def analyze_catalog(cat: dict, thetas, pressures, entry_cell, rest: str = "fixed") -> dict:
     """The companion document of a loaded catalog (``entry_cell(cat, id)`` gives a packing's Cell)."""
     from ..mechanics.compression import modulus_study
     from ..mechanics.modes import quartic_analysis
@@ -46,7 +57,7 @@ def analyze_catalog(cat: dict, thetas, pressures, entry_cell) -> dict:
         t0 = time.perf_counter()
         cell = entry_cell(cat, e["id"])
         try:
-            m = modulus_study(cell, thetas, pressures, "linear")
+            m = modulus_study(cell, thetas, pressures, "linear", rest=rest)
             q = quartic_analysis(cell)
         except EnumjamError as exc:
             skipped.append({"id": e["id"], "reason": str(exc)})
@@ -58,13 +69,15 @@ def analyze_catalog(cat: dict, thetas, pressures, entry_cell) -> dict:
             "G0": m["G0"], "lambda": m["lambda"], "lambda_fit_1mR2": m["lambda_fit_1mR2"],
             "lambda_onset": m.get("lambda_onset"), "lambda_a": m["lambda_a"], "theta_0": m["theta_0"],
             "lambda_dc": m["lambda_dc"], "fit_r2": m["fit_r2"], "lambda_fourier": m.get("lambda_fourier"),
+            "pressure_kind": m["pressure_kind"], "pressure_fit": m["pressure_fit"],
+            "pressure_granular": m["pressure_granular"], "pressure_total": m["pressure_total"],
             "rearrangements": m["rearrangements"], "unstable": m["unstable"],
             "compression_failed": m["compression_failed"], "pressures": m["pressures"],
             "n_used": m["n_used"], "G": m["G"], "C": m["C"],
             "seconds": time.perf_counter() - t0,
         })
     return {"format": "enumjam-mechanics-1", "bc": cat.get("bc"), "n": cat.get("n"),
-            "eps_pb": cat.get("eps_pb"), "eps_bb": cat.get("eps_bb"), "method": "linear",
+            "eps_pb": cat.get("eps_pb"), "eps_bb": cat.get("eps_bb"), "method": "linear", "rest": rest,
             "theta": list(map(float, thetas)), "pressures": list(map(float, pressures)),
             "packings": packings, "skipped": skipped}
 
@@ -76,9 +89,13 @@ def run(args):
     except ImportError:
         raise EnumjamError("enumjam.catalog is not available in this installation") from None
     cat = C.load(args.catalog)
-    doc = analyze_catalog(cat, theta_grid(args.theta_steps), parse_pressures(args.pressures), C.entry_cell)
+    thetas, pressures = theta_grid(args.theta_steps), parse_pressures(args.pressures)
+    out = Path(args.out) if args.out else companion_path(cat, args.rest)
+    if out.exists() and out.is_dir():
+        raise EnumjamError(f"--out {out} is a directory: give a file name")
+    doc = analyze_catalog(cat, thetas, pressures, C.entry_cell, rest=args.rest)
     doc["catalog"] = str(args.catalog)
-    out = Path(args.out) if args.out else companion_path(args.catalog)
+    out.parent.mkdir(parents=True, exist_ok=True)
     tmp = out.with_name(out.name + ".tmp")
     tmp.write_text(json.dumps(doc, indent=1))
     os.replace(tmp, out)

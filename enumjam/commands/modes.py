@@ -24,7 +24,7 @@ def load_source(args):
             raise EnumjamError("--catalog needs --id K (the packing id)")
         try:
             from .. import catalog as C
-        except ImportError:  # the catalog module (issue 3) is not installed
+        except ImportError:  # an installation without the catalog module
             raise EnumjamError("enumjam.catalog is not available in this installation") from None
         cat = C.load(args.catalog)
         return C.entry_cell(cat, args.id), f"{args.catalog} id {args.id}"
@@ -87,8 +87,8 @@ def run(args):
 def save_modes_plot(rec: dict, path, title=None) -> None:
     """(a) sorted eigenvalues (zero modes included), (b) Delta U(delta) with slope-2 and slope-4 guides."""
     import numpy as np
-    from .. import plot  # noqa: F401  (selects the Agg backend)
-    import matplotlib.pyplot as plt
+
+    from ..plot import plt  # the Agg backend
 
     fig, (a, b) = plt.subplots(1, 2, figsize=(8, 3.6))
     zero = np.abs(rec["zero_eigenvalues"])
@@ -102,8 +102,14 @@ def save_modes_plot(rec: dict, path, title=None) -> None:
     for i, lam in enumerate(ev):
         a.semilogy(len(zero) + i + 1, max(lam, 1e-30), "s" if i in qm else "o",
                    color=cmap.get(i, "k"), ms=7 if i in qm else 5)
-    a.set_xlabel("i")
-    a.set_ylabel(r"$\lambda^M_i$")
+    from matplotlib.ticker import MaxNLocator
+    a.xaxis.set_major_locator(MaxNLocator(integer=True))
+    a.set_xlabel("mode index i (rigid-body modes first)")
+    a.set_ylabel(r"eigenvalue $\lambda^M_i$ [$\epsilon_{pp}/\sigma_s^2$]")
+    from matplotlib.lines import Line2D
+    a.legend(handles=[Line2D([], [], ls="", marker="o", color="0.5", label="rigid body (projected out)"),
+                      Line2D([], [], ls="", marker="s", color="k", label="quartic mode"),
+                      Line2D([], [], ls="", marker="o", color="k", label="other modes")], fontsize=6)
     a.set_title("(a) eigenvalues", fontsize=9)
     d = np.asarray(rec["deltas"])
     for s in rec["scanned"]:
@@ -114,8 +120,8 @@ def save_modes_plot(rec: dict, path, title=None) -> None:
         ref = max(np.abs(rec["scanned"][0]["dU"][0]), 1e-300) if rec["scanned"] else 1e-30
         b.loglog(d, ref * (d / d[0]) ** 2, "k--", lw=0.8, label="slope 2")
         b.loglog(d[len(d) // 2:], 1e-1 * (d[len(d) // 2:]) ** 4, "k-.", lw=0.8, label="slope 4")
-    b.set_xlabel(r"$\delta$")
-    b.set_ylabel(r"$\Delta U$")
+    b.set_xlabel(r"amplitude $\delta$ along the unit eigenvector [$\sigma_s$]")
+    b.set_ylabel(r"$\Delta U$ [$\epsilon_{pp}$]")
     b.set_title("(b) energy along eigenvectors", fontsize=9)
     if len(rec["scanned"]) <= 8:
         b.legend(fontsize=6)

@@ -83,36 +83,61 @@ def run(args):
 
 
 def save_modulus_plot(rec: dict, path, title=None) -> None:
-    """(a) G_c against p coloured by theta (blue 0 .. red pi/2); (b) lambda_c against theta/pi."""
+    """(a) G_c against the granular pressure p on a log axis, one curve per angle coloured by theta
+    (colour bar), with the fitted lines G0 + lambda p_fit drawn through them (p_fit the pressure the
+    record names: total for flw under fixed rest lengths); (b) lambda_c(theta) with the reported
+    fits: the sinusoid and the five-term Fourier series."""
     import numpy as np
+    from matplotlib.cm import ScalarMappable
+    from matplotlib.colors import Normalize
 
     from ..plot import plt  # the Agg backend
 
     th = np.asarray(rec["theta"])
-    p = np.asarray(rec["pressures"])
-    G = np.asarray(rec["G"])
-    bad = {r["index"] for r in rec["rearrangements"]}
-    fig, (a, b) = plt.subplots(1, 2, figsize=(8, 3.6))
-    cols = plt.cm.coolwarm(np.linspace(0, 1, len(th)))
+    p = np.asarray(rec.get("pressure_granular", rec["pressures"]))
+    pfit = np.asarray(rec.get("pressure_fit", p))
+    kind = rec.get("pressure_kind", "granular")
+    G = np.asarray(rec["G"], dtype=float)
+    bad = sorted({r["index"] for r in rec["rearrangements"]} | {u["index"] for u in rec.get("unstable", [])})
+    fig, (a, b) = plt.subplots(1, 2, figsize=(9, 3.8))
+    cmap = plt.cm.coolwarm
+    norm = Normalize(0.0, 0.5)
     for j in range(len(th)):
-        a.plot(p, G[:, j], "-o", color=cols[j], lw=1, ms=2)
-        if bad:
-            ib = sorted(bad)
-            a.plot(p[ib], G[ib, j], "x", color="k", ms=4)
-    a.set_xlabel("$p$")
-    a.set_ylabel(r"$G_c(\theta)$")
-    a.set_title(r"(a) $\theta$ from 0 (blue) to $\pi/2$ (red)" + (", x: rearranged" if bad else ""), fontsize=8)
+        col = cmap(norm(th[j] / np.pi))
+        a.plot(p, G[:, j], "o", color=col, ms=3)
+        if rec.get("lambda") is not None:
+            a.plot(p, rec["G0"][j] + rec["lambda"][j] * pfit, "-", color=col, lw=0.8)
+    if bad:
+        a.plot(p[bad], G[bad, 0], "x", color="k", ms=6,
+               label="rearranged / unstable (not fitted)")
+        a.legend(fontsize=7)
+    a.set_xscale("log")
+    a.set_xlabel(r"granular pressure $p$ [$\epsilon_{pp}/\sigma_s^2$]")
+    a.set_ylabel(r"$G_c(\theta)$ [$\epsilon_{pp}/\sigma_s^2$]")
+    a.set_title(f"(a) points: G_c; lines: G0 + lambda p_{kind} (fit)", fontsize=8)
+    cb = fig.colorbar(ScalarMappable(norm=norm, cmap=cmap), ax=a, pad=0.02)
+    cb.set_label(r"$\theta/\pi$")
     if rec.get("lambda") is not None:
         lam = np.asarray(rec["lambda"])
-        b.plot(th / np.pi, lam, "o", ms=4, label=r"$\lambda_c(\theta)$")
-        tt = np.linspace(0, 0.5, 200)
-        fit = rec["lambda_a"] * np.sin(4 * (tt * np.pi - rec["theta_0"])) + rec["lambda_dc"]
-        b.plot(tt, fit, "-", lw=1, label=r"$\lambda_a \sin 4(\theta-\theta_0) + \lambda_{dc}$")
-        b.axhline(0.0, ls="--", color="k", lw=0.8)
+        b.plot(th / np.pi, lam, "o", ms=4, color="k", label=r"$\lambda_c(\theta)$ (fitted slopes)")
+        tt = np.linspace(0, 0.5, 300) * np.pi
+        if rec.get("lambda_a") is not None and np.isfinite(rec["lambda_a"]):
+            fit = rec["lambda_a"] * np.sin(4 * (tt - rec["theta_0"])) + rec["lambda_dc"]
+            b.plot(tt / np.pi, fit, "-", lw=1.2, color="tab:blue",
+                   label=r"$\lambda_a \sin 4(\theta-\theta_0) + \lambda_{dc}$")
+        f = rec.get("lambda_fourier")
+        if f:
+            four = (f["dc"] + f["cos2"] * np.cos(2 * tt) + f["sin2"] * np.sin(2 * tt)
+                    + f["cos4"] * np.cos(4 * tt) + f["sin4"] * np.sin(4 * tt))
+            b.plot(tt / np.pi, four, "--", lw=1.2, color="tab:orange", label="Fourier fit (1, 2t, 4t)")
+        b.axhline(0.0, ls=":", color="k", lw=0.8)
         b.legend(fontsize=7)
+    else:
+        b.text(0.5, 0.5, "fewer than two usable pressures:\nno lambda fit", ha="center", va="center",
+               transform=b.transAxes)
     b.set_xlabel(r"$\theta/\pi$")
-    b.set_ylabel(r"$\lambda_c$")
-    b.set_title("(b) slope of G with p", fontsize=8)
+    b.set_ylabel(rf"$\lambda_c = dG_c/dp_{{{kind}}}$ (dimensionless)")
+    b.set_title(f"(b) slope of G against the {kind} pressure (rest {rec.get('rest', 'fixed')})", fontsize=8)
     if title:
         fig.suptitle(title, fontsize=9)
     fig.tight_layout()

@@ -1,4 +1,4 @@
-"""`enumjam tessellate`: an n_rows x n_cols assembly of flw cells, G(theta) against p (MODEL.md protocol 4).
+"""`enumjam tessellate`: an n_rows x n_cols assembly of flw cells, G(theta) against p (docs/model.md protocol 4).
 
 JSON: the fields of `enumjam modulus` (theta, pressures, G, G0, lambda, lambda_a, lambda_dc, theta_0,
 fit_r2, rearrangements, method, C for linear) plus `nonaffine` (F_xy - gamma per cell and shear step at
@@ -18,7 +18,7 @@ from .common import emit_json, positive_float
 
 def register(sub):
     p = sub.add_parser("tessellate", help="n x n assembly of flw cells sharing walls: G(theta) vs p",
-                       description="Tessellated granular metamaterial (MODEL.md protocol 4): copies of one "
+                       description="Tessellated granular metamaterial (docs/model.md protocol 4): copies of one "
                                    "flw packing (or a layout of several) sharing vertices and springs; "
                                    "outer vertices clamped unless released.")
     p.add_argument("--catalog", metavar="FILE", help="flw catalog file (catalog/flw/N{n}.json)")
@@ -39,6 +39,9 @@ def register(sub):
     p.add_argument("--method", default="linear", choices=("linear", "shear"))
     p.add_argument("--dgamma", type=positive_float, default=5e-9, help="shear step (shear and nonaffine)")
     p.add_argument("--shear-steps", type=int, default=10, help="number of shear steps")
+    p.add_argument("--rest", default="fixed", choices=("fixed", "scaled"),
+                   help="rest lengths above onset: onset L0 kept (fixed, default; fits against the total "
+                        "pressure) or shrunk with the compression (scaled; granular pressure)")
     p.add_argument("--no-single", action="store_true", help="skip the single-cell lambda(theta) comparison")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--plot", metavar="FILE.png",
@@ -104,7 +107,7 @@ def run(args):
     release = T.parse_release(args.release, n_rows, n_cols)
     asm = T.build(cells, n_rows, n_cols, layout=lay, release=release, eps_pb=args.eps_pb, eps_bb=args.eps_bb)
     res = T.modulus_sweep(asm, pressures, thetas, method=args.method, n_steps=args.shear_steps,
-                          dgamma=args.dgamma)
+                          dgamma=args.dgamma, rest=args.rest)
     states = res.pop("states")
     rec = {"source": label, "layout": asm.layout[::-1].tolist() if lay is not None else None,
            "keys": [int(k) if isinstance(k, (int, np.integer)) else str(k) for k in asm.keys],
@@ -117,7 +120,7 @@ def run(args):
         for key, cell in cells.items():
             row = {}
             for e in (asm.cell.eps_bb, 0.5 * asm.cell.eps_bb):
-                s = T.single_cell_sweep(cell, pressures, thetas, eps_bb=e)
+                s = T.single_cell_sweep(cell, pressures, thetas, eps_bb=e, rest=args.rest)
                 row[f"{e:g}"] = s["lambda"]
             single[str(key)] = row
         rec["single_cell"] = single

@@ -38,6 +38,7 @@ from ..errors import EnumjamError
 from ..fire import FireParams, params_for
 from .elastic import elastic, mechanics_cell, newton_polish, relax
 from .shear import linear_fit, shear_modulus
+from .solve import SPARSE_DOFS
 
 
 def theta_grid(steps: int) -> np.ndarray:
@@ -84,12 +85,14 @@ def pressure_kind(cell: Cell, rest: str) -> str:
     return "total" if (len(cell.springs) and check_rest(rest) == "fixed") else "granular"
 
 
-def network_key(cell: Cell) -> tuple:
-    """The contact network as a comparable key: pp (j, k, image), pb (j, wall), rattlers."""
-    net = analyze(cell, with_hessian=False)
-    it = P.interactions(cell, 0.0)
-    pp = sorted((int(j), int(k), int(a), int(b)) for (j, k), (a, b) in zip(it.pp_ij, it.pp_img)
-                if j not in net.rattlers and k not in net.rattlers)
+def network_key(cell: Cell, net=None) -> tuple:
+    """The contact network as a comparable key: pp (j, k, image), pb (j, wall), rattlers.
+
+    ``net`` (`contacts.analyze` of the same state) is reused when given."""
+    net = analyze(cell, with_hessian=False) if net is None else net
+    rat = set(net.rattlers)
+    pp = sorted((int(j), int(k), int(a), int(b)) for j, k, a, b, _ in net.pp
+                if j not in rat and k not in rat)
     pb = sorted((j, w) for j, w, *_ in net.pb)
     return tuple(pp), tuple(pb), tuple(net.rattlers)
 
@@ -112,6 +115,7 @@ class State:
     gained: list = field(default_factory=list)
     stable: bool = True      # Hessian (rigid modes out) positive definite: a minimum, not a saddle
     min_eig: float = float("nan")
+    error: str = ""          # why no modulus could be computed at this state (then not stable)
 
     @property
     def usable(self) -> bool:
@@ -124,27 +128,62 @@ class Series(list):
     failed = None
 
 
+def compress_fixed_rest(cell: Cell, p_target: float, p_tol: float = 1e-4, fire: FireParams | None = None,
+                        dphi: float = 1e-3, max_compressions: int = 100_000) -> int:
+    """Protocol 1's compress-minimize-bisect loop with the spring rest lengths held (``fixed``).
+
+    For cells whose springs act on free DOFs (assemblies: inner vertices free).  phi -> phi (1 + dphi)
+    by the affine scale (1 + dphi)^(-1/2) of disks and vertices about the vertex centroid, FIRE of the
+    free DOFs; an overshoot restores the previous state and halves dphi.  The granular pressure is the
+    target, as in `enumjam.protocols.jam_loop`.  Returns 0 at the target, 1 dphi underflow, 2 too many
+    compressions, 3 FIRE did not converge (the codes of jam_loop).
+    """
+    from ..fire import minimize
+    for _ in range(max_compressions):
+        x0 = cell.x
+        cell.affine(np.eye(2) / np.sqrt(1.0 + dphi), scale_rest=False)
+        _, _, _, ok = minimize(cell, fire)
+        if not ok:
+            return 3
+        p = P.pressure(cell)
+        if abs(p - p_target) < p_tol * p_target:
+            return 0
+        if p > p_target:
+            cell.set_x(x0)
+            dphi *= 0.5
+            if dphi < 1e-15:
+                return 1
+    return 2
+
+
 def compress_series(cell: Cell, pressures, p_tol: float = 1e-4, fire: FireParams | None = None,
                     rest: str = "fixed") -> list:
-    """Protocol 2 from the onset packing ``cell`` (not modified) to each pressure, in increasing order.
+    """Protocol 2 (single cells) or 4 (assemblies) from the onset state ``cell`` (not modified) to each
+    pressure, in increasing order.
 
     The targets are granular pressures; ``rest`` (``fixed`` or ``scaled``) is the reading of the flw
-    rest lengths (module docstring).  If the compression fails at some pressure after two or more
-    states were reached, the series stops there (``Series.failed``) instead of discarding the packing.
+    rest lengths (module docstring).  A single cell has every vertex clamped; an assembly keeps its
+    vertex mask (outer vertices clamped unless released).  If the compression fails at some pressure
+    after two or more states were reached, the series stops there (``Series.failed``) instead of
+    discarding the packing.  One contact analysis per state serves the network key, the rattlers and
+    the stability test (the Hessian test is left to linear response above ``SPARSE_DOFS`` free DOFs).
     """
+    from ..protocols import compress_to, jam_cell
+
     check_rest(rest)
     pressures = np.sort(np.asarray(pressures, dtype=float))
     c = cell.copy()
-    if c.n_cells != 1:
-        raise EnumjamError("compression of single cells: the cell holds an assembly")
     if not c.periodic and c.nv:
         ctr = c.center()
         c.pos = np.ascontiguousarray(c.pos - ctr)
         c.verts = np.ascontiguousarray(c.verts - ctr)
-    c.clamp_vertices()
+    if c.n_cells == 1:
+        c.clamp_vertices()
+    springs_move = bool(len(c.springs)) and bool(c.free[2 * c.n:].any())
     fire = params_for(c, fire)          # one set of FIRE parameters for the whole family
     rest0 = c.rest.copy()
     newton_polish(c)
+    small = c.n_free() <= SPARSE_DOFS
     key0 = network_key(c)
     prev = key0
     out = Series()
@@ -153,33 +192,38 @@ def compress_series(cell: Cell, pressures, p_tol: float = 1e-4, fire: FireParams
         if pt < p * (1 - 10 * p_tol):
             raise EnumjamError(f"pressure {pt:g} lies below the pressure {p:.4g} already reached")
         if pt > p and abs(p - pt) >= p_tol * pt:     # (a state just above pt already counts as pt)
-            from ..protocols import compress_to
-            res = compress_to(c, pt, p_tol=p_tol, fire=fire)
-            if rest == "fixed":         # compress_to scales L0 with the cell (protocol 1)
+            if c.n_cells == 1:
+                status = compress_to(c, pt, p_tol=p_tol, fire=fire).status
+            elif rest == "scaled" or not springs_move:
+                status = jam_cell(c, p_target=pt, p_tol=p_tol, dphi=1e-3, fire=fire).status
+            else:
+                status = compress_fixed_rest(c, pt, p_tol=p_tol, fire=fire)
+            if rest == "fixed":         # jam_cell scales L0 with the cell (protocol 1)
                 c.rest = rest0.copy()
-            if not res.ok:
+            if status != 0:
                 if len(out) >= 2:          # keep the family up to here and say where it stopped
-                    out.failed = {"pressure": float(pt), "status": int(res.status)}
+                    out.failed = {"pressure": float(pt), "status": int(status)}
                     break
-                raise EnumjamError(f"compression to p = {pt:g} failed (status {res.status})")
+                raise EnumjamError(f"compression to p = {pt:g} failed (status {status})")
         fmax = newton_polish(c)
-        key = network_key(c)
+        net = analyze(c, with_hessian=small)
+        key = network_key(c, net)
         pairs0 = set(key0[0]) | set(key0[1])
         pairs = set(key[0]) | set(key[1])
         St = P.stress(c)
-        net = analyze(c)
-        ev = net.eigenvalues
+        ev = net.eigenvalues if small else None
+        stable = net.stable if small else not net.loaded_rattlers
         out.append(State(float(pt), P.pressure(c), 0.5 * float(St[0, 0] + St[1, 1]), c.phi(), c.copy(),
                          key, key != key0, key != prev, fmax, len(key[2]), St,
-                         sorted(pairs0 - pairs), sorted(pairs - pairs0), net.stable,
-                         float(ev[0]) if len(ev) else float("nan")))
+                         sorted(pairs0 - pairs), sorted(pairs - pairs0), stable,
+                         float(ev[0]) if ev is not None and len(ev) else float("nan")))
         prev = key
     return out
 
 
 def unstable_states(states) -> list:
     """Report of each pressure whose relaxed state is not a minimum (a saddle: negative eigenvalue)."""
-    return [{"index": i, "pressure": s.target, "min_eigenvalue": s.min_eig}
+    return [{"index": i, "pressure": s.target, "min_eigenvalue": s.min_eig, "error": s.error}
             for i, s in enumerate(states) if not s.stable]
 
 
@@ -198,18 +242,26 @@ def G_map(states, thetas, method: str = "linear", shear_kw: dict | None = None):
     thetas = np.asarray(thetas, dtype=float)
     G = np.zeros((len(states), len(thetas)))
     Cs = np.zeros((len(states), 3, 3)) if method == "linear" else None
+    if method not in ("linear", "shear"):
+        raise EnumjamError(f"unknown method {method!r}: choose linear or shear")
     for i, s in enumerate(states):
-        mc = mechanics_cell(s.cell)
-        if method == "linear":
-            el = elastic(mc, prepared=True)
-            G[i] = el.G(thetas)
-            Cs[i] = el.C
-        elif method == "shear":
-            relax(mc)
-            for j, t in enumerate(thetas):
-                G[i, j] = shear_modulus(mc, t, prepared=True, **(shear_kw or {})).G
-        else:
-            raise EnumjamError(f"unknown method {method!r}: choose linear or shear")
+        try:
+            mc = mechanics_cell(s.cell)
+            if method == "linear":
+                el = elastic(mc, prepared=True)
+                G[i] = el.G(thetas)
+                Cs[i] = el.C
+                if not np.isfinite(s.min_eig):           # no Hessian test in compress_series (large)
+                    s.min_eig, s.stable = el.min_eig, s.stable and el.stable
+            else:
+                relax(mc)
+                for j, t in enumerate(thetas):
+                    G[i, j] = shear_modulus(mc, t, prepared=True, **(shear_kw or {})).G
+        except EnumjamError as exc:          # loaded rattlers, a singular Hessian: no modulus here
+            G[i] = np.nan
+            if Cs is not None:
+                Cs[i] = np.nan
+            s.stable, s.error = False, str(exc)
     return G, Cs
 
 
@@ -246,6 +298,20 @@ def fit_sinusoid(theta, lam):
     r2 = 1.0 - np.sum(res ** 2) / tot if tot > 0 else 1.0
     th0 = (np.arctan2(-b, a) / 4.0) % (np.pi / 2)
     return float(np.hypot(a, b)), float(th0), float(dc), float(r2)
+
+
+def lambda_fits(thetas, pfit, G, use) -> dict:
+    """G0, lambda (per angle, G = G0 + lambda p over the usable pressures ``pfit``), 1 - R^2 of each
+    line, and the sinusoid fit of lambda(theta); None for every field with fewer than two usable
+    pressures.  The fields of `enumjam modulus` and `enumjam tessellate`."""
+    use = np.asarray(use, dtype=bool)
+    if use.sum() < 2:
+        return dict.fromkeys(("G0", "lambda", "lambda_fit_1mR2", "lambda_a", "theta_0", "lambda_dc",
+                              "fit_r2"))
+    G0, lam, q = fit_lambda(pfit, G, use)
+    la, th0, ldc, r2 = fit_sinusoid(thetas, lam) if len(thetas) >= 3 else (np.nan,) * 4
+    return {"G0": G0.tolist(), "lambda": lam.tolist(), "lambda_fit_1mR2": q.tolist(),
+            "lambda_a": la, "theta_0": th0, "lambda_dc": ldc, "fit_r2": r2}
 
 
 def with_stiffness(cell: Cell, eps_pb: float | None = None, eps_bb: float | None = None,
@@ -304,11 +370,9 @@ def modulus_study(cell: Cell, thetas, pressures, method: str = "linear", shear_k
            "rearrangements": rearrangements(states), "unstable": unstable_states(states),
            "compression_failed": states.failed,
            "n_used": int(use.sum())}
+    out.update(lambda_fits(thetas, pfit, G, use))
     if use.sum() >= 2:
-        G0, lam, q = fit_lambda(pfit, G, use)
-        la, th0, ldc, r2 = fit_sinusoid(thetas, lam) if len(thetas) >= 3 else (np.nan,) * 4
-        out.update({"G0": G0.tolist(), "lambda": lam.tolist(), "lambda_fit_1mR2": q.tolist(),
-                    "lambda_a": la, "theta_0": th0, "lambda_dc": ldc, "fit_r2": r2})
+        lam = np.asarray(out["lambda"])
         # exact content of lambda(theta): G(theta) = [R^T C R]_33 - Sigma'_yy(theta) holds only
         # 1, cos 4t, sin 4t (from C) and 1, cos 2t, sin 2t (from the prestress), so fit all five
         t = np.asarray(thetas, dtype=float)
@@ -338,9 +402,6 @@ def modulus_study(cell: Cell, thetas, pressures, method: str = "linear", shear_k
             out["lambda_paper_springs"] = lam_p.tolist()
             out["lambda_paper_springs_fit"] = dict(zip(("lambda_a", "theta_0", "lambda_dc", "fit_r2"),
                                                        fit_sinusoid(thetas, lam_p))) if len(thetas) >= 3 else None
-    else:
-        out.update({"G0": None, "lambda": None, "lambda_fit_1mR2": None, "lambda_a": None,
-                    "theta_0": None, "lambda_dc": None, "fit_r2": None})
     if Cs is not None:
         out["C"] = Cs.tolist()
     out["seconds"] = {"compression": t1 - t0, "G": t2 - t1}

@@ -31,6 +31,9 @@ from .. import potentials as P
 from ..cell import Cell
 from ..contacts import analyze, complement, rigid_modes
 from ..errors import EnumjamError
+from .solve import SPARSE_DOFS, ReducedSolver
+
+EIG_TOL = 1e-12     # a reduced Hessian eigenvalue at or below this: not a minimum (contacts.analyze)
 
 # the four unit displacement gradients e_a e_b^T, i = 2a + b
 UNIT_GRADIENTS = np.array([[[1.0, 0.0], [0.0, 0.0]], [[0.0, 1.0], [0.0, 0.0]],
@@ -39,36 +42,51 @@ VOIGT = ((0, 0), (1, 1), (0, 1))   # xx, yy, xy
 
 
 # ------------------------------------------------------------------ preparing a cell
-def strip_rattlers(cell: Cell, rattlers=None) -> Cell:
-    """A copy of a single cell without its rattler disks (MODEL.md: rattlers removed, N' = N - N_r)."""
-    if cell.n_cells != 1:
-        raise EnumjamError("mechanics of single cells: the cell holds an assembly of several cells")
+def strip_rattlers(cell: Cell, rattlers=None, allow_loaded: bool = False) -> Cell:
+    """A copy of a cell or an assembly without its rattler disks (docs/model.md: N' = N - N_r).
+
+    ``cell_start`` is recounted per cell, so an assembly keeps its cells.  A rattler that overlaps
+    something above the contact-force floor carries load (a chain between two walls): the state is
+    not a packing and the moduli of the stripped cell would be wrong, so it is refused with an
+    `EnumjamError` unless ``allow_loaded`` (with ``rattlers`` given, the caller vouches for them).
+    """
     if rattlers is None:
-        rattlers = analyze(cell, with_hessian=False).rattlers
+        net = analyze(cell, with_hessian=False)
+        rattlers = net.rattlers
+        if net.loaded_rattlers and not allow_loaded:
+            raise EnumjamError(f"rattler disk(s) {net.loaded_rattlers} carry load (a force chain, not a "
+                               f"packing): refusing to strip them")
     c = cell.copy()
     if not len(rattlers):
         return c
-    keep = np.setdiff1d(np.arange(cell.n), np.asarray(rattlers, dtype=int))
+    drop = np.zeros(cell.n, dtype=bool)
+    drop[np.asarray(rattlers, dtype=int)] = True
+    keep = np.flatnonzero(~drop)
     free_v = cell.free[2 * cell.n:]
     c.radii = cell.radii[keep].copy()
     c.pos = np.ascontiguousarray(cell.pos[keep])
-    c.cell_start = np.array([0, len(keep)], dtype=np.int64)
+    kept = [int((~drop[a:b]).sum()) for a, b in zip(cell.cell_start[:-1], cell.cell_start[1:])]
+    c.cell_start = np.concatenate([[0], np.cumsum(kept)]).astype(np.int64)
     c.free = np.concatenate([cell.free[:2 * cell.n].reshape(-1, 2)[keep].ravel(), free_v])
     return c
 
 
-def mechanics_cell(cell: Cell, rattlers=None) -> Cell:
-    """The cell that shear and linear response act on: rattlers removed, every vertex clamped.
+def mechanics_cell(cell: Cell, rattlers=None, clamp: bool | None = None) -> Cell:
+    """The cell that shear and linear response act on: rattlers removed (loaded ones refused, see
+    `strip_rattlers`), disks free, and every vertex clamped (``clamp``; docs/model.md protocols 2, 3).
 
-    A walled cell is translated so that its vertex centroid is the origin (U is translation
-    invariant; small coordinates lower the float64 force floor from ~1e-14 to ~1e-16).
+    ``clamp=None`` clamps every vertex of a single cell and keeps the vertex mask of an assembly
+    (outer vertices clamped unless released, inner ones free: protocol 4).  A walled cell is
+    translated so that its vertex centroid is the origin (U is translation invariant; small
+    coordinates lower the float64 force floor from ~1e-14 to ~1e-16).
     """
     c = strip_rattlers(cell, rattlers)
     if not c.periodic and c.nv:
         ctr = c.center()
         c.pos = np.ascontiguousarray(c.pos - ctr)
         c.verts = np.ascontiguousarray(c.verts - ctr)
-    c.clamp_vertices()
+    if clamp or (clamp is None and c.n_cells == 1):
+        c.clamp_vertices()
     c.free[:2 * c.n] = True
     return c
 
@@ -95,20 +113,19 @@ def newton_polish(cell: Cell, max_iter: int = 4, ftol: float = 0.0) -> float:
     for j in rat:
         free[2 * j:2 * j + 2] = False
     fidx = np.flatnonzero(free)
-    Q = rigid_modes(cell, free)
-    B = complement(Q, len(fidx))
     x = cell.x
     _, F = P.energy_forces(cell, x)
     fmax = float(np.abs(F[free]).max()) if len(fidx) else 0.0
     sig0 = _signature(cell, x)
+    big = len(fidx) > SPARSE_DOFS
     for _ in range(max_iter):
         if fmax <= ftol or not len(fidx):
             break
-        H = P.hessian(cell, x, free_only=False)[np.ix_(fidx, fidx)]
-        Hr = B.T @ H @ B
+        H = P.hessian(cell, x, free_only=False, sparse=big)
+        H = H[fidx][:, fidx] if big else H[np.ix_(fidx, fidx)]
         try:
-            du = B @ np.linalg.solve(Hr, B.T @ F[free])
-        except np.linalg.LinAlgError:
+            du = ReducedSolver(cell, H, free, min_eig=False).solve(F[free])
+        except EnumjamError:
             break
         xn = x.copy()
         xn[free] += du
@@ -139,12 +156,14 @@ def relax(cell: Cell, fire=None, newton: int = 4) -> float:
 # ------------------------------------------------------------------ the modulus tensor
 @dataclass
 class Elastic:
-    """Linear response of one relaxed cell at its current orientation.
+    """Linear response of one relaxed cell or assembly at its current orientation.
 
     D: (4, 4) relaxed d2W/d eps_i d eps_j (Eq. 1); D_affine the affine part; S: (2, 2) dW/d eps = -A Sigma;
     area; stress: total virial stress Sigma (2, 2, positive compressive); C: (3, 3) Voigt Green-strain
-    stiffness C(0) / A (Eq. 3); min_eig: smallest eigenvalue of the reduced H_ff; asym: relative
-    violation of the minor symmetry of C^E (a check of rotation invariance, ~1e-16).
+    stiffness C(0) / A (Eq. 3); min_eig: smallest eigenvalue of the reduced H_ff (``stable``: above
+    ``EIG_TOL``, a minimum and not a saddle); asym: relative violation of the minor symmetry of C^E (a
+    check of rotation invariance, ~1e-16); response: (2N + 2V, 4) relaxed displacement of every DOF per
+    unit gradient e_a e_b^T, affine plus non-affine (walled cells; None for pbc); solver: dense / sparse.
     """
     D: np.ndarray
     D_affine: np.ndarray
@@ -154,6 +173,12 @@ class Elastic:
     C: np.ndarray
     min_eig: float
     asym: float
+    response: np.ndarray | None = None
+    solver: str = "dense"
+
+    @property
+    def stable(self) -> bool:
+        return bool(self.min_eig > EIG_TOL) if np.isfinite(self.min_eig) else True
 
     def G(self, theta) -> np.ndarray:
         """G(theta) = M_theta : D : M_theta / A (Eq. 2), for an array of angles."""
@@ -162,6 +187,10 @@ class Elastic:
     def G_from_C(self, theta) -> np.ndarray:
         """G(theta) = [R^T C(0) R]_33 - Sigma'_yy(theta) (Eq. 3, paper Eq. B1 + prestress)."""
         return shear_modulus_from_C(self.C, self.stress, theta)
+
+    def displacement(self, theta: float, gamma: float) -> np.ndarray:
+        """Relaxed displacement of every DOF (unrotated frame) under simple shear gamma at angle theta."""
+        return gamma * (self.response @ shear_gradient(theta).ravel())
 
 
 def _affine_fields(cell: Cell) -> np.ndarray:
@@ -193,30 +222,32 @@ def _pbc_terms(cell: Cell, it):
 
 
 def elastic(cell: Cell, prepared: bool = False) -> Elastic:
-    """The linear response of a relaxed cell (Eqs. 1-3); every vertex clamped, rattlers removed.
+    """The linear response of a relaxed cell or assembly (Eqs. 1-3), rattlers removed.
 
-    With ``prepared`` the cell is used as is (already from `mechanics_cell` and relaxed).
+    Single cells have every vertex clamped, assemblies keep their vertex mask (`mechanics_cell`).
+    With ``prepared`` the cell is used as is (already from `mechanics_cell` and relaxed).  One
+    interaction list serves the Hessian and the affine terms; above ``SPARSE_DOFS`` free DOFs the
+    Hessian stays sparse (mechanics/solve.py).  A loaded rattler or a singular Hessian raises
+    `EnumjamError`; a saddle (``min_eig`` <= ``EIG_TOL``) is returned with ``stable`` False.
     """
     c = cell if prepared else mechanics_cell(cell)
     it = P.interactions(c, 0.0)
-    Hfull = P.hessian(c, free_only=False, it=it)
     free = c.free
+    big = int(free.sum()) > SPARSE_DOFS
+    H = P.hessian(c, free_only=False, sparse=True, it=it)
+    V = None
     if c.periodic:
         Daff, Xi_full = _pbc_terms(c, it)
         Xi = Xi_full[:, free]
     else:
         V = _affine_fields(c)
-        HV = V @ Hfull
+        HV = np.asarray((H @ V.T).T)
         Daff = HV @ V.T
         Xi = HV[:, free]
-    B = _reduced_basis(c)
-    Hr = B.T @ Hfull[np.ix_(free, free)] @ B
-    ev = np.linalg.eigvalsh(Hr) if len(Hr) else np.zeros(1)
-    if len(Hr):
-        Y = B.T @ Xi.T
-        Dna = Y.T @ np.linalg.solve(Hr, Y)
-    else:
-        Dna = np.zeros((4, 4))
+    H_ff = H[free][:, free] if big else H.toarray()[np.ix_(free, free)]
+    solver = ReducedSolver(c, H_ff, free)
+    Z = solver.solve(Xi.T) if solver.m else np.zeros((0, 4))
+    Dna = Xi @ Z if solver.m else np.zeros((4, 4))
     D = Daff - Dna
     D = 0.5 * (D + D.T)
     A = c.area()
@@ -224,7 +255,11 @@ def elastic(cell: Cell, prepared: bool = False) -> Elastic:
     S = -A * Sig
     CE = D.reshape(2, 2, 2, 2) - np.einsum("ac,bd->abcd", np.eye(2), S)
     C, asym = voigt(CE)
-    return Elastic(D, 0.5 * (Daff + Daff.T), S, A, Sig, C / A, float(ev[0]), asym)
+    resp = None
+    if V is not None:
+        resp = V.T.copy()
+        resp[free] -= Z
+    return Elastic(D, 0.5 * (Daff + Daff.T), S, A, Sig, C / A, solver.min_eig, asym, resp, solver.kind)
 
 
 def voigt(CE: np.ndarray):

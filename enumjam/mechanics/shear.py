@@ -1,6 +1,6 @@
-"""The quasistatic shear protocol (paper Methods; MODEL.md protocol 3).
+"""The quasistatic shear protocol (paper Methods; docs/model.md protocol 3), for cells and assemblies.
 
-Rotate the cell clockwise by theta, clamp every vertex, then apply simple shear x += d gamma * y
+Rotate the cell clockwise by theta, clamp every vertex (an assembly keeps its vertex mask), then apply simple shear x += d gamma * y
 (Lees-Edwards lattice deformation for ``pbc``) in ``n_steps`` steps, each followed by FIRE and a
 Newton polish of the disks (residual forces ~1e-16, so that G agrees with linear response to 1e-6).
 By default the steps go both ways from gamma = 0 (``centered``), which removes the O(dgamma) bias of
@@ -33,6 +33,7 @@ class ShearResult:
     max_force: float        # largest residual force over all steps
     network_changed: bool   # the overlapping interactions changed during the steps
     seconds: float
+    vertices: np.ndarray = None   # (steps + 1, V, 2) vertex positions at each gamma (rotated frame)
 
 
 def linear_fit(x, y):
@@ -73,6 +74,7 @@ def shear_modulus(cell: Cell, theta: float, dgamma: float = 5e-9, n_steps: int =
     sig0 = _signature(c, c.x)
     gam = [0.0]
     sig = [shear_stress(c)]
+    verts = [c.verts.copy()]
     changed = False
     branches = [(c, 1.0, n_steps - n_steps // 2), (c.copy(), -1.0, n_steps // 2)] if centered else [(c, 1.0, n_steps)]
     for b, sign, m in branches:
@@ -81,10 +83,11 @@ def shear_modulus(cell: Cell, theta: float, dgamma: float = 5e-9, n_steps: int =
             fmax = max(fmax, relax(b, fire, newton))
             gam.append(sign * k * dgamma)
             sig.append(shear_stress(b))
+            verts.append(b.verts.copy())
         changed |= _signature(b, b.x) != sig0
     order = np.argsort(gam)
     gam = np.array(gam)[order]
     sig = np.array(sig)[order]
     _, G, q = linear_fit(gam, sig)
     return ShearResult(float(theta), float(G), float(q), gam, sig, float(fmax), bool(changed),
-                       time.perf_counter() - t0)
+                       time.perf_counter() - t0, np.array(verts)[order])
