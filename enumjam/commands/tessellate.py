@@ -141,12 +141,19 @@ def run(args):
 
 
 def plot_assembly(asm, states, rec, path):
-    """The paper's 36-cell figure (cells shaded by type, outer vertices blue, inner red, released
-    ones as red crosses) at the lowest and highest pressure, and FILE_lambda.png: lambda(theta) of the
-    assembly beside the single cell's."""
-    from ..plot import plt, draw_cell
+    """The paper's assembly figure at the lowest and the highest pressure: cells shaded by packing and
+    position type, contacts red, clamped outer vertices blue, free inner vertices red, released outer
+    vertices as red crosses (legend).  The high-pressure panel adds arrows for the non-affine
+    displacement of disks and vertices from the low-pressure state (the affine part of the
+    compression removed, magnified as its legend says), which the eye cannot see in the disks.
+    FILE_lambda.png: lambda(theta) of the assembly beside the single cells'."""
     import matplotlib
+    from matplotlib.lines import Line2D
+    from matplotlib.patches import Patch
+
     from .. import tessellation as T
+    from ..contacts import analyze
+    from ..plot import draw_cell, plt
 
     ptype = T.position_types(asm.n_rows, asm.n_cols)
     kinds = {}
@@ -159,31 +166,57 @@ def plot_assembly(asm, states, rec, path):
     outer = asm.outer_mask()
     vcol = np.where(outer, "tab:blue", "tab:red")
     rel = asm.released_vertices()
-    show = [(states[0], rec["pressures"][0]), (states[-1], rec["pressures"][-1])] if len(states) > 1 else [(states[0], rec["pressures"][0])]
-    fig, axes = plt.subplots(1, len(show), figsize=(5 * len(show), 5))
+    ps = rec["pressure_granular"]
+    show = [0, len(states) - 1] if len(states) > 1 else [0]
+    fig, axes = plt.subplots(1, len(show), figsize=(5.2 * len(show), 5.6))
     axes = np.atleast_1d(axes)
-    for ax, (st, p) in zip(axes, show):
-        draw_cell(ax, st.cell, shade=lambda c: cmap(cell_kind[c] % cmap.N), vertex_colors=vcol)
+    lo = states[0].cell
+    for ax, i in zip(axes, show):
+        c = states[i].cell
+        draw_cell(ax, c, net=analyze(c, with_hessian=False), shade=lambda k: cmap(cell_kind[k] % cmap.N),
+                  vertex_colors=vcol)
         if len(rel):
-            v = st.cell.verts[rel]
+            v = c.verts[rel]
             ax.scatter(v[:, 0], v[:, 1], marker="x", c="red", s=60, zorder=6)
-        ax.set_title(f"{asm.n_rows}x{asm.n_cols} cells, p = {p:.1e}", fontsize=9)
-    fig.tight_layout()
+        title = f"{asm.n_rows}x{asm.n_cols} cells, p = {ps[i]:.2e}, phi = {rec['phi'][i]:.4f}"
+        if i > 0:
+            s_aff = np.sqrt(c.area() / lo.area())
+            X0 = np.vstack([lo.pos, lo.verts])
+            X1 = np.vstack([c.pos, c.verts])
+            d = X1 - s_aff * X0
+            dmax = float(np.abs(d).max())
+            if dmax > 0:
+                mag = 0.4 * float(c.radii.min()) / dmax
+                ax.quiver(X1[:, 0], X1[:, 1], mag * d[:, 0], mag * d[:, 1], angles="xy", scale_units="xy",
+                          scale=1.0, color="tab:green", width=0.004, zorder=7)
+                ax.set_xlabel(f"green arrows: non-affine displacement since p = {ps[0]:.0e}, "
+                              f"magnified x{mag:.2g}", fontsize=8)
+        ax.set_title(title, fontsize=8)
+    handles = [Line2D([], [], ls="", marker="o", color="tab:blue", label="outer vertex (clamped)"),
+               Line2D([], [], ls="", marker="o", color="tab:red", label="inner vertex (free)"),
+               Line2D([], [], color="r", lw=1.5, label="contact"),
+               Patch(fc=cmap(0), ec="k", label="disks shaded by cell type")]
+    if len(rel):
+        handles.insert(2, Line2D([], [], ls="", marker="x", color="red", ms=8, label="released outer vertex"))
+    fig.legend(handles=handles, loc="lower center", ncol=len(handles), fontsize=7, frameon=False)
+    fig.tight_layout(rect=(0, 0.05, 1, 1))
     fig.savefig(path, dpi=150)
     plt.close(fig)
     if rec.get("lambda") is None:
         return
     p = Path(path)
-    fig, ax = plt.subplots(figsize=(5, 3.6))
+    fig, ax = plt.subplots(figsize=(5.4, 3.8))
     th = np.asarray(rec["theta"]) / np.pi
     ax.plot(th, rec["lambda"], "o-", label=f"assembly {asm.n_rows}x{asm.n_cols}")
     for key, row in (rec.get("single_cell") or {}).items():
         for e, lam in row.items():
             if lam is not None:
-                ax.plot(th, lam, "--", marker="d", ms=4, label=f"single cell {key}, eps_bb={e}")
+                ax.plot(th, lam, "--", marker="d", ms=4, label=rf"single cell {key}, $\epsilon_{{bb}}$ = {e}")
     ax.axhline(0, color="k", lw=0.5)
     ax.set_xlabel(r"$\theta/\pi$")
-    ax.set_ylabel(r"$\lambda(\theta)$")
+    kind = rec.get("pressure_kind", "granular")
+    ax.set_ylabel(rf"$\lambda(\theta) = dG/dp_{{{kind}}}$ (dimensionless)")
+    ax.set_title(f"rest lengths {rec.get('rest', 'fixed')}, fits against the {kind} pressure", fontsize=8)
     ax.legend(fontsize=7)
     fig.tight_layout()
     fig.savefig(p.with_name(p.stem + "_lambda" + p.suffix), dpi=150)
