@@ -1,4 +1,4 @@
-"""Benchmark of the mechanics of single cells (issue 4).
+"""Benchmark of the mechanics of single cells .
 
 1. G_c at one (theta, p) of an N=4 fxw packing: the quasistatic `shear` protocol against step size
    d gamma and relaxation (FIRE tolerance, with or without Newton polish), and `linear` response;
@@ -6,25 +6,21 @@
 2. The whole G(theta, p) map, 32 angles x 11 pressures, of an N=8 packing with `linear`
    (compression along the family and the G evaluation timed apart).
 
-Run: python benchmarks/bench_mechanics.py [--quick]; rewrites its section of benchmarks/RESULTS.md.
+Run: PYTHONPATH=. python benchmarks/bench_mechanics.py [--quick]; rewrites its section of benchmarks/RESULTS.md.
 """
 from __future__ import annotations
 
 import argparse
-import sys
 import time
-from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _results import machine, table, write_section  # noqa: E402
-
-from enumjam.fire import FireParams  # noqa: E402
-from enumjam.mechanics import compression as CP  # noqa: E402
-from enumjam.mechanics import elastic as E  # noqa: E402
-from enumjam.mechanics.shear import shear_modulus  # noqa: E402
-from enumjam.protocols import jam  # noqa: E402
+from benchmarks._results import machine, table, write_section
+from enumjam.fire import FireParams
+from enumjam.mechanics import compression as CP
+from enumjam.mechanics import elastic as E
+from enumjam.mechanics.shear import shear_modulus
+from enumjam.protocols import jam
 
 
 def best_time(f, repeat=3):
@@ -57,8 +53,8 @@ def shear_table(theta=0.37, p=1e-4, quick=False):
     variants.insert(1, (5e-9, "FIRE ftol 1e-13 + Newton, one-sided (paper)", FireParams(), 4))
     for dg, relax, fire, newton in variants:
         cen = "one-sided" not in relax
-        r, t = best_time(lambda: shear_modulus(mc, theta, dgamma=dg, fire=fire, newton=newton, prepared=True,
-                                               centered=cen), 2)
+        r, t = best_time(lambda dg=dg, fire=fire, newton=newton, cen=cen: shear_modulus(
+            mc, theta, dgamma=dg, fire=fire, newton=newton, prepared=True, centered=cen), 2)
         err = abs(r.G - G_ref) / abs(G_ref)
         rows.append([f"shear ({relax})", f"{dg:g}", f"{r.one_minus_r2:.1e}", f"{r.G:.12f}", f"{err:.1e}",
                      f"{t * 1e3:.1f}", f"{t / t_lin:.0f}"])
@@ -78,10 +74,10 @@ def map_table(quick=False):
     t0 = time.perf_counter()
     states = CP.compress_series(cell, pr)
     t1 = time.perf_counter()
-    G, C = CP.G_map(states, th, "linear")
+    G, _ = CP.G_map(states, th, "linear")
     t2 = time.perf_counter()
     use = np.array([not s.rearranged for s in states])
-    G0, lam, q = CP.fit_lambda(pr, G, use) if use.sum() >= 2 else (None, None, None)
+    _, lam, _ = CP.fit_lambda(pr, G, use) if use.sum() >= 2 else (None, None, None)
     fit = CP.fit_sinusoid(th, lam) if lam is not None else None
     rows = [["compression to 11 pressures (protocol 2)", f"{(t1 - t0) * 1e3:.0f}"],
             ["G(theta, p): 11 Hessians x 32 angles (linear)", f"{(t2 - t1) * 1e3:.1f}"],

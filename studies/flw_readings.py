@@ -191,10 +191,26 @@ def report(data: dict, ids: list, theta_steps: int) -> str:
         lines.append(f"- `{rest}`: worst conv = {worst:.3f} over {len(convs)} cells "
                      f"({'converges' if worst < 0.2 else 'does not converge'} with eps_bb); at eps_bb = 100 "
                      f"lambda is negative at every angle in {allneg} of {len(signs)} cells.")
+    good = [r for r in RESTS if summary[r][0] and max(v for _, v in summary[r][0]) < 0.2
+            and all(x == "negative at every angle" for x in summary[r][1])]
     lines += ["", "The paper states that lambda of flw cells converges, and is negative, at large eps_bb.",
-              "A reading reproduces it when conv is small and lambda(eps_bb = 100) is negative at every angle.",
+              "A reading reproduces it when conv is small (< 0.2) and lambda(eps_bb = 100) is negative at every",
+              "angle in every cell.  Reproduced by: " + (", ".join(f"`{r}`" for r in good) if good else "neither") +
+              "; not by: " + (", ".join(f"`{r}`" for r in RESTS if r not in good) or "-") + ".",
+              "",
+              _fixed_note(summary),
               "", f"![lambda against eps_bb](figures/{FIGURE.name})", ""]
     return "\n".join(lines)
+
+
+def _fixed_note(summary) -> str:
+    convs = [v for _, v in summary["fixed"][0]]
+    if not convs:
+        return ""
+    return (f"Under `fixed`, lambda still changes by {100 * min(convs):.0f}-{100 * max(convs):.0f} % of its size "
+            "between eps_bb = 10 and 100: it converges (a tenfold stiffer wall changes it by a fraction, where "
+            "under `scaled` it grows tenfold) but is not converged to the per cent at eps_bb = 10.  At "
+            "eps_bb <= 1 some angles have lambda > 0 under either reading (table).")
 
 
 def main(argv=None) -> int:

@@ -1,4 +1,4 @@
-"""Mechanics of single cells (issue 4): every test checks an identity between two independent
+"""Mechanics of cells (enumjam.mechanics): every test checks an identity between two independent
 computations (linear response against quasistatic shear or finite differences, the rotated C(0)
 against the direct G(theta), mpmath against float64, eigenvalues against Delta U), a symmetry, or
 a count the paper states (N_d - N_c quartic modes)."""

@@ -49,7 +49,7 @@ def theta_grid(steps: int) -> np.ndarray:
 
 
 def pressure_grid(lo: float = 1e-7, hi: float = 1e-2, k: int = 11) -> np.ndarray:
-    """k pressures log-spaced from lo to hi (MODEL.md protocol 2)."""
+    """k pressures log-spaced from lo to hi (docs/model.md protocol 2)."""
     if not (0 < lo <= hi < 1) or int(k) != k or k < 1:
         raise EnumjamError(f"pressures must satisfy 0 < lo <= hi < 1 with k >= 1, got {lo}:{hi}:{k}")
     return np.geomspace(lo, hi, int(k)) if k > 1 else np.array([lo])

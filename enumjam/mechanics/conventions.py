@@ -1,12 +1,12 @@
-"""The paper's spring-stress convention, beside MODEL.md's signed one (flw cells).
+"""The paper's spring-stress convention, beside the signed one of docs/model.md (flw cells).
 
 Paper Eq. (stress_bb): Sigma^bb = (1/A) sum_i f_i (x) r_i with r_i "the vector with the same length as
 wall i pointing in the same direction as f_i", so every spring term is |f_i| L_i n_i n_i^T: compressive
-whether the spring is compressed or stretched.  MODEL.md takes the signed branch vector
+whether the spring is compressed or stretched.  docs/model.md takes the signed branch vector
 r_i - r_{i+1}, the one for which Sigma = -(1/A) dU/d(strain); a stretched spring's term is then tensile.
 The two differ only in the sign of the stretched springs' terms:  T^paper_s = |T_s| = sgn(s) T_s.
 
-With every vertex clamped (MODEL.md protocols 2, 3) the springs deform affinely under simple shear,
+With every vertex clamped (docs/model.md protocols 2, 3) the springs deform affinely under simple shear,
 F = I + gamma M_theta, and no spring touches a free DOF, so spring s adds to G(theta) exactly
 
     g_s(theta) = (1/A) (M_theta d_s)^T K_s (M_theta d_s),   K_s = U'' n n^T + (U'/r)(I - n n^T),
@@ -49,7 +49,7 @@ def stretched(cell) -> np.ndarray:
 
 
 def paper_G(cell, thetas, G) -> np.ndarray:
-    """G(theta) under the paper's unsigned spring stress, from the MODEL.md G(theta) of the same state."""
+    """G(theta) under the paper's unsigned spring stress, from the signed-convention G(theta) of the same state."""
     if not len(cell.springs):
         return np.asarray(G, dtype=float)
     g = spring_shear_moduli(cell, thetas)

@@ -1,5 +1,5 @@
 """Linear response of a relaxed cell: the relaxed modulus tensor D, the Green-strain stiffness C(0)
-and the shear modulus G(theta) (paper Methods and Appendix B; MODEL.md protocol 3).
+and the shear modulus G(theta) (paper Methods and Appendix B; docs/model.md protocol 3).
 
 Conventions (docs/mechanics.md):
 

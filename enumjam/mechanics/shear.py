@@ -50,14 +50,14 @@ def linear_fit(x, y):
 
 
 def shear_stress(cell: Cell) -> float:
-    """Sigma = -Sigma_xy of the total virial stress (paper sign; MODEL.md)."""
+    """Sigma = -Sigma_xy of the total virial stress (paper sign; docs/model.md)."""
     return -float(P.stress(cell)[0, 1])
 
 
 def shear_modulus(cell: Cell, theta: float, dgamma: float = 5e-9, n_steps: int = 10,
                   fire: FireParams | None = None, newton: int = 4, prepared: bool = False,
                   centered: bool = True) -> ShearResult:
-    """G_c(theta) by quasistatic simple shear (MODEL.md protocol 3), the ``shear`` method.
+    """G_c(theta) by quasistatic simple shear (docs/model.md protocol 3), the ``shear`` method.
 
     ``centered`` (default) shears n_steps/2 steps forward and n_steps/2 backward from the relaxed
     state at gamma = 0, so that the fitted slope is G at gamma = 0 up to O(dgamma^2); the paper's

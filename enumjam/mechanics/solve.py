@@ -26,7 +26,8 @@ import scipy.sparse.linalg as spla
 from ..contacts import complement, rigid_modes
 from ..errors import EnumjamError
 
-SPARSE_DOFS = 300          # above this many free DOFs (and without rigid modes) the solves are sparse
+SPARSE_DOFS = 100          # above this many free DOFs (and without rigid modes) the solves are sparse:
+#                            bench_tessellation measured dense 0.26 s against sparse 0.003 s at 146 DOFs
 
 
 class ReducedSolver:
