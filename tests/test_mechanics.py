@@ -255,6 +255,7 @@ def test_analyze_catalog_writes_companion(cells, tmp_path):
     for rest in ("fixed", "scaled"):
         path = companion_path(cat, rest).resolve()
         assert root not in path.parents and path.name == f"N4.{rest}.mechanics.json"
+    assert companion_path(root / "catalog" / "fxw" / "N4.json") == companion_path(cat)
 
 
 def test_stiffness_change_keeps_the_packing(cells):

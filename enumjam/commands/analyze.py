@@ -39,8 +39,11 @@ def cache_dir() -> Path:
     return Path(base) / "enumjam"
 
 
-def companion_path(cat: dict, rest: str = "fixed") -> Path:
-    """Default companion file of a catalog: <cache>/mechanics/<bc>/N<n>.<rest>.mechanics.json."""
+def companion_path(cat, rest: str = "fixed") -> Path:
+    """Default companion file of a catalog (the loaded document or its path):
+    <cache>/mechanics/<bc>/N<n>.<rest>.mechanics.json."""
+    if not isinstance(cat, dict):
+        cat = json.loads(Path(cat).read_text())
     return cache_dir() / "mechanics" / str(cat.get("bc")) / f"N{cat.get('n')}.{rest}.mechanics.json"
 
 

@@ -116,6 +116,14 @@ class State:
     stable: bool = True      # Hessian (rigid modes out) positive definite: a minimum, not a saddle
     min_eig: float = float("nan")
     error: str = ""          # why no modulus could be computed at this state (then not stable)
+    loaded: list = field(default_factory=list)   # rattlers that carry load (contacts.analyze)
+
+    def mechanics_cell(self) -> Cell:
+        """`elastic.mechanics_cell` of this state from the rattlers already found (no new contact
+        analysis); a state with loaded rattlers is refused as `strip_rattlers` refuses it."""
+        if self.loaded:
+            raise EnumjamError(f"rattler disk(s) {self.loaded} carry load (a force chain, not a packing)")
+        return mechanics_cell(self.cell, rattlers=list(self.key[2]))
 
     @property
     def usable(self) -> bool:
@@ -216,7 +224,8 @@ def compress_series(cell: Cell, pressures, p_tol: float = 1e-4, fire: FireParams
         out.append(State(float(pt), P.pressure(c), 0.5 * float(St[0, 0] + St[1, 1]), c.phi(), c.copy(),
                          key, key != key0, key != prev, fmax, len(key[2]), St,
                          sorted(pairs0 - pairs), sorted(pairs - pairs0), stable,
-                         float(ev[0]) if ev is not None and len(ev) else float("nan")))
+                         float(ev[0]) if ev is not None and len(ev) else float("nan"),
+                         loaded=list(net.loaded_rattlers)))
         prev = key
     return out
 
@@ -246,7 +255,7 @@ def G_map(states, thetas, method: str = "linear", shear_kw: dict | None = None):
         raise EnumjamError(f"unknown method {method!r}: choose linear or shear")
     for i, s in enumerate(states):
         try:
-            mc = mechanics_cell(s.cell)
+            mc = s.mechanics_cell()
             if method == "linear":
                 el = elastic(mc, prepared=True)
                 G[i] = el.G(thetas)

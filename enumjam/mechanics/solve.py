@@ -27,7 +27,7 @@ from ..contacts import complement, rigid_modes
 from ..errors import EnumjamError
 
 SPARSE_DOFS = 100          # above this many free DOFs (and without rigid modes) the solves are sparse:
-#                            bench_tessellation measured dense 0.26 s against sparse 0.003 s at 146 DOFs
+#                            bench_tessellation: sparse 4-86x faster at 146-610 DOFs, 0.4x at 34
 
 
 class ReducedSolver:

@@ -23,7 +23,7 @@ from ..cell import Cell
 from ..errors import EnumjamError
 from ..fire import FireParams
 from ..mechanics.compression import compress_series, lambda_fits, pressure_kind
-from ..mechanics.elastic import elastic, mechanics_cell, relax
+from ..mechanics.elastic import elastic, relax
 from ..mechanics.nonaffine import nonaffine, nonaffine_linear
 from ..mechanics.shear import shear_modulus
 from .construct import Assembly, assembly_fire, build
@@ -104,7 +104,7 @@ def modulus_sweep(asm: Assembly, pressures, thetas, method: str = "linear", n_st
         prev = now
         na_p = []
         try:
-            mc = mechanics_cell(s.cell)
+            mc = s.mechanics_cell()
             el = elastic(mc, prepared=True) if method == "linear" else None
         except EnumjamError as exc:        # loaded rattlers, a singular Hessian: no modulus here
             s.stable, s.error = False, str(exc)
