@@ -7,25 +7,23 @@ clamped):
 
     z = B (B^T H_ff B)^-1 B^T b,      B an orthonormal basis of the complement of Q.
 
-Small systems (at most ``SPARSE_DOFS`` free DOFs, every single cell) use the dense reduced matrix,
-its eigenvalues (``min_eig``) and a symmetric solve.  Larger ones without rigid modes (assemblies:
+Small systems (at most ``SPARSE_DOFS`` free DOFs, every single cell) use the dense reduced matrix:
+its eigen-decomposition (``min_eig``, the singularity test |w| <= ``SINGULAR`` max |w|, and the
+solve) for linear response, a plain LU solve for Newton steps.  Larger ones without rigid modes (assemblies:
 the outer vertices are clamped) use a sparse LU factorisation of H_ff (scipy.sparse.linalg.splu) and
 one shift-invert Lanczos step for the smallest eigenvalue.  A singular matrix (a floppy mode) raises
-an `EnumjamError` with one line, never a bare numpy error; so does a dense system that LAPACK finds
-ill-conditioned (rcond below machine precision: the solution would be noise).
+an `EnumjamError` with one line, never a bare numpy error.
 """
 from __future__ import annotations
 
-import warnings
-
 import numpy as np
-import scipy.linalg as sla
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 from ..contacts import complement, rigid_modes
 from ..errors import EnumjamError
 
+SINGULAR = 1e-15           # |eigenvalue| below this times the largest one: singular (float64 noise ~1e-16)
 SPARSE_DOFS = 100          # above this many free DOFs (and without rigid modes) the solves are sparse:
 #                            bench_tessellation: sparse 4-86x faster at 146-610 DOFs, 0.4x at 34
 
@@ -61,11 +59,18 @@ class ReducedSolver:
                     pass
             return
         self.kind = "dense"
-        self.B = complement(Q, m)
-        Hr = self.B.T @ np.asarray(H_ff) @ self.B
+        H = np.asarray(H_ff)
+        self.B = complement(Q, m) if self.n_zero else None      # None: the identity
+        Hr = self.B.T @ H @ self.B if self.B is not None else H
         Hr = 0.5 * (Hr + Hr.T)
-        if min_eig:
-            self.min_eig = float(np.linalg.eigvalsh(Hr)[0]) if len(Hr) else float("nan")
+        self._eig = None
+        if min_eig:           # the eigen-decomposition gives min_eig, the singularity test and the solve
+            w, U = np.linalg.eigh(Hr)
+            self.min_eig = float(w[0])
+            if np.abs(w).min() <= SINGULAR * np.abs(w).max():
+                raise EnumjamError(f"the Hessian over the free DOFs is singular (a floppy mode; eigenvalue "
+                                   f"{w[np.abs(w).argmin()]:.3g} of {len(w)}): no linear response")
+            self._eig = (w, U)
         self._Hr = Hr
 
     def solve(self, b: np.ndarray) -> np.ndarray:
@@ -78,11 +83,14 @@ class ReducedSolver:
             if not np.all(np.isfinite(z)):
                 raise EnumjamError("the sparse Hessian solve gave non-finite values (a floppy mode)")
             return z
-        try:
-            with warnings.catch_warnings():
-                warnings.simplefilter("error", sla.LinAlgWarning)
-                y = sla.solve(self._Hr, self.B.T @ b, assume_a="sym")
-        except (sla.LinAlgError, sla.LinAlgWarning, ValueError):
-            raise EnumjamError(f"the Hessian over the free DOFs is singular or nearly so (a floppy mode; "
-                               f"smallest eigenvalue {self.min_eig:.3g}): no linear response") from None
-        return self.B @ y
+        rhs = self.B.T @ b if self.B is not None else b
+        if self._eig is not None:
+            w, U = self._eig
+            y = U @ ((U.T @ rhs) / (w[:, None] if rhs.ndim == 2 else w))
+        else:
+            try:
+                y = np.linalg.solve(self._Hr, rhs)
+            except np.linalg.LinAlgError:
+                raise EnumjamError("the Hessian over the free DOFs is singular (a floppy mode): "
+                                   "no Newton step") from None
+        return self.B @ y if self.B is not None else y
