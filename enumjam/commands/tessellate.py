@@ -131,7 +131,8 @@ def run(args):
     else:
         print(f"{label}: {n_rows} x {n_cols} cells, {asm.cell.nv} vertices, {len(asm.cell.springs)} springs, "
               f"{asm.cell.n_free()} free DOFs, released {release or 'none'}")
-        print(f"  method {args.method}; p = {', '.join(f'{p:.1e}' for p in res['pressures'])}")
+        print(f"  method {args.method}, rest {args.rest} (lambda against the {res['pressure_kind']} pressure); "
+              f"p = {', '.join(f'{p:.1e}' for p in res['pressures'])}")
         if res["lambda"] is not None:
             for t, lam, g0 in zip(thetas, res["lambda"], res["G0"]):
                 print(f"  theta/pi = {t / np.pi:.4f}   G0 = {g0:.6e}   lambda = {lam:+.6f}")
