@@ -116,12 +116,13 @@ def newton_polish(cell: Cell, max_iter: int = 4, ftol: float = 0.0) -> float:
     x = cell.x
     _, F = P.energy_forces(cell, x)
     fmax = float(np.abs(F[free]).max()) if len(fidx) else 0.0
-    sig0 = _signature(cell, x)
+    it = P.interactions(cell, 0.0, x)
+    sig0 = _signature(cell, x, it)
     big = len(fidx) > SPARSE_DOFS
     for _ in range(max_iter):
         if fmax <= ftol or not len(fidx):
             break
-        H = P.hessian(cell, x, free_only=False, sparse=big)
+        H = P.hessian(cell, x, free_only=False, sparse=big, it=it)
         H = H[fidx][:, fidx] if big else H[np.ix_(fidx, fidx)]
         try:
             du = ReducedSolver(cell, H, free, min_eig=False).solve(F[free])
@@ -131,16 +132,19 @@ def newton_polish(cell: Cell, max_iter: int = 4, ftol: float = 0.0) -> float:
         xn[free] += du
         _, Fn = P.energy_forces(cell, xn)
         fn = float(np.abs(Fn[free]).max())
-        if fn >= fmax or _signature(cell, xn) != sig0:
+        itn = P.interactions(cell, 0.0, xn)      # one list per state: signature and next Hessian
+        if fn >= fmax or _signature(cell, xn, itn) != sig0:
             break
-        x, F, fmax = xn, Fn, fn
+        x, F, fmax, it = xn, Fn, fn, itn
     cell.set_x(x)
     return float(np.abs(F[cell.free]).max())
 
 
-def _signature(cell: Cell, x) -> tuple:
-    """Which interactions overlap (pp image pairs, pb pairs): a change means a new contact network."""
-    it = P.interactions(cell, 0.0, x)
+def _signature(cell: Cell, x, it=None) -> tuple:
+    """Which interactions overlap (pp image pairs, pb pairs): a change means a new contact network.
+
+    ``it`` (`potentials.interactions(cell, 0.0, x)`) is reused when given."""
+    it = P.interactions(cell, 0.0, x) if it is None else it
     return (tuple(map(tuple, np.c_[it.pp_ij, it.pp_img])), tuple(map(tuple, np.c_[it.pb_jab, it.pb_wall])))
 
 
