@@ -40,16 +40,31 @@ def completeness(counts: list, n_samples: int) -> dict:
 
 
 def atomic_write_json(path, obj) -> None:
-    """Write JSON to a temporary file in the same folder, fsync, then rename over ``path``."""
+    """Write strict JSON to ``<path>.tmp`` in the same folder, fsync, then rename over ``path``: a reader
+    sees the old file or the new one, never a partial one.  A NaN or Infinity is written as null and
+    listed under ``null_fields`` (path -> value) instead of as the non-standard bare NaN.  The
+    temporary file is removed when the write fails."""
+    from .validate import finite_or_null
+
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
+    obj, bad = finite_or_null(obj)
+    if bad and isinstance(obj, dict):
+        obj["null_fields"] = bad
     tmp = path.with_name(path.name + ".tmp")
-    with open(tmp, "w") as fh:
-        json.dump(obj, fh, indent=1)
-        fh.write("\n")
-        fh.flush()
-        os.fsync(fh.fileno())
-    os.replace(tmp, path)
+    try:
+        with open(tmp, "w") as fh:
+            json.dump(obj, fh, indent=1, allow_nan=False)
+            fh.write("\n")
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        try:
+            tmp.unlink()
+        except OSError:
+            pass
+        raise
 
 
 def log_path(out) -> Path:
@@ -69,12 +84,16 @@ class ResumeLog:
             self._read()
         self.path.parent.mkdir(parents=True, exist_ok=True)
         new = not self.path.exists() or self.path.stat().st_size == 0
-        self.fh = open(self.path, "a")
+        self.fh = open(self.path, "a")  # noqa: SIM115 - open for the whole run, closed by close()
         if new:
             self._append({"type": "meta", **meta})
 
     def _read(self):
-        lines = self.path.read_text().splitlines()
+        try:
+            lines = self.path.read_text().splitlines()
+        except (OSError, UnicodeDecodeError) as exc:
+            raise EnumjamError(f"resume log {self.path} is unreadable ({exc})") from None
+        seen_meta = False
         for ln_no, line in enumerate(lines):
             if not line.strip():
                 continue
@@ -85,16 +104,32 @@ class ResumeLog:
                     self._truncate_last(lines[:-1])
                     break
                 raise EnumjamError(f"resume log {self.path} is corrupt at line {ln_no + 1}") from None
-            kind = rec.get("type")
-            if kind == "meta":
+            kind = rec.get("type") if isinstance(rec, dict) else None
+            if kind == "meta" and not seen_meta:
+                seen_meta = True
                 for key in ("bc", "n", "ratio", "eps_pb", "eps_bb", "protocol", "p_target", "seed"):
                     if rec.get(key) != self.meta.get(key):
                         raise EnumjamError(f"resume log {self.path} was written with {key}={rec.get(key)!r}, "
                                            f"not {self.meta.get(key)!r}: choose another --out or the same options")
-            elif kind == "class":
-                self.classes.append(rec["entry"])
-            elif kind == "sample":
-                self.samples[int(rec["i"])] = rec
+            elif kind == "class" and seen_meta and isinstance(rec.get("entry"), dict):
+                e = rec["entry"]
+                problem = _entry_problem(e)
+                if problem:
+                    raise EnumjamError(f"resume log {self.path} line {ln_no + 1}: {problem}")
+                if any(c["id"] == e["id"] for c in self.classes):
+                    raise EnumjamError(f"resume log {self.path} line {ln_no + 1}: class {e['id']} logged twice")
+                self.classes.append(e)
+            elif kind == "sample" and seen_meta and _is_int(rec.get("i")) and _is_int(rec.get("class")) \
+                    and _is_int(rec.get("seed")) \
+                    and rec["i"] >= 0 and rec["class"] >= -2:
+                i = rec["i"]
+                if i in self.samples and self.samples[i]["class"] != rec["class"]:
+                    raise EnumjamError(f"resume log {self.path} line {ln_no + 1}: sample {i} logged twice "
+                                       f"with different classes (two writers?)")
+                self.samples[i] = rec
+            else:
+                raise EnumjamError(f"resume log {self.path} line {ln_no + 1} is not an enumjam log line "
+                                   f"(a foreign or hand-edited line): {line[:60]!r}")
 
     def _truncate_last(self, keep):
         self.path.write_text("".join(line + "\n" for line in keep))
@@ -159,22 +194,120 @@ def build(meta: dict, classes: list, samples: dict, n_samples: int) -> dict:
     }
 
 
+STABILITIES = ("isostatic", "hypostatic", "hyperstatic")
+# top-level fields every catalog holds (more are allowed: later versions add fields)
+CATALOG_FIELDS = {"bc": str, "n": int, "ratio": (int, float), "eps_pb": (int, float), "eps_bb": (int, float),
+                  "protocol": str, "p_target": (int, float), "seed": int, "samples": int, "rejected": int,
+                  "failed": int, "packings": list}
+
+
+def _is_int(v) -> bool:
+    return isinstance(v, int) and not isinstance(v, bool)
+
+
+def _finite_number(v) -> bool:
+    """A finite float, int or decimal string (catalog numbers are decimal strings)."""
+    if isinstance(v, bool):
+        return False
+    if isinstance(v, str):
+        try:
+            v = float(v)
+        except ValueError:
+            return False
+    return isinstance(v, (int, float)) and bool(np.isfinite(v))
+
+
+def _numbers(v, depth: int) -> bool:
+    if depth == 0:
+        return _finite_number(v)
+    return isinstance(v, list) and all(_numbers(x, depth - 1) for x in v)
+
+
+def _entry_problem(e) -> str | None:
+    """Why a packing entry is malformed (None if it is not): required fields, their types, finite numbers."""
+    if not isinstance(e, dict):
+        return "a packing is not an object"
+    missing = [f for f in ENTRY_FIELDS if f not in e]
+    if missing:
+        return f"packing {e.get('id')} lacks {', '.join(missing)}"
+    for f in ("id", "n_contacts", "n_rattlers", "n_dof", "count", "seed"):
+        if not _is_int(e[f]) or e[f] < 0:
+            return f"packing {e['id']}: {f} = {e[f]!r} is not a non-negative integer"
+    for f in ("phi_J", "phi_at_target"):
+        if not _finite_number(e[f]) or not 0 < float(e[f]) < 1:
+            return f"packing {e['id']}: {f} = {e[f]!r} is not a packing fraction"
+    if e["stability"] not in STABILITIES:
+        return f"packing {e['id']}: stability {e['stability']!r} is not one of {', '.join(STABILITIES)}"
+    n = len(e["radii"]) if isinstance(e["radii"], list) else -1
+    if not _numbers(e["radii"], 1) or n < 1 or not all(float(r) > 0 for r in e["radii"]):
+        return f"packing {e['id']}: radii are not positive finite numbers"
+    for f, depth in (("positions", 2), ("vertices", 2), ("lattice", 1), ("rest", 1)):
+        if not _numbers(e[f], depth):
+            return f"packing {e['id']}: {f} holds a value that is not a finite number"
+    if len(e["positions"]) != n or any(len(p) != 2 for p in e["positions"] + e["vertices"]):
+        return f"packing {e['id']}: positions are not {n} (x, y) pairs"
+    if not isinstance(e["labels"], list) or len(e["labels"]) != n or not isinstance(e["graph"], list):
+        return f"packing {e['id']}: labels or graph do not describe {n} disks"
+    if not isinstance(e["rattlers"], list) or len(e["rattlers"]) != e["n_rattlers"] \
+            or not all(_is_int(j) and 0 <= j < n for j in e["rattlers"]):
+        return f"packing {e['id']}: rattlers {e['rattlers']!r} do not match n_rattlers = {e['n_rattlers']}"
+    return None
+
+
+def check(cat, where: str = "catalog") -> None:
+    """Raise a one-line EnumjamError unless ``cat`` is a consistent catalog document: the format, every
+    top-level field of CATALOG_FIELDS with its type, every packing entry well formed (`_entry_problem`),
+    unique ids, positive counts, and counts + rejected + failed + unverified samples = samples.
+    Additional fields are allowed."""
+    if not isinstance(cat, dict) or cat.get("format") != FORMAT or not isinstance(cat.get("packings"), list):
+        raise EnumjamError(f"{where} is not an enumjam catalog (format {FORMAT})")
+    for f, t in CATALOG_FIELDS.items():
+        v = cat.get(f)
+        if v is None or isinstance(v, bool) or not isinstance(v, t):
+            raise EnumjamError(f"{where}: field {f!r} is missing or not of type "
+                               f"{t.__name__ if isinstance(t, type) else 'number'}")
+    for e in cat["packings"]:
+        problem = _entry_problem(e)
+        if problem:
+            raise EnumjamError(f"{where}: {problem}")
+    ids = [e["id"] for e in cat["packings"]]
+    dup = sorted({i for i in ids if ids.count(i) > 1})
+    if dup:
+        raise EnumjamError(f"{where}: packing ids {dup} occur more than once (edited by hand, or two writers)")
+    if any(e["count"] < 1 for e in cat["packings"]):
+        raise EnumjamError(f"{where}: a packing has count 0")
+    unv = cat.get("unverified_samples", 0)
+    if not _is_int(unv) or any(not _is_int(cat[f]) or cat[f] < 0 for f in ("samples", "rejected", "failed")):
+        raise EnumjamError(f"{where}: sample counts are not non-negative integers")
+    total = sum(e["count"] for e in cat["packings"]) + cat["rejected"] + cat["failed"] + unv
+    if total != cat["samples"]:
+        raise EnumjamError(f"{where} is inconsistent: counts + rejected + failed + unverified = {total}, "
+                           f"but samples = {cat['samples']}")
+
+
 def load(path) -> dict:
-    """Read and validate a catalog file; one-line EnumjamError when it is missing or corrupt."""
+    """Read and validate (`check`) a catalog file; one-line EnumjamError when it is missing or corrupt."""
     p = Path(path)
+    if p.is_dir():
+        raise EnumjamError(f"{p} is a directory: give a catalog file such as {p / 'N4.json'}")
     if not p.is_file():
         raise EnumjamError(f"catalog file not found: {p}")
     try:
-        cat = json.loads(p.read_text())
-    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-        raise EnumjamError(f"catalog {p} is corrupt (not valid JSON: {exc.msg} at line {exc.lineno})") from None
-    if not isinstance(cat, dict) or cat.get("format") != FORMAT or not isinstance(cat.get("packings"), list):
-        raise EnumjamError(f"catalog {p} is not an enumjam catalog (format {FORMAT})")
-    for e in cat["packings"]:
-        missing = [f for f in ENTRY_FIELDS if f not in e]
-        if missing:
-            raise EnumjamError(f"catalog {p}: packing {e.get('id')} lacks {', '.join(missing)}")
+        text = p.read_text()
+        cat = json.loads(text, parse_constant=_no_constant)
+    except (OSError, UnicodeDecodeError) as exc:
+        raise EnumjamError(f"catalog {p} is unreadable ({exc})") from None
+    except json.JSONDecodeError as exc:
+        what = "truncated" if exc.pos >= len(text.rstrip()) else f"not valid JSON: {exc.msg} at line {exc.lineno}"
+        raise EnumjamError(f"catalog {p} is corrupt ({what})") from None
+    except ValueError as exc:
+        raise EnumjamError(f"catalog {p} is corrupt ({exc})") from None
+    check(cat, f"catalog {p}")
     return cat
+
+
+def _no_constant(name):
+    raise ValueError(f"non-standard JSON constant {name}")
 
 
 def entry(cat: dict, pid: int) -> dict:

@@ -1,6 +1,8 @@
 """JSON form of a cell: what `enumjam jam --json` prints and what `--cell FILE` reads back.
 
 Floats are written with repr (17 significant digits), so a cell read back is bit-identical.
+A cell read back is checked field by field before any work (`check_cell_fields`): a known boundary,
+finite numbers everywhere, positive radii and rest lengths, (n, 2) positions, a non-singular lattice.
 """
 from __future__ import annotations
 
@@ -37,14 +39,70 @@ def _num(v):
     return np.array(v, dtype=object).astype(np.float64) if len(v) else np.zeros(0)
 
 
+def _finite(name, a, positive=False):
+    if not np.all(np.isfinite(a)):
+        raise EnumjamError(f"cell data: {name} holds a value that is not a finite number")
+    if positive and not np.all(a > 0):
+        raise EnumjamError(f"cell data: {name} must be > 0")
+    return a
+
+
+def check_cell_fields(d) -> None:
+    """One-line EnumjamError unless ``d`` has the fields of a cell with finite, well-shaped values."""
+    from .cell import BOUNDARIES
+
+    if not isinstance(d, dict):
+        raise EnumjamError("cell data is not a JSON object (the output of enumjam jam --json)")
+    if d.get("bc") not in BOUNDARIES:
+        raise EnumjamError(f"cell data: bc {d.get('bc')!r} is not one of {', '.join(BOUNDARIES)}")
+    for key in ("radii", "positions"):
+        if not isinstance(d.get(key), list) or not d[key]:
+            raise EnumjamError(f"cell data: {key!r} is missing or empty")
+    for key in ("vertices", "lattice", "rest", "springs", "cell_start", "cell_verts", "free"):
+        if key in d and d[key] is not None and not isinstance(d[key], list):
+            raise EnumjamError(f"cell data: {key!r} is not a list")
+    try:
+        radii = _num(d["radii"])
+        pos = _num(d["positions"])
+        verts = _num(d.get("vertices") or [])
+        lattice = _num(d.get("lattice") or [])
+        rest = _num(d.get("rest") or [])
+    except (TypeError, ValueError) as exc:
+        raise EnumjamError(f"cell data: a number field is malformed ({exc})") from None
+    if radii.ndim != 1:
+        raise EnumjamError("cell data: radii must be a list of numbers")
+    _finite("radii", radii, positive=True)
+    if pos.shape != (len(radii), 2):
+        raise EnumjamError(f"cell data: positions must be {len(radii)} (x, y) pairs (one per radius), "
+                           f"got shape {pos.shape}")
+    _finite("positions", pos)
+    if verts.size and (verts.ndim != 2 or verts.shape[1] != 2):
+        raise EnumjamError("cell data: vertices must be (x, y) pairs")
+    _finite("vertices", verts)
+    _finite("rest", rest, positive=True)
+    if d["bc"] == "pbc":
+        if lattice.size != 4:
+            raise EnumjamError("cell data: a pbc cell needs a 2 x 2 lattice")
+        _finite("lattice", lattice)
+        if not abs(np.linalg.det(lattice.reshape(2, 2))) > 0:
+            raise EnumjamError("cell data: the lattice is singular")
+    elif verts.shape[0] < 3:
+        raise EnumjamError(f"cell data: a {d['bc']} cell needs at least 3 vertices")
+    for key in ("eps_pp", "eps_pb", "eps_bb"):
+        v = d.get(key, 1.0)
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not np.isfinite(v) or not v > 0:
+            raise EnumjamError(f"cell data: {key} = {v!r} must be a finite number > 0")
+
+
 def cell_from_dict(d: dict) -> Cell:
+    check_cell_fields(d)
     try:
         bc = d["bc"]
         pos = _num(d["positions"]).reshape(-1, 2)
         verts = _num(d.get("vertices", [])).reshape(-1, 2)
         n = len(pos)
-        kw = dict(eps_pp=float(d.get("eps_pp", 1.0)), eps_pb=float(d.get("eps_pb", 1.0)),
-                  eps_bb=float(d.get("eps_bb", 1.0)))
+        kw = {"eps_pp": float(d.get("eps_pp", 1.0)), "eps_pb": float(d.get("eps_pb", 1.0)),
+              "eps_bb": float(d.get("eps_bb", 1.0))}
         if bc == "pbc":
             cell = Cell("pbc", _num(d["radii"]), pos, lattice=_num(d["lattice"]).reshape(2, 2),
                         cell_start=d.get("cell_start", [0, n]), **kw)

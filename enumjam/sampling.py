@@ -23,6 +23,7 @@ from . import catalog as C
 from .classify import (PHI_RTOL, apply_transform, canonical_transform, contact_graph, graph_edges,
                        graph_from_edges, graph_hash, same_graph, size_labels)
 from .errors import EnumjamError
+from .guard import guarded
 
 SEED_STRIDE = 1_000_000
 
@@ -301,6 +302,7 @@ def _windowed(runner: Runner, todo, args):
             submit(*nxt)
 
 
+@guarded     # lock, validated arguments, no file replaced by accident (enumjam.guard)
 def enumerate_packings(bc: str, n: int, samples: int, out, seed: int = 0, ratio: float = 1.4,
                        eps_pb: float = 1.0, eps_bb: float = 1.0, protocol: str = "paper",
                        p_target: float = 1e-7, workers: int = 1, scheduler: str | None = None,

@@ -6,13 +6,11 @@ that later statistics read data instead of recomputing it.
 """
 from __future__ import annotations
 
-import json
-import os
 import time
 from pathlib import Path
 
 from ..errors import EnumjamError
-from .common import emit_json
+from .common import check_output, emit_json, positive_int
 
 
 def register(sub):
@@ -20,8 +18,8 @@ def register(sub):
                        description="For every packing without rattlers: compression series, linear-response "
                                    "G(theta, p), lambda(theta), quartic modes; written beside the catalog.")
     p.add_argument("--catalog", required=True, metavar="FILE", help="catalog file (catalog/{bc}/N{n}.json)")
-    p.add_argument("--theta-steps", type=int, default=32, metavar="K")
-    p.add_argument("--pressures", default="1e-7:1e-2:11", metavar="LO:HI:K")
+    p.add_argument("--theta-steps", type=positive_int, default=32, metavar="K", help="theta = j pi/(2K), j < K")
+    p.add_argument("--pressures", default="1e-7:1e-2:11", metavar="LO:HI:K", help="log-spaced pressures")
     p.add_argument("--out", metavar="FILE", help="companion file (default: beside the catalog, .mechanics.json)")
     p.add_argument("--json", action="store_true", help="also print the companion document")
     return p
@@ -76,12 +74,11 @@ def run(args):
     except ImportError:
         raise EnumjamError("enumjam.catalog is not available in this installation") from None
     cat = C.load(args.catalog)
+    check_output(Path(args.out) if args.out else companion_path(args.catalog), "--out")
     doc = analyze_catalog(cat, theta_grid(args.theta_steps), parse_pressures(args.pressures), C.entry_cell)
     doc["catalog"] = str(args.catalog)
     out = Path(args.out) if args.out else companion_path(args.catalog)
-    tmp = out.with_name(out.name + ".tmp")
-    tmp.write_text(json.dumps(doc, indent=1))
-    os.replace(tmp, out)
+    C.atomic_write_json(out, doc)        # strict JSON, atomic replace
     if args.json:
         emit_json(doc)
     else:

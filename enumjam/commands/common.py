@@ -1,35 +1,27 @@
-"""Argument types and helpers shared by the subcommands."""
+"""Argument types and helpers shared by the subcommands (the checks themselves: `enumjam.validate`)."""
 from __future__ import annotations
 
-import argparse
 import json
 import sys
 
-import numpy as np
-
-
-def positive_float(text: str) -> float:
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
-    if not np.isfinite(v):
-        raise argparse.ArgumentTypeError(f"not a finite number: {text!r}")
-    return v
+from ..validate import (  # noqa: F401  (the argument types the subcommands import from here)
+    check_output,
+    check_plot,
+    dps_int,
+    int_at_least,
+    nonneg_int,
+    positive_float,
+    positive_int,
+)
 
 
 def emit_json(obj) -> None:
-    json.dump(obj, sys.stdout, indent=1, default=_default)
+    """Print strict JSON: a NaN or Infinity becomes null and is listed, with its value, under
+    ``null_fields`` (a JSON reader rejects bare NaN)."""
+    from ..validate import finite_or_null
+
+    obj, bad = finite_or_null(obj)
+    if bad and isinstance(obj, dict):
+        obj["null_fields"] = {k: f"not a finite number ({v})" for k, v in bad.items()}
+    json.dump(obj, sys.stdout, indent=1, allow_nan=False)
     sys.stdout.write("\n")
-
-
-def _default(o):
-    if isinstance(o, np.ndarray):
-        return o.tolist()
-    if isinstance(o, (np.integer,)):
-        return int(o)
-    if isinstance(o, (np.floating,)):
-        return float(o)
-    if isinstance(o, (np.bool_,)):
-        return bool(o)
-    raise TypeError(type(o))

@@ -2,27 +2,36 @@
 from __future__ import annotations
 
 from ..cell import BOUNDARIES
-from .common import positive_float
+from .common import dps_int, nonneg_int, positive_float, positive_int
 
 
 def register(sub):
+    from ..protocols import PROTOCOLS
+
     p = sub.add_parser("enumerate", help="sample, classify and write a catalog of distinct packings",
                        description="Sample S seeded cells, classify distinct packings, write the catalog. "
-                                   "Resumable: finished samples are logged in <out>.log.jsonl.")
-    p.add_argument("--bc", required=True, help=f"boundary: {', '.join(BOUNDARIES)}")
-    p.add_argument("--n", type=int, required=True)
-    p.add_argument("--samples", type=int, required=True)
-    p.add_argument("--seed", type=int, default=0, help="base seed K: sample i uses seed K*1000000 + i")
-    p.add_argument("--workers", type=int, default=1, help="local worker processes")
-    p.add_argument("--scheduler", default=None, help="address of a running dask.distributed scheduler")
-    p.add_argument("--out", default=None, help="catalog file (default catalog/<bc>/N<n>.json)")
-    p.add_argument("--ratio", type=positive_float, default=1.4)
-    p.add_argument("--eps-pb", type=positive_float, default=1.0)
-    p.add_argument("--eps-bb", type=positive_float, default=1.0)
-    p.add_argument("--protocol", default="paper")
-    p.add_argument("--p-target", type=positive_float, default=1e-7)
-    p.add_argument("--dps", type=int, default=50, help="mpmath working precision of the refinement")
-    p.add_argument("--no-progress", action="store_true")
+                                   "Resumable: finished samples are logged in <out>.log.jsonl; one run at a "
+                                   "time per catalog (<out>.lock); SIGINT/SIGTERM save every finished sample.")
+    p.add_argument("--bc", required=True, choices=BOUNDARIES, help="boundary")
+    p.add_argument("--n", type=int, required=True, help="number of disks (N <= 256 without --force)")
+    p.add_argument("--samples", type=positive_int, required=True,
+                   help="number of samples S (an existing catalog is extended, never shrunk)")
+    p.add_argument("--seed", type=nonneg_int, default=0, help="base seed K: sample i uses seed K*1000000 + i")
+    p.add_argument("--workers", type=positive_int, default=1, help="local worker processes")
+    p.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                   help="address of a running dask.distributed scheduler")
+    p.add_argument("--out", default=None, metavar="FILE", help="catalog file (default catalog/<bc>/N<n>.json)")
+    p.add_argument("--force", action="store_true",
+                   help="replace an --out that is not this run's catalog (the old file and log are kept as "
+                        "<name>.bak-<time>), and allow N beyond the size limit")
+    p.add_argument("--ratio", type=positive_float, default=1.4, help="diameter ratio (1: monodisperse)")
+    p.add_argument("--eps-pb", type=positive_float, default=1.0, help="disk-wall stiffness")
+    p.add_argument("--eps-bb", type=positive_float, default=1.0, help="wall-spring stiffness")
+    p.add_argument("--protocol", default="paper", choices=tuple(PROTOCOLS),
+                   help="jamming protocol: paper (start at phi = 5e-4) or fast (phi = 0.3)")
+    p.add_argument("--p-target", type=positive_float, default=1e-7, help="target pressure")
+    p.add_argument("--dps", type=dps_int, default=50, help="mpmath working precision of the refinement (>= 20)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
     return p
 
 
@@ -34,7 +43,7 @@ def run(args):
     cat = enumerate_packings(args.bc, args.n, args.samples, out, seed=args.seed, ratio=args.ratio,
                              eps_pb=args.eps_pb, eps_bb=args.eps_bb, protocol=args.protocol,
                              p_target=args.p_target, workers=args.workers, scheduler=args.scheduler,
-                             dps=args.dps, progress=not args.no_progress)
+                             dps=args.dps, progress=not args.no_progress, force=args.force)
     print(table(cat))
     print(f"# written to {out}")
     return 0

@@ -1,28 +1,32 @@
-"""`enumjam jam`: jam one seeded cell to the target pressure (MODEL.md protocol 1)."""
+"""`enumjam jam`: jam one seeded cell to the target pressure (docs/model.md, protocol 1)."""
 from __future__ import annotations
 
 import numpy as np
 
 from ..cell import BOUNDARIES
 from ..errors import EnumjamError
-from .common import emit_json, positive_float
+from .common import check_plot, emit_json, nonneg_int, positive_float
 
 
 def register(sub):
+    from ..protocols import PROTOCOLS
+
     p = sub.add_parser("jam", help="jam one cell to the target pressure",
-                       description="Jam one seeded cell of N bidisperse disks (MODEL.md protocol 1).")
-    p.add_argument("--bc", required=True, help=f"boundary: {', '.join(BOUNDARIES)}")
-    p.add_argument("--n", type=int, required=True, help="number of disks")
+                       description="Jam one seeded cell of N bidisperse disks (docs/model.md, protocol 1).")
+    p.add_argument("--bc", required=True, choices=BOUNDARIES, help="boundary")
+    p.add_argument("--n", type=int, required=True, help="number of disks (N <= 256 without --force)")
     p.add_argument("--ratio", type=positive_float, default=1.4, help="diameter ratio (1: monodisperse)")
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--p-target", type=positive_float, default=1e-7)
+    p.add_argument("--seed", type=nonneg_int, default=0, help="random seed of the initial disk centres (>= 0)")
+    p.add_argument("--p-target", type=positive_float, default=1e-7, help="target pressure")
     p.add_argument("--p-tol", type=positive_float, default=1e-4, help="relative tolerance on p")
-    p.add_argument("--eps-pb", type=positive_float, default=1.0)
-    p.add_argument("--eps-bb", type=positive_float, default=1.0)
-    p.add_argument("--protocol", default="paper", help="paper (start at phi=5e-4) or fast (phi=0.3)")
-    p.add_argument("--ftol", type=positive_float, default=None, help="FIRE force tolerance")
+    p.add_argument("--eps-pb", type=positive_float, default=1.0, help="disk-wall stiffness")
+    p.add_argument("--eps-bb", type=positive_float, default=1.0, help="wall-spring stiffness")
+    p.add_argument("--protocol", default="paper", choices=tuple(PROTOCOLS),
+                   help="paper (start at phi=5e-4) or fast (phi=0.3)")
+    p.add_argument("--ftol", type=positive_float, default=None, help="FIRE force tolerance (default: FIRE's own)")
+    p.add_argument("--force", action="store_true", help="allow N beyond the size limit")
     p.add_argument("--json", action="store_true", help="print one JSON object")
-    p.add_argument("--plot", metavar="FILE.png", help="draw the jammed cell")
+    p.add_argument("--plot", metavar="FILE.png", help="draw the jammed cell (any format matplotlib writes)")
     return p
 
 
@@ -55,9 +59,15 @@ def jam_report(res, ratio, seed) -> dict:
 
 
 def run(args):
+    from ..cell import validate
     from ..fire import FireParams
     from ..protocols import STATUS, jam
+    from ..validate import check_disks
 
+    validate(args.bc, args.n, args.ratio, args.eps_pb, args.eps_bb, args.p_target)
+    check_disks(args.n, args.force)
+    if args.plot:
+        check_plot(args.plot)
     fire = FireParams() if args.ftol is None else FireParams(ftol=args.ftol)
     res = jam(args.bc, args.n, args.ratio, args.seed, args.p_target, args.eps_pb, args.eps_bb,
               args.protocol, p_tol=args.p_tol, fire=fire)

@@ -2,7 +2,7 @@
 from __future__ import annotations
 
 from ..errors import EnumjamError
-from .common import emit_json, positive_float
+from .common import check_plot, dps_int, emit_json, positive_float
 
 
 def add_source_args(p) -> None:
@@ -38,10 +38,10 @@ def register(sub):
     add_source_args(p)
     p.add_argument("--all", action="store_true", help="scan every non-trivial mode, not only the small ones")
     p.add_argument("--small", type=positive_float, default=1e-3,
-                   help="scan modes with eigenvalue below this (default 1e-3)")
+                   help="scan modes with eigenvalue below this")
     p.add_argument("--delta-range", default="1e-10:1e-2:41", metavar="LO:HI:K",
-                   help="log-spaced perturbation amplitudes (default 1e-10:1e-2:41)")
-    p.add_argument("--dps", type=int, default=50, help="mpmath digits (default 50)")
+                   help="log-spaced perturbation amplitudes")
+    p.add_argument("--dps", type=dps_int, default=50, help="mpmath digits (>= 20)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--plot", metavar="FILE.png", help="eigenvalues and Delta U(delta) (paper Fig. A)")
     return p
@@ -64,6 +64,8 @@ def run(args):
 
     if args.dps < 20:
         raise EnumjamError(f"--dps must be >= 20, got {args.dps}")
+    if args.plot:
+        check_plot(args.plot)
     cell, label = load_source(args)
     rec = quartic_analysis(cell, parse_range(args.delta_range), small=args.small, scan_all=args.all,
                            dps=args.dps)

@@ -2,7 +2,7 @@
 from __future__ import annotations
 
 from ..errors import EnumjamError
-from .common import emit_json, positive_float
+from .common import check_plot, emit_json, int_at_least, positive_float, positive_int
 from .modes import add_source_args, load_source
 
 
@@ -12,14 +12,14 @@ def register(sub):
                                    "pressure by linear response or quasistatic shear, fit G = G0 + lambda p "
                                    "and lambda = lambda_a sin(4(theta - theta_0)) + lambda_dc.")
     add_source_args(p)
-    p.add_argument("--theta-steps", type=int, default=32, metavar="K",
-                   help="theta = j pi/(2K), j = 0..K-1 (default 32)")
+    p.add_argument("--theta-steps", type=positive_int, default=32, metavar="K",
+                   help="theta = j pi/(2K), j = 0..K-1")
     p.add_argument("--pressures", default="1e-7:1e-2:11", metavar="LO:HI:K",
-                   help="log-spaced pressures (default 1e-7:1e-2:11)")
+                   help="log-spaced pressures")
     p.add_argument("--method", default="linear", choices=("linear", "shear"),
-                   help="linear response (default) or the quasistatic shear protocol")
+                   help="linear response or the quasistatic shear protocol")
     p.add_argument("--dgamma", type=positive_float, default=5e-9, help="shear step (shear method)")
-    p.add_argument("--shear-steps", type=int, default=10, help="number of shear steps (shear method)")
+    p.add_argument("--shear-steps", type=int_at_least(2), default=10, help="number of shear steps (shear method)")
     p.add_argument("--one-sided", action="store_true",
                    help="shear method: the paper's one-sided steps (default: steps both ways from gamma = 0)")
     p.add_argument("--eps-pb", type=positive_float, default=None, help="particle-wall stiffness (re-jams)")
@@ -32,6 +32,8 @@ def register(sub):
 def run(args):
     from ..mechanics.compression import modulus_study, network_key, parse_pressures, theta_grid, with_stiffness
 
+    if args.plot:
+        check_plot(args.plot)
     cell, label = load_source(args)
     thetas = theta_grid(args.theta_steps)
     pressures = parse_pressures(args.pressures)

@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import EnumjamError
-from .common import emit_json, positive_float
+from .common import check_plot, emit_json, int_at_least, positive_float, positive_int
 
 
 def register(sub):
@@ -24,21 +24,24 @@ def register(sub):
     p.add_argument("--catalog", metavar="FILE", help="flw catalog file (catalog/flw/N{n}.json)")
     p.add_argument("--id", type=int, metavar="K", help="packing id in the catalog")
     p.add_argument("--cell", metavar="FILE", help="a cell JSON (enumjam jam --json) instead of a catalog entry")
-    p.add_argument("--layout", metavar="ROWS",
+    shape = p.add_mutually_exclusive_group(required=True)
+    shape.add_argument("--layout", metavar="ROWS",
                    help="mixed assembly: catalog ids per position, rows top first separated by '/', "
-                        "e.g. '3,5/5,3' (needs --catalog; overrides --id and --size/--cols)")
-    p.add_argument("--size", type=int, default=None, metavar="n", help="rows (and columns) of cells")
-    p.add_argument("--cols", type=int, default=None, metavar="m", help="columns (default: n)")
+                        "e.g. '3,5/5,3' (needs --catalog; replaces --id and --size/--cols)")
+    shape.add_argument("--size", type=positive_int, default=None, metavar="n",
+                       help="rows (and columns) of cells (at most 400 cells without --force)")
+    p.add_argument("--cols", type=positive_int, default=None, metavar="m", help="columns (default: n)")
+    p.add_argument("--force", action="store_true", help="allow an assembly beyond the size limit")
     p.add_argument("--release", default="", metavar="LIST",
                    help="outer vertices left free: boundary numbers counted ccw from the bottom-left corner "
                         "(0-based), m1..m4 = midpoints of the bottom/right/top/left sides, or all")
     p.add_argument("--eps-bb", type=positive_float, default=None, help="wall-spring stiffness (default: the packing's)")
     p.add_argument("--eps-pb", type=positive_float, default=None, help="disk-wall stiffness (default: the packing's)")
-    p.add_argument("--theta-steps", type=int, default=16, metavar="K", help="theta = j pi/(2K), j < K")
+    p.add_argument("--theta-steps", type=positive_int, default=16, metavar="K", help="theta = j pi/(2K), j < K")
     p.add_argument("--pressures", default="1e-7:1e-2:6", metavar="LO:HI:K", help="log-spaced pressures")
-    p.add_argument("--method", default="linear", choices=("linear", "shear"))
+    p.add_argument("--method", default="linear", choices=("linear", "shear"), help="linear response or quasistatic shear")
     p.add_argument("--dgamma", type=positive_float, default=5e-9, help="shear step (shear and nonaffine)")
-    p.add_argument("--shear-steps", type=int, default=10, help="number of shear steps")
+    p.add_argument("--shear-steps", type=int_at_least(2), default=10, help="number of shear steps")
     p.add_argument("--no-single", action="store_true", help="skip the single-cell lambda(theta) comparison")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--plot", metavar="FILE.png",
@@ -84,7 +87,11 @@ def load_packings(args):
 
 def run(args):
     from .. import tessellation as T
+    from ..validate import check_cells
 
+    if args.plot:
+        p = Path(args.plot)
+        check_plot(p, extra=(p.with_name(p.stem + "_lambda" + p.suffix),))
     cells, lay, label = load_packings(args)
     if lay is not None:
         n_rows, n_cols = len(lay), len(lay[0])
@@ -99,6 +106,7 @@ def run(args):
         raise EnumjamError(f"--theta-steps must be >= 1, got {args.theta_steps}")
     if args.shear_steps < 2:
         raise EnumjamError(f"--shear-steps must be >= 2, got {args.shear_steps}")
+    check_cells(n_rows, n_cols, max(c.n for c in cells.values()), args.force)
     pressures = T.parse_pressures(args.pressures)
     thetas = T.theta_grid(args.theta_steps)
     release = T.parse_release(args.release, n_rows, n_cols)

@@ -1,0 +1,260 @@
+"""Safe catalog writers: one writer per catalog, SIGTERM as an interrupt, and no file replaced by accident.
+
+- `CatalogLock`: an exclusive ``fcntl.flock`` on ``<out>.lock`` held while a run writes ``<out>`` and its
+  resume log.  A second writer is refused with one line naming the holder (pid, host, start time).  The
+  kernel drops the lock when the holder dies (kill -9 included), so a lock is never stale.  Readers need
+  no lock: the catalog is only ever replaced atomically (`enumjam.catalog.atomic_write_json`).
+- `install_signal_handlers`: SIGTERM (what ``timeout`` and cluster schedulers send) raises `Terminated`,
+  a KeyboardInterrupt, so every ``finally`` that saves on Ctrl-C saves on SIGTERM too.  Forked worker
+  processes ignore both signals: the main process shuts them down after saving.
+- `prepare_target`: before a run writes ``--out``, refuse a file that is not this run's catalog (another
+  boundary, N or parameter; unreadable, truncated, inconsistent; a catalog without its resume log, which
+  a run would recompute from sample 0 and replace) and a ``--samples`` smaller than what is recorded.
+  ``force=True`` moves the old files aside to ``<name>.bak-<UTC time>`` and starts afresh.
+- `guarded`: the decorator that puts the three around `enumjam.sampling.enumerate_packings`.
+
+Exit codes of the command line (see docs/reliability.md): 2 bad input or a refused file, 130 SIGINT,
+143 SIGTERM, 75 a run that lost its workers or its dask scheduler (finished samples saved; rerun to resume).
+"""
+from __future__ import annotations
+
+import datetime
+import fcntl
+import functools
+import inspect
+import json
+import os
+import shutil
+import signal
+import socket
+from pathlib import Path
+
+from .errors import EnumjamError
+
+# the parameters that make two runs the same run (a resume must agree on every one)
+RUN_KEYS = ("bc", "n", "ratio", "eps_pb", "eps_bb", "protocol", "p_target", "seed")
+EXIT_LOST_WORKERS = 75          # EX_TEMPFAIL: try again (the run resumes)
+
+
+class Terminated(KeyboardInterrupt):
+    """Raised in the main process by SIGTERM; handled like Ctrl-C, exit status 143."""
+
+
+class RunAborted(EnumjamError):
+    """The run lost its workers or scheduler; finished samples are saved."""
+
+    exit_code = EXIT_LOST_WORKERS
+
+
+def install_signal_handlers() -> None:
+    """SIGINT -> KeyboardInterrupt, SIGTERM -> Terminated, in this process only (forks ignore both)."""
+    main = os.getpid()
+
+    def on_int(signum, frame):
+        if os.getpid() == main:
+            raise KeyboardInterrupt
+
+    def on_term(signum, frame):
+        if os.getpid() == main:
+            raise Terminated
+
+    signal.signal(signal.SIGINT, on_int)
+    signal.signal(signal.SIGTERM, on_term)
+
+
+def lock_path(out) -> Path:
+    out = Path(out)
+    return out.with_name(out.name + ".lock")
+
+
+def _holder(path: Path) -> str:
+    try:
+        h = json.loads(path.read_text() or "{}")
+    except (OSError, ValueError):
+        h = {}
+    if not h:
+        return "another run that is just starting"
+    return f"pid {h.get('pid')} on {h.get('host')} since {h.get('since')}"
+
+
+class CatalogLock:
+    """Exclusive lock on a catalog and its log (``<out>.lock``); the file holds the holder's identity."""
+
+    def __init__(self, out):
+        self.out = Path(out)
+        self.path = lock_path(out)
+        self.fd = None
+
+    def acquire(self):
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        while True:
+            fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o644)
+            try:
+                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except BlockingIOError:
+                os.close(fd)
+                raise EnumjamError(f"{self.out} is being written by {_holder(self.path)}: wait for that run to "
+                                   f"finish or choose another --out") from None
+            try:     # the previous holder may have unlinked the file between our open and our flock
+                same = os.stat(self.path).st_ino == os.fstat(fd).st_ino
+            except FileNotFoundError:
+                same = False
+            if same:
+                break
+            os.close(fd)
+        since = datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%dT%H:%M:%SZ")
+        os.ftruncate(fd, 0)
+        os.write(fd, json.dumps({"pid": os.getpid(), "host": socket.gethostname(), "since": since}).encode())
+        os.fsync(fd)
+        self.fd = fd
+        return self
+
+    def release(self):
+        if self.fd is None:
+            return
+        try:
+            os.unlink(self.path)       # while still holding it: a waiting opener retries (inode check)
+        except FileNotFoundError:
+            pass
+        fcntl.flock(self.fd, fcntl.LOCK_UN)     # forked workers share the descriptor: unlock explicitly
+        os.close(self.fd)
+        self.fd = None
+
+    def __enter__(self):
+        return self.acquire()
+
+    def __exit__(self, *exc):
+        self.release()
+        return False
+
+
+def _backup(path: Path) -> Path:
+    stamp = datetime.datetime.now(datetime.timezone.utc).strftime("%Y%m%dT%H%M%S")
+    dest = path.with_name(f"{path.name}.bak-{stamp}")
+    k = 1
+    while dest.exists():
+        dest = path.with_name(f"{path.name}.bak-{stamp}-{k}")
+        k += 1
+    shutil.move(str(path), str(dest))
+    return dest
+
+
+def _log_state(log: Path):
+    """(meta or None, largest finished sample index or -1, problem or None) of a resume log."""
+    meta, top = None, -1
+    try:
+        lines = log.read_text().splitlines()
+    except (OSError, UnicodeDecodeError) as exc:
+        return None, -1, f"its resume log {log} is unreadable ({exc})"
+    for k, line in enumerate(lines):
+        try:
+            rec = json.loads(line)
+        except ValueError:
+            if k == len(lines) - 1:
+                break                      # a line cut by an interrupt: the resume drops it
+            return meta, top, f"its resume log {log} is corrupt at line {k + 1}"
+        if not isinstance(rec, dict):
+            return meta, top, f"its resume log {log} has a foreign line {k + 1}"
+        if rec.get("type") == "meta" and meta is None:
+            meta = rec
+        elif rec.get("type") == "sample" and isinstance(rec.get("i"), int):
+            top = max(top, rec["i"])
+    return meta, top, None
+
+
+def prepare_target(out, meta: dict, samples: int, force: bool = False) -> list:
+    """Refuse (EnumjamError) or, with ``force``, move aside what a run onto ``out`` would destroy.
+
+    Call with the `CatalogLock` held.  Returns the backups made.  Removes an interrupted writer's
+    temporary file (``<out>.tmp``): the catalog beside it is intact, the temporary is a partial copy."""
+    from . import catalog as C
+    from .validate import check_output
+
+    out = Path(out)
+    check_output(out, "--out")
+    log = C.log_path(out)
+    problems = []
+    if out.exists():
+        try:
+            cat = C.load(out)
+        except EnumjamError as exc:
+            problems.append(str(exc))
+        else:
+            diff = [k for k in RUN_KEYS if cat.get(k) != meta.get(k)]
+            if diff:
+                problems.append("it is the catalog of another run (" + ", ".join(
+                    f"{k}={cat.get(k)!r}, not {meta.get(k)!r}" for k in diff) + ")")
+            elif not log.exists():
+                problems.append(f"its resume log {log.name} is missing, so this run would recompute it from "
+                                f"sample 0 and replace it")
+            elif cat["samples"] > samples:
+                problems.append(f"it records {cat['samples']} samples, more than --samples {samples} "
+                                f"(a catalog is extended, never shrunk)")
+    if log.exists() and not problems:
+        lmeta, top, bad = _log_state(log)
+        if bad:
+            problems.append(bad)
+        elif lmeta is not None and any(lmeta.get(k) != meta.get(k) for k in RUN_KEYS):
+            k = next(k for k in RUN_KEYS if lmeta.get(k) != meta.get(k))
+            problems.append(f"its resume log {log.name} was written with {k}={lmeta.get(k)!r}, not {meta.get(k)!r}")
+        elif top >= samples:
+            problems.append(f"its resume log records sample {top}, beyond --samples {samples} "
+                            f"(a catalog is extended, never shrunk)")
+    backups = []
+    if problems:
+        if not force:
+            raise EnumjamError(f"refusing to write {out}: {problems[0]}; choose another --out, or use --force "
+                               f"to start afresh (the old files are kept as backups)")
+        for p in (out, log):
+            if p.exists():
+                backups.append(_backup(p))
+    tmp = out.with_name(out.name + ".tmp")
+    if tmp.is_file():
+        tmp.unlink()
+    return backups
+
+
+def _lost_worker_errors() -> tuple:
+    from concurrent.futures import CancelledError
+    from concurrent.futures.process import BrokenProcessPool
+
+    errs = [BrokenProcessPool, CancelledError, TimeoutError, ConnectionError, EOFError]
+    try:
+        from distributed.comm.core import CommClosedError
+        errs.append(CommClosedError)
+    except ImportError:
+        pass
+    try:
+        from distributed.client import FutureCancelledError
+        errs.append(FutureCancelledError)
+    except ImportError:
+        pass
+    return tuple(errs)
+
+
+def guarded(fn):
+    """Wrap a catalog writer ``fn(bc, n, samples, out, ..., seed=, dps=, workers=)``: validate its
+    arguments, hold the `CatalogLock`, `prepare_target`, and turn a lost worker or scheduler into a
+    one-line `RunAborted` (the writer's own ``finally`` has saved every finished sample).  Adds the
+    keyword ``force`` (see `prepare_target`)."""
+    sig = inspect.signature(fn)
+
+    @functools.wraps(fn)
+    def wrapper(*args, force: bool = False, **kwargs):
+        from .validate import check_enumerate_args
+
+        b = sig.bind(*args, **kwargs)
+        b.apply_defaults()
+        a = b.arguments
+        check_enumerate_args(a, force)
+        meta = {k: a[k] for k in RUN_KEYS}
+        with CatalogLock(a["out"]):
+            prepare_target(a["out"], meta, a["samples"], force=force)
+            try:
+                return fn(*b.args, **b.kwargs)
+            except _lost_worker_errors() as exc:
+                where = f"the dask scheduler {a.get('scheduler')}" if a.get("scheduler") else "a worker process"
+                raise RunAborted(f"the run lost {where} ({type(exc).__name__}); every finished sample is saved "
+                                 f"in {a['out']}: run the same command again to resume") from None
+
+    return wrapper

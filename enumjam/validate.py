@@ -1,0 +1,178 @@
+"""Input checks made before any work starts: argument types, output paths, plot formats, problem sizes,
+and strict JSON (no NaN or Infinity) on the way out.
+
+Size limits (refused without ``--force``; the estimates are printed with the refusal):
+- `jam` / `enumerate`: N <= MAX_DISKS = 256 disks.  Every FIRE step visits all N (N - 1) / 2 pairs
+  (pair lists sized to that), so memory ~ 56 N^2 / 2 bytes and time grows at least as N^2 per step times
+  a number of steps that grows with N; the catalogs and the paper stop at N = 8.
+- `tessellate`: n_rows * n_cols <= MAX_CELLS = 400 cells (20 x 20; the paper's assemblies are 6 x 6).
+  The linear response solves one sparse system per angle and pressure with ~2 (N + 1) DOFs per cell.
+"""
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import tempfile
+from pathlib import Path
+
+from .errors import EnumjamError
+
+MAX_DISKS = 256
+MAX_CELLS = 400
+MIN_DPS = 20
+
+
+# ------------------------------------------------------------------ argparse types
+def _number(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+    if not math.isfinite(v):
+        raise argparse.ArgumentTypeError(f"not a finite number: {text!r}")
+    return v
+
+
+def positive_float(text: str) -> float:
+    """A finite number > 0."""
+    v = _number(text)
+    if not v > 0:
+        raise argparse.ArgumentTypeError(f"must be > 0, got {text!r}")
+    return v
+
+
+def _integer(text: str) -> int:
+    try:
+        return int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
+
+
+def int_at_least(lo: int):
+    """An argparse type: an integer >= lo."""
+    def parse(text: str) -> int:
+        v = _integer(text)
+        if v < lo:
+            raise argparse.ArgumentTypeError(f"must be >= {lo}, got {v}")
+        return v
+    parse.__name__ = f"integer >= {lo}"
+    return parse
+
+
+nonneg_int = int_at_least(0)
+positive_int = int_at_least(1)
+dps_int = int_at_least(MIN_DPS)
+
+
+# ------------------------------------------------------------------ outputs
+def check_output(path, what: str = "output") -> None:
+    """``path`` can be written: not a directory, and its folder exists (or can be made) and takes a file.
+    Probed by creating and removing a temporary file, so it also holds for root and read-only mounts."""
+    p = Path(path)
+    if p.is_dir():
+        raise EnumjamError(f"{what} {p} is a directory, not a file")
+    parent = p.parent
+    while not parent.exists():
+        parent = parent.parent
+    if not parent.is_dir():
+        raise EnumjamError(f"{what} {p}: {parent} is not a directory")
+    try:
+        fd, probe = tempfile.mkstemp(prefix=".enumjam-probe-", dir=parent)
+    except OSError as exc:
+        raise EnumjamError(f"{what} {p} cannot be written ({exc.strerror} in {parent})") from None
+    os.close(fd)
+    os.unlink(probe)
+    if p.exists() and not os.access(p, os.W_OK):
+        raise EnumjamError(f"{what} {p} is not writable")
+
+
+def plot_formats() -> dict:
+    """Extensions matplotlib can save, with their descriptions."""
+    from matplotlib.backend_bases import FigureCanvasBase
+    return FigureCanvasBase.get_supported_filetypes()
+
+
+def check_plot(path, extra=()) -> None:
+    """A plot path: a format matplotlib knows (from the extension) and a writable place, checked before
+    the computation so that a bad --plot never costs the results."""
+    p = Path(path)
+    ext = p.suffix.lower().lstrip(".")
+    fmts = plot_formats()
+    if ext not in fmts:
+        raise EnumjamError(f"--plot {p}: unknown image format {ext or '(no extension)'!r}; "
+                           f"use one of {', '.join(sorted(fmts))}")
+    for q in (p, *extra):
+        check_output(q, "--plot")
+
+
+# ------------------------------------------------------------------ sizes
+def _human(nbytes: float) -> str:
+    for unit in ("B", "KB", "MB", "GB", "TB", "PB"):
+        if nbytes < 1024 or unit == "PB":
+            return f"{nbytes:.0f} {unit}"
+        nbytes /= 1024
+
+
+def check_disks(n: int, force: bool = False) -> None:
+    """Refuse N > MAX_DISKS without --force, with the memory of the pair lists and the time per 1000
+    FIRE steps at ~10 ns per pair visit (benchmarks/bench_jam: 0.26 us a step for the 28 pairs of N = 8)."""
+    if n > MAX_DISKS and not force:
+        pairs = n * (n - 1) // 2
+        raise EnumjamError(f"N = {n} is beyond the documented limit N <= {MAX_DISKS}: each FIRE step visits "
+                           f"{pairs:.3g} pairs (pair lists ~{_human(56.0 * pairs)}, ~{1e-5 * pairs:.3g} s per "
+                           f"1000 FIRE steps, and jamming takes 10^4 steps or more); use --force to try anyway")
+
+
+def check_cells(n_rows: int, n_cols: int, disks_per_cell: int, force: bool = False) -> None:
+    """Refuse an assembly of more than MAX_CELLS cells without --force, with its size."""
+    cells = n_rows * n_cols
+    if cells > MAX_CELLS and not force:
+        dof = 2 * cells * disks_per_cell + 2 * (n_rows + 1) * (n_cols + 1)
+        raise EnumjamError(f"--size {n_rows} x {n_cols} = {cells} cells is beyond the documented limit of "
+                           f"{MAX_CELLS} cells: ~{dof} degrees of freedom, one sparse solve per angle and "
+                           f"pressure after a FIRE relaxation of the whole assembly (minutes to hours); "
+                           f"use --force to run it anyway")
+
+
+def check_enumerate_args(a: dict, force: bool = False) -> None:
+    """Every argument of `enumerate_packings` (a dict of its bound arguments), before any work."""
+    from .cell import validate
+    from .protocols import PROTOCOLS
+
+    validate(a["bc"], a["n"], a["ratio"], a["eps_pb"], a["eps_bb"], a["p_target"])
+    if a["protocol"] not in PROTOCOLS:
+        raise EnumjamError(f"unknown protocol {a['protocol']!r}: choose one of {', '.join(PROTOCOLS)}")
+    for name, lo in (("samples", 1), ("workers", 1), ("seed", 0), ("dps", MIN_DPS)):
+        v = a[name]
+        if isinstance(v, bool) or not isinstance(v, int) or v < lo:
+            raise EnumjamError(f"--{name} must be an integer >= {lo}, got {v!r}")
+    check_disks(a["n"], force)
+
+
+# ------------------------------------------------------------------ strict JSON
+def finite_or_null(obj, path: str = ""):
+    """(copy of obj with every NaN / Infinity replaced by None, {path: 'nan' | 'inf' | '-inf'})."""
+    import numpy as np
+
+    bad = {}
+
+    def walk(o, at):
+        if isinstance(o, dict):
+            return {k: walk(v, f"{at}.{k}" if at else str(k)) for k, v in o.items()}
+        if isinstance(o, (list, tuple)):
+            return [walk(v, f"{at}[{i}]") for i, v in enumerate(o)]
+        if isinstance(o, np.ndarray):
+            return walk(o.tolist(), at)
+        if isinstance(o, (bool, np.bool_)):
+            return bool(o)
+        if isinstance(o, (np.integer,)):
+            return int(o)
+        if isinstance(o, (float, np.floating)):
+            if math.isfinite(o):
+                return float(o)
+            bad[at] = repr(float(o))
+            return None
+        return o
+
+    return walk(obj, path), bad
