@@ -232,6 +232,46 @@ def _lost_worker_errors() -> tuple:
     return tuple(errs)
 
 
+def finish_pending_classes(out, samples: int, budget: float = 20.0) -> int:
+    """After an interrupt: compute, in this process, the entries of classes whose first sample is logged
+    but whose entry was still in flight (cancelled with the workers), so that the saved catalog counts
+    every finished sample.  Stops after ``budget`` seconds (SIGKILL follows SIGTERM on clusters); what is
+    left is redone by the next run.  Returns the number of entries added."""
+    import time
+
+    from . import catalog as C
+    from .sampling import new_entry, process_sample
+
+    log_file = C.log_path(out)
+    try:
+        meta = json.loads(log_file.read_text().splitlines()[0])
+    except (OSError, ValueError, IndexError):
+        return 0
+    meta.pop("type", None)
+    log = C.ResumeLog(log_file, meta)
+    known = {e["id"] for e in log.classes}
+    first = {}
+    for i in sorted(log.samples):
+        c = log.samples[i]["class"]
+        if c >= 0 and c not in known:
+            first.setdefault(c, log.samples[i]["seed"])
+    t0, added = time.monotonic(), 0
+    try:
+        for pid, seed in sorted(first.items()):
+            if time.monotonic() - t0 > budget:
+                break
+            res = process_sample(meta["bc"], meta["n"], meta["ratio"], seed, meta["eps_pb"], meta["eps_bb"],
+                                 meta["protocol"], meta["p_target"])
+            log.add_class(new_entry(pid, res, meta["p_target"], meta["dps"]))
+            added += 1
+        if added:
+            log.sync()
+            C.atomic_write_json(out, C.build(meta, log.classes, log.samples, samples))
+    finally:
+        log.close()
+    return added
+
+
 def guarded(fn):
     """Wrap a catalog writer ``fn(bc, n, samples, out, ..., seed=, dps=, workers=)``: validate its
     arguments, hold the `CatalogLock`, `prepare_target`, and turn a lost worker or scheduler into a
@@ -252,7 +292,11 @@ def guarded(fn):
             prepare_target(a["out"], meta, a["samples"], force=force)
             try:
                 return fn(*b.args, **b.kwargs)
+            except KeyboardInterrupt:
+                finish_pending_classes(a["out"], a["samples"])
+                raise
             except _lost_worker_errors() as exc:
+                finish_pending_classes(a["out"], a["samples"])
                 where = f"the dask scheduler {a.get('scheduler')}" if a.get("scheduler") else "a worker process"
                 raise RunAborted(f"the run lost {where} ({type(exc).__name__}); every finished sample is saved "
                                  f"in {a['out']}: run the same command again to resume") from None

@@ -40,6 +40,15 @@ def run(args):
     from ..sampling import enumerate_packings
 
     out = args.out or f"catalog/{args.bc}/N{args.n}.json"
+    if args.scheduler:      # a lost scheduler is reported in one line (exit 75), not by dask's log
+        import logging
+        try:
+            import distributed  # noqa: F401  (configures its loggers on import: silence them after)
+        except ImportError:
+            pass                # Runner reports the missing package
+        for name in [*logging.root.manager.loggerDict, "asyncio", "tornado"]:
+            if name.split(".")[0] in ("distributed", "asyncio", "tornado"):
+                logging.getLogger(name).setLevel(logging.CRITICAL)
     cat = enumerate_packings(args.bc, args.n, args.samples, out, seed=args.seed, ratio=args.ratio,
                              eps_pb=args.eps_pb, eps_bb=args.eps_bb, protocol=args.protocol,
                              p_target=args.p_target, workers=args.workers, scheduler=args.scheduler,
