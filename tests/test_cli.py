@@ -7,7 +7,8 @@ import pytest
 
 
 def run(*args):
-    return subprocess.run([sys.executable, "-m", "enumjam", *args], capture_output=True, text=True, timeout=300)
+    return subprocess.run([sys.executable, "-m", "enumjam", *args], capture_output=True, text=True, timeout=300,
+                          check=False)
 
 
 def test_jam_json_fields():
@@ -41,6 +42,22 @@ def test_jam_plot(tmp_path):
     ["jam", "--bc", "flw", "--n", "4", "--eps-bb", "-0.1"],
     ["jam", "--bc", "pbc", "--n", "four"],
     ["jam", "--bc", "pbc", "--n", "4", "--protocol", "slow"],
+    ["jam", "--bc", "pbc", "--n", "4", "--seed", "-1"],
+    ["jam", "--bc", "pbc", "--n", "4", "--p-tol", "0"],
+    ["jam", "--bc", "pbc", "--n", "4", "--ftol", "-1"],
+    ["jam", "--bc", "pbc", "--n", "4", "--ratio", "nan"],
+    ["jam", "--bc", "pbc", "--n", "4", "--p-target", "inf"],
+    ["enumerate", "--bc", "fxw", "--n", "4", "--samples", "5", "--dps", "0"],
+    ["enumerate", "--bc", "fxw", "--n", "4", "--samples", "0"],
+    ["enumerate", "--bc", "fxw", "--n", "4", "--samples", "5", "--workers", "0"],
+    ["enumerate", "--bc", "fxw", "--n", "4", "--samples", "5", "--seed", "-3"],
+    ["modes", "--catalog", "catalog/fxw/N4.json", "--id", "0", "--dps", "5"],
+    ["modulus", "--catalog", "catalog/fxw/N4.json", "--id", "0", "--theta-steps", "0"],
+    ["modulus", "--catalog", "catalog/fxw/N4.json", "--id", "0", "--shear-steps", "1"],
+    ["modulus", "--catalog", "catalog/fxw/N4.json", "--id", "0", "--dgamma", "-1e-9"],
+    ["tessellate", "--catalog", "catalog/flw/N4.json", "--id", "0"],
+    ["tessellate", "--catalog", "catalog/flw/N4.json", "--id", "0", "--size", "0"],
+    ["catalog", "no/such/folder"],
 ])
 def test_bad_input_is_one_line(args):
     r = run(*args)
@@ -48,3 +65,32 @@ def test_bad_input_is_one_line(args):
     lines = [ln for ln in r.stderr.strip().splitlines() if ln]
     assert len(lines) == 1, r.stderr
     assert "Traceback" not in r.stderr and "error" in lines[0]
+
+
+def test_negative_number_is_read_as_a_value():
+    """`--p-target -1e-7` (no '=') reaches the range check instead of "expected one argument"."""
+    for args in (["--p-target", "-1e-7"], ["--p-target=-1e-7"], ["--ratio", "-1.4"], ["--seed", "-2"]):
+        r = run("jam", "--bc", "pbc", "--n", "4", *args)
+        assert r.returncode == 2 and "expected one argument" not in r.stderr
+        assert (">= 0" in r.stderr or "> 0" in r.stderr), r.stderr
+
+
+def test_help_shows_every_default_and_choice():
+    import argparse
+    import re
+
+    from enumjam.cli import build_parser
+
+    sub = next(a for a in build_parser()._actions if isinstance(a, argparse._SubParsersAction))
+    for name, p in sub.choices.items():
+        text = " ".join(p.format_help().split())
+        for a in p._actions:
+            if not a.option_strings or a.help == argparse.SUPPRESS:
+                continue
+            if a.choices:
+                assert "{" + ",".join(map(str, a.choices)) + "}" in text, (name, a.dest)
+            if a.default not in (None, False, "", argparse.SUPPRESS) and not a.required:
+                assert f"(default: {a.default})" in text, (name, a.dest)
+    usage = " ".join(sub.choices["tessellate"].format_usage().split())
+    assert re.search(r"\(--layout ROWS \| --size n\)", usage)      # one of the two is required
+    assert "{pbc,fxw,flw}" in sub.choices["enumerate"].format_usage()

@@ -25,7 +25,7 @@ ENUM = ["enumerate", "--bc", BC, "--n", str(N), "--seed", str(SEED), "--no-progr
 
 def cli(*args, timeout=300):
     return subprocess.run([sys.executable, "-m", "enumjam", *map(str, args)], capture_output=True, text=True,
-                          timeout=timeout)
+                          timeout=timeout, check=False)
 
 
 def popen(*args):
@@ -104,9 +104,8 @@ def wait_for_samples(out, k, proc, limit=180):
 # ------------------------------------------------------------------ one writer per catalog
 def test_lock_names_its_holder_and_is_released(tmp_path):
     out = tmp_path / "N4.json"
-    with CatalogLock(out):
-        with pytest.raises(EnumjamError, match=f"pid {os.getpid()} on "):
-            CatalogLock(out).acquire()
+    with CatalogLock(out), pytest.raises(EnumjamError, match=f"pid {os.getpid()} on "):
+        CatalogLock(out).acquire()
     assert not lock_path(out).exists()
     with CatalogLock(out):          # free again
         pass
@@ -361,7 +360,7 @@ def test_bad_output_or_size_is_refused_before_work(tmp_path, args):
     before = digest(tmp_path)
     t0 = time.time()
     r = subprocess.run([sys.executable, "-m", "enumjam", *[a.format(d=tmp_path) for a in args]],
-                       capture_output=True, text=True, timeout=120, cwd=root)
+                       capture_output=True, text=True, timeout=120, cwd=root, check=False)
     one_line(2, r.stderr, r.returncode)
     assert digest(tmp_path) == before                           # no dir.json.tmp, no lock, no log
     assert time.time() - t0 < 60
