@@ -281,12 +281,13 @@ def guarded(fn):
 
     @functools.wraps(fn)
     def wrapper(*args, force: bool = False, **kwargs):
-        from .validate import check_enumerate_args
+        from .validate import check_enumerate_args, check_output
 
         b = sig.bind(*args, **kwargs)
         b.apply_defaults()
         a = b.arguments
         check_enumerate_args(a, force)
+        check_output(a["out"], "--out")           # before the lock file is made beside it
         meta = {k: a[k] for k in RUN_KEYS}
         with CatalogLock(a["out"]):
             prepare_target(a["out"], meta, a["samples"], force=force)

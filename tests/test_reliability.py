@@ -112,14 +112,16 @@ def test_lock_names_its_holder_and_is_released(tmp_path):
 
 
 def test_two_writers_one_refused_leave_the_one_writer_catalog(reference, tmp_path):
+    """Two identical runs started together: one takes the lock, the other is refused naming it (the
+    refusal comes at start-up, long before the 40 samples and 6 mpmath entries of the winner are done)."""
     out = tmp_path / "N4.json"
-    first = popen(*ENUM, "--samples", SAMPLES, "--out", out)
-    wait_for_samples(out, 1, first)
-    r = cli(*ENUM, "--samples", SAMPLES + 20, "--out", out)
-    line = one_line(2, r.stderr, r.returncode)
-    assert "being written by pid" in line and str(first.pid) in line
-    _, err = first.communicate(timeout=600)
-    assert first.returncode == 0, err
+    procs = [popen(*ENUM, "--samples", SAMPLES, "--out", out) for _ in range(2)]
+    results = [(p.pid, *p.communicate(timeout=600), p.returncode) for p in procs]
+    winners = [r for r in results if r[3] == 0]
+    losers = [r for r in results if r[3] != 0]
+    assert len(winners) == 1 and len(losers) == 1, [r[2] for r in results]
+    line = one_line(2, losers[0][2], losers[0][3])
+    assert f"being written by pid {winners[0][0]} on " in line
     assert essence(C.load(out)) == essence(reference["cat"])
     assert read_log(out).samples == reference["log"].samples
 
