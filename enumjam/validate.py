@@ -65,6 +65,26 @@ positive_int = int_at_least(1)
 dps_int = int_at_least(MIN_DPS)
 
 
+MAX_RANGE_POINTS = 10_000
+
+
+def log_range(text: str) -> str:
+    """An argparse type for LO:HI:K (or a single number): finite numbers 0 < LO <= HI and an integer
+    1 <= K <= MAX_RANGE_POINTS.  Returns the text; the command parses it further."""
+    parts = text.split(":")
+    try:
+        vals = [float(v) for v in parts]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must look like 1e-7:1e-2:11, got {text!r}") from None
+    if len(vals) not in (1, 3) or not all(math.isfinite(v) for v in vals):
+        raise argparse.ArgumentTypeError(f"must be LO:HI:K (or one number) with finite numbers, got {text!r}")
+    if not 0 < vals[0] <= vals[min(1, len(vals) - 1)]:
+        raise argparse.ArgumentTypeError(f"needs 0 < LO <= HI, got {text!r}")
+    if len(vals) == 3 and (vals[2] != int(vals[2]) or not 1 <= vals[2] <= MAX_RANGE_POINTS):
+        raise argparse.ArgumentTypeError(f"the count K must be an integer in 1..{MAX_RANGE_POINTS}, got {text!r}")
+    return text
+
+
 # ------------------------------------------------------------------ outputs
 def check_output(path, what: str = "output") -> None:
     """``path`` can be written: not a directory, and its folder exists (or can be made) and takes a file.

@@ -2,13 +2,16 @@
 import json
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
 
 
 def run(*args):
     return subprocess.run([sys.executable, "-m", "enumjam", *args], capture_output=True, text=True, timeout=300,
-                          check=False)
+                          check=False, cwd=ROOT)
 
 
 def test_jam_json_fields():
@@ -58,6 +61,11 @@ def test_jam_plot(tmp_path):
     ["tessellate", "--catalog", "catalog/flw/N4.json", "--id", "0"],
     ["tessellate", "--catalog", "catalog/flw/N4.json", "--id", "0", "--size", "0"],
     ["catalog", "no/such/folder"],
+    ["modulus", "--catalog", "catalog/fxw/N4.json", "--id", "0", "--pressures", "1e-7:1e-2:inf"],
+    ["modulus", "--catalog", "catalog/fxw/N4.json", "--id", "0", "--pressures", "nan:1e-2:5"],
+    ["modes", "--catalog", "catalog/fxw/N4.json", "--id", "0", "--delta-range", "1e-10:inf:5"],
+    ["tessellate", "--catalog", "catalog/flw/N4.json", "--id", "0", "--size", "2", "--pressures", "1e-2:1e-7:3"],
+    ["analyze", "--catalog", "catalog/fxw/N4.json", "--pressures", "1e-7:1e-2:2.5"],
 ])
 def test_bad_input_is_one_line(args):
     r = run(*args)

@@ -10,7 +10,7 @@ import time
 from pathlib import Path
 
 from ..errors import EnumjamError
-from .common import check_output, emit_json, positive_int
+from .common import check_output, emit_json, log_range, positive_int
 
 
 def register(sub):
@@ -19,7 +19,7 @@ def register(sub):
                                    "G(theta, p), lambda(theta), quartic modes; written beside the catalog.")
     p.add_argument("--catalog", required=True, metavar="FILE", help="catalog file (catalog/{bc}/N{n}.json)")
     p.add_argument("--theta-steps", type=positive_int, default=32, metavar="K", help="theta = j pi/(2K), j < K")
-    p.add_argument("--pressures", default="1e-7:1e-2:11", metavar="LO:HI:K", help="log-spaced pressures")
+    p.add_argument("--pressures", type=log_range, default="1e-7:1e-2:11", metavar="LO:HI:K", help="log-spaced pressures")
     p.add_argument("--out", metavar="FILE", help="companion file (default: beside the catalog, .mechanics.json)")
     p.add_argument("--json", action="store_true", help="also print the companion document")
     return p

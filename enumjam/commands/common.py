@@ -9,6 +9,7 @@ from ..validate import (  # noqa: F401  (the argument types the subcommands impo
     check_plot,
     dps_int,
     int_at_least,
+    log_range,
     nonneg_int,
     positive_float,
     positive_int,

@@ -2,7 +2,7 @@
 from __future__ import annotations
 
 from ..errors import EnumjamError
-from .common import check_plot, dps_int, emit_json, positive_float
+from .common import check_plot, dps_int, emit_json, log_range, positive_float
 
 
 def add_source_args(p) -> None:
@@ -39,7 +39,7 @@ def register(sub):
     p.add_argument("--all", action="store_true", help="scan every non-trivial mode, not only the small ones")
     p.add_argument("--small", type=positive_float, default=1e-3,
                    help="scan modes with eigenvalue below this")
-    p.add_argument("--delta-range", default="1e-10:1e-2:41", metavar="LO:HI:K",
+    p.add_argument("--delta-range", type=log_range, default="1e-10:1e-2:41", metavar="LO:HI:K",
                    help="log-spaced perturbation amplitudes")
     p.add_argument("--dps", type=dps_int, default=50, help="mpmath digits (>= 20)")
     p.add_argument("--json", action="store_true", help="print one JSON object")

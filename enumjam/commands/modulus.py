@@ -2,7 +2,7 @@
 from __future__ import annotations
 
 from ..errors import EnumjamError
-from .common import check_plot, emit_json, int_at_least, positive_float, positive_int
+from .common import check_plot, emit_json, int_at_least, log_range, positive_float, positive_int
 from .modes import add_source_args, load_source
 
 
@@ -14,7 +14,7 @@ def register(sub):
     add_source_args(p)
     p.add_argument("--theta-steps", type=positive_int, default=32, metavar="K",
                    help="theta = j pi/(2K), j = 0..K-1")
-    p.add_argument("--pressures", default="1e-7:1e-2:11", metavar="LO:HI:K",
+    p.add_argument("--pressures", type=log_range, default="1e-7:1e-2:11", metavar="LO:HI:K",
                    help="log-spaced pressures")
     p.add_argument("--method", default="linear", choices=("linear", "shear"),
                    help="linear response or the quasistatic shear protocol")

@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import EnumjamError
-from .common import check_plot, emit_json, int_at_least, positive_float, positive_int
+from .common import check_plot, emit_json, int_at_least, log_range, positive_float, positive_int
 
 
 def register(sub):
@@ -38,7 +38,7 @@ def register(sub):
     p.add_argument("--eps-bb", type=positive_float, default=None, help="wall-spring stiffness (default: the packing's)")
     p.add_argument("--eps-pb", type=positive_float, default=None, help="disk-wall stiffness (default: the packing's)")
     p.add_argument("--theta-steps", type=positive_int, default=16, metavar="K", help="theta = j pi/(2K), j < K")
-    p.add_argument("--pressures", default="1e-7:1e-2:6", metavar="LO:HI:K", help="log-spaced pressures")
+    p.add_argument("--pressures", type=log_range, default="1e-7:1e-2:6", metavar="LO:HI:K", help="log-spaced pressures")
     p.add_argument("--method", default="linear", choices=("linear", "shear"), help="linear response or quasistatic shear")
     p.add_argument("--dgamma", type=positive_float, default=5e-9, help="shear step (shear and nonaffine)")
     p.add_argument("--shear-steps", type=int_at_least(2), default=10, help="number of shear steps")
