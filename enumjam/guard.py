@@ -18,6 +18,7 @@ Exit codes of the command line (see docs/reliability.md): 2 bad input or a refus
 """
 from __future__ import annotations
 
+import contextlib
 import datetime
 import fcntl
 import functools
@@ -60,6 +61,29 @@ def install_signal_handlers() -> None:
 
     signal.signal(signal.SIGINT, on_int)
     signal.signal(signal.SIGTERM, on_term)
+
+
+@contextlib.contextmanager
+def _sigterm_saves():
+    """While a catalog is written from Python (no CLI handlers installed), SIGTERM raises `Terminated`
+    so that the writer saves; the previous handler is restored afterwards."""
+    import threading
+
+    mine = threading.current_thread() is threading.main_thread() \
+        and signal.getsignal(signal.SIGTERM) in (signal.SIG_DFL, None)
+    if mine:
+        main = os.getpid()
+
+        def on_term(signum, frame):
+            if os.getpid() == main:
+                raise Terminated
+
+        signal.signal(signal.SIGTERM, on_term)
+    try:
+        yield
+    finally:
+        if mine:
+            signal.signal(signal.SIGTERM, signal.SIG_DFL)
 
 
 def lock_path(out) -> Path:
@@ -289,7 +313,7 @@ def guarded(fn):
         check_enumerate_args(a, force)
         check_output(a["out"], "--out")           # before the lock file is made beside it
         meta = {k: a[k] for k in RUN_KEYS}
-        with CatalogLock(a["out"]):
+        with CatalogLock(a["out"]), _sigterm_saves():
             prepare_target(a["out"], meta, a["samples"], force=force)
             try:
                 return fn(*b.args, **b.kwargs)

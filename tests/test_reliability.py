@@ -245,6 +245,24 @@ def test_catalog_json_is_strict(tmp_path):
     assert doc["null_fields"] == {"x": "nan", "y[1]": "inf"}
 
 
+def test_printed_json_is_strict(capsys):
+    from enumjam.commands.common import emit_json
+
+    emit_json({"G0": [1.0, float("nan")], "lam": float("-inf"), "ok": 2})
+    doc = json.loads(capsys.readouterr().out, parse_constant=lambda c: pytest.fail(f"bare {c} in JSON"))
+    assert doc["G0"] == [1.0, None] and doc["lam"] is None and doc["ok"] == 2
+    assert set(doc["null_fields"]) == {"G0[1]", "lam"}
+
+
+def test_catalog_check_allows_additional_fields(reference):
+    """A later version adds fields (e.g. a discovery count per packing): still a valid catalog."""
+    cat = json.loads(reference["out"].read_text())
+    cat["discovery_log"] = "N4.discover.jsonl"
+    for e in cat["packings"]:
+        e["discover_count"] = 7
+    C.check(cat)
+
+
 # ------------------------------------------------------------------ signals save
 @pytest.mark.parametrize("workers", [1, 2])
 def test_sigterm_saves_the_uninterrupted_prefix(reference, tmp_path, workers):
