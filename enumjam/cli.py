@@ -68,7 +68,10 @@ def main(argv=None) -> int:
 
     install_signal_handlers()
     parser = build_parser()
-    args = parser.parse_args(argv)
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:       # an argument error (2) or --help (0): main returns the status
+        return exc.code if isinstance(exc.code, int) else 2
     try:
         return int(args._run(args) or 0)
     except EnumjamError as exc:
