@@ -15,7 +15,7 @@ import time
 from pathlib import Path
 
 from ..errors import EnumjamError
-from .common import emit_json
+from .common import check_output, emit_json, log_range, positive_int
 
 
 def register(sub):
@@ -23,10 +23,11 @@ def register(sub):
                        description="For every packing without rattlers: compression series, linear-response "
                                    "G(theta, p), lambda(theta), quartic modes; written beside the catalog.")
     p.add_argument("--catalog", required=True, metavar="FILE", help="catalog file (catalog/{bc}/N{n}.json)")
-    p.add_argument("--theta-steps", type=int, default=32, metavar="K")
-    p.add_argument("--pressures", default="1e-7:1e-2:11", metavar="LO:HI:K")
+    p.add_argument("--theta-steps", type=positive_int, default=32, metavar="K", help="theta = j pi/(2K), j < K")
+    p.add_argument("--pressures", type=log_range, default="1e-7:1e-2:11", metavar="LO:HI:K",
+                   help="log-spaced pressures")
     p.add_argument("--rest", default="fixed", choices=("fixed", "scaled"),
-                   help="flw rest lengths above onset (docs/model.md protocol 2; default fixed)")
+                   help="flw rest lengths above onset (docs/model.md protocol 2)")
     p.add_argument("--out", metavar="FILE",
                    help="companion file (default: ~/.cache/enumjam/mechanics/<bc>/N<n>.<rest>.mechanics.json)")
     p.add_argument("--json", action="store_true", help="also print the companion document")
@@ -94,20 +95,19 @@ def run(args):
     cat = C.load(args.catalog)
     thetas, pressures = theta_grid(args.theta_steps), parse_pressures(args.pressures)
     out = Path(args.out) if args.out else companion_path(cat, args.rest)
-    if out.exists() and out.is_dir():
-        raise EnumjamError(f"--out {out} is a directory: give a file name")
+    check_output(out, "--out")
     doc = analyze_catalog(cat, thetas, pressures, C.entry_cell, rest=args.rest)
     doc["catalog"] = str(args.catalog)
     out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = out.with_name(out.name + ".tmp")
-    tmp.write_text(json.dumps(doc, indent=1))
-    os.replace(tmp, out)
+    C.atomic_write_json(out, doc)        # strict JSON, atomic replace
     if args.json:
         emit_json(doc)
     else:
         print(f"{args.catalog}: {len(doc['packings'])} packings analysed, {len(doc['skipped'])} skipped -> {out}")
         for p in doc["packings"]:
             lam = p["lambda"] or [float("nan")]
-            print(f"  id {p['id']:>3} {p['stability']:>11}  quartic {p['n_quartic']} (expected {p['expected_quartic']})  "
-                  f"lambda in [{min(lam):.3g}, {max(lam):.3g}]  rearrangements {len(p['rearrangements'])}  unstable {len(p['unstable'])}")
+            print(f"  id {p['id']:>3} {p['stability']:>11}  quartic {p['n_quartic']} "
+                  f"(expected {p['expected_quartic']})  "
+                  f"lambda in [{min(lam):.3g}, {max(lam):.3g}]  rearrangements {len(p['rearrangements'])}  "
+                  f"unstable {len(p['unstable'])}")
     return 0

@@ -1,37 +1,69 @@
 """`enumjam catalog [PATH]`: print a table of a catalog, one row per packing.
 
-PATH is a catalog file or the short name of a committed one ("fxw/N4"); with no PATH, one summary line
-per committed catalog (shipped with the package, so this works from any directory).
+PATH is a catalog file or the short name of a committed one ("fxw/N4"); a folder gives one summary line
+per catalog file under it (a corrupt file is listed and the exit status is 2); with no PATH, one summary
+line per committed catalog (shipped with the package, so this works from any directory).
 """
 from __future__ import annotations
+
+from pathlib import Path
 
 
 def register(sub):
     p = sub.add_parser("catalog", help="print a catalog as a table",
                        description="Print a table of a catalog (one row per packing): PATH is a catalog file "
-                                   "or a committed catalog's name such as fxw/N4; with no PATH, a summary of "
-                                   "every committed catalog.")
+                                   "or a committed catalog's name such as fxw/N4; a folder gives a summary of "
+                                   "every catalog under it; with no PATH, a summary of every committed catalog.")
     p.add_argument("path", nargs="?", default=None, metavar="PATH",
-                   help="catalog file or committed name BC/N<n> (default: summary of all)")
+                   help="catalog file, committed name BC/N<n>, or folder (default: summary of the committed ones)")
     p.add_argument("--json", action="store_true", help="print the catalog file itself")
     return p
 
 
+def folder_files(folder: Path) -> list:
+    """Catalog files under ``folder`` (N<n>.json; companions, backups and logs left out)."""
+    return sorted(f for f in folder.rglob("N*.json") if f.name.count(".") == 1)
+
+
+def summary(files: list, names: list, title: str) -> None:
+    from ..catalog import load
+    from ..errors import EnumjamError
+
+    width = max(10, max(len(s) for s in names))
+    print(title)
+    print(f"{'catalog':<{width}} {'samples':>8} {'packings':>9} {'iso':>5} {'hypo':>5} {'hyper':>6} {'singletons':>11}")
+    bad = 0
+    for f, name in zip(files, names):
+        try:
+            c = load(f)
+        except EnumjamError as exc:
+            bad += 1
+            print(f"{name:<{width}} unreadable: {exc}")
+            continue
+        b = c["by_stability"]
+        print(f"{name:<{width}} {c['samples']:>8} {len(c['packings']):>9} {b['isostatic']:>5} "
+              f"{b['hypostatic']:>5} {b['hyperstatic']:>6} {c['completeness']['singletons']:>11}")
+    if bad:
+        raise EnumjamError(f"{bad} of {len(files)} catalog files are corrupt (listed above)")
+
+
 def run(args):
     from ..catalog import load, table
+    from ..errors import EnumjamError
     from ..library import catalog_files, catalog_root, resolve
 
-    if args.path is None:
-        files = catalog_files()
-        root = catalog_root()
-        print(f"# committed catalogs in {root}")
-        print(f"{'catalog':<10} {'samples':>8} {'packings':>9} {'iso':>5} {'hypo':>5} {'hyper':>6} {'singletons':>11}")
-        for f in files:
-            c = load(f)
-            b = c["by_stability"]
-            name = f"{f.parent.name}/{f.stem}"
-            print(f"{name:<10} {c['samples']:>8} {len(c['packings']):>9} {b['isostatic']:>5} "
-                  f"{b['hypostatic']:>5} {b['hyperstatic']:>6} {c['completeness']['singletons']:>11}")
+    if args.path is None or Path(args.path).is_dir():
+        if args.json:
+            raise EnumjamError("--json prints one catalog: give a catalog file or name, not a folder")
+        if args.path is None:
+            files = catalog_files()
+            summary(files, [f"{f.parent.name}/{f.stem}" for f in files], f"# committed catalogs in {catalog_root()}")
+            return 0
+        folder = Path(args.path)
+        files = folder_files(folder)
+        if not files:
+            raise EnumjamError(f"no catalog files (N<n>.json) under {folder}/ (give a catalog file or folder)")
+        summary(files, [str(f) for f in files], f"# catalogs under {folder}")
         return 0
     cat = load(resolve(args.path))
     if args.json:
