@@ -18,36 +18,31 @@ import numpy as np
 
 
 def dump(path, seeds, ns, protocol):
-    from enumjam.contacts import analyze
-    from enumjam.protocols import jam
-    from enumjam.fire import FireParams
-    import enumjam
     import os
+
+    import enumjam
+    from enumjam.contacts import analyze
+    from enumjam.fire import FireParams
+    from enumjam.protocols import jam
     over = json.loads(os.environ.get("REPRO_FIRE", "{}"))  # FireParams overrides (sensitivity tests)
     fire = FireParams(**over)
-    check = os.environ.get("REPRO_CHECK", "0") == "1"  # verify every early decision (slower)
-    kw = {"check": True} if check else {}
     out = {"enumjam": enumjam.__file__, "protocol": protocol, "rows": []}
     jam("fxw", 4, seed=0)  # compile
     for bc in ("pbc", "fxw", "flw"):
         for n in ns:
             for s in range(seeds):
                 t0 = time.perf_counter()
-                r = jam(bc, n, seed=s, protocol=protocol, fire=fire, **kw)
+                r = jam(bc, n, seed=s, protocol=protocol, fire=fire)
                 dt = time.perf_counter() - t0
                 net = analyze(r.cell)
                 out["rows"].append(dict(bc=bc, n=n, seed=s, status=r.status, phi=r.cell.phi(),
                                         pressure=r.pressure, n_contacts=net.n_contacts,
                                         edges=sorted(map(str, net.edges())), seconds=dt,
                                         steps=r.n_fire_steps, ncomp=r.n_compressions,
-                                        n_early=getattr(r, "n_early", 0),
-                                        n_mismatch=getattr(r, "n_mismatch", -1),
                                         x=r.cell.x.tolist()))
             rows = [q for q in out["rows"] if q["bc"] == bc and q["n"] == n]
             print(f"{bc} N={n}: median {1e3 * np.median([q['seconds'] for q in rows]):.1f} ms, "
-                  f"median steps {np.median([q['steps'] for q in rows]):.0f}, early decisions "
-                  f"{sum(q['n_early'] for q in rows)}, mismatched "
-                  f"{sum(max(q['n_mismatch'], 0) for q in rows)}", flush=True)
+                  f"median steps {np.median([q['steps'] for q in rows]):.0f}", flush=True)
     with open(path, "w") as f:
         json.dump(out, f)
 

@@ -1,12 +1,12 @@
 """The one state type: a `Cell` of disks, wall vertices, wall springs and a free/clamped mask.
 
 A single periodic cell, a single walled cell and an n x n assembly of walled cells are all a `Cell`;
-they differ only in what the arrays hold (see ../shared/MODEL.md and the paper's Methods):
+they differ only in what the arrays hold (see docs/model.md and the paper's Methods):
 
 * ``pbc``  -- no vertices; a periodic lattice ``lattice`` (columns are the two lattice vectors).
 * ``fxw``  -- four clamped vertices per cell, no springs.
 * ``flw``  -- four vertices per cell joined in a ring by double-sided springs of rest length L0;
-  the vertices are free during the jamming-onset protocol (MODEL.md, protocol 1).
+  the vertices are free during the jamming-onset protocol (docs/model.md, protocol 1).
 
 The degrees of freedom are packed as ``x = [pos.ravel(), verts.ravel()]`` (length 2N + 2V) and
 ``free`` masks the ones that minimization may move.  Disks of cell ``c`` are
@@ -27,6 +27,23 @@ BOUNDARIES = ("pbc", "fxw", "flw")
 
 @dataclass
 class Cell:
+    """Disks, wall vertices, wall springs and the free/clamped mask of one cell or an assembly.
+
+    N disks, V vertices, C cells, S springs; lengths in sigma_s, energies in eps_pp (docs/model.md).
+
+    Fields:
+        bc          ``"pbc"``, ``"fxw"`` or ``"flw"``.
+        radii       (N,) disk radii.
+        pos         (N, 2) disk centres.
+        verts       (V, 2) wall vertices (V = 0 for pbc), counter-clockwise within each cell.
+        lattice     (2, 2) periodic lattice, columns the lattice vectors (pbc; zeros otherwise).
+        cell_start  (C + 1,) disks of cell c are ``cell_start[c]:cell_start[c + 1]``.
+        cell_verts  (C, 4) vertex indices of each cell's four walls (C x 0 rows for pbc).
+        springs     (S, 2) vertex index pairs joined by a wall spring (flw; S = 0 otherwise).
+        rest        (S,) spring rest lengths L0.
+        free        (2N + 2V,) bool mask of the DOFs of ``x`` that minimization may move.
+        eps_pp, eps_pb, eps_bb   energy scales of paper Eqs. 1-3 (disk-disk, disk-wall, spring).
+    """
     bc: str
     radii: np.ndarray
     pos: np.ndarray
@@ -126,7 +143,7 @@ class Cell:
         """Apply x -> c + F (x - c) to disks, vertices and the periodic lattice (Lees-Edwards for pbc).
 
         With ``scale_rest`` the spring rest lengths are multiplied by sqrt(det F) (isotropic compression
-        of a flexible-walled cell shrinks L0 with the walls, MODEL.md protocols 1 and 2).
+        of a flexible-walled cell shrinks L0 with the walls, docs/model.md protocols 1 and 2).
         """
         F = np.asarray(F, dtype=np.float64)
         c = self.center() if center is None else np.asarray(center, dtype=np.float64)
@@ -148,7 +165,7 @@ class Cell:
         self.affine(np.array([[1.0, gamma], [0.0, 1.0]]))
 
     def clamp_vertices(self, release=()) -> None:
-        """Clamp every vertex (MODEL.md protocols 2-4) except those listed in ``release``."""
+        """Clamp every vertex (docs/model.md protocols 2-4) except those listed in ``release``."""
         self.free[2 * self.n:] = False
         for v in release:
             self.free[2 * self.n + 2 * v: 2 * self.n + 2 * v + 2] = True
@@ -205,7 +222,7 @@ def square_cell(bc: str, radii: np.ndarray, pos: np.ndarray, L: float, eps_pb=1.
 
 def random_cell(bc: str, n: int, ratio: float = 1.4, seed: int = 0, phi0: float = 5e-4,
                 eps_pb: float = 1.0, eps_bb: float = 1.0) -> Cell:
-    """Random disk centres in a square cell at packing fraction phi0 (MODEL.md protocol 1).
+    """Random disk centres in a square cell at packing fraction phi0 (docs/model.md protocol 1).
 
     Walled cells draw centres uniformly in the inner square where no disk touches a wall.
     """

@@ -35,6 +35,7 @@ import numpy as np
 from numba import njit
 
 from .potentials import forces
+from .potentials.law import nb_contact_distance, nb_energy, nb_force_over_r, nb_overlap
 from .potentials.pairs import image_range, inverse2, min_image
 from .potentials.walls import _closest
 
@@ -44,13 +45,8 @@ class FireParams:
     """Every FIRE 2.0 parameter (times in units sqrt(m sigma_s^2 / eps_pp)).
 
     ``skin`` (length, sigma_s) only sets how often the candidate list is rebuilt: results do not
-    depend on it.  ``ftol_decide`` and ``decide_safety`` are used by the jamming loop only: after a
-    compression FIRE is run to ftol_decide, then ftol_decide/100, ... and finally ftol (each stage
-    resumes the previous one exactly); at a loose stage the compression is decided early when the
-    pressure is above the target band by more than C fmax (N + V) / (2 A), see
-    `enumjam.protocols.jam_loop`.  Off by default (ftol_decide = 0): FIRE can linger near a
-    saddle with small forces and a steady pressure and then unjam, so no force-residual bound makes
-    the early decision safe (counterexample in jam_loop's doc).
+    depend on it.  New fields are added at the end only, so that the ``P_*`` indices of the
+    parameter array keep their values.
     """
     ftol: float = 1e-13        # max |F_i| over free DOFs at convergence
     dt_start: float = 0.05
@@ -64,9 +60,6 @@ class FireParams:
     max_steps: int = 200_000
     n_uphill_max: int = 2000   # give up after this many uphill steps in a row
     skin: float = 0.3          # Verlet candidate-list skin (speed only)
-    # jamming loop only (`enumjam.protocols.jam_loop`): early decisions at loose tolerances
-    ftol_decide: float = 0.0   # loosest tolerance of the ladder ftol_decide, /100, ..., ftol (0: off)
-    decide_safety: float = 1e4  # C in the pressure error bound C fmax (N + V) / (2 A)
 
     def array(self) -> np.ndarray:
         return np.array([getattr(self, f.name) for f in fields(self)], dtype=np.float64)
@@ -82,7 +75,7 @@ def FireParams_default():
 
 # indices into the parameter array
 P_FTOL, P_DT, P_DTMAX, P_DTMIN, P_FINC, P_FDEC, P_ASTART, P_FALPHA, P_NDELAY, P_MAXSTEPS, P_NUP, \
-    P_SKIN, P_FTOL_DECIDE, P_SAFETY = range(14)
+    P_SKIN = range(12)
 # indices into the FIRE state array ``st``
 S_DT, S_ALPHA, S_NPOS, S_NNEG, S_STEP, S_U, S_W, S_WB, S_FMAX, S_VMAX, S_NEEDF = range(11)
 # indices into the candidate-list bookkeeping array ``nlb``: cumulative scale, displacement bound,
@@ -121,7 +114,7 @@ def nl_build(x, radii, lattice, cell_start, cell_verts, n, periodic, skin):
                 dx0 = x[2 * j] - x[2 * k]
                 dy0 = x[2 * j + 1] - x[2 * k + 1]
                 bx, by, _, _, w1, w2 = min_image(dx0, dy0, inv, lattice)
-                lim = radii[j] + radii[k] + skin
+                lim = nb_contact_distance(radii[j], radii[k]) + skin
                 c0 = ci
                 for n1 in range(-k1, k1 + 1):
                     for n2 in range(-k2, k2 + 1):
@@ -153,7 +146,7 @@ def nl_build(x, radii, lattice, cell_start, cell_verts, n, periodic, skin):
             for k in range(j + 1, cell_start[c + 1]):
                 dx = x[2 * j] - x[2 * k]
                 dy = x[2 * j + 1] - x[2 * k + 1]
-                lim = radii[j] + radii[k] + skin
+                lim = nb_contact_distance(radii[j], radii[k]) + skin
                 if dx * dx + dy * dy < lim * lim:
                     pp[cp, 0] = j
                     pp[cp, 1] = k
@@ -189,6 +182,32 @@ def _nl_valid(nlb, skin):
 
 
 # ------------------------------------------------------------------ FIRE 2.0
+@njit(inline="always", **_fast)
+def fire_schedule(P, step, dt, alpha, n_pos, n_neg, n_delay, n_up_max, dt_max, dt_min, f_inc, f_dec,
+                  alpha_start, f_alpha):
+    """The FIRE 2.0 time-step and mixing schedule after the power P = F.v of a step.
+
+    Downhill (P > 0): n_pos += 1, n_neg = 0, and after n_delay such steps in a row
+    dt <- min(dt f_inc, dt_max), alpha <- alpha f_alpha.  Uphill: n_pos = 0, n_neg += 1 and, unless
+    n_neg exceeds n_up_max (the caller then gives up) or within the first n_delay steps,
+    dt <- max(dt f_dec, dt_min), alpha <- alpha_start.  Returns (dt, alpha, n_pos, n_neg); the
+    caller does the half step back and zeroes v on an uphill step.  Scalars only, inlined.
+    """
+    if P > 0.0:
+        n_pos += 1
+        n_neg = 0
+        if n_pos > n_delay:
+            dt = min(dt * f_inc, dt_max)
+            alpha *= f_alpha
+    else:
+        n_pos = 0
+        n_neg += 1
+        if n_neg <= n_up_max and step >= n_delay:
+            dt = max(dt * f_dec, dt_min)
+            alpha = alpha_start
+    return dt, alpha, n_pos, n_neg
+
+
 @njit(**_fast)
 def fire_init(prm):
     """A fresh FIRE state array (dt = dt_start, alpha = alpha_start, counters 0, forces pending)."""
@@ -242,7 +261,7 @@ def _fire_steps(x, v, F, st, fidx, radii, lattice, inv, springs, rest, eps, peri
                     dx0 = x[2 * j] - x[2 * k]
                     dy0 = x[2 * j + 1] - x[2 * k + 1]
                     bx, by, _, _, w1, w2 = min_image(dx0, dy0, inv, lattice)
-                    sig = radii[j] + radii[k]
+                    sig = nb_contact_distance(radii[j], radii[k])
                     sig2 = sig * sig
                     iw1 = int(w1)
                     iw2 = int(w2)
@@ -254,9 +273,9 @@ def _fire_steps(x, v, F, st, fidx, radii, lattice, inv, springs, rest, eps, peri
                         r2 = dx * dx + dy * dy
                         if r2 < sig2:
                             r = math.sqrt(r2)
-                            d = 1.0 - r / sig
-                            U += 0.5 * e * d * d
-                            fm = e * d / (sig * r)
+                            d = nb_overlap(r, sig)
+                            U += nb_energy(e, d)
+                            fm = nb_force_over_r(e, d, sig, r)
                             W += fm * r2
                             if j != k:
                                 F[2 * j] += fm * dx
@@ -269,13 +288,13 @@ def _fire_steps(x, v, F, st, fidx, radii, lattice, inv, springs, rest, eps, peri
                     k = pp[p, 1]
                     dx = x[2 * j] - x[2 * k]
                     dy = x[2 * j + 1] - x[2 * k + 1]
-                    sig = radii[j] + radii[k]
+                    sig = nb_contact_distance(radii[j], radii[k])
                     r2 = dx * dx + dy * dy
                     if r2 < sig * sig:
                         r = math.sqrt(r2)
-                        d = 1.0 - r / sig
-                        U += 0.5 * e * d * d
-                        fm = e * d / (sig * r)
+                        d = nb_overlap(r, sig)
+                        U += nb_energy(e, d)
+                        fm = nb_force_over_r(e, d, sig, r)
                         W += fm * r2
                         F[2 * j] += fm * dx
                         F[2 * j + 1] += fm * dy
@@ -298,9 +317,9 @@ def _fire_steps(x, v, F, st, fidx, radii, lattice, inv, springs, rest, eps, peri
                     h2 = dx * dx + dy * dy
                     if h2 < R * R:
                         h = math.sqrt(h2)
-                        d = 1.0 - h / R
-                        u += 0.5 * e * d * d
-                        fm = e * d / (R * h)
+                        d = nb_overlap(h, R)
+                        u += nb_energy(e, d)
+                        fm = nb_force_over_r(e, d, R, h)
                         w += fm * h2
                         fx, fy = fm * dx, fm * dy
                         F[2 * j] += fx
@@ -323,9 +342,9 @@ def _fire_steps(x, v, F, st, fidx, radii, lattice, inv, springs, rest, eps, peri
                     dy = x[2 * i + 1] - x[2 * k + 1]
                     r = math.sqrt(dx * dx + dy * dy)
                     L0 = rest[s]
-                    d = 1.0 - r / L0
-                    u += 0.5 * e * d * d
-                    fm = e * d / (L0 * r)
+                    d = nb_overlap(r, L0)
+                    u += nb_energy(e, d)
+                    fm = nb_force_over_r(e, d, L0, r)
                     Wb += fm * r * r
                     F[2 * i] += fm * dx
                     F[2 * i + 1] += fm * dy
@@ -347,21 +366,12 @@ def _fire_steps(x, v, F, st, fidx, radii, lattice, inv, springs, rest, eps, peri
         if step >= max_steps:
             status = 1
             break
-        if P > 0.0:
-            n_pos += 1
-            n_neg = 0
-            if n_pos > n_delay:
-                dt = min(dt * f_inc, dt_max)
-                alpha *= f_alpha
-        else:
-            n_pos = 0
-            n_neg += 1
+        dt, alpha, n_pos, n_neg = fire_schedule(P, step, dt, alpha, n_pos, n_neg, n_delay, n_up_max,
+                                                dt_max, dt_min, f_inc, f_dec, alpha_start, f_alpha)
+        if not P > 0.0:
             if n_neg > n_up_max:
                 status = 2
                 break
-            if step >= n_delay:
-                dt = max(dt * f_dec, dt_min)
-                alpha = alpha_start
             for q in range(len(fidx)):
                 i = fidx[q]
                 x[i] -= 0.5 * dt * v[i]
@@ -525,20 +535,11 @@ def reference_fire_minimize(x, free, radii, lattice, cell_start, cell_verts, spr
         P = 0.0
         for i in range(m):
             P += F[i] * v[i]
-        if P > 0.0:
-            n_pos += 1
-            n_neg = 0
-            if n_pos > n_delay:
-                dt = min(dt * f_inc, dt_max)
-                alpha *= f_alpha
-        else:
-            n_pos = 0
-            n_neg += 1
+        dt, alpha, n_pos, n_neg = fire_schedule(P, step, dt, alpha, n_pos, n_neg, n_delay, n_up_max,
+                                                dt_max, dt_min, f_inc, f_dec, alpha_start, f_alpha)
+        if not P > 0.0:
             if n_neg > n_up_max:
                 return step, fmax, U, W, Wb, False
-            if step >= n_delay:
-                dt = max(dt * f_dec, dt_min)
-                alpha = alpha_start
             for i in range(m):
                 x[i] -= 0.5 * dt * v[i]
                 v[i] = 0.0

@@ -23,6 +23,7 @@ packings the contact equations |d_c| = sigma_c determine the jamming point direc
 """
 from __future__ import annotations
 
+from contextlib import nullcontext
 from dataclasses import dataclass, field
 
 import mpmath as mp
@@ -31,6 +32,7 @@ import numpy as np
 from .cell import Cell
 from .contacts import ContactNetwork, analyze, rigid_modes
 from .errors import EnumjamError
+from .potentials.law import dudr, force_over_r, overlap
 
 
 @dataclass
@@ -42,7 +44,6 @@ class Topology:
     pb_int: list                   # (j, va, vb, sign): interior wall contact, sign of w x e
     pb_corner: list                # (j, v): corner contact with vertex block v
     gauge: np.ndarray              # (n_rigid, n_unknown)
-    forces_on: np.ndarray = field(default=None)  # which DOFs' forces are equations (== unknown)
     arrays: object = field(default=None, repr=False)
 
 
@@ -66,7 +67,7 @@ def topology(cell: Cell, net: ContactNetwork | None = None) -> Topology:
         else:
             pb_corner.append((j, va if kind == 1 else vb))
     Q = rigid_modes(cell, keep)
-    topo = Topology(cell, np.flatnonzero(keep), pp, pb_int, pb_corner, Q.T.copy(), np.flatnonzero(keep))
+    topo = Topology(cell, np.flatnonzero(keep), pp, pb_int, pb_corner, Q.T.copy())
     topo.arrays = _arrays(topo)
     return topo
 
@@ -123,7 +124,8 @@ def _residual(topo: Topology, X, rho, p_target, sqrt):
 
     X: (m, ndof) array, rho: (m,) array, of complex128 or of mpmath numbers (object arrays);
     returns (m, n_unknown + 1).  Every formula is the one of `enumjam.potentials` for a fixed
-    contact list, each contact acting as a two-sided spring.
+    contact list, each contact acting as a two-sided spring: the pair law is the one of
+    `enumjam.potentials.law` (plain-Python helpers, so the same code runs in every dtype).
     """
     cell = topo.cell
     a = topo.arrays
@@ -135,7 +137,7 @@ def _residual(topo: Topology, X, rho, p_target, sqrt):
     dy = X[:, 2 * a.pp_j + 1] - X[:, 2 * a.pp_k + 1] + a.pp_sy
     r = sqrt(dx * dx + dy * dy)
     sig = rho * a.pp_sig
-    fm = eps_pp * (1 - r / sig) / (sig * r)
+    fm = force_over_r(eps_pp, overlap(r, sig), sig, r)
     vir = (fm * r * r).sum(axis=1)
     mv = a.pp_moving
     for blk, sign in ((a.pp_j[mv], 1), (a.pp_k[mv], -1)):
@@ -147,7 +149,7 @@ def _residual(topo: Topology, X, rho, p_target, sqrt):
         dy = X[:, 2 * a.co_j + 1] - X[:, 2 * a.co_v + 1]
         r = sqrt(dx * dx + dy * dy)
         R = rho * a.co_R
-        fm = eps_pb * (1 - r / R) / (R * r)
+        fm = force_over_r(eps_pb, overlap(r, R), R, r)
         vir = vir + (fm * r * r).sum(axis=1)
         for blk, sign in ((a.co_j, 1), (a.co_v, -1)):
             _scatter(F, 2 * blk, sign * fm * dx)
@@ -164,7 +166,7 @@ def _residual(topo: Topology, X, rho, p_target, sqrt):
         l = sqrt(l2)
         h = s * c / l
         R = rho * a.in_R
-        du = -eps_pb / R * (1 - h / R)
+        du = dudr(eps_pb, overlap(h, R), R)
         gwx, gwy = s * ey / l, -s * ex / l
         gex = s * (-wy / l - c * ex / (l2 * l))
         gey = s * (wx / l - c * ey / (l2 * l))
@@ -178,7 +180,7 @@ def _residual(topo: Topology, X, rho, p_target, sqrt):
         dx = X[:, 2 * a.sp_i] - X[:, 2 * a.sp_k]
         dy = X[:, 2 * a.sp_i + 1] - X[:, 2 * a.sp_k + 1]
         r = sqrt(dx * dx + dy * dy)
-        fm = eps_bb * (1 - r / a.sp_L) / (a.sp_L * r)
+        fm = force_over_r(eps_bb, overlap(r, a.sp_L), a.sp_L, r)
         for blk, sign in ((a.sp_i, 1), (a.sp_k, -1)):
             _scatter(F, 2 * blk, sign * fm * dx)
             _scatter(F, 2 * blk + 1, sign * fm * dy)
@@ -187,7 +189,7 @@ def _residual(topo: Topology, X, rho, p_target, sqrt):
     else:
         A = ((X[:, 2 * a.poly_a] * X[:, 2 * a.poly_b + 1] - X[:, 2 * a.poly_b] * X[:, 2 * a.poly_a + 1]) / 2).sum(axis=1)
     p = rho[:, 0] * rho[:, 0] * vir / (2 * A)
-    return np.concatenate([F[:, topo.forces_on], (p - p_target)[:, None]], axis=1)
+    return np.concatenate([F[:, topo.unknown], (p - p_target)[:, None]], axis=1)
 
 
 _MP_SQRT = np.frompyfunc(mp.sqrt, 1, 1)
@@ -295,10 +297,15 @@ def newton(topo: Topology, p_target, precision="float64", dps=50, x_start=None, 
     linear, so the floor test applies only below the converged tolerance.  Iteration stops at ``tol``,
     at the floor of the working precision, or after three steps without progress.  ``converged`` means
     the final residual is below max(tol, 1e-6 p) in float64 and max(tol, 10^(-dps/2) p) in mpmath.
+    mpmath work runs at ``dps`` digits inside ``mp.workdps``: the global precision is left as it was.
     """
+    with mp.workdps(dps) if precision != "float64" else nullcontext():
+        return _newton(topo, p_target, precision, dps, x_start, rho_start, max_iter, tol)
+
+
+def _newton(topo, p_target, precision, dps, x_start, rho_start, max_iter, tol):
     x0 = list(topo.cell.x) if x_start is None else list(x_start)
     if precision != "float64":
-        mp.mp.dps = dps
         x0 = [mp.mpf(v) for v in x0]
         p_target = mp.mpf(p_target)
         rho = mp.mpf(rho_start)
@@ -356,12 +363,13 @@ def refine(cell: Cell, p_target: float = 1e-7, precision: str = "float64", dps: 
     if not p_target > 0:
         raise EnumjamError(f"refinement needs a positive target pressure, got {p_target}")
     topo = topology(cell, net)
-    x, rho, hist, ok = newton(topo, p_target, precision, dps)
-    xc = [v / rho for v in x]
-    lat = [v / rho for v in np.asarray(cell.lattice, dtype=object).ravel()] if cell.periodic else []
-    rest = [v / rho for v in np.asarray(cell.rest, dtype=object)]
-    out = Refined(_canonical_cell(topo, x, rho), rho, xc, hist, _phi(topo, x, rho, precision),
-                  p_target, precision, lat, rest, ok)
+    with mp.workdps(dps) if precision != "float64" else nullcontext():
+        x, rho, hist, ok = newton(topo, p_target, precision, dps)
+        xc = [v / rho for v in x]
+        lat = [v / rho for v in np.asarray(cell.lattice, dtype=object).ravel()] if cell.periodic else []
+        rest = [v / rho for v in np.asarray(cell.rest, dtype=object)]
+        out = Refined(_canonical_cell(topo, x, rho), rho, xc, hist, _phi(topo, x, rho, precision),
+                      p_target, precision, lat, rest, ok)
     # every held contact must still overlap and no other pair may: otherwise the fixed-network
     # solution is not a state of the real (one-sided) potential
     before = analyze(cell, with_hessian=False) if net is None else net

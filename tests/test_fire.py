@@ -8,8 +8,13 @@ import pytest
 
 from enumjam.cell import random_cell
 from enumjam.contacts import analyze
-from enumjam.fire import (FireParams, fire_minimize, list_forces, minimize,
-                          reference_fire_minimize)
+from enumjam.fire import (
+    FireParams,
+    fire_minimize,
+    list_forces,
+    minimize,
+    reference_fire_minimize,
+)
 from enumjam.potentials import energy_forces, forces
 from enumjam.protocols import jam
 
@@ -72,19 +77,6 @@ def test_jam_reproducible(bc):
     assert np.array_equal(a.cell.x, b.cell.x)
     assert a.n_fire_steps == b.n_fire_steps and a.n_compressions == b.n_compressions
     assert abs(a.pressure - 1e-7) < 1e-4 * 1e-7
-    assert a.n_early == 0
-
-
-@pytest.mark.parametrize("bc", BCS)
-def test_early_decisions_verified_and_exact(bc):
-    """Opt-in early decisions: each one is re-checked; when all are right the run is bitwise the
-    plain run (the restored state is the one the plain protocol restores)."""
-    plain = jam(bc, 4, seed=5)
-    early = jam(bc, 4, seed=5, fire=FireParams(ftol_decide=1e-9), check=True)
-    assert early.n_early > 0
-    assert early.n_mismatch == 0
-    assert np.array_equal(early.cell.x, plain.cell.x)
-    assert early.n_fire_steps < plain.n_fire_steps
 
 
 def _packings(bc, protocol, seeds):

@@ -5,11 +5,11 @@ half the box, so that a disk overlaps several images of another and its own imag
 """
 import numpy as np
 import pytest
+from _fd import H_FD, gradient, jacobian
 
 from enumjam import potentials as P
 from enumjam.cell import bidisperse_radii, square_cell
-
-H_FD = 1e-6
+from enumjam.potentials import law
 
 
 def random_overlapping(bc, n, L, seed):
@@ -37,8 +37,7 @@ def test_forces_are_minus_gradient(bc, n, L, seed):
     x = cell.x
     U, F = P.energy_forces(cell)
     assert U > 0
-    g = np.array([(P.energy(cell, x + H_FD * e) - P.energy(cell, x - H_FD * e)) / (2 * H_FD)
-                  for e in np.eye(len(x))])
+    g = gradient(lambda y: P.energy(cell, y), x)
     assert np.allclose(F, -g, atol=1e-8 * max(1.0, np.abs(F).max()))
 
 
@@ -47,8 +46,7 @@ def test_hessian_is_force_jacobian(bc, n, L, seed):
     cell = random_overlapping(bc, n, L, seed)
     x = cell.x
     H = P.hessian(cell, free_only=False)
-    J = np.array([-(P.energy_forces(cell, x + H_FD * e)[1] - P.energy_forces(cell, x - H_FD * e)[1]) / (2 * H_FD)
-                  for e in np.eye(len(x))]).T
+    J = -jacobian(lambda y: P.energy_forces(cell, y)[1], x)
     assert np.abs(H - H.T).max() < 1e-12
     # a contact may cross its threshold inside the stencil: compare column by column, robustly
     err = np.abs(H - J).max(axis=0)
@@ -124,3 +122,35 @@ def test_walled_kernels_skip_what_a_cell_lacks():
     flw.springs = np.array([[0, 1], [1, 2], [2, 3], [3, 0]])
     flw.rest = np.linalg.norm(flw.verts - np.roll(flw.verts, -1, axis=0), axis=1)   # relaxed springs
     assert P.energy(flw) == pytest.approx(U, rel=1e-12)
+
+
+def test_pair_law_derivatives():
+    """The scalar law: -dU/dr = (f/r) r, U' = dU/dr, U'' = dU'/dr (central differences in r)."""
+    e, s = 2.5, 1.2
+    for r in (0.3, 0.9, 1.1, 1.5):     # compressed and (two-sided springs) stretched
+        U = lambda q: law.energy(e, law.overlap(q, s))  # noqa: E731
+        dU = gradient(lambda q: U(q[0]), np.array([r]), 1e-6)[0]
+        assert np.isclose(law.dudr(e, law.overlap(r, s), s), dU, rtol=1e-8, atol=1e-10)
+        assert np.isclose(law.force_over_r(e, law.overlap(r, s), s, r) * r, -dU, rtol=1e-8, atol=1e-10)
+        d2U = gradient(lambda q: law.dudr(e, law.overlap(q[0], s), s), np.array([r]), 1e-6)[0]
+        assert np.isclose(law.stiffness(e, s), d2U, rtol=1e-7)
+    assert law.overlap(law.contact_distance(0.5, 0.7), 1.2) == 0.0
+
+
+def test_pair_law_is_dtype_generic():
+    """The same helpers in float64, complex128 (complex step: Im f(r + ih)/h = f'(r)), mpmath and
+    their inlined Numba twins give the same numbers."""
+    import mpmath as mp
+
+    e, s, r = 1.3, 1.4, 1.1
+    d = law.overlap(r, s)
+    h = 1e-30
+    cs = law.energy(e, law.overlap(complex(r, h), s)).imag / h
+    assert np.isclose(cs, law.dudr(e, d, s), rtol=1e-14)
+    with mp.workdps(40):
+        dm = law.overlap(mp.mpf(r), mp.mpf(s))
+        assert abs(float(law.energy(mp.mpf(e), dm)) - law.energy(e, d)) < 1e-16
+    assert law.nb_energy(e, d) == law.energy(e, d)
+    assert law.nb_force_over_r(e, d, s, r) == law.force_over_r(e, d, s, r)
+    assert law.nb_dudr(e, d, s) == law.dudr(e, d, s)
+    assert law.nb_stiffness(e, s) == law.stiffness(e, s)

@@ -31,6 +31,7 @@ from .. import potentials as P
 from ..cell import Cell
 from ..contacts import analyze, complement, rigid_modes
 from ..errors import EnumjamError
+from ..potentials.law import dudr, overlap, stiffness
 
 # the four unit displacement gradients e_a e_b^T, i = 2a + b
 UNIT_GRADIENTS = np.array([[[1.0, 0.0], [0.0, 0.0]], [[0.0, 1.0], [0.0, 0.0]],
@@ -176,8 +177,8 @@ def _pbc_terms(cell: Cell, it):
     d = geo[:, :2]
     r = np.hypot(d[:, 0], d[:, 1])
     sig = geo[:, 2]
-    du = -cell.eps_pp * (1.0 - r / sig) / sig           # U'(r)
-    d2u = cell.eps_pp / sig ** 2                           # U''(r)
+    du = dudr(cell.eps_pp, overlap(r, sig), sig)          # U'(r)
+    d2u = stiffness(cell.eps_pp, sig)                      # U''(r)
     n = d / r[:, None]
     K = (d2u - du / r)[:, None, None] * n[:, :, None] * n[:, None, :] + (du / r)[:, None, None] * np.eye(2)
     Md = np.einsum("iab,cb->cia", UNIT_GRADIENTS, d)       # (contacts, 4, 2)

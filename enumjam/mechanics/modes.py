@@ -24,6 +24,7 @@ from .. import potentials as P
 from ..cell import Cell
 from ..contacts import analyze, complement, rigid_modes
 from ..errors import EnumjamError
+from ..potentials.law import energy, force_over_r, overlap
 from .elastic import newton_polish, strip_rattlers
 
 
@@ -113,10 +114,10 @@ class MpEnergy:
                 dy = X[2 * j + 1] - X[2 * k + 1] + sy
                 r = mp.sqrt(dx * dx + dy * dy)
                 if r < sig:
-                    d = one - r / sig
-                    U += self.eps[0] * d * d / 2
+                    d = overlap(r, sig)
+                    U += energy(self.eps[0], d)
                     if grad and j != k:
-                        fm = self.eps[0] * d / (sig * r)
+                        fm = force_over_r(self.eps[0], d, sig, r)
                         F[2 * j] += fm * dx
                         F[2 * j + 1] += fm * dy
                         F[2 * k] -= fm * dx
@@ -130,10 +131,10 @@ class MpEnergy:
                 dx, dy = px - ax - t * ex, py - ay - t * ey
                 h = mp.sqrt(dx * dx + dy * dy)
                 if h < R:
-                    d = one - h / R
-                    U += self.eps[1] * d * d / 2
+                    d = overlap(h, R)
+                    U += energy(self.eps[1], d)
                     if grad:
-                        fm = self.eps[1] * d / (R * h)
+                        fm = force_over_r(self.eps[1], d, R, h)
                         fx, fy = fm * dx, fm * dy
                         F[2 * j] += fx
                         F[2 * j + 1] += fy
@@ -145,10 +146,10 @@ class MpEnergy:
                 dx = X[2 * a] - X[2 * b]
                 dy = X[2 * a + 1] - X[2 * b + 1]
                 r = mp.sqrt(dx * dx + dy * dy)
-                d = one - r / L0
-                U += self.eps[2] * d * d / 2
+                d = overlap(r, L0)
+                U += energy(self.eps[2], d)
                 if grad:
-                    fm = self.eps[2] * d / (L0 * r)
+                    fm = force_over_r(self.eps[2], d, L0, r)
                     F[2 * a] += fm * dx
                     F[2 * a + 1] += fm * dy
                     F[2 * b] -= fm * dx

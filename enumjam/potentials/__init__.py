@@ -1,7 +1,7 @@
 """Energy, forces, virial stress and the analytic Hessian of a `Cell` (paper Eqs. 1-6).
 
     U = sum_pp U_pp + sum_pb U_pb + sum_bb U_bb
-    Sigma_ab = (1/A) sum over interactions f_a r_b      (positive = compressive; MODEL.md)
+    Sigma_ab = (1/A) sum over interactions f_a r_b      (positive = compressive; docs/model.md)
     p = (Sigma_xx + Sigma_yy)/2 of the granular (pp + pb) part,   Sigma = -Sigma_xy.
 
 `forces` is the hot kernel FIRE calls: one compiled function, branching only on what the arrays of
@@ -16,8 +16,14 @@ import numpy as np
 import scipy.sparse as sp
 from numba import njit
 
-from .pairs import (central_hessian, central_stress, pp_forces_cells, pp_forces_pbc, pp_list_cells,
-                    pp_list_pbc)
+from .pairs import (
+    central_hessian,
+    central_stress,
+    pp_forces_cells,
+    pp_forces_pbc,
+    pp_list_cells,
+    pp_list_pbc,
+)
 from .springs import bb_forces, bb_list
 from .walls import pb_forces, pb_list, segment_hessian
 
@@ -131,7 +137,7 @@ def stress(cell, x=None, granular_only: bool = False) -> np.ndarray:
 
 
 def pressure(cell, x=None) -> float:
-    """Granular pressure p = (Sigma_xx + Sigma_yy)/2 of the pp + pb terms (MODEL.md)."""
+    """Granular pressure p = (Sigma_xx + Sigma_yy)/2 of the pp + pb terms (docs/model.md)."""
     S = stress(cell, x, granular_only=True)
     return 0.5 * (S[0, 0] + S[1, 1])
 

@@ -1,10 +1,12 @@
 """Disk-disk repulsion (paper Eq. 1) and the central-pair algebra shared with walls and springs.
 
     U_pp(r) = eps/2 (1 - r/sigma_jk)^2  for r < sigma_jk,   sigma_jk = R_j + R_k,
-    f_jk    = -dU/dr r_hat = (eps/sigma_jk)(1 - r/sigma_jk) r_hat    (force on j from k).
+    f_jk    = -dU/dr r_hat = (eps/sigma_jk)(1 - r/sigma_jk) r_hat    (force on j from k),
+
+the law of `enumjam.potentials.law` with s = sigma_jk.
 
 Periodic cells (``pbc``) sum every lattice image that can overlap, a disk's own images included
-(MODEL.md): a cell of a few disks can hold disks wider than half the box, where the minimum-image
+(docs/model.md): a cell of a few disks can hold disks wider than half the box, where the minimum-image
 rule is wrong.  Every overlapping image pair is its own contact; the self-image pairs (n, -n) of one
 disk are one contact, counted once, and exert no force (their separation does not depend on x) but
 do carry energy, stress and stiffness against strain.
@@ -19,6 +21,15 @@ import math
 
 import numpy as np
 from numba import njit
+
+from .law import (
+    nb_contact_distance,
+    nb_dudr,
+    nb_energy,
+    nb_force_over_r,
+    nb_overlap,
+    nb_stiffness,
+)
 
 
 @njit(cache=True)
@@ -68,13 +79,13 @@ def pp_forces_cells(x, radii, cell_start, eps, F):
             for k in range(j + 1, cell_start[c + 1]):
                 dx = x[2 * j] - x[2 * k]
                 dy = x[2 * j + 1] - x[2 * k + 1]
-                sig = radii[j] + radii[k]
+                sig = nb_contact_distance(radii[j], radii[k])
                 r2 = dx * dx + dy * dy
                 if r2 < sig * sig:
                     r = math.sqrt(r2)
-                    d = 1.0 - r / sig
-                    U += 0.5 * eps * d * d
-                    fm = eps * d / (sig * r)
+                    d = nb_overlap(r, sig)
+                    U += nb_energy(eps, d)
+                    fm = nb_force_over_r(eps, d, sig, r)
                     W += fm * r2
                     F[2 * j] += fm * dx
                     F[2 * j + 1] += fm * dy
@@ -98,7 +109,7 @@ def pp_forces_pbc(x, radii, lattice, eps, F):
             dx0 = x[2 * j] - x[2 * k]
             dy0 = x[2 * j + 1] - x[2 * k + 1]
             bx, by, _, _, _, _ = min_image(dx0, dy0, inv, lattice)
-            sig = radii[j] + radii[k]
+            sig = nb_contact_distance(radii[j], radii[k])
             sig2 = sig * sig
             for n1 in range(-k1, k1 + 1):
                 for n2 in range(-k2, k2 + 1):
@@ -109,9 +120,9 @@ def pp_forces_pbc(x, radii, lattice, eps, F):
                     r2 = dx * dx + dy * dy
                     if r2 < sig2:
                         r = math.sqrt(r2)
-                        d = 1.0 - r / sig
-                        U += 0.5 * eps * d * d
-                        fm = eps * d / (sig * r)
+                        d = nb_overlap(r, sig)
+                        U += nb_energy(eps, d)
+                        fm = nb_force_over_r(eps, d, sig, r)
                         W += fm * r2
                         if j != k:
                             F[2 * j] += fm * dx
@@ -137,7 +148,7 @@ def pp_list_cells(x, radii, cell_start, margin):
             for k in range(j + 1, cell_start[c + 1]):
                 dx = x[2 * j] - x[2 * k]
                 dy = x[2 * j + 1] - x[2 * k + 1]
-                sig = radii[j] + radii[k]
+                sig = nb_contact_distance(radii[j], radii[k])
                 if dx * dx + dy * dy < (sig * (1.0 + margin)) ** 2:
                     ij[cnt, 0] = j
                     ij[cnt, 1] = k
@@ -165,7 +176,7 @@ def pp_list_pbc(x, radii, lattice, margin):
             dx0 = x[2 * j] - x[2 * k]
             dy0 = x[2 * j + 1] - x[2 * k + 1]
             _, _, s1, s2, w1, w2 = min_image(dx0, dy0, inv, lattice)
-            sig = radii[j] + radii[k]
+            sig = nb_contact_distance(radii[j], radii[k])
             for n1 in range(-k1, k1 + 1):
                 for n2 in range(-k2, k2 + 1):
                     if j == k and (n1 < 0 or (n1 == 0 and n2 <= 0)):
@@ -192,8 +203,8 @@ def central_terms(dx, dy, sig, eps, two_sided):
     r = math.sqrt(dx * dx + dy * dy)
     if r >= sig and not two_sided:
         return 0.0, 0.0, 0.0, r
-    d = 1.0 - r / sig
-    return 0.5 * eps * d * d, -eps * d / sig, eps / (sig * sig), r
+    d = nb_overlap(r, sig)
+    return nb_energy(eps, d), nb_dudr(eps, d, sig), nb_stiffness(eps, sig), r
 
 
 @njit(cache=True)
@@ -238,8 +249,8 @@ def central_hessian(blocks, geo, eps, two_sided, rows, cols, vals, start):
         for p in range(2):
             for s in range(2):
                 kv = K[p][s]
-                rows[q] = 2 * a + p; cols[q] = 2 * a + s; vals[q] = kv; q += 1  # noqa: E702
-                rows[q] = 2 * b + p; cols[q] = 2 * b + s; vals[q] = kv; q += 1  # noqa: E702
-                rows[q] = 2 * a + p; cols[q] = 2 * b + s; vals[q] = -kv; q += 1  # noqa: E702
-                rows[q] = 2 * b + p; cols[q] = 2 * a + s; vals[q] = -kv; q += 1  # noqa: E702
+                rows[q] = 2 * a + p; cols[q] = 2 * a + s; vals[q] = kv; q += 1
+                rows[q] = 2 * b + p; cols[q] = 2 * b + s; vals[q] = kv; q += 1
+                rows[q] = 2 * a + p; cols[q] = 2 * b + s; vals[q] = -kv; q += 1
+                rows[q] = 2 * b + p; cols[q] = 2 * a + s; vals[q] = -kv; q += 1
     return q - start

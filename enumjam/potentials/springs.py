@@ -1,9 +1,10 @@
 """Double-sided wall springs between vertices of flexible walls (paper Eq. 3).
 
-    U_bb = eps_bb/2 (1 - r/L0)^2   for every spring, stretched or compressed,
+    U_bb = eps_bb/2 (1 - r/L0)^2   for every spring, stretched or compressed
+    (`enumjam.potentials.law` with s = L0),
 
 with f = -U'(r) r_hat on vertex i from spring (i, i+1) and the signed virial term f (x) (r_i - r_{i+1}):
-a stretched spring adds a tensile (negative) stress, as -dU/d(strain) requires (MODEL.md).  Its
+a stretched spring adds a tensile (negative) stress, as -dU/d(strain) requires (docs/model.md).  Its
 Hessian block is the central-pair block of `enumjam.potentials.pairs`.
 """
 from __future__ import annotations
@@ -12,6 +13,8 @@ import math
 
 import numpy as np
 from numba import njit
+
+from .law import nb_energy, nb_force_over_r, nb_overlap
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -26,9 +29,9 @@ def bb_forces(x, springs, rest, n, eps, F):
         dy = x[2 * i + 1] - x[2 * k + 1]
         r = math.sqrt(dx * dx + dy * dy)
         L0 = rest[s]
-        d = 1.0 - r / L0
-        U += 0.5 * eps * d * d
-        fm = eps * d / (L0 * r)
+        d = nb_overlap(r, L0)
+        U += nb_energy(eps, d)
+        fm = nb_force_over_r(eps, d, L0, r)
         W += fm * r * r
         F[2 * i] += fm * dx
         F[2 * i + 1] += fm * dy

@@ -1,8 +1,8 @@
 """Disk-wall repulsion (paper Eq. 2) against straight wall segments between two vertices.
 
-    U_pb = eps_pb/2 (1 - h/R_j)^2  for h < R_j,
+    U_pb = eps_pb/2 (1 - h/R_j)^2  for h < R_j   (`enumjam.potentials.law` with s = R_j),
 
-h the shortest distance from the disk centre p to the segment a-b (MODEL.md): with
+h the shortest distance from the disk centre p to the segment a-b (docs/model.md): with
 t = (p - a).e / |e|^2, e = b - a, the closest point is q = a + t e for 0 < t < 1 (the interior, where
 h = |w x e| / |e|, w = p - a) and the nearer vertex otherwise (a corner contact, which is a central
 pair between the disk and that vertex).  The force on the disk is f = -U'(h) (p - q)/h; the reaction
@@ -21,6 +21,8 @@ import math
 
 import numpy as np
 from numba import njit
+
+from .law import nb_dudr, nb_energy, nb_force_over_r, nb_overlap, nb_stiffness
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -55,9 +57,9 @@ def pb_forces(x, radii, cell_start, cell_verts, n, eps, F):
                 h2 = dx * dx + dy * dy
                 if h2 < R * R:
                     h = math.sqrt(h2)
-                    d = 1.0 - h / R
-                    U += 0.5 * eps * d * d
-                    fm = eps * d / (R * h)
+                    d = nb_overlap(h, R)
+                    U += nb_energy(eps, d)
+                    fm = nb_force_over_r(eps, d, R, h)
                     W += fm * h2
                     fx, fy = fm * dx, fm * dy
                     F[2 * j] += fx
@@ -131,8 +133,8 @@ def segment_hessian(x, jab, geo, kind, eps, rows, cols, vals, start):
         h = s * c / l
         if h >= R:
             continue
-        du = -eps / R * (1.0 - h / R)
-        d2u = eps / (R * R)
+        du = nb_dudr(eps, nb_overlap(h, R), R)
+        d2u = nb_stiffness(eps, R)
         # gradient in (w, e)
         g = np.empty(4)
         g[0] = s * ey / l
