@@ -1,6 +1,6 @@
 """FIRE 2.0 energy minimization (Guenole et al., Comput. Mater. Sci. 175, 109584 (2020)), in Numba.
 
-Unit masses, semi-implicit Euler integration, velocity mixing
+Unit masses (wall vertices: ``FireParams.vertex_mass``), semi-implicit Euler integration, velocity mixing
     v <- (1 - alpha) v + alpha |v| F/|F|,
 and on an uphill step (P = F.v <= 0) the half step back x <- x - dt v / 2, v <- 0, dt <- dt f_dec,
 alpha <- alpha_start (dt is not decreased during the first n_delay steps).  After n_delay downhill
@@ -47,6 +47,15 @@ class FireParams:
     ``skin`` (length, sigma_s) only sets how often the candidate list is rebuilt: results do not
     depend on it.  New fields are added at the end only, so that the ``P_*`` indices of the
     parameter array keep their values.
+
+    ``vertex_mass`` (opt-in; 1.0 is the paper protocol, bit for bit): the mass of the flw wall
+    vertices, whose velocity update becomes v += dt F / m_v.  A vertex carries, by the lever rule,
+    the wall contacts of its two walls, so its stiffness grows with the number of disks on them;
+    at flw N = 16 the largest eigenvalue of M^-1 H is ~10-12 with unit masses (stability limit of
+    the integrator dt < 2 / sqrt(lambda_max) ~ 0.57-0.63, just above dt_max = 0.5) and ~6.5 with
+    m_v = 3 (limit ~0.79).  Near that limit FIRE keeps stepping uphill: from bench_jam's seed-0
+    start it took 13,150 steps with m_v = 1, 1,231 with m_v = 3 (jax-md's fire_descent: 1,310),
+    see benchmarks/bench_vertex_mass.py.  Masses change the path, not the minima.
     """
     ftol: float = 1e-13        # max |F_i| over free DOFs at convergence
     dt_start: float = 0.05
@@ -60,6 +69,7 @@ class FireParams:
     max_steps: int = 200_000
     n_uphill_max: int = 2000   # give up after this many uphill steps in a row
     skin: float = 0.3          # Verlet candidate-list skin (speed only)
+    vertex_mass: float = 1.0   # mass of the wall vertices (disks have mass 1); opt-in, see above
 
     def array(self) -> np.ndarray:
         return np.array([getattr(self, f.name) for f in fields(self)], dtype=np.float64)
@@ -75,7 +85,7 @@ def FireParams_default():
 
 # indices into the parameter array
 P_FTOL, P_DT, P_DTMAX, P_DTMIN, P_FINC, P_FDEC, P_ASTART, P_FALPHA, P_NDELAY, P_MAXSTEPS, P_NUP, \
-    P_SKIN = range(12)
+    P_SKIN, P_VMASS = range(13)
 # indices into the FIRE state array ``st``
 S_DT, S_ALPHA, S_NPOS, S_NNEG, S_STEP, S_U, S_W, S_WB, S_FMAX, S_VMAX, S_NEEDF = range(11)
 # indices into the candidate-list bookkeeping array ``nlb``: cumulative scale, displacement bound,
@@ -229,6 +239,12 @@ def _fire_steps(x, v, F, st, fidx, radii, lattice, inv, springs, rest, eps, peri
     dt_max, dt_min = prm[P_DTMAX], prm[P_DTMIN]
     f_inc, f_dec, alpha_start, f_alpha = prm[P_FINC], prm[P_FDEC], prm[P_ASTART], prm[P_FALPHA]
     n_delay, n_up_max, skin = int(prm[P_NDELAY]), int(prm[P_NUP]), prm[P_SKIN]
+    # vertex DOFs (index >= 2n) are fidx[q_vert:] (fidx is sorted); their velocity update is
+    # dt F / m_v (exact: multiplying by 1.0 changes no bit, so the default mass is the old loop)
+    inv_mv = 1.0 / prm[P_VMASS]
+    q_vert = 0
+    while q_vert < len(fidx) and fidx[q_vert] < 2 * n:
+        q_vert += 1
     dt = st[S_DT]
     alpha = st[S_ALPHA]
     n_pos = int(st[S_NPOS])
@@ -380,9 +396,14 @@ def _fire_steps(x, v, F, st, fidx, radii, lattice, inv, springs, rest, eps, peri
         # semi-implicit Euler with FIRE mixing
         vn = 0.0
         fn = 0.0
-        for q in range(len(fidx)):
+        for q in range(q_vert):
             i = fidx[q]
             v[i] += dt * F[i]
+            vn += v[i] * v[i]
+            fn += F[i] * F[i]
+        for q in range(q_vert, len(fidx)):
+            i = fidx[q]
+            v[i] += dt * F[i] * inv_mv
             vn += v[i] * v[i]
             fn += F[i] * F[i]
         vmax = 0.0

@@ -108,3 +108,40 @@ def test_paper_and_fast_protocols_reach_the_same_packings(bc):
             if count >= 3:
                 assert key in b, (key, sorted(paper.items()), sorted(fast.items()))
     assert len(set(paper) ^ set(fast)) <= 1, (sorted(paper.items()), sorted(fast.items()))
+
+
+def _flw_start(n, seed):
+    """A jammed flw cell, compressed by 1 % and perturbed: a minimization with a definite answer."""
+    cell = jam("flw", n, seed=seed).cell
+    cell.affine(np.eye(2) * 1.01 ** -0.5, scale_rest=True)
+    rng = np.random.default_rng(seed)
+    cell.set_x(cell.x + rng.normal(0.0, 1e-3, cell.x.shape) * cell.free)
+    return cell
+
+
+def test_vertex_mass_changes_the_path_not_the_minimum():
+    """Masses change FIRE's dynamics, not the fixed points: from the same start near a minimum,
+    vertex masses 1 and 3 reach force balance at the same state (energy and every distance between
+    non-rattler bodies: a free-standing flw cell may end translated or rotated as a whole)."""
+    for seed in range(3):
+        a, b = _flw_start(8, seed), _flw_start(8, seed)
+        sa, fa, Ua, oka = minimize(a, FireParams(ftol=1e-12))
+        sb, fb, Ub, okb = minimize(b, FireParams(ftol=1e-12, vertex_mass=3.0))
+        assert oka and okb and fa < 1e-12 and fb < 1e-12
+        assert sa != sb                                  # a different trajectory ...
+        assert abs(Ua - Ub) <= 1e-9 * Ua                 # ... to the same minimum
+        keep = [j for j in range(a.n + a.nv) if j not in analyze(a).rattlers]   # rattlers float
+        pa, pb = a.x.reshape(-1, 2)[keep], b.x.reshape(-1, 2)[keep]
+        da = np.linalg.norm(pa[:, None] - pa[None], axis=2)
+        db = np.linalg.norm(pb[:, None] - pb[None], axis=2)
+        assert np.abs(da - db).max() < 1e-6
+
+
+def test_vertex_mass_one_is_the_unit_mass_loop():
+    """vertex_mass = 1 is bitwise the plain unit-mass reference loop (flw: vertices are free)."""
+    cell = _flw_start(8, 0)
+    x1, x2 = cell.x, cell.x
+    prm = FireParams(ftol=1e-12, vertex_mass=1.0).array()
+    assert fire_minimize(x1, cell.free, *cell.kernel_args(), prm) == \
+        reference_fire_minimize(x2, cell.free, *cell.kernel_args(), prm)
+    assert np.array_equal(x1, x2)
