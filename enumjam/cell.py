@@ -139,6 +139,13 @@ class Cell:
             return np.zeros(2)
         return self.verts.mean(axis=0)
 
+    def translate(self, d) -> None:
+        """Move every disk and vertex by d (2,): U, forces and stress are translation invariant."""
+        d = np.asarray(d, dtype=np.float64)
+        self.pos = np.ascontiguousarray(self.pos + d)
+        if self.nv:
+            self.verts = np.ascontiguousarray(self.verts + d)
+
     def affine(self, F: np.ndarray, center: np.ndarray | None = None, scale_rest: bool = False) -> None:
         """Apply x -> c + F (x - c) to disks, vertices and the periodic lattice (Lees-Edwards for pbc).
 

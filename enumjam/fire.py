@@ -34,6 +34,7 @@ from dataclasses import dataclass, fields
 import numpy as np
 from numba import njit
 
+from .criterion import stiffest  # noqa: F401  (re-exported: part of this module's API)
 from .potentials import forces
 from .potentials.law import nb_contact_distance, nb_energy, nb_force_over_r, nb_overlap
 from .potentials.pairs import image_range, inverse2, min_image
@@ -86,6 +87,9 @@ def FireParams_default():
 # indices into the parameter array
 P_FTOL, P_DT, P_DTMAX, P_DTMIN, P_FINC, P_FDEC, P_ASTART, P_FALPHA, P_NDELAY, P_MAXSTEPS, P_NUP, \
     P_SKIN, P_VMASS = range(13)
+# what `fire_run` returns (4, a stale candidate list, never leaves it)
+FIRE_STATUS = {0: "converged", 1: "max steps", 2: "too many uphill steps in a row",
+               3: "non-finite energy (coincident bodies)"}
 # indices into the FIRE state array ``st``
 S_DT, S_ALPHA, S_NPOS, S_NNEG, S_STEP, S_U, S_W, S_WB, S_FMAX, S_VMAX, S_NEEDF = range(11)
 # indices into the candidate-list bookkeeping array ``nlb``: cumulative scale, displacement bound,
@@ -377,7 +381,12 @@ def _fire_steps(x, v, F, st, fidx, radii, lattice, inv, springs, rest, eps, peri
                 fmax = a
             P += F[i] * v[i]
         if fmax < ftol:
-            status = 0 if U == U else 3
+            # NaN forces (coincident bodies: 0/0) never raise fmax, and NaN bodies then touch
+            # nothing: test the energy, the power and the positions once, at convergence
+            xsum = 0.0
+            for q in range(len(fidx)):
+                xsum += x[fidx[q]]
+            status = 0 if U == U and P == P and xsum - xsum == 0.0 else 3
             break
         if step >= max_steps:
             status = 1
@@ -581,17 +590,6 @@ def reference_fire_minimize(x, free, radii, lattice, cell_start, cell_verts, spr
             if not free[i]:
                 F[i] = 0.0
         step += 1
-
-
-def stiffest(cell) -> float:
-    """Largest single-interaction stiffness of the cell: eps_pp/sigma_min^2, eps_pb/R_min^2,
-    eps_bb/L0_min^2 (units eps_pp/sigma_s^2, unit masses)."""
-    k = cell.eps_pp / (2 * cell.radii.min()) ** 2
-    if cell.nv:
-        k = max(k, cell.eps_pb / cell.radii.min() ** 2)
-    if len(cell.rest):
-        k = max(k, cell.eps_bb / cell.rest.min() ** 2)
-    return k
 
 
 def params_for(cell, params: FireParams | None = None) -> FireParams:

@@ -19,11 +19,11 @@ import numpy as np
 from numba import njit
 
 from .cell import Cell, random_cell, validate
+from .criterion import floor_coefficient, needs_recentring, relative_ftol
 from .errors import EnumjamError
 from .fire import (
     B_OK,
     B_S,
-    P_FTOL,
     P_MAXSTEPS,
     S_FMAX,
     S_STEP,
@@ -38,6 +38,7 @@ from .fire import (
 from .potentials import polygon_area
 
 PROTOCOLS = {"paper": 5e-4, "fast": 0.3}   # initial packing fraction of each protocol
+P_RESOLUTION = 10.0   # pressure band >= P_RESOLUTION x the force tolerance (units sigma_s = 1)
 
 
 @njit(cache=True)
@@ -68,15 +69,33 @@ def _area(x, lattice, cell_verts, n, periodic):
     return polygon_area(x, cell_verts, n)
 
 
+@njit(cache=True)
+def _extent(x, lattice, periodic):
+    """max |x_i| over the DOFs (and the lattice entries of a periodic cell): sets the float64 floor."""
+    X = 0.0
+    for i in range(len(x)):
+        X = max(X, abs(x[i]))
+    if periodic:
+        for a in range(2):
+            for b in range(2):
+                X = max(X, abs(lattice[a, b]))
+    return X
+
+
 @njit(cache=True, error_model="numpy")
 def jam_loop(x, free, radii, lattice, cell_start, cell_verts, springs, rest, eps, periodic, n, prm,
-             p_target, p_tol, dphi0, max_compressions):
+             p_target, p_tol, dphi0, max_compressions, ftol_rel, kfloor):
     """Compress-minimize-bisect to the target pressure (x, lattice, rest modified in place).
 
-    Returns (status, pressure, n_compressions, n_fire_steps, max_force):
-    status 0 reached the target, 1 dphi underflow (bisection exhausted), 2 too many compressions,
-    3 FIRE did not converge.  Each compression is minimized to ftol = prm[P_FTOL] and then decided:
-    |p - p_t| < p_tol p_t reached, p > p_t restore the previous state and halve dphi, else keep it.
+    Returns (status, pressure, n_compressions, n_fire_steps, max_force), status a key of `STATUS`.
+    Each compression is minimized to ftol = max(ftol_rel, kfloor max|x|) (`enumjam.criterion`:
+    the relative tolerance bounded below by the float64 force floor at the current coordinates)
+    and then decided: |p - p_t| < max(p_tol p_t, min(P_RESOLUTION ftol, 1e-2 p_t)) reached (the
+    pressure of a state with residual forces ftol is known only to ~ftol / sigma_s: at the float64
+    floor the band widens to what can be resolved, never beyond 1 %; at the defaults
+    p_tol p_t = 1e-11 > 10 x 1e-13, unchanged), p > p_t
+    restore the previous state and halve dphi, else keep it.  A FIRE failure (`enumjam.fire.FIRE_STATUS` s = 1, 2, 3) ends the loop
+    with status 2 + s.
     """
     nv = (len(x) - 2 * n) // 2
     xs = x.copy()
@@ -87,7 +106,6 @@ def jam_loop(x, free, radii, lattice, cell_start, cell_verts, springs, rest, eps
     v = np.zeros(m)
     fidx = free_index(free)
     nl, nlb = nl_new(radii)
-    ftol = prm[P_FTOL]
     max_steps = int(prm[P_MAXSTEPS])
     dphi = dphi0
     total_steps = 0
@@ -102,14 +120,15 @@ def jam_loop(x, free, radii, lattice, cell_start, cell_verts, springs, rest, eps
         nlb[B_S] *= s
         v[:] = 0.0
         st = fire_init(prm)
+        ftol = max(ftol_rel, kfloor * _extent(x, lattice, periodic))
         status, nl = fire_run(x, v, F, st, fidx, radii, lattice, cell_start, cell_verts, springs,
                               rest, eps, periodic, n, prm, ftol, max_steps, nl, nlb)
         total_steps += int(st[S_STEP])
         if status != 0:
-            return 3, p, it + 1, total_steps, st[S_FMAX]
+            return 2 + status, p, it + 1, total_steps, st[S_FMAX]
         p = st[S_W] / (2.0 * _area(x, lattice, cell_verts, n, periodic))
         fmax = st[S_FMAX]
-        if abs(p - p_target) < p_tol * p_target:
+        if abs(p - p_target) < max(p_tol * p_target, min(P_RESOLUTION * ftol, 1e-2 * p_target)):
             return 0, p, it + 1, total_steps, fmax
         if p > p_target:
             x[:] = xs
@@ -137,21 +156,27 @@ class JamResult:
         return self.status == 0
 
 
-STATUS = {0: "reached target", 1: "bisection exhausted", 2: "too many compressions",
-          3: "FIRE did not converge"}
+STATUS = {0: "reached target", 1: "bisection exhausted (dphi < 1e-15)", 2: "too many compressions",
+          3: "FIRE: max steps", 4: "FIRE: too many uphill steps in a row",
+          5: "FIRE: non-finite energy (coincident bodies)"}
+FAILED_FIRE = (3, 4, 5)   # the statuses that are a FIRE failure (before the split: all were 3)
 
 
 def jam_cell(cell: Cell, p_target: float = 1e-7, p_tol: float = 1e-4, dphi: float = 2e-3,
              fire: FireParams | None = None, max_compressions: int = 200_000) -> JamResult:
     """Run protocol 1 on ``cell`` (modified in place)."""
     fire = params_for(cell, fire)
+    ftol_rel = relative_ftol(fire.ftol, p_target)
+    if needs_recentring(cell, ftol_rel):
+        cell.translate(-cell.center())
     t0 = time.perf_counter()
     x = cell.x
     lattice = cell.lattice.copy()
     rest = cell.rest.copy()
     radii, _, cs, cv, spr, _, eps, per, n = cell.kernel_args()
     status, p, nc, ns, fmax = jam_loop(x, cell.free, radii, lattice, cs, cv, spr, rest, eps, per, n,
-                                       fire.array(), p_target, p_tol, dphi, max_compressions)
+                                       fire.array(), p_target, p_tol, dphi, max_compressions, ftol_rel,
+                                       floor_coefficient(cell))
     cell.set_x(x)
     cell.lattice = lattice
     cell.rest = rest

@@ -60,3 +60,83 @@ def test_a_rattler_resting_at_the_residual_level_is_not_a_load_bearing_chain():
     H = P.hessian(cell)
     B = complement(rigid_modes(cell, cell.free.copy()), len(H))
     assert np.linalg.eigvalsh(B.T @ H @ B)[0] > 1e-3
+
+
+# ------------------------------------------------------------------ convergence criterion
+def _relative_residual(res):
+    """max |F_free| over the contact-force scale p_t sigma_s of the jammed state."""
+    from enumjam.potentials import energy_forces
+
+    _, F = energy_forces(res.cell)
+    return float(np.abs(F[res.cell.free]).max()) / res_p(res)
+
+
+def res_p(res):
+    return res.pressure
+
+
+@pytest.mark.parametrize("bc,n,eps_pb,p_t,seed", [
+    ("fxw", 8, 100.0, 1e-11, 1),   # stiff walls at low pressure: 'too many compressions' before
+    ("fxw", 4, 1.0, 1e-12, 0),     # 'too many compressions' before (FIRE left p noisy by 10 %)
+    ("pbc", 4, 1.0, 1e-12, 1),     # 'bisection exhausted' before
+])
+def test_relative_tolerance_converges_where_the_absolute_one_failed(bc, n, eps_pb, p_t, seed):
+    """With the absolute ftol = 1e-13 these jams failed (statuses above, benchmarks/stress_stability.py
+    finds the same); the tolerance relative to p_t, bounded by the float64 floor, reaches the target
+    with residual forces a small fraction of the contact forces."""
+    res = jam(bc, n, seed=seed, eps_pb=eps_pb, p_target=p_t)
+    assert res.status == 0, res.status
+    assert abs(res.pressure / p_t - 1) < 1e-2
+    assert _relative_residual(res) < 1e-2
+    assert abs(pressure(res.cell) / p_t - 1) < 1e-2         # the state, not only the loop's number
+
+
+def test_relative_tolerance_resolves_forces_at_low_pressure():
+    """At p_t = 1e-11 the absolute ftol = 1e-13 stops at residual forces ~1 % of the contact
+    forces (9.7e-14 / 1e-11 for this cell before); the relative one goes to the float64 floor."""
+    res = jam("fxw", 4, seed=0, p_target=1e-11)
+    assert res.ok
+    assert _relative_residual(res) < 1e-3
+
+
+def test_criterion_is_the_old_absolute_tolerance_at_the_defaults():
+    """ftol * p_t / P_REF is exactly 1e-13 at p_t = 1e-7, and the float64 floor stays below it for
+    the paper protocol's default cells (so nothing is recentred and trajectories are unchanged)."""
+    from enumjam import criterion as C
+    from enumjam.cell import random_cell
+    from enumjam.protocols import PROTOCOLS
+
+    assert C.relative_ftol(1e-13, 1e-7) == 1e-13
+    for bc in ("pbc", "fxw", "flw"):
+        for n in (2, 4, 8, 16):
+            cell = random_cell(bc, n, 1.4, 0, PROTOCOLS["paper"])
+            assert not C.needs_recentring(cell, 1e-13)
+            assert C.floor_coefficient(cell) * C.jammed_extent(cell) < 1e-13
+    stiff = random_cell("fxw", 4, 1.4, 0, PROTOCOLS["paper"], eps_pb=100.0)
+    assert C.needs_recentring(stiff, 1e-13)
+
+
+# ------------------------------------------------------------------ status codes
+def test_every_failure_has_its_own_status():
+    """Construct each way the jamming loop and FIRE can fail and check the status that names it."""
+    from enumjam.cell import random_cell
+    from enumjam.fire import FireParams
+    from enumjam.protocols import STATUS, jam_cell
+
+    def cell():
+        return random_cell("fxw", 4, 1.4, 0, 0.5)      # overlapping already: FIRE has work to do
+
+    got = {
+        "max steps": jam_cell(cell(), fire=FireParams(max_steps=5)).status,
+        "uphill": jam_cell(cell(), fire=FireParams(n_uphill_max=0)).status,
+        "too many compressions": jam_cell(cell(), max_compressions=3).status,
+        # jammed from the start (phi 0.95): every compression overshoots until dphi < 1e-15
+        "bisection": jam_cell(random_cell("fxw", 4, 1.4, 0, 0.95), dphi=1e-14).status,
+    }
+    c = cell()
+    c.pos[1] = c.pos[0]                                 # coincident disks: 0/0 in the force
+    got["non-finite"] = jam_cell(c).status
+    assert got == {"max steps": 3, "uphill": 4, "too many compressions": 2, "bisection": 1,
+                   "non-finite": 5}
+    assert len(set(STATUS.values())) == len(STATUS) and set(got.values()) | {0} == set(STATUS)
+    assert "uphill" in STATUS[4] and "max steps" in STATUS[3] and "non-finite" in STATUS[5]

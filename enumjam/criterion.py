@@ -1,0 +1,75 @@
+"""When a FIRE minimization of the jamming loop counts as converged: a force tolerance that scales
+with the state (docs/model.md, protocol 1).
+
+    ftol_eff = max(ftol * p_t / P_REF,  U_ROUND * k_max * X)
+
+* Relative part.  Contact forces at pressure p are ~ p sigma_s (2D: force = stress x length), so a
+  residual that is a fixed fraction of them is ftol * p_t / P_REF; with P_REF = 1e-7 the default
+  ftol = 1e-13 is 1e-6 of the contact forces, and at the paper's p_t = 1e-7 the factor is exactly
+  1.0, so ftol_eff is the old absolute 1e-13 to the bit.
+* Float64 floor.  A coordinate of magnitude X is known to U_ROUND X (U_ROUND = 2^-53, the unit
+  roundoff); through the stiffest interaction k_max = max(eps_pp/sigma_min^2, eps_pb/R_min^2,
+  eps_bb/L0_min^2) that is a force noise k_max U_ROUND X, below which no minimizer can go.
+  X = max |x_i| over every DOF (and the lattice), evaluated at the start of each compression.
+  At the defaults (k_max = 4, X <~ 100 for N <= 16 in the paper protocol's frame) the floor is
+  <= 4.4e-14, below 1e-13, so it never decides there; for stiff walls (eps_pb = 100: k_max = 400)
+  or p_t << 1e-7 it does.
+* Frame.  Random cells of the paper protocol sit at |x| ~ L0/2 ~ 50-100 (phi0 = 5e-4): there the
+  floor of stiff walls is far above the contact forces of p_t << 1e-7.  `needs_recentring` tells
+  when the floor at the jammed size would exceed the relative part; `jam_cell` then translates the
+  cell to the origin first (exact physics: U is translation invariant), which lowers X to the
+  jammed cell size.  It never happens at the defaults, so the paper protocol is bitwise unchanged.
+* Pressure band (`enumjam.protocols.jam_loop`): the pressure of a state with residual forces ftol
+  is resolved to ~ftol / sigma_s, so the band is max(p_tol p_t, min(10 ftol, 1e-2 p_t)).
+
+Defaults that changed, and why (the paper protocol at p_t = 1e-7, eps = 1 is bitwise unchanged):
+* jam / jam_cell / compress_to at p_t != 1e-7: ftol is relative (1e-6 of p_t sigma_s) instead of
+  the absolute 1e-13: looser above 1e-7 (protocol 2 up to 1e-2: 1e-8), tighter below, where
+  1e-13 left residual forces of 1-10 % of the contact forces (p_t = 1e-11 .. 1e-12);
+* stiff interactions (k_max u X > ftol_rel): the cell is translated to the origin before jamming
+  and the float64 floor bounds ftol from below (ftol itself is `fire.params_for`'s: 1e-13, raised
+  by k_max / 4 for k_max > 4, as before);
+* the jamming status 3 ("FIRE did not converge") is split into 3 max steps, 4 uphill limit,
+  5 non-finite energy (`enumjam.protocols.STATUS`).
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+P_REF = 1e-7           # pressure at which ftol is the absolute tolerance (the paper's p_t)
+U_ROUND = 2.0 ** -53   # unit roundoff of float64
+
+
+def relative_ftol(ftol: float, p_target: float) -> float:
+    """ftol * p_t / P_REF: the same fraction of the contact forces at every target pressure."""
+    return ftol * (p_target / P_REF)
+
+
+def stiffest(cell) -> float:
+    """k_max = max(eps_pp/sigma_min^2, eps_pb/R_min^2, eps_bb/L0_min^2) (units eps_pp/sigma_s^2)."""
+    k = cell.eps_pp / (2 * cell.radii.min()) ** 2
+    if cell.nv:
+        k = max(k, cell.eps_pb / cell.radii.min() ** 2)
+    if len(cell.rest):
+        k = max(k, cell.eps_bb / cell.rest.min() ** 2)
+    return k
+
+
+def floor_coefficient(cell) -> float:
+    """U_ROUND k_max: the float64 force floor per unit coordinate magnitude."""
+    return U_ROUND * stiffest(cell)
+
+
+def jammed_extent(cell) -> float:
+    """Estimate of max |x| at jamming: the compression centre plus the diagonal of a cell of the
+    disks' area at phi ~ 0.5 (generous: the true phi_J is ~0.8)."""
+    c = np.abs(cell.center()).max()
+    return float(c + math.sqrt(2.0 * cell.disk_area() / 0.5))
+
+
+def needs_recentring(cell, ftol_rel: float) -> bool:
+    """True when the float64 floor at the jammed size, in the cell's current frame, exceeds the
+    relative tolerance (then translate the cell to the origin before jamming)."""
+    return floor_coefficient(cell) * jammed_extent(cell) > ftol_rel
