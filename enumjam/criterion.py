@@ -29,6 +29,8 @@ Defaults that changed, and why (the paper protocol at p_t = 1e-7, eps = 1 is bit
 * stiff interactions (k_max u X > ftol_rel): the cell is translated to the origin before jamming
   and the float64 floor bounds ftol from below (ftol itself is `fire.params_for`'s: 1e-13, raised
   by k_max / 4 for k_max > 4, as before);
+* default FireParams in `jam_cell`: max_steps = max(200,000, `step_budget`) (unchanged at the
+  defaults; flw at p_t <= 1e-11 or stiff walls needs millions of steps per compression);
 * the jamming status 3 ("FIRE did not converge") is split into 3 max steps, 4 uphill limit,
   5 non-finite energy (`enumjam.protocols.STATUS`).
 """
@@ -73,3 +75,14 @@ def needs_recentring(cell, ftol_rel: float) -> bool:
     """True when the float64 floor at the jammed size, in the cell's current frame, exceeds the
     relative tolerance (then translate the cell to the origin before jamming)."""
     return floor_coefficient(cell) * jammed_extent(cell) > ftol_rel
+
+
+STEP_FACTOR = 4.0   # FIRE steps per sqrt(condition number) allowed before giving up
+
+
+def step_budget(cell, p_target: float) -> int:
+    """STEP_FACTOR sqrt(k_max / p_t): FIRE converges in ~sqrt(kappa) steps, and the softest modes
+    of a jammed cell (floppy flw rings, quartic modes) have stiffness ~p_t.  `jam_cell` raises the
+    default max_steps = 200,000 to it (only runs that would have failed are affected: at the
+    defaults the budget is 4 sqrt(4 / 1e-7) ~ 25,000 < 200,000)."""
+    return int(STEP_FACTOR * math.sqrt(stiffest(cell) / p_target))

@@ -19,7 +19,7 @@ import numpy as np
 from numba import njit
 
 from .cell import Cell, random_cell, validate
-from .criterion import floor_coefficient, needs_recentring, relative_ftol
+from .criterion import floor_coefficient, needs_recentring, relative_ftol, step_budget
 from .errors import EnumjamError
 from .fire import (
     B_OK,
@@ -165,8 +165,11 @@ FAILED_FIRE = (3, 4, 5)   # the statuses that are a FIRE failure (before the spl
 def jam_cell(cell: Cell, p_target: float = 1e-7, p_tol: float = 1e-4, dphi: float = 2e-3,
              fire: FireParams | None = None, max_compressions: int = 200_000) -> JamResult:
     """Run protocol 1 on ``cell`` (modified in place)."""
+    default = fire is None
     fire = params_for(cell, fire)
     ftol_rel = relative_ftol(fire.ftol, p_target)
+    if default:   # FIRE needs ~sqrt(k_max / k_min) steps, k_min ~ p_t along the softest modes
+        fire.max_steps = max(fire.max_steps, step_budget(cell, p_target))
     if needs_recentring(cell, ftol_rel):
         cell.translate(-cell.center())
     t0 = time.perf_counter()

@@ -79,6 +79,7 @@ def res_p(res):
     ("fxw", 8, 100.0, 1e-11, 1),   # stiff walls at low pressure: 'too many compressions' before
     ("fxw", 4, 1.0, 1e-12, 0),     # 'too many compressions' before (FIRE left p noisy by 10 %)
     ("pbc", 4, 1.0, 1e-12, 1),     # 'bisection exhausted' before
+    ("flw", 4, 1.0, 1e-12, 0),     # 'bisection exhausted' before; needs the step budget too
 ])
 def test_relative_tolerance_converges_where_the_absolute_one_failed(bc, n, eps_pb, p_t, seed):
     """With the absolute ftol = 1e-13 these jams failed (statuses above, benchmarks/stress_stability.py
