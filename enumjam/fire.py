@@ -20,7 +20,7 @@ Speed (none of this changes a single bit of the trajectory):
   overlap, so they contribute exactly nothing there either; `tests/test_fire.py` checks equality).
   The list is rebuilt when the accumulated displacement bound 2 D (D = sum over steps of
   sqrt(2) dt max_i |v_i|) reaches S skin - (1 - S) sigma_max, S the product of the affine scale
-  factors applied since the build (`_nl_valid`).
+  factors applied since the build (`enumjam.verlet`).
 * The FIRE state (v, dt, alpha, counters) lives in a small array ``st`` so that a minimization can
   be stopped at a loose tolerance and resumed at a tighter one; resuming reproduces the
   uninterrupted run bit for bit (the jamming loop uses this, `enumjam.protocols`).
@@ -35,10 +35,20 @@ import numpy as np
 from numba import njit
 
 from .criterion import stiffest  # noqa: F401  (re-exported: part of this module's API)
-from .potentials import forces
 from .potentials.law import nb_contact_distance, nb_energy, nb_force_over_r, nb_overlap
-from .potentials.pairs import image_range, inverse2, min_image
+from .potentials.pairs import inverse2, min_image
 from .potentials.walls import _closest
+from .verlet import (  # noqa: F401
+    B_D,
+    B_NBUILD,
+    B_OK,
+    B_S,
+    B_SIGMAX,
+    _fast,
+    _nl_valid,
+    nl_build,
+    nl_new,
+)
 
 
 @dataclass
@@ -92,109 +102,6 @@ FIRE_STATUS = {0: "converged", 1: "max steps", 2: "too many uphill steps in a ro
                3: "non-finite energy (coincident bodies)"}
 # indices into the FIRE state array ``st``
 S_DT, S_ALPHA, S_NPOS, S_NNEG, S_STEP, S_U, S_W, S_WB, S_FMAX, S_VMAX, S_NEEDF = range(11)
-# indices into the candidate-list bookkeeping array ``nlb``: cumulative scale, displacement bound,
-# largest contact distance sigma_max, valid flag, number of builds (diagnostic)
-B_S, B_D, B_SIGMAX, B_OK, B_NBUILD = range(5)
-
-
-# Kernels of the hot loop are compiled with error_model='numpy' and inlined into `fire_run`: a
-# call to a function that may raise (Numba's default float division) costs ~100 ns of argument
-# reference counting per call, more than the whole force evaluation of a small cell.
-_fast = dict(cache=True, error_model="numpy")
-
-
-@njit(**_fast)
-def nl_build(x, radii, lattice, cell_start, cell_verts, n, periodic, skin):
-    """Candidate pairs within contact distance + skin, in the loop order of `potentials.forces`.
-
-    Returns (pp, pimg, pstart, pb): pp (P, 2) disk pairs; for pbc pimg (I, 2) the absolute lattice
-    images (relative image minus the wrap of the pair) with pair p's images at
-    pstart[p]:pstart[p+1]; pb (B, 3) rows (vertex block a, vertex block b, disk) in the
-    (cell, wall, disk) order of `potentials.walls.pb_forces`.
-    """
-    if periodic:
-        inv = inverse2(lattice)
-        reach = 2.0 * radii.max() + skin
-        k1, k2 = image_range(lattice, reach)
-        a00, a01, a10, a11 = lattice[0, 0], lattice[0, 1], lattice[1, 0], lattice[1, 1]
-        npair = n * (n + 1) // 2
-        pp = np.empty((npair, 2), dtype=np.int64)
-        pstart = np.zeros(npair + 1, dtype=np.int64)
-        pimg = np.empty((npair * (2 * k1 + 1) * (2 * k2 + 1), 2), dtype=np.int64)
-        cp = 0
-        ci = 0
-        for j in range(n):
-            for k in range(j, n):
-                dx0 = x[2 * j] - x[2 * k]
-                dy0 = x[2 * j + 1] - x[2 * k + 1]
-                bx, by, _, _, w1, w2 = min_image(dx0, dy0, inv, lattice)
-                lim = nb_contact_distance(radii[j], radii[k]) + skin
-                c0 = ci
-                for n1 in range(-k1, k1 + 1):
-                    for n2 in range(-k2, k2 + 1):
-                        if j == k and (n1 < 0 or (n1 == 0 and n2 <= 0)):
-                            continue
-                        dx = bx + n1 * a00 + n2 * a01
-                        dy = by + n1 * a10 + n2 * a11
-                        if dx * dx + dy * dy < lim * lim:
-                            pimg[ci, 0] = n1 - int(w1)
-                            pimg[ci, 1] = n2 - int(w2)
-                            ci += 1
-                if ci > c0:
-                    pp[cp, 0] = j
-                    pp[cp, 1] = k
-                    cp += 1
-                    pstart[cp] = ci
-        pb = np.empty((0, 3), dtype=np.int64)
-        return pp[:cp], pimg[:ci], pstart[:cp + 1], pb
-    cap = 0
-    capb = 0
-    for c in range(len(cell_start) - 1):
-        m = cell_start[c + 1] - cell_start[c]
-        cap += m * (m - 1) // 2
-        capb += 4 * m
-    pp = np.empty((cap, 2), dtype=np.int64)
-    cp = 0
-    for c in range(len(cell_start) - 1):
-        for j in range(cell_start[c], cell_start[c + 1]):
-            for k in range(j + 1, cell_start[c + 1]):
-                dx = x[2 * j] - x[2 * k]
-                dy = x[2 * j + 1] - x[2 * k + 1]
-                lim = nb_contact_distance(radii[j], radii[k]) + skin
-                if dx * dx + dy * dy < lim * lim:
-                    pp[cp, 0] = j
-                    pp[cp, 1] = k
-                    cp += 1
-    pb = np.empty((capb if len(cell_verts) > 0 else 0, 3), dtype=np.int64)
-    cb = 0
-    if len(cell_verts) > 0:
-        for c in range(len(cell_start) - 1):
-            for i in range(4):
-                va = n + cell_verts[c, i]
-                vb = n + cell_verts[c, (i + 1) % 4]
-                ax, ay = x[2 * va], x[2 * va + 1]
-                bx, by = x[2 * vb], x[2 * vb + 1]
-                for j in range(cell_start[c], cell_start[c + 1]):
-                    px, py = x[2 * j], x[2 * j + 1]
-                    qx, qy, t = _closest(px, py, ax, ay, bx, by)
-                    dx, dy = px - qx, py - qy
-                    lim = radii[j] + skin
-                    if dx * dx + dy * dy < lim * lim:
-                        pb[cb, 0] = va
-                        pb[cb, 1] = vb
-                        pb[cb, 2] = j
-                        cb += 1
-    pstart = np.zeros(1, dtype=np.int64)
-    return pp[:cp], np.zeros((0, 2), dtype=np.int64), pstart, pb[:cb]
-
-
-@njit(inline="always", **_fast)
-def _nl_valid(nlb, skin):
-    """True while no pair left out of the list can have come into contact (see module doc)."""
-    S = nlb[B_S]
-    return nlb[B_OK] > 0.0 and 2.0 * nlb[B_D] < 0.999 * (S * skin - (1.0 - S) * nlb[B_SIGMAX])
-
-
 # ------------------------------------------------------------------ FIRE 2.0
 @njit(inline="always", **_fast)
 def fire_schedule(P, step, dt, alpha, n_pos, n_neg, n_delay, n_up_max, dt_max, dt_min, f_inc, f_dec,
@@ -483,16 +390,6 @@ def fire_run(x, v, F, st, fidx, radii, lattice, cell_start, cell_verts, springs,
 
 
 @njit(**_fast)
-def nl_new(radii):
-    """An empty, invalid candidate list and its bookkeeping (the first `fire_run` builds it)."""
-    nlb = np.zeros(5)
-    nlb[B_S] = 1.0
-    nlb[B_SIGMAX] = 2.0 * radii.max()
-    z2 = np.zeros((0, 2), dtype=np.int64)
-    return (z2, z2.copy(), np.zeros(1, dtype=np.int64), np.zeros((0, 3), dtype=np.int64)), nlb
-
-
-@njit(**_fast)
 def free_index(free):
     return np.flatnonzero(free)
 
@@ -530,68 +427,6 @@ def fire_minimize(x, free, radii, lattice, cell_start, cell_verts, springs, rest
     return int(st[S_STEP]), st[S_FMAX], st[S_U], st[S_W], st[S_WB], status == 0
 
 
-@njit(cache=True)
-def reference_fire_minimize(x, free, radii, lattice, cell_start, cell_verts, springs, rest, eps,
-                            periodic, n, prm):
-    """The plain FIRE 2.0 loop calling `potentials.forces` on every step (no list, no fusion).
-
-    Kept as the reference that `fire_minimize` must reproduce bit for bit (tests, benchmarks).
-    """
-    ftol, dt, dt_max, dt_min = prm[0], prm[1], prm[2], prm[3]
-    f_inc, f_dec, alpha_start, f_alpha = prm[4], prm[5], prm[6], prm[7]
-    n_delay, max_steps, n_up_max = int(prm[8]), int(prm[9]), int(prm[10])
-    m = len(x)
-    F = np.zeros(m)
-    v = np.zeros(m)
-    alpha = alpha_start
-    n_pos = 0
-    n_neg = 0
-    U, W, Wb = forces(x, radii, lattice, cell_start, cell_verts, springs, rest, eps, periodic, n, F)
-    for i in range(m):
-        if not free[i]:
-            F[i] = 0.0
-    step = 0
-    fmax = 0.0
-    while True:
-        fmax = 0.0
-        for i in range(m):
-            a = abs(F[i])
-            if a > fmax:
-                fmax = a
-        if fmax < ftol:
-            return step, fmax, U, W, Wb, True
-        if step >= max_steps:
-            return step, fmax, U, W, Wb, False
-        P = 0.0
-        for i in range(m):
-            P += F[i] * v[i]
-        dt, alpha, n_pos, n_neg = fire_schedule(P, step, dt, alpha, n_pos, n_neg, n_delay, n_up_max,
-                                                dt_max, dt_min, f_inc, f_dec, alpha_start, f_alpha)
-        if not P > 0.0:
-            if n_neg > n_up_max:
-                return step, fmax, U, W, Wb, False
-            for i in range(m):
-                x[i] -= 0.5 * dt * v[i]
-                v[i] = 0.0
-        vn = 0.0
-        fn = 0.0
-        for i in range(m):
-            v[i] += dt * F[i]
-            vn += v[i] * v[i]
-            fn += F[i] * F[i]
-        if fn > 0.0:
-            mix = alpha * math.sqrt(vn / fn)
-            for i in range(m):
-                v[i] = (1.0 - alpha) * v[i] + mix * F[i]
-        for i in range(m):
-            x[i] += dt * v[i]
-        U, W, Wb = forces(x, radii, lattice, cell_start, cell_verts, springs, rest, eps, periodic, n, F)
-        for i in range(m):
-            if not free[i]:
-                F[i] = 0.0
-        step += 1
-
-
 def params_for(cell, params: FireParams | None = None) -> FireParams:
     """FIRE parameters for ``cell``: the given ones, or the defaults with every time step scaled by
     min(1, 2 / sqrt(k_max)) so that stiff walls or springs (eps_pb, eps_bb >> 1) stay stable.
@@ -620,3 +455,11 @@ def minimize(cell, params: FireParams | None = None):
     steps, fmax, U, _, _, ok = fire_minimize(x, cell.free, *cell.kernel_args(), params.array())
     cell.set_x(x)
     return int(steps), float(fmax), float(U), bool(ok)
+
+
+def __getattr__(name):
+    """`reference_fire_minimize` lives in `enumjam.fire_reference` (imported on first use)."""
+    if name == "reference_fire_minimize":
+        from .fire_reference import reference_fire_minimize
+        return reference_fire_minimize
+    raise AttributeError(name)
