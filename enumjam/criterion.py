@@ -42,6 +42,7 @@ import numpy as np
 
 P_REF = 1e-7           # pressure at which ftol is the absolute tolerance (the paper's p_t)
 U_ROUND = 2.0 ** -53   # unit roundoff of float64
+FLOOR_ACCEPT = 10.0    # out of steps with max |F| below this many floor estimates: at the floor
 
 
 def relative_ftol(ftol: float, p_target: float) -> float:

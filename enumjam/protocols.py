@@ -19,7 +19,7 @@ import numpy as np
 from numba import njit
 
 from .cell import Cell, random_cell, validate
-from .criterion import floor_coefficient, needs_recentring, relative_ftol, step_budget
+from .criterion import FLOOR_ACCEPT, floor_coefficient, needs_recentring, relative_ftol, step_budget
 from .errors import EnumjamError
 from .fire import (
     B_OK,
@@ -93,9 +93,11 @@ def jam_loop(x, free, radii, lattice, cell_start, cell_verts, springs, rest, eps
     and then decided: |p - p_t| < max(p_tol p_t, min(P_RESOLUTION ftol, 1e-2 p_t)) reached (the
     pressure of a state with residual forces ftol is known only to ~ftol / sigma_s: at the float64
     floor the band widens to what can be resolved, never beyond 1 %; at the defaults
-    p_tol p_t = 1e-11 > 10 x 1e-13, unchanged), p > p_t
-    restore the previous state and halve dphi, else keep it.  A FIRE failure (`enumjam.fire.FIRE_STATUS` s = 1, 2, 3) ends the loop
-    with status 2 + s.
+    p_tol p_t = 1e-11 > 10 x 1e-13, unchanged), p > p_t restore the previous state and halve
+    dphi, else keep it.  A FIRE run out of steps with max |F| < FLOOR_ACCEPT x the floor estimate
+    (good to a factor ~2) is at the float64 floor and counts as converged: that only turns a
+    failure into a success, never changes a converged run.  A FIRE failure
+    (`enumjam.fire.FIRE_STATUS` s = 1, 2, 3) ends the loop with status 2 + s.
     """
     nv = (len(x) - 2 * n) // 2
     xs = x.copy()
@@ -120,10 +122,13 @@ def jam_loop(x, free, radii, lattice, cell_start, cell_verts, springs, rest, eps
         nlb[B_S] *= s
         v[:] = 0.0
         st = fire_init(prm)
-        ftol = max(ftol_rel, kfloor * _extent(x, lattice, periodic))
+        floor = kfloor * _extent(x, lattice, periodic)
+        ftol = max(ftol_rel, floor)
         status, nl = fire_run(x, v, F, st, fidx, radii, lattice, cell_start, cell_verts, springs,
                               rest, eps, periodic, n, prm, ftol, max_steps, nl, nlb)
         total_steps += int(st[S_STEP])
+        if status == 1 and st[S_FMAX] < FLOOR_ACCEPT * floor:
+            status = 0   # out of steps at the float64 floor: as converged as float64 allows
         if status != 0:
             return 2 + status, p, it + 1, total_steps, st[S_FMAX]
         p = st[S_W] / (2.0 * _area(x, lattice, cell_verts, n, periodic))

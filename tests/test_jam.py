@@ -92,12 +92,14 @@ def test_relative_tolerance_converges_where_the_absolute_one_failed(bc, n, eps_p
     assert abs(pressure(res.cell) / p_t - 1) < 1e-2         # the state, not only the loop's number
 
 
-def test_relative_tolerance_resolves_forces_at_low_pressure():
-    """At p_t = 1e-11 the absolute ftol = 1e-13 stops at residual forces ~1 % of the contact
-    forces (9.7e-14 / 1e-11 for this cell before); the relative one goes to the float64 floor."""
-    res = jam("fxw", 4, seed=0, p_target=1e-11)
+@pytest.mark.parametrize("bc,p_t,seed", [("fxw", 1e-11, 0), ("pbc", 1e-10, 2)])
+def test_relative_tolerance_resolves_forces_at_low_pressure(bc, p_t, seed):
+    """The absolute ftol = 1e-13 stops at residual forces 1e-13 / p_t of the contact forces (1 % and
+    0.1 % here, 9.7e-14 and 9.9e-14 before); the relative one goes to the float64 floor (the pbc
+    cell runs out of FIRE steps there and is accepted as at the floor, `jam_loop`)."""
+    res = jam(bc, 4, seed=seed, p_target=p_t)
     assert res.ok
-    assert _relative_residual(res) < 1e-3
+    assert _relative_residual(res) < 1e-4
 
 
 def test_criterion_is_the_old_absolute_tolerance_at_the_defaults():
