@@ -19,7 +19,13 @@ import numpy as np
 from numba import njit
 
 from .cell import Cell, random_cell, validate
-from .criterion import FLOOR_ACCEPT, floor_coefficient, needs_recentring, relative_ftol, step_budget
+from .criterion import (
+    FLOOR_ACCEPT,
+    floor_coefficient,
+    needs_recentring,
+    relative_ftol,
+    step_budget,
+)
 from .errors import EnumjamError
 from .fire import (
     B_OK,

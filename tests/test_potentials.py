@@ -128,8 +128,7 @@ def test_pair_law_derivatives():
     """The scalar law: -dU/dr = (f/r) r, U' = dU/dr, U'' = dU'/dr (central differences in r)."""
     e, s = 2.5, 1.2
     for r in (0.3, 0.9, 1.1, 1.5):     # compressed and (two-sided springs) stretched
-        U = lambda q: law.energy(e, law.overlap(q, s))  # noqa: E731
-        dU = gradient(lambda q: U(q[0]), np.array([r]), 1e-6)[0]
+        dU = gradient(lambda q: law.energy(e, law.overlap(q[0], s)), np.array([r]), 1e-6)[0]
         assert np.isclose(law.dudr(e, law.overlap(r, s), s), dU, rtol=1e-8, atol=1e-10)
         assert np.isclose(law.force_over_r(e, law.overlap(r, s), s, r) * r, -dU, rtol=1e-8, atol=1e-10)
         d2U = gradient(lambda q: law.dudr(e, law.overlap(q[0], s), s), np.array([r]), 1e-6)[0]
