@@ -31,6 +31,7 @@ from .. import potentials as P
 from ..cell import Cell
 from ..contacts import analyze, complement, rigid_modes
 from ..errors import EnumjamError
+from ..potentials.law import dudr, overlap, stiffness
 from .solve import SPARSE_DOFS, ReducedSolver
 
 EIG_TOL = 1e-12     # a reduced Hessian eigenvalue at or below this: not a minimum (contacts.analyze)
@@ -209,8 +210,8 @@ def _pbc_terms(cell: Cell, it):
     d = geo[:, :2]
     r = np.hypot(d[:, 0], d[:, 1])
     sig = geo[:, 2]
-    du = -cell.eps_pp * (1.0 - r / sig) / sig           # U'(r)
-    d2u = cell.eps_pp / sig ** 2                           # U''(r)
+    du = dudr(cell.eps_pp, overlap(r, sig), sig)          # U'(r)
+    d2u = stiffness(cell.eps_pp, sig)                      # U''(r)
     n = d / r[:, None]
     K = (d2u - du / r)[:, None, None] * n[:, :, None] * n[:, None, :] + (du / r)[:, None, None] * np.eye(2)
     Md = np.einsum("iab,cb->cia", UNIT_GRADIENTS, d)       # (contacts, 4, 2)
