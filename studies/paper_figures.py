@@ -47,6 +47,7 @@ from enumjam.errors import EnumjamError
 from enumjam.mechanics.compression import (
     RESTS,
     check_rest,
+    fit_lambda,
     modulus_study,
     pressure_grid,
     theta_grid,
@@ -255,39 +256,56 @@ def fig_lockin(cat, pid, sizes, th, pr, path):
         summary.append(f"lockin {n * n} cells: {asm[n]['n_used']} of {len(pr)} pressures used, rearranged at "
                        f"{[x['pressure'] for x in asm[n]['rearrangements']]}, "
                        f"{time.perf_counter() - t0:.0f} s")
+    # G(p) curves above 1e-3 (docs/findings_n4.md), so compare every curve over the same pressures:
+    # those at which no assembly and no single cell has rearranged
+    common = np.ones(len(pr), dtype=bool)
+    for r in list(asm.values()) + list(single.values()):
+        for x in r["rearrangements"]:
+            common[x["index"]:] = False
+    lam = {}
+    for key, r in [(n, asm[n]) for n in sizes] + [(f"single {e:g}", single[e]) for e in (0.05, 0.1)]:
+        lam[key] = fit_lambda(pr, r["G"], common)[1] if common.sum() >= 2 else None
     n_a = 6 if 6 in sizes else sizes[-1]
     fig, axs = plt.subplots(1, 3, figsize=(15, 4.3))
     ax = axs[0]
     R = asm[n_a]
     G = np.asarray(R["G"])
+    ok = np.ones(len(pr), dtype=bool)
+    for x in R["rearrangements"]:
+        ok[x["index"]] = False
     for j in range(len(th)):
-        ax.plot(pr, G[:, j], "-o", ms=2.5, lw=0.8, color=plt.cm.jet(j / max(1, len(th) - 1)))
+        c = plt.cm.jet(j / max(1, len(th) - 1))
+        ax.plot(pr[ok], G[ok, j], "-o", ms=2.5, lw=0.8, color=c)
+        ax.plot(pr[~ok], G[~ok, j], "x", ms=5, color=c)
     set_pressure_axis(ax, pr)
     ax.set_xlabel(f"granular pressure $p$ {UNITS}")
     ax.set_ylabel(r"$G(\theta)$ " + UNITS)
     bad = [x["pressure"] for x in R["rearrangements"]]
     ax.set_title(f"(a) {n_a * n_a} cells, flw id {pid}, $\\epsilon_{{bb}}$ = 0.1"
-                 + (f" (rearranged at p = {', '.join(f'{b:.0e}' for b in bad)})" if bad else ""), fontsize=8)
+                 + (f" (x: rearranged, p = {', '.join(f'{b:.0e}' for b in bad)})" if bad else ""), fontsize=8)
     sm = plt.cm.ScalarMappable(cmap=plt.cm.jet, norm=plt.Normalize(0, th[-1] / np.pi))
     fig.colorbar(sm, ax=ax, label=r"$\theta/\pi$")
     ax = axs[1]
     for (m, c), n in zip(STYLE, sizes):
-        if asm[n]["lambda"] is not None:
-            ax.plot(th / np.pi, asm[n]["lambda"], "-" + m, ms=4, lw=0.8, color=c, label=f"$\\mathcal{{N}}_c$ = {n * n}")
+        if lam[n] is not None:
+            ax.plot(th / np.pi, lam[n], "-" + m, ms=4, lw=0.8, color=c, label=f"$\\mathcal{{N}}_c$ = {n * n}")
     for (m, c), e in zip(STYLE[4:], (0.05, 0.1)):
-        ax.plot(th / np.pi, single[e]["lambda"], "--" + m, ms=4, lw=0.8, color=c,
-                label=f"single cell, $\\epsilon_{{bb}}$ = {e:g}")
+        if lam[f"single {e:g}"] is not None:
+            ax.plot(th / np.pi, lam[f"single {e:g}"], "--" + m, ms=4, lw=0.8, color=c,
+                    label=f"single cell, $\\epsilon_{{bb}}$ = {e:g}")
     ax.axhline(0, ls="--", color="k", lw=0.5)
     ax.set_xlabel(r"$\theta/\pi$")
     ax.set_ylabel(r"$\lambda(\theta) = dG/dp$ (dimensionless)")
-    ax.set_title("(b) rest lengths scaled with the compression (tessellation has no --rest)", fontsize=8)
+    ax.set_title(f"(b) fitted over p = {pr[0]:.0e}..{pr[common][-1]:.0e} (no rearrangement anywhere); "
+                 "rest lengths scaled", fontsize=8)
     ax.legend(fontsize=6)
     for n in sizes:
-        if asm[n]["lambda"] is not None:
-            d = np.asarray(asm[n]["lambda"]) - np.asarray(single[0.05]["lambda"])
-            summary.append(f"lockin {n * n} cells: rms(lambda - single eps_bb=0.05) = {np.sqrt(np.mean(d ** 2)):.4f}, "
-                           f"lambda_dc {asm[n]['lambda_dc']:+.4f}, lambda_a {asm[n]['lambda_a']:.4f}, lambda > 0 at "
-                           f"{positive_fraction(asm[n]['lambda']):.2f} of the angles")
+        if lam[n] is not None and lam["single 0.05"] is not None:
+            d05, d1 = (np.sqrt(np.mean((lam[n] - lam[f"single {e:g}"]) ** 2)) for e in (0.05, 0.1))
+            summary.append(f"lockin {n * n} cells over the {int(common.sum())} common pressures: rms(lambda - single "
+                           f"eps_bb=0.05) = {d05:.4f}, rms(lambda - single 0.1) = {d1:.4f}, lambda in "
+                           f"[{lam[n].min():+.4f}, {lam[n].max():+.4f}], lambda > 0 at {positive_fraction(lam[n]):.2f} "
+                           "of the angles")
     ax = axs[2]
     sh = T.shear_protocol(R["states"][0].cell, 0.0, n_steps=10, dgamma=5e-9)
     for c in range(R["states"][0].cell.n_cells):
