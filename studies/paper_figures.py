@@ -21,7 +21,7 @@ compression, granular pressure) or ``both`` (default: one flw panel per reading)
 module has no such parameter yet: its assemblies and single cells scale L0 (``scaled``), and the lock-in
 figure says so.
 
-Draw everything (about 5 minutes of one core):
+Draw everything (6-8 minutes of wall time on a shared 2-core machine, most of it the 64-cell assembly):
 
     python studies/paper_figures.py
 
