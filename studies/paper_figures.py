@@ -13,13 +13,12 @@
   one N = 4 flw catalog packing at eps_pb = 1, eps_bb = 0.1 (outer vertices clamped), (b) lambda(theta)
   of 2 x 2 .. 8 x 8 assemblies against the single cell at eps_bb = 0.05 and 0.1, (c) F_xy - gamma of
   every cell of the 6 x 6 assembly during the shear protocol at p = 1e-7 (`enumjam.tessellation`, the
-  library of ``studies/lockin.py``).
+  library of ``studies/lockin.py``); one row per rest-length reading.
 
 flw cells above onset depend on the reading of the rest lengths (docs/model.md, protocol 2): ``--rest``
 ``fixed`` (L0 kept, lambda fitted against the total pressure), ``scaled`` (L0 shrinks with the
-compression, granular pressure) or ``both`` (default: one flw panel per reading).  The tessellation
-module has no such parameter yet: its assemblies and single cells scale L0 (``scaled``), and the lock-in
-figure says so.
+compression, granular pressure) or ``both`` (default: one flw panel, or one row of the lock-in
+figure, per reading).
 
 Draw everything (6-8 minutes of wall time on a shared 2-core machine, most of it the 64-cell assembly):
 
@@ -245,79 +244,91 @@ def fig_stiffness(cats, rests, values, th, pr, fxw_id, flw_id, path):
 
 
 # ------------------------------------------------------------------ Fig. truss_lockin
-def fig_lockin(cat, pid, sizes, th, pr, path):
-    cell = CAT.entry_cell(cat, pid)
-    summary = []
-    single = {e: T.single_cell_sweep(cell, pr, th, eps_bb=e) for e in (0.05, 0.1)}
-    asm = {}
+def lockin_data(cell, sizes, th, pr, rest):
+    """Assemblies of ``cell`` at eps_bb = 0.1 and the single cell at eps_bb = 0.05, 0.1 under one
+    reading, each lambda refitted over the pressures at which no curve has a rearranged or unstable
+    state (G(p) curves above 1e-3, docs/findings_n4.md, so every curve is fitted over the same range)."""
+    res, summary = {}, []
+    for e in (0.05, 0.1):
+        res[f"single {e:g}"] = T.single_cell_sweep(cell, pr, th, eps_bb=e, rest=rest)
     for n in sizes:
         t0 = time.perf_counter()
-        asm[n] = T.modulus_sweep(T.build(cell, n, eps_bb=0.1), pr, th)
-        summary.append(f"lockin {n * n} cells: {asm[n]['n_used']} of {len(pr)} pressures used, rearranged at "
-                       f"{[x['pressure'] for x in asm[n]['rearrangements']]}, "
-                       f"{time.perf_counter() - t0:.0f} s")
-    # G(p) curves above 1e-3 (docs/findings_n4.md), so compare every curve over the same pressures:
-    # those at which no assembly and no single cell has rearranged
+        res[n] = T.modulus_sweep(T.build(cell, n, eps_bb=0.1), pr, th, rest=rest)
+        summary.append(f"lockin rest={rest} {n * n} cells: {res[n]['n_used']} of {len(pr)} pressures usable, "
+                       f"rearranged at {[x['pressure'] for x in res[n]['rearrangements']]}, unstable at "
+                       f"{[x['pressure'] for x in res[n]['unstable']]}, {time.perf_counter() - t0:.0f} s")
     common = np.ones(len(pr), dtype=bool)
-    for r in list(asm.values()) + list(single.values()):
-        for x in r["rearrangements"]:
+    for r in res.values():
+        for x in r["rearrangements"] + r["unstable"]:
             common[x["index"]:] = False
-    lam = {}
-    for key, r in [(n, asm[n]) for n in sizes] + [(f"single {e:g}", single[e]) for e in (0.05, 0.1)]:
-        lam[key] = fit_lambda(pr, r["G"], common)[1] if common.sum() >= 2 else None
+    lam = {k: fit_lambda(r["pressure_fit"], r["G"], common)[1] if common.sum() >= 2 else None
+           for k, r in res.items()}
+    return res, lam, common, summary
+
+
+def fig_lockin(cat, pid, sizes, th, pr, rests, path):
+    cell = CAT.entry_cell(cat, pid)
+    summary = []
     n_a = 6 if 6 in sizes else sizes[-1]
-    fig, axs = plt.subplots(1, 3, figsize=(15, 4.3))
-    ax = axs[0]
-    R = asm[n_a]
-    G = np.asarray(R["G"])
-    ok = np.ones(len(pr), dtype=bool)
-    for x in R["rearrangements"]:
-        ok[x["index"]] = False
-    for j in range(len(th)):
-        c = plt.cm.jet(j / max(1, len(th) - 1))
-        ax.plot(pr[ok], G[ok, j], "-o", ms=2.5, lw=0.8, color=c)
-        ax.plot(pr[~ok], G[~ok, j], "x", ms=5, color=c)
-    set_pressure_axis(ax, pr)
-    ax.set_xlabel(f"granular pressure $p$ {UNITS}")
-    ax.set_ylabel(r"$G(\theta)$ " + UNITS)
-    bad = [x["pressure"] for x in R["rearrangements"]]
-    ax.set_title(f"(a) {n_a * n_a} cells, flw id {pid}, $\\epsilon_{{bb}}$ = 0.1"
-                 + (f" (x: rearranged, p = {', '.join(f'{b:.0e}' for b in bad)})" if bad else ""), fontsize=8)
-    sm = plt.cm.ScalarMappable(cmap=plt.cm.jet, norm=plt.Normalize(0, th[-1] / np.pi))
-    fig.colorbar(sm, ax=ax, label=r"$\theta/\pi$")
-    ax = axs[1]
-    for (m, c), n in zip(STYLE, sizes):
-        if lam[n] is not None:
-            ax.plot(th / np.pi, lam[n], "-" + m, ms=4, lw=0.8, color=c, label=f"$\\mathcal{{N}}_c$ = {n * n}")
-    for (m, c), e in zip(STYLE[4:], (0.05, 0.1)):
-        if lam[f"single {e:g}"] is not None:
-            ax.plot(th / np.pi, lam[f"single {e:g}"], "--" + m, ms=4, lw=0.8, color=c,
-                    label=f"single cell, $\\epsilon_{{bb}}$ = {e:g}")
-    ax.axhline(0, ls="--", color="k", lw=0.5)
-    ax.set_xlabel(r"$\theta/\pi$")
-    ax.set_ylabel(r"$\lambda(\theta) = dG/dp$ (dimensionless)")
-    ax.set_title(f"(b) fitted over p = {pr[0]:.0e}..{pr[common][-1]:.0e} (no rearrangement anywhere); "
-                 "rest lengths scaled", fontsize=8)
-    ax.legend(fontsize=6)
-    for n in sizes:
-        if lam[n] is not None and lam["single 0.05"] is not None:
-            d05, d1 = (np.sqrt(np.mean((lam[n] - lam[f"single {e:g}"]) ** 2)) for e in (0.05, 0.1))
-            summary.append(f"lockin {n * n} cells over the {int(common.sum())} common pressures: rms(lambda - single "
-                           f"eps_bb=0.05) = {d05:.4f}, rms(lambda - single 0.1) = {d1:.4f}, lambda in "
-                           f"[{lam[n].min():+.4f}, {lam[n].max():+.4f}], lambda > 0 at {positive_fraction(lam[n]):.2f} "
-                           "of the angles")
-    ax = axs[2]
-    sh = T.shear_protocol(R["states"][0].cell, 0.0, n_steps=10, dgamma=5e-9)
-    for c in range(R["states"][0].cell.n_cells):
-        ax.plot(sh["gamma"][1:], sh["nonaffine"][:, c], "-", lw=0.8)
-    ax.set_xlabel(r"applied simple shear strain $\gamma$")
-    ax.set_ylabel(r"$\mathcal{F}_{xy} - \gamma$ (dimensionless)")
-    ax.set_title(f"(c) {n_a * n_a} cells, p = {pr[0]:.0e}, theta = 0, shear protocol; one line per cell",
-                 fontsize=8)
-    ax.ticklabel_format(axis="both", style="sci", scilimits=(0, 0))
-    na = np.abs(sh["nonaffine"][-1])
-    summary.append(f"lockin nonaffine {n_a * n_a} cells at gamma = {sh['gamma'][-1]:.1e}: max |F_xy - gamma| = "
-                   f"{na.max():.2e} ({na.max() / sh['gamma'][-1]:.1e} of gamma); G_shear = {sh['G']:.6e}")
+    fig, axs = plt.subplots(len(rests), 3, figsize=(15, 4.3 * len(rests)), squeeze=False)
+    for row, rest in enumerate(rests):
+        res, lam, common, lines = lockin_data(cell, sizes, th, pr, rest)
+        summary += lines
+        R = res[n_a]
+        G = np.asarray(R["G"])
+        pf = np.asarray(R["pressure_fit"])
+        ok = np.ones(len(pr), dtype=bool)
+        for x in R["rearrangements"] + R["unstable"]:
+            ok[x["index"]] = False
+        ax = axs[row, 0]
+        for j in range(len(th)):
+            c = plt.cm.jet(j / max(1, len(th) - 1))
+            ax.plot(pf[ok], G[ok, j], "-o", ms=2.5, lw=0.8, color=c)
+            ax.plot(pf[~ok], G[~ok, j], "x", ms=5, color=c)
+        set_pressure_axis(ax, pf)
+        ax.set_xlabel(pressure_label(R))
+        ax.set_ylabel(r"$G(\theta)$ " + UNITS)
+        bad = [x["pressure"] for x in R["rearrangements"] + R["unstable"]]
+        ax.set_title(f"({'ad'[row]}) rest = {rest}: {n_a * n_a} cells, flw id {pid}, $\\epsilon_{{bb}}$ = 0.1"
+                     + (f" (x: rearranged, p_t = {', '.join(f'{b:.0e}' for b in bad)})" if bad else ""), fontsize=8)
+        sm = plt.cm.ScalarMappable(cmap=plt.cm.jet, norm=plt.Normalize(0, th[-1] / np.pi))
+        fig.colorbar(sm, ax=ax, label=r"$\theta/\pi$")
+        ax = axs[row, 1]
+        for (m, c), n in zip(STYLE, sizes):
+            if lam[n] is not None:
+                ax.plot(th / np.pi, lam[n], "-" + m, ms=4, lw=0.8, color=c, label=f"$\\mathcal{{N}}_c$ = {n * n}")
+        for (m, c), e in zip(STYLE[4:], (0.05, 0.1)):
+            if lam[f"single {e:g}"] is not None:
+                ax.plot(th / np.pi, lam[f"single {e:g}"], "--" + m, ms=4, lw=0.8, color=c,
+                        label=f"single cell, $\\epsilon_{{bb}}$ = {e:g}")
+        ax.axhline(0, ls="--", color="k", lw=0.5)
+        ax.set_xlabel(r"$\theta/\pi$")
+        ax.set_ylabel(r"$\lambda(\theta) = dG/dp$ (dimensionless)")
+        ax.set_title(f"({'be'[row]}) rest = {rest}: fitted against the {R['pressure_kind']} pressure over "
+                     f"p_t = {pr[0]:.0e}..{pr[common][-1]:.0e} (no rearrangement anywhere)", fontsize=8)
+        ax.legend(fontsize=6)
+        for n in sizes:
+            if lam[n] is not None and lam["single 0.05"] is not None:
+                d05, d1 = (np.sqrt(np.mean((lam[n] - lam[f"single {e:g}"]) ** 2)) for e in (0.05, 0.1))
+                summary.append(f"lockin rest={rest} {n * n} cells over the {int(common.sum())} common pressures: "
+                               f"rms(lambda - single eps_bb=0.05) = {d05:.4f}, rms(lambda - single 0.1) = {d1:.4f}, "
+                               f"lambda in [{lam[n].min():+.4f}, {lam[n].max():+.4f}], lambda > 0 at "
+                               f"{positive_fraction(lam[n]):.2f} of the angles")
+        ax = axs[row, 2]
+        if row > 0:                 # the onset state, hence F_xy - gamma at 1e-7, is the same under both
+            ax.axis("off")
+            continue
+        sh = T.shear_protocol(R["states"][0].cell, 0.0, n_steps=10, dgamma=5e-9)
+        for c in range(R["states"][0].cell.n_cells):
+            ax.plot(sh["gamma"][1:], sh["nonaffine"][:, c], "-", lw=0.8)
+        ax.set_xlabel(r"applied simple shear strain $\gamma$")
+        ax.set_ylabel(r"$\mathcal{F}_{xy} - \gamma$ (dimensionless)")
+        ax.set_title(f"(c) {n_a * n_a} cells at onset (p = {pr[0]:.0e}, either reading), theta = 0:\n"
+                     "shear protocol, one line per cell", fontsize=8)
+        ax.ticklabel_format(axis="both", style="sci", scilimits=(0, 0))
+        na = np.abs(sh["nonaffine"][-1])
+        summary.append(f"lockin nonaffine {n_a * n_a} cells at gamma = {sh['gamma'][-1]:.1e}: max |F_xy - gamma| = "
+                       f"{na.max():.2e} ({na.max() / sh['gamma'][-1]:.1e} of gamma); G_shear = {sh['G']:.6e}")
     fig.suptitle("Lock-in (paper Fig. truss_lockin): assemblies of one N = 4 flw catalog packing, eps_pb = 1, "
                  f"outer vertices clamped, {len(th)} angles, {len(pr)} pressures", fontsize=9)
     fig.tight_layout()
@@ -366,7 +377,7 @@ def main(argv=None):
         lines.append(f"paper_stiffness.png: {time.perf_counter() - t:.0f} s")
     if "lockin" in only:
         t = time.perf_counter()
-        lines += fig_lockin(cats["flw"], args.flw_id, sizes, th_l, pr_l, FIG / "paper_lockin.png")
+        lines += fig_lockin(cats["flw"], args.flw_id, sizes, th_l, pr_l, rests, FIG / "paper_lockin.png")
         lines.append(f"paper_lockin.png: {time.perf_counter() - t:.0f} s")
     lines.append(f"total {time.perf_counter() - t0:.0f} s")
     print("\n".join(lines))
