@@ -20,7 +20,7 @@ flw cells above onset depend on the reading of the rest lengths (docs/model.md, 
 compression, granular pressure) or ``both`` (default: one flw panel, or one row of the lock-in
 figure, per reading).
 
-Draw everything (6-8 minutes of wall time on a shared 2-core machine, most of it the 64-cell assembly):
+Draw everything (649 s of wall time on a loaded 2-core machine, 510 s of it the two 64-cell assemblies):
 
     python studies/paper_figures.py
 
