@@ -2,21 +2,14 @@
 
 * `progress_bar`: tqdm when stderr is a terminal; otherwise (a log file, a pipe, CI) a plain line
   every ``step`` per cent and one at the end, instead of tqdm's carriage-return redraws.
-* `kernels_cold`: whether Numba will have to compile enumjam's kernels (some jitted module without
-  an up-to-date on-disk cache index ``__pycache__/<module>.<function>-<line>.pyXY.nbi``), decided
-  from the sources' hashes and the index files without importing Numba.
+* `compile_notice`: one line on stderr when Numba actually compiles a kernel (a cache miss), printed
+  at the first compilation, i.e. after the command has validated its input, and never when every
+  kernel loads from the on-disk cache.
 """
 from __future__ import annotations
 
-import os
 import sys
 import time
-from pathlib import Path
-
-_PKG = Path(__file__).resolve().parent
-# the modules that hold @njit(cache=True) kernels
-JIT_MODULES = ("fire.py", "protocols.py", "potentials/__init__.py", "potentials/pairs.py",
-               "potentials/springs.py", "potentials/walls.py")
 
 
 class PlainProgress:
@@ -73,57 +66,43 @@ def progress_bar(total, initial=0, desc="", unit="it"):
     return PlainProgress(total, initial=initial, desc=desc, unit=unit)
 
 
-def _cache_dirs(src: Path) -> list:
-    """Where Numba keeps the cache of ``src``: NUMBA_CACHE_DIR/<folder>_<sha1 of the folder path> when that
-    variable is set (numba.core.caching.UserProvidedCacheLocator), else __pycache__ beside the source."""
-    import hashlib
-
-    root = os.environ.get("NUMBA_CACHE_DIR")
-    if root:
-        folder = os.path.dirname(os.path.abspath(src))
-        return [Path(root) / f"{os.path.basename(folder)}_{hashlib.sha1(folder.encode()).hexdigest()}"]
-    return [src.parent / "__pycache__"]
+NOTICE = "enumjam: compiling kernels (first run only)"
 
 
-def _index_fresh(index: Path, digest: bytes, version: str | None) -> bool:
-    """A Numba cache index is fresh when it was written by this Numba version for this source: the
-    file is pickle(version) + pickle((source stamp, overloads)), the stamp being the SHA-256 of the
-    source (Numba >= 0.60), so the digest must occur in it verbatim (nothing is unpickled but the
-    version string)."""
-    import pickle
-
-    try:
-        with open(index, "rb") as fh:
-            v = pickle.load(fh)
-            rest = fh.read()
-    except Exception:  # noqa: BLE001 - unreadable index: Numba recompiles too
-        return False
-    return (version is None or v == version) and digest in rest
+_LISTENER = None
 
 
-def kernels_cold(pkg: Path = _PKG, modules=JIT_MODULES) -> bool:
-    """True when Numba will compile: some jitted module has no cache index, or a stale one."""
-    import hashlib
-    from importlib import metadata
+def compile_notice(file=None):
+    """Print `NOTICE` once, when Numba starts its first compilation in this process.
 
-    try:
-        version = metadata.version("numba")
-    except metadata.PackageNotFoundError:
-        version = None
-    for rel in modules:
-        src = pkg / rel
-        if not src.is_file():
-            continue
-        digest = hashlib.sha256(src.read_bytes()).digest()
-        found = [f for d in _cache_dirs(src) if d.is_dir() for f in d.glob(f"{src.stem}.*.nbi")]
-        if not found or not all(_index_fresh(f, digest, version) for f in found):
-            return True
-    return False
+    Listens to Numba's ``numba:compile`` event, which the dispatcher triggers only on a cache miss
+    (a kernel loaded from the ``cache=True`` disk cache fires nothing).  Installed once per process
+    (later calls return the same listener, printing to ``file``); `remove_compile_notice` removes it."""
+    global _LISTENER
+    from numba.core import event
+
+    class _Notice(event.Listener):
+        printed = False
+
+        def on_start(self, ev):
+            if not self.printed:
+                self.printed = True
+                print(NOTICE, file=self.file or sys.stderr, flush=True)
+
+        def on_end(self, ev):
+            pass
+
+    if _LISTENER is None:
+        _LISTENER = _Notice()
+        event.register("numba:compile", _LISTENER)
+    _LISTENER.file = file
+    return _LISTENER
 
 
-def compile_notice(file=None) -> bool:
-    """Print one line when the kernels will be compiled; return whether it was printed."""
-    if kernels_cold():
-        print("enumjam: compiling kernels (first run only)", file=file or sys.stderr, flush=True)
-        return True
-    return False
+def remove_compile_notice() -> None:
+    """Unregister the listener of `compile_notice` (if installed)."""
+    global _LISTENER
+    if _LISTENER is not None:
+        from numba.core import event
+        event.unregister("numba:compile", _LISTENER)
+        _LISTENER = None

@@ -1,6 +1,5 @@
 """Progress output without a terminal, and the cold-cache test behind the compile notice."""
 import io
-import shutil
 
 from enumjam import progress as PR
 
@@ -34,48 +33,45 @@ def test_progress_bar_is_plain_when_stderr_is_not_a_terminal(capsys):
     assert isinstance(PR.progress_bar(10), PR.PlainProgress)
 
 
-def test_kernels_cold_follows_the_numba_cache(tmp_path):
-    # a copy of the jitted modules with the current cache indexes: warm once the real package ran
+def test_compile_notice_is_one_line_at_the_first_compilation_only():
+    """A cache miss triggers the notice once; calling the compiled kernel again, or compiling a
+    second kernel, prints nothing more; an installed listener is silent while nothing compiles."""
+    from numba import njit
+
+    buf = io.StringIO()
+    PR.compile_notice(file=buf)
+    try:
+        assert buf.getvalue() == ""
+
+        @njit
+        def f(x):
+            return 2.0 * x
+
+        assert f(1.5) == 3.0
+        assert buf.getvalue() == PR.NOTICE + "\n"
+        f(2.5)
+
+        @njit
+        def g(x):
+            return x + 1.0
+
+        g(1.0)
+        assert buf.getvalue() == PR.NOTICE + "\n"
+    finally:
+        PR.remove_compile_notice()
+
+
+def test_compile_notice_silent_for_cached_kernels():
+    """Kernels already loaded (or loaded from the disk cache) fire no compile event."""
     import numpy as np
 
     from enumjam.potentials import pairs
-    pairs.pp_list_cells(np.array([0.0, 0.0, 1.0, 0.0]), np.array([0.5, 0.5]), np.array([0, 2]), 0.0)  # cached
-
-    pkg = tmp_path / "pkg"
-    (pkg / "potentials" / "__pycache__").mkdir(parents=True)
-    src = PR._PKG / "potentials"
-    shutil.copy(src / "pairs.py", pkg / "potentials" / "pairs.py")
-    for f in (src / "__pycache__").glob("pairs.*.nbi"):
-        shutil.copy(f, pkg / "potentials" / "__pycache__" / f.name)
-    mods = ("potentials/pairs.py",)
-    assert not PR.kernels_cold(pkg, mods)
-    with open(pkg / "potentials" / "pairs.py", "a") as fh:   # an edited source: Numba recompiles
-        fh.write("\n# edited\n")
-    assert PR.kernels_cold(pkg, mods)
-    shutil.copy(src / "pairs.py", pkg / "potentials" / "pairs.py")
-    assert not PR.kernels_cold(pkg, mods)
-    shutil.rmtree(pkg / "potentials" / "__pycache__")          # no cache at all
-    assert PR.kernels_cold(pkg, mods)
-
-
-def test_kernels_cold_reads_numba_cache_dir(tmp_path, monkeypatch):
-    import hashlib
-    import os
-
-    import numpy as np
-
-    from enumjam.potentials import pairs
-    pairs.pp_list_cells(np.array([0.0, 0.0, 1.0, 0.0]), np.array([0.5, 0.5]), np.array([0, 2]), 0.0)  # cached
-    pkg = tmp_path / "pkg"
-    (pkg / "potentials").mkdir(parents=True)
-    shutil.copy(PR._PKG / "potentials" / "pairs.py", pkg / "potentials" / "pairs.py")
-    mods = ("potentials/pairs.py",)
-    cache = tmp_path / "numba-cache"
-    monkeypatch.setenv("NUMBA_CACHE_DIR", str(cache))
-    assert PR.kernels_cold(pkg, mods)
-    folder = os.path.abspath(pkg / "potentials")
-    mirror = cache / f"potentials_{hashlib.sha1(folder.encode()).hexdigest()}"
-    mirror.mkdir(parents=True)
-    for f in (PR._PKG / "potentials" / "__pycache__").glob("pairs.*.nbi"):
-        shutil.copy(f, mirror / f.name)
-    assert not PR.kernels_cold(pkg, mods)
+    x, r, cs = np.array([0.0, 0.0, 1.0, 0.0]), np.array([0.5, 0.5]), np.array([0, 2])
+    pairs.pp_list_cells(x, r, cs, 0.0)                # compiled or loaded before the listener exists
+    buf = io.StringIO()
+    PR.compile_notice(file=buf)
+    try:
+        pairs.pp_list_cells(x, r, cs, 0.0)
+        assert buf.getvalue() == ""
+    finally:
+        PR.remove_compile_notice()
