@@ -420,9 +420,8 @@ def test_cli_modulus_names_the_rest_reading(cell_file, capsys):
                  "--rest", "scaled", "--json"]) == 0
     rec = json.loads(capsys.readouterr().out)
     assert rec["rest"] == "scaled" and rec["pressure_kind"] == "granular"
-    with pytest.raises(SystemExit) as ex:        # argparse: usage error, exit 2, one line
-        main(["modulus", "--cell", str(cell_file), "--rest", "bogus"])
-    assert ex.value.code == 2
+    # argparse usage error: main returns 2, one line
+    assert main(["modulus", "--cell", str(cell_file), "--rest", "bogus"]) == 2
     err = capsys.readouterr().err.strip()
     assert "--rest" in err and "\n" not in err
 
