@@ -257,7 +257,10 @@ def _phi(topo, x, rho, precision):
         disks = float(np.pi * np.sum((rho * cell.radii) ** 2))
     else:
         disks = mp.pi * sum((rho * mp.mpf(r)) ** 2 for r in cell.radii)
-    if cell.periodic:
+    if cell.periodic and precision != "float64":      # exact area of the float64 lattice, not a rounded det
+        (a, b), (c, d) = [[mp.mpf(float(v)) for v in row] for row in cell.lattice]
+        A = abs(a * d - b * c)
+    elif cell.periodic:
         A = abs(float(np.linalg.det(cell.lattice)))
     else:
         n = cell.n

@@ -32,6 +32,7 @@ import matplotlib.pyplot as plt
 from benchmarks._results import machine, table, write_section
 from enumjam import catalog as CAT
 from enumjam import refine as R
+from enumjam.classify import contact_graph, graph_from_edges, same_graph
 from enumjam.contacts import analyze
 from enumjam.fire import FireParams
 from enumjam.mechanics import compression as CP
@@ -110,6 +111,7 @@ def phi_front(quick=False):
         ref = R.jamming_point(ref_cell, dps=100)                        # the reference, from the catalog state
         pt = cat["p_target"]
         tag = f"{bc} N={n} #{pid} ({e['stability']})"
+        g_ref = graph_from_edges(n, e["labels"], e["graph"], bc != "pbc")
 
         def add(lab, t, val, ref=ref):
             pts[lab][0].append(t)
@@ -120,8 +122,9 @@ def phi_front(quick=False):
                 notes.append(f"{tag}: FIRE ftol {ftol:g} ends in status {r.status} (max |F| {r.max_force:.1e})")
                 continue
             net = analyze(r.cell, with_hessian=False)
-            if net.n_contacts != e["n_contacts"] or abs(r.cell.phi() - float(ref)) > 1e-4:
-                notes.append(f"{tag}: FIRE ftol {ftol:g} jams another packing (N_c {net.n_contacts})")
+            if not same_graph(contact_graph(r.cell, net), g_ref):
+                notes.append(f"{tag}: FIRE ftol {ftol:g} jams another packing (contact graph differs; "
+                             f"N_c {net.n_contacts})")
                 continue
             add(f"FIRE ftol {ftol:g}", t, r.cell.phi())
             rf, t1 = timed(R.refine, r.cell, pt, net=net, repeat=3)

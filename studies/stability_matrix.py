@@ -121,18 +121,30 @@ def run_one(name, prm, bc, n, seed, reference: bool) -> dict:
                 el = E.elastic(rf.cell)
                 G = float(el.G(THETA)[0])
                 rec.update(G=G, min_eig=float(el.min_eig))
-                if reference:
-                    stage = "phi_J"
-                    pj = R.jamming_point(r.cell, dps=100, net=net)
-                    pf = R.phi_j_float(r.cell, prm["p"], net=net)
-                    rec["phiJ_err"] = float(abs(mp.mpf(pf) - pj))
     except Exception as ex:  # noqa: BLE001 - a failure of the engine is the measurement
         rec["error"] = f"{stage}: {type(ex).__name__}: {str(ex)[:120]}"
-    rec["verified"] = bool(r.status == 0 and rec.get("stable") and rec.get("refine_ok") and rec.get("network_ok")
-                           and np.isfinite(rec.get("G", np.nan)) and rec.get("min_eig", -1) > 0
-                           and "error" not in rec)
+    rec["verified"] = verified(rec)
+    if reference and rec["verified"]:       # phi_J is measured, not part of the verification
+        try:
+            pj = R.jamming_point(r.cell, dps=100, net=net)
+            pf = R.phi_j_float(r.cell, prm["p"], net=net)
+            rec["phiJ_err"] = float(abs(mp.mpf(pf) - pj))
+        except Exception as ex:  # noqa: BLE001
+            rec["phiJ_error"] = f"{type(ex).__name__}: {str(ex)[:120]}"
     rec["sec"] = time.perf_counter() - t0
     return rec
+
+
+def verified(rec) -> bool:
+    """Status 0, stable, refined (converged, same network), finite G with a positive smallest eigenvalue.
+    (An error of the phi_J reference, recorded as ``error`` by the first baseline run, does not count.)"""
+    err = rec.get("error", "")
+    if err.startswith("phi_J"):
+        rec.setdefault("phiJ_error", err[7:])
+        err = ""
+    return bool("refused" not in rec and rec.get("status") == 0 and rec.get("stable") and rec.get("refine_ok")
+                and rec.get("network_ok") and np.isfinite(rec.get("G", np.nan)) and rec.get("min_eig", -1) > 0
+                and not err)
 
 
 def why(rec) -> str:
@@ -141,6 +153,8 @@ def why(rec) -> str:
         return "refused"
     if rec["status"] != 0:
         return f"status {rec['status']}"
+    if rec.get("error", "").startswith("phi_J"):
+        rec = {k: v for k, v in rec.items() if k != "error"}
     if "error" in rec and not rec.get("stable", True):
         return "error"
     if not rec.get("stable"):
@@ -187,6 +201,7 @@ def report(done: dict, seeds_wanted: int) -> str:
     sets = settings()
     by = defaultdict(list)
     for rec in done.values():
+        rec["verified"] = verified(rec)
         by[rec["setting"]].append(rec)
     rows, fails = [], []
     for name, (prm, bcs) in sets.items():
@@ -202,13 +217,15 @@ def report(done: dict, seeds_wanted: int) -> str:
         fres = [r["fire_force"] for r in rs if r.get("status") == 0]
         rres = [r["refine_res"] for r in rs if "refine_res" in r]
         perr = [r["phiJ_err"] for r in rs if "phiJ_err" in r]
+        perr_fail = sum("phiJ_error" in r for r in rs)
         seeds = sorted({r["seed"] for r in rs})
         rate = ok / len(rs)
         rows.append([name, ", ".join(bcs), f"{len(seeds)}", len(rs), ok, f"{100 * rate:.1f}",
                      "yes" if rate >= 0.99 else ("refused" if len(refused) == len(rs) else "**no**"),
                      "; ".join(f"{k}: {v}" for k, v in sorted(modes.items())) or "-",
                      fmt(max(fres)) if fres else "-", fmt(max(rres)) if rres else "-",
-                     f"{fmt(max(perr))} ({len(perr)})" if perr else "-"])
+                     (f"{fmt(max(perr))} ({len(perr)})" if perr else "-")
+                     + (f"; {perr_fail} failed" if perr_fail else "")])
         for r in rs:
             if not r["verified"]:
                 fails.append(r)
@@ -239,6 +256,12 @@ def report(done: dict, seeds_wanted: int) -> str:
             md.append(f"\n({len(fails) - 200} more in studies/stability_matrix.jsonl)")
     else:
         md.append("none")
+    pj = [r for r in done.values() if "phiJ_error" in r]
+    if pj:
+        md += ["", f"phi_J reference failures ({len(pj)}; the packing itself verified):", ""]
+        md += [f"- {r['setting']} {r['bc']} N={r['n']} seed {r['seed']}: {r['phiJ_error']}; "
+               f"`python studies/stability_matrix.py --case \"{r['setting']}\" {r['bc']} {r['n']} {r['seed']}`"
+               for r in sorted(pj, key=lambda r: (r["setting"], r["bc"], r["n"], r["seed"]))]
     return "\n".join(md)
 
 
