@@ -31,6 +31,7 @@ import matplotlib.pyplot as plt
 
 from benchmarks._results import machine, table, write_section
 from enumjam import catalog as CAT
+from enumjam import potentials as P
 from enumjam import refine as R
 from enumjam.classify import contact_graph, graph_from_edges, same_graph
 from enumjam.contacts import analyze
@@ -57,27 +58,29 @@ def timed(f, *args, repeat=1, **kw):
 
 
 def figure(path, points, xlabel, ylabel, title, hlines=()):
-    """points: {label: (times, errors)}; one marker per setting at (median time, median error), bar to max."""
-    fig, ax = plt.subplots(figsize=(8.5, 6))
+    """points: {label: (times, errors)}; one numbered marker per setting at (median time, median error),
+    bars to the smallest and largest error; the legend (right) names each number."""
+    fig, ax = plt.subplots(figsize=(13, 6.5))
     cmap = plt.get_cmap("tab20")
+    marks = "osD^v<>ph*X"
     for i, (lab, (ts, es)) in enumerate(points.items()):
         ts, es = np.asarray(ts, float), np.maximum(np.asarray(es, float), FLOOR)
         t, e = np.median(ts), np.median(es)
-        ax.errorbar([t], [e], yerr=[[e - es.min()], [es.max() - e]], fmt="o", color=cmap(i % 20), ms=6,
-                    capsize=3, label=lab)
-        ax.annotate(lab, (t, e), textcoords="offset points", xytext=(5, 3), fontsize=7)
-    for y, lab in hlines:
-        ax.axhline(y, ls=":", color="grey", lw=1)
-        ax.text(ax.get_xlim()[0], y, " " + lab, fontsize=7, va="bottom", color="grey")
+        ax.errorbar([t], [e], yerr=[[e - es.min()], [es.max() - e]], fmt=marks[(i // 20) % len(marks)],
+                    color=cmap(i % 20), ms=6, capsize=3, label=f"{i + 1}: {lab}")
+        ax.annotate(str(i + 1), (t, e), textcoords="offset points", xytext=(4, 3), fontsize=8)
     ax.set_xscale("log")
     ax.set_yscale("log")
+    for y, lab in hlines:
+        ax.axhline(y, ls=":", color="grey", lw=1)
+        ax.annotate(lab, (0.01, y), xycoords=("axes fraction", "data"), fontsize=8, va="bottom", color="grey")
     ax.set_xlabel(xlabel)
     ax.set_ylabel(ylabel)
     ax.set_title(title, fontsize=10)
     ax.grid(True, which="major", alpha=0.3)
-    ax.legend(fontsize=6, ncol=2, loc="best")
+    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    fig.savefig(path, dpi=100)
     plt.close(fig)
 
 
@@ -103,7 +106,7 @@ def phi_cells(quick):
 def phi_front(quick=False):
     ftols = (1e-8, 1e-10, 1e-12, 1e-13) if quick else (1e-8, 1e-9, 1e-10, 1e-11, 1e-12, 1e-13, 1e-14)
     pts = defaultdict(lambda: ([], []))
-    notes = []
+    notes, detail = [], []
     jam("pbc", 2, 1.4, 0)                                              # compile
     for bc, n, cat, pid in phi_cells(quick):
         e = CAT.entry(cat, pid)
@@ -113,9 +116,10 @@ def phi_front(quick=False):
         tag = f"{bc} N={n} #{pid} ({e['stability']})"
         g_ref = graph_from_edges(n, e["labels"], e["graph"], bc != "pbc")
 
-        def add(lab, t, val, ref=ref):
+        def add(lab, t, val, ref=ref, tag=tag):
             pts[lab][0].append(t)
             pts[lab][1].append(float(abs(mp.mpf(val) - ref)))
+            detail.append((lab, tag, t, pts[lab][1][-1]))
         for ftol in ftols:
             r, t = timed(jam, bc, n, cat["ratio"], e["seed"], p_target=pt, fire=FireParams(ftol=ftol))
             if r.status != 0:
@@ -139,11 +143,14 @@ def phi_front(quick=False):
                     add(f"FIRE 1e-13 + Richardson at p={pr:g}", t + t3, pf)
                 except Exception as ex:  # noqa: BLE001
                     notes.append(f"{tag}: Richardson at {pr:g}: {type(ex).__name__}")
-            for dps in (30, 50, 100):
+            for dps in (30, 40, 50, 60, 100):
                 pj, t4 = timed(R.jamming_point, r.cell, dps=dps, net=net)
                 add(f"FIRE 1e-13 + mpmath {dps} digits", t + t4, pj)
         print(f"  phi: {tag} done", file=sys.stderr, flush=True)
     pts = dict(pts)
+    big = [d for d in detail if ("Richardson" in d[0] and d[3] > 1e-9)
+           or ("mpmath" in d[0] and d[3] > 10.0 ** -(int(d[0].split()[-2]) - 11))]
+    notes += [f"{lab} on {tag}: error {err:.1e}" for lab, tag, _, err in big]
     figure(FIG / "front_phi.png", pts, "wall time per evaluation, jam included [s]",
            "|phi_J - phi_J(100 digits)| (packing fraction)",
            "phi_J: time against error (median over packings, bars to the worst)",
@@ -166,10 +173,7 @@ G_CASES = (("fxw", 4, 1, 0.37, 1e-4), ("pbc", 8, 0, 1.1, 1e-5), ("flw", 8, 3, 0.
 def mp_reference_G(mc, theta, dps=50):
     """G(theta) of linear response (Eq. 1 of elastic.py) at the state refined in mpmath (refine, dps 50)
     with the contact network and the pressure held: the residual force of the float64 state removed."""
-    topo = R.topology(mc)
-    X = np.array(mc.x)[None, :]
-    p = float(R._residual(topo, X.astype(complex), np.array([1.0 + 0j]), 0.0, np.sqrt)[0, -1].real)
-    rf = R.refine(mc, p, "mp", dps=dps)
+    rf = R.refine(mc, P.pressure(mc), "mp", dps=dps)          # granular pressure, as refine's equation
     c = rf.cell
     c.free[:] = mc.free
     return float(E.elastic(c, prepared=True).G(theta)[0]), float(rf.residuals[-1])
@@ -240,7 +244,7 @@ def quartic_front(quick=False):
         notes.append(f"flw N=4 #{pid}: reference (161 deltas, 60 digits) delta_c = "
                      + ", ".join(f"{d:.10g}" for d in dref))
         for k in ((11, 41) if quick else (11, 21, 41, 81)):
-            for dps in ((20, 50) if quick else (20, 30, 50)):
+            for dps in ((20, 50) if quick else (20, 25, 30, 50)):
                 rec, t = timed(quartic_analysis, cell, deltas=np.geomspace(1e-10, 1e-2, k), dps=dps)
                 dc = [q["delta_c"] for q in rec["quartic_modes"]]
                 if len(dc) != len(dref):
