@@ -17,6 +17,7 @@ for _v in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS", "XLA_FL
     os.environ.setdefault(_v, "1" if _v != "XLA_FLAGS" else "--xla_cpu_multi_thread_eigen=false")
 
 import argparse
+import json
 import sys
 import time
 from collections import defaultdict
@@ -57,13 +58,33 @@ def timed(f, *args, repeat=1, **kw):
     return out, best
 
 
-def figure(path, points, xlabel, ylabel, title, hlines=()):
+def figure(path, points, xlabel, ylabel, title, hlines=(), zoom=None):
     """points: {label: (times, errors)}; one numbered marker per setting at (median time, median error),
-    bars to the smallest and largest error; the legend (right) names each number."""
-    fig, ax = plt.subplots(figsize=(13, 6.5))
+    bars to the smallest and largest error; the legend (right) names each number.  ``zoom`` = (ymin, ymax,
+    xmax): a second panel (left) with the settings whose median falls in that window.  The data go to
+    the same path with suffix .json, so that ``--replot`` redraws the figure without measuring again."""
+    path.with_suffix(".json").write_text(json.dumps(
+        {"points": {k: [list(map(float, t)), list(map(float, e))] for k, (t, e) in points.items()},
+         "xlabel": xlabel, "ylabel": ylabel, "title": title, "hlines": list(hlines), "zoom": zoom}, indent=0))
+    if zoom:
+        fig, (az, ax) = plt.subplots(1, 2, figsize=(16, 6.5), gridspec_kw={"width_ratios": [1, 1.3]})
+        sub = {k: v for k, v in points.items() if zoom[0] <= np.median(v[1]) <= zoom[1]
+               and np.median(v[0]) <= zoom[2]}
+        _panel(az, sub, list(points), xlabel, ylabel, "zoom: float64 settings", hlines, legend=False)
+        az.set_ylim(zoom[0] / 3, zoom[1] * 3)
+    else:
+        fig, ax = plt.subplots(figsize=(13, 6.5))
+    _panel(ax, points, list(points), xlabel, ylabel, title, hlines, legend=True)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+
+
+def _panel(ax, points, order, xlabel, ylabel, title, hlines, legend):
     cmap = plt.get_cmap("tab20")
     marks = "osD^v<>ph*X"
-    for i, (lab, (ts, es)) in enumerate(points.items()):
+    for lab, (ts, es) in points.items():
+        i = order.index(lab)
         ts, es = np.asarray(ts, float), np.maximum(np.asarray(es, float), FLOOR)
         t, e = np.median(ts), np.median(es)
         ax.errorbar([t], [e], yerr=[[e - es.min()], [es.max() - e]], fmt=marks[(i // 20) % len(marks)],
@@ -78,10 +99,8 @@ def figure(path, points, xlabel, ylabel, title, hlines=()):
     ax.set_ylabel(ylabel)
     ax.set_title(title, fontsize=10)
     ax.grid(True, which="major", alpha=0.3)
-    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0)
-    fig.tight_layout()
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
+    if legend:
+        ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0)
 
 
 def summary_rows(points, ref_name):
@@ -154,7 +173,7 @@ def phi_front(quick=False):
     figure(FIG / "front_phi.png", pts, "wall time per evaluation, jam included [s]",
            "|phi_J - phi_J(100 digits)| (packing fraction)",
            "phi_J: time against error (median over packings, bars to the worst)",
-           hlines=((1e-9, "classification needs 1e-9"), (1e-40, "40 catalog digits")))
+           hlines=((1e-9, "classification needs 1e-9"), (1e-40, "40 catalog digits")), zoom=(1e-16, 1e-2, 0.2))
     rows = summary_rows(pts, "jamming_point(dps=100) of the catalog state")
     cells = ", ".join(f"{bc} N={n} #{pid}" for bc, n, _, pid in phi_cells(quick))
     md = (f"## fronts: phi_J ({machine()})\n\n`python studies/fronts.py phi{' --quick' if quick else ''}`. "
@@ -273,8 +292,18 @@ def main(argv=None):
     ap.add_argument("front", choices=("phi", "G", "quartic", "peers"))
     ap.add_argument("--quick", action="store_true", help="fewer cells and settings")
     ap.add_argument("--no-write", action="store_true", help="do not touch RESULTS.md")
+    ap.add_argument("--replot", action="store_true", help="redraw the figure from its saved .json only")
     a = ap.parse_args(argv)
     FIG.mkdir(parents=True, exist_ok=True)
+    if a.replot:
+        name = {"phi": "front_phi", "G": "front_G", "quartic": "front_quartic", "peers": "front_minimize"}[a.front]
+        src = FIG / f"{name}.json"
+        if not src.exists():
+            print(f"fronts: no saved data {src}; run the front first", file=sys.stderr)
+            return 2
+        d = json.loads(src.read_text())
+        figure(FIG / f"{name}.png", {k: tuple(v) for k, v in d.pop("points").items()}, **d)
+        return 0
     if a.front == "peers":
         from front_peers import peers_front
         md = peers_front(a.quick)

@@ -276,14 +276,17 @@ def write_doc(md: str, head: str, name: str = "stability_matrix") -> None:
     tmp.replace(DOC)
 
 
-def head_text(seeds: int, journal: Path, title: str) -> str:
-    rev = subprocess.run(["git", "-C", str(ROOT), "rev-parse", "--short", "HEAD"], check=False,
-                         capture_output=True,
-                         text=True).stdout.strip()
+def git_rev() -> str:
+    return subprocess.run(["git", "-C", str(ROOT), "rev-parse", "--short", "HEAD"], check=False,
+                          capture_output=True, text=True).stdout.strip()
+
+
+def head_text(seeds: int, journal: Path, title: str, done: dict) -> str:
+    revs = sorted({r.get("rev", "?") for r in done.values()})
     jr = journal.resolve().relative_to(ROOT) if journal.resolve().is_relative_to(ROOT) else journal
     opt = "" if jr == JSONL.relative_to(ROOT) else f" --journal {jr}"
     return (f"## {title}\n\nWritten by `python studies/stability_matrix.py --seeds {seeds}{opt}` "
-            f"(code at commit {rev}; journal {jr}). A jam is *verified* when it "
+            f"(jams run at commit {', '.join(revs)}, '?' = not recorded; journal {jr}). A jam is *verified* when it "
             f"reaches p_t (status 0), is mechanically stable (`analyze`), refines in float64 at p_t "
             f"(converged, contact network unchanged) and has a finite linear-response G(0.37) with a "
             f"positive smallest eigenvalue. Target: >= 99 % verified in every setting.")
@@ -317,9 +320,11 @@ def main(argv=None):
         total = len(todo) + len(done)
         t0 = time.perf_counter()
         bad = sum(not r["verified"] for r in done.values())
+        rev = git_rev()
         try:
             for i, (name, prm, bc, n, seed) in enumerate(todo):
                 rec = run_one(name, prm, bc, n, seed, reference=seed < 2 and n <= 8)
+                rec["rev"] = rev
                 append(a.journal, rec)
                 done[key(name, bc, n, seed)] = rec
                 bad += not rec["verified"]
@@ -336,7 +341,7 @@ def main(argv=None):
     md = report(done, a.seeds)
     print(md)
     if not a.no_doc:
-        write_doc(md, head_text(a.seeds, a.journal, a.title), a.block)
+        write_doc(md, head_text(a.seeds, a.journal, a.title, done), a.block)
     return 0
 
 
