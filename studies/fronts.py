@@ -75,8 +75,8 @@ def figure(path, points, xlabel, ylabel, title, hlines=(), zoom=None):
     else:
         fig, ax = plt.subplots(figsize=(13, 6.5))
     _panel(ax, points, list(points), xlabel, ylabel, title, hlines, legend=True)
-    fig.tight_layout()
-    fig.savefig(path, dpi=100)
+    fig.subplots_adjust(wspace=0.25)
+    fig.savefig(path, dpi=100, bbox_inches="tight")
     plt.close(fig)
 
 
@@ -94,7 +94,8 @@ def _panel(ax, points, order, xlabel, ylabel, title, hlines, legend):
     ax.set_yscale("log")
     for y, lab in hlines:
         ax.axhline(y, ls=":", color="grey", lw=1)
-        ax.annotate(lab, (0.01, y), xycoords=("axes fraction", "data"), fontsize=8, va="bottom", color="grey")
+        ax.annotate(lab, (0.01, y), xycoords=("axes fraction", "data"), fontsize=8, va="bottom", color="grey",
+                    annotation_clip=True)
     ax.set_xlabel(xlabel)
     ax.set_ylabel(ylabel)
     ax.set_title(title, fontsize=10)
