@@ -251,7 +251,9 @@ def report(done: dict, seeds_wanted: int) -> str:
                 detail = f"refine residual {r['refine_res']:.1e}, network_ok {r.get('network_ok')}"
             md.append(f"| {r['setting']} | {r['bc']} | {r['n']} | {r['seed']} | {why(r)} | "
                       f"{fmt(r.get('fire_force'))} / {fmt(r.get('p_stop'))} | {detail} | "
-                      f"`{reproducer(r, r['bc'], r['n'], r['seed'])}` |")
+                      f"`python studies/stability_matrix.py --case \"{r['setting']}\" {r['bc']} {r['n']} {r['seed']}`"
+                      + (f" or `{reproducer(r, r['bc'], r['n'], r['seed'])}`" if "status" in r and r["status"] != 0 else "")
+                      + " |")
         if len(fails) > 200:
             md.append(f"\n({len(fails) - 200} more in studies/stability_matrix.jsonl)")
     else:
