@@ -1,6 +1,6 @@
 """FIRE 2.0 energy minimization (Guenole et al., Comput. Mater. Sci. 175, 109584 (2020)), in Numba.
 
-Unit masses, semi-implicit Euler integration, velocity mixing
+Unit masses (wall vertices: ``FireParams.vertex_mass``), semi-implicit Euler integration, velocity mixing
     v <- (1 - alpha) v + alpha |v| F/|F|,
 and on an uphill step (P = F.v <= 0) the half step back x <- x - dt v / 2, v <- 0, dt <- dt f_dec,
 alpha <- alpha_start (dt is not decreased during the first n_delay steps).  After n_delay downhill
@@ -34,7 +34,9 @@ from dataclasses import dataclass, fields
 import numpy as np
 from numba import njit
 
+from .criterion import stiffest  # noqa: F401  (re-exported: part of this module's API)
 from .potentials import forces
+from .potentials.law import nb_contact_distance, nb_energy, nb_force_over_r, nb_overlap
 from .potentials.pairs import image_range, inverse2, min_image
 from .potentials.walls import _closest
 
@@ -44,13 +46,17 @@ class FireParams:
     """Every FIRE 2.0 parameter (times in units sqrt(m sigma_s^2 / eps_pp)).
 
     ``skin`` (length, sigma_s) only sets how often the candidate list is rebuilt: results do not
-    depend on it.  ``ftol_decide`` and ``decide_safety`` are used by the jamming loop only: after a
-    compression FIRE is run to ftol_decide, then ftol_decide/100, ... and finally ftol (each stage
-    resumes the previous one exactly); at a loose stage the compression is decided early when the
-    pressure is above the target band by more than C fmax (N + V) / (2 A), see
-    `enumjam.protocols.jam_loop`.  Off by default (ftol_decide = 0): FIRE can linger near a
-    saddle with small forces and a steady pressure and then unjam, so no force-residual bound makes
-    the early decision safe (counterexample in jam_loop's doc).
+    depend on it.  New fields are added at the end only, so that the ``P_*`` indices of the
+    parameter array keep their values.
+
+    ``vertex_mass`` (opt-in; 1.0 is the paper protocol, bit for bit): the mass of the flw wall
+    vertices, whose velocity update becomes v += dt F / m_v.  A vertex carries, by the lever rule,
+    the wall contacts of its two walls, so its stiffness grows with the number of disks on them;
+    at flw N = 16 the largest eigenvalue of M^-1 H is ~10-12 with unit masses (stability limit of
+    the integrator dt < 2 / sqrt(lambda_max) ~ 0.57-0.63, just above dt_max = 0.5) and ~6.5 with
+    m_v = 3 (limit ~0.79).  Near that limit FIRE keeps stepping uphill: from bench_jam's seed-0
+    start it took 13,150 steps with m_v = 1, 1,231 with m_v = 3 (jax-md's fire_descent: 1,310),
+    see benchmarks/bench_vertex_mass.py.  Masses change the path, not the minima.
     """
     ftol: float = 1e-13        # max |F_i| over free DOFs at convergence
     dt_start: float = 0.05
@@ -64,9 +70,7 @@ class FireParams:
     max_steps: int = 200_000
     n_uphill_max: int = 2000   # give up after this many uphill steps in a row
     skin: float = 0.3          # Verlet candidate-list skin (speed only)
-    # jamming loop only (`enumjam.protocols.jam_loop`): early decisions at loose tolerances
-    ftol_decide: float = 0.0   # loosest tolerance of the ladder ftol_decide, /100, ..., ftol (0: off)
-    decide_safety: float = 1e4  # C in the pressure error bound C fmax (N + V) / (2 A)
+    vertex_mass: float = 1.0   # mass of the wall vertices (disks have mass 1); opt-in, see above
 
     def array(self) -> np.ndarray:
         return np.array([getattr(self, f.name) for f in fields(self)], dtype=np.float64)
@@ -82,7 +86,10 @@ def FireParams_default():
 
 # indices into the parameter array
 P_FTOL, P_DT, P_DTMAX, P_DTMIN, P_FINC, P_FDEC, P_ASTART, P_FALPHA, P_NDELAY, P_MAXSTEPS, P_NUP, \
-    P_SKIN, P_FTOL_DECIDE, P_SAFETY = range(14)
+    P_SKIN, P_VMASS = range(13)
+# what `fire_run` returns (4, a stale candidate list, never leaves it)
+FIRE_STATUS = {0: "converged", 1: "max steps", 2: "too many uphill steps in a row",
+               3: "non-finite energy (coincident bodies)"}
 # indices into the FIRE state array ``st``
 S_DT, S_ALPHA, S_NPOS, S_NNEG, S_STEP, S_U, S_W, S_WB, S_FMAX, S_VMAX, S_NEEDF = range(11)
 # indices into the candidate-list bookkeeping array ``nlb``: cumulative scale, displacement bound,
@@ -121,7 +128,7 @@ def nl_build(x, radii, lattice, cell_start, cell_verts, n, periodic, skin):
                 dx0 = x[2 * j] - x[2 * k]
                 dy0 = x[2 * j + 1] - x[2 * k + 1]
                 bx, by, _, _, w1, w2 = min_image(dx0, dy0, inv, lattice)
-                lim = radii[j] + radii[k] + skin
+                lim = nb_contact_distance(radii[j], radii[k]) + skin
                 c0 = ci
                 for n1 in range(-k1, k1 + 1):
                     for n2 in range(-k2, k2 + 1):
@@ -153,7 +160,7 @@ def nl_build(x, radii, lattice, cell_start, cell_verts, n, periodic, skin):
             for k in range(j + 1, cell_start[c + 1]):
                 dx = x[2 * j] - x[2 * k]
                 dy = x[2 * j + 1] - x[2 * k + 1]
-                lim = radii[j] + radii[k] + skin
+                lim = nb_contact_distance(radii[j], radii[k]) + skin
                 if dx * dx + dy * dy < lim * lim:
                     pp[cp, 0] = j
                     pp[cp, 1] = k
@@ -189,6 +196,32 @@ def _nl_valid(nlb, skin):
 
 
 # ------------------------------------------------------------------ FIRE 2.0
+@njit(inline="always", **_fast)
+def fire_schedule(P, step, dt, alpha, n_pos, n_neg, n_delay, n_up_max, dt_max, dt_min, f_inc, f_dec,
+                  alpha_start, f_alpha):
+    """The FIRE 2.0 time-step and mixing schedule after the power P = F.v of a step.
+
+    Downhill (P > 0): n_pos += 1, n_neg = 0, and after n_delay such steps in a row
+    dt <- min(dt f_inc, dt_max), alpha <- alpha f_alpha.  Uphill: n_pos = 0, n_neg += 1 and, unless
+    n_neg exceeds n_up_max (the caller then gives up) or within the first n_delay steps,
+    dt <- max(dt f_dec, dt_min), alpha <- alpha_start.  Returns (dt, alpha, n_pos, n_neg); the
+    caller does the half step back and zeroes v on an uphill step.  Scalars only, inlined.
+    """
+    if P > 0.0:
+        n_pos += 1
+        n_neg = 0
+        if n_pos > n_delay:
+            dt = min(dt * f_inc, dt_max)
+            alpha *= f_alpha
+    else:
+        n_pos = 0
+        n_neg += 1
+        if n_neg <= n_up_max and step >= n_delay:
+            dt = max(dt * f_dec, dt_min)
+            alpha = alpha_start
+    return dt, alpha, n_pos, n_neg
+
+
 @njit(**_fast)
 def fire_init(prm):
     """A fresh FIRE state array (dt = dt_start, alpha = alpha_start, counters 0, forces pending)."""
@@ -210,6 +243,12 @@ def _fire_steps(x, v, F, st, fidx, radii, lattice, inv, springs, rest, eps, peri
     dt_max, dt_min = prm[P_DTMAX], prm[P_DTMIN]
     f_inc, f_dec, alpha_start, f_alpha = prm[P_FINC], prm[P_FDEC], prm[P_ASTART], prm[P_FALPHA]
     n_delay, n_up_max, skin = int(prm[P_NDELAY]), int(prm[P_NUP]), prm[P_SKIN]
+    # vertex DOFs (index >= 2n) are fidx[q_vert:] (fidx is sorted); their velocity update is
+    # dt F / m_v (exact: multiplying by 1.0 changes no bit, so the default mass is the old loop)
+    inv_mv = 1.0 / prm[P_VMASS]
+    q_vert = 0
+    while q_vert < len(fidx) and fidx[q_vert] < 2 * n:
+        q_vert += 1
     dt = st[S_DT]
     alpha = st[S_ALPHA]
     n_pos = int(st[S_NPOS])
@@ -242,7 +281,7 @@ def _fire_steps(x, v, F, st, fidx, radii, lattice, inv, springs, rest, eps, peri
                     dx0 = x[2 * j] - x[2 * k]
                     dy0 = x[2 * j + 1] - x[2 * k + 1]
                     bx, by, _, _, w1, w2 = min_image(dx0, dy0, inv, lattice)
-                    sig = radii[j] + radii[k]
+                    sig = nb_contact_distance(radii[j], radii[k])
                     sig2 = sig * sig
                     iw1 = int(w1)
                     iw2 = int(w2)
@@ -254,9 +293,9 @@ def _fire_steps(x, v, F, st, fidx, radii, lattice, inv, springs, rest, eps, peri
                         r2 = dx * dx + dy * dy
                         if r2 < sig2:
                             r = math.sqrt(r2)
-                            d = 1.0 - r / sig
-                            U += 0.5 * e * d * d
-                            fm = e * d / (sig * r)
+                            d = nb_overlap(r, sig)
+                            U += nb_energy(e, d)
+                            fm = nb_force_over_r(e, d, sig, r)
                             W += fm * r2
                             if j != k:
                                 F[2 * j] += fm * dx
@@ -269,13 +308,13 @@ def _fire_steps(x, v, F, st, fidx, radii, lattice, inv, springs, rest, eps, peri
                     k = pp[p, 1]
                     dx = x[2 * j] - x[2 * k]
                     dy = x[2 * j + 1] - x[2 * k + 1]
-                    sig = radii[j] + radii[k]
+                    sig = nb_contact_distance(radii[j], radii[k])
                     r2 = dx * dx + dy * dy
                     if r2 < sig * sig:
                         r = math.sqrt(r2)
-                        d = 1.0 - r / sig
-                        U += 0.5 * e * d * d
-                        fm = e * d / (sig * r)
+                        d = nb_overlap(r, sig)
+                        U += nb_energy(e, d)
+                        fm = nb_force_over_r(e, d, sig, r)
                         W += fm * r2
                         F[2 * j] += fm * dx
                         F[2 * j + 1] += fm * dy
@@ -298,9 +337,9 @@ def _fire_steps(x, v, F, st, fidx, radii, lattice, inv, springs, rest, eps, peri
                     h2 = dx * dx + dy * dy
                     if h2 < R * R:
                         h = math.sqrt(h2)
-                        d = 1.0 - h / R
-                        u += 0.5 * e * d * d
-                        fm = e * d / (R * h)
+                        d = nb_overlap(h, R)
+                        u += nb_energy(e, d)
+                        fm = nb_force_over_r(e, d, R, h)
                         w += fm * h2
                         fx, fy = fm * dx, fm * dy
                         F[2 * j] += fx
@@ -323,9 +362,9 @@ def _fire_steps(x, v, F, st, fidx, radii, lattice, inv, springs, rest, eps, peri
                     dy = x[2 * i + 1] - x[2 * k + 1]
                     r = math.sqrt(dx * dx + dy * dy)
                     L0 = rest[s]
-                    d = 1.0 - r / L0
-                    u += 0.5 * e * d * d
-                    fm = e * d / (L0 * r)
+                    d = nb_overlap(r, L0)
+                    u += nb_energy(e, d)
+                    fm = nb_force_over_r(e, d, L0, r)
                     Wb += fm * r * r
                     F[2 * i] += fm * dx
                     F[2 * i + 1] += fm * dy
@@ -342,26 +381,22 @@ def _fire_steps(x, v, F, st, fidx, radii, lattice, inv, springs, rest, eps, peri
                 fmax = a
             P += F[i] * v[i]
         if fmax < ftol:
-            status = 0 if U == U else 3
+            # NaN forces (coincident bodies: 0/0) never raise fmax, and NaN bodies then touch
+            # nothing: test the energy, the power and the positions once, at convergence
+            xsum = 0.0
+            for q in range(len(fidx)):
+                xsum += x[fidx[q]]
+            status = 0 if U == U and P == P and xsum - xsum == 0.0 else 3
             break
         if step >= max_steps:
             status = 1
             break
-        if P > 0.0:
-            n_pos += 1
-            n_neg = 0
-            if n_pos > n_delay:
-                dt = min(dt * f_inc, dt_max)
-                alpha *= f_alpha
-        else:
-            n_pos = 0
-            n_neg += 1
+        dt, alpha, n_pos, n_neg = fire_schedule(P, step, dt, alpha, n_pos, n_neg, n_delay, n_up_max,
+                                                dt_max, dt_min, f_inc, f_dec, alpha_start, f_alpha)
+        if not P > 0.0:
             if n_neg > n_up_max:
                 status = 2
                 break
-            if step >= n_delay:
-                dt = max(dt * f_dec, dt_min)
-                alpha = alpha_start
             for q in range(len(fidx)):
                 i = fidx[q]
                 x[i] -= 0.5 * dt * v[i]
@@ -370,9 +405,14 @@ def _fire_steps(x, v, F, st, fidx, radii, lattice, inv, springs, rest, eps, peri
         # semi-implicit Euler with FIRE mixing
         vn = 0.0
         fn = 0.0
-        for q in range(len(fidx)):
+        for q in range(q_vert):
             i = fidx[q]
             v[i] += dt * F[i]
+            vn += v[i] * v[i]
+            fn += F[i] * F[i]
+        for q in range(q_vert, len(fidx)):
+            i = fidx[q]
+            v[i] += dt * F[i] * inv_mv
             vn += v[i] * v[i]
             fn += F[i] * F[i]
         vmax = 0.0
@@ -525,20 +565,11 @@ def reference_fire_minimize(x, free, radii, lattice, cell_start, cell_verts, spr
         P = 0.0
         for i in range(m):
             P += F[i] * v[i]
-        if P > 0.0:
-            n_pos += 1
-            n_neg = 0
-            if n_pos > n_delay:
-                dt = min(dt * f_inc, dt_max)
-                alpha *= f_alpha
-        else:
-            n_pos = 0
-            n_neg += 1
+        dt, alpha, n_pos, n_neg = fire_schedule(P, step, dt, alpha, n_pos, n_neg, n_delay, n_up_max,
+                                                dt_max, dt_min, f_inc, f_dec, alpha_start, f_alpha)
+        if not P > 0.0:
             if n_neg > n_up_max:
                 return step, fmax, U, W, Wb, False
-            if step >= n_delay:
-                dt = max(dt * f_dec, dt_min)
-                alpha = alpha_start
             for i in range(m):
                 x[i] -= 0.5 * dt * v[i]
                 v[i] = 0.0
@@ -559,17 +590,6 @@ def reference_fire_minimize(x, free, radii, lattice, cell_start, cell_verts, spr
             if not free[i]:
                 F[i] = 0.0
         step += 1
-
-
-def stiffest(cell) -> float:
-    """Largest single-interaction stiffness of the cell: eps_pp/sigma_min^2, eps_pb/R_min^2,
-    eps_bb/L0_min^2 (units eps_pp/sigma_s^2, unit masses)."""
-    k = cell.eps_pp / (2 * cell.radii.min()) ** 2
-    if cell.nv:
-        k = max(k, cell.eps_pb / cell.radii.min() ** 2)
-    if len(cell.rest):
-        k = max(k, cell.eps_bb / cell.rest.min() ** 2)
-    return k
 
 
 def params_for(cell, params: FireParams | None = None) -> FireParams:

@@ -8,8 +8,13 @@ import pytest
 
 from enumjam.cell import random_cell
 from enumjam.contacts import analyze
-from enumjam.fire import (FireParams, fire_minimize, list_forces, minimize,
-                          reference_fire_minimize)
+from enumjam.fire import (
+    FireParams,
+    fire_minimize,
+    list_forces,
+    minimize,
+    reference_fire_minimize,
+)
 from enumjam.potentials import energy_forces, forces
 from enumjam.protocols import jam
 
@@ -72,19 +77,6 @@ def test_jam_reproducible(bc):
     assert np.array_equal(a.cell.x, b.cell.x)
     assert a.n_fire_steps == b.n_fire_steps and a.n_compressions == b.n_compressions
     assert abs(a.pressure - 1e-7) < 1e-4 * 1e-7
-    assert a.n_early == 0
-
-
-@pytest.mark.parametrize("bc", BCS)
-def test_early_decisions_verified_and_exact(bc):
-    """Opt-in early decisions: each one is re-checked; when all are right the run is bitwise the
-    plain run (the restored state is the one the plain protocol restores)."""
-    plain = jam(bc, 4, seed=5)
-    early = jam(bc, 4, seed=5, fire=FireParams(ftol_decide=1e-9), check=True)
-    assert early.n_early > 0
-    assert early.n_mismatch == 0
-    assert np.array_equal(early.cell.x, plain.cell.x)
-    assert early.n_fire_steps < plain.n_fire_steps
 
 
 def _packings(bc, protocol, seeds):
@@ -116,3 +108,40 @@ def test_paper_and_fast_protocols_reach_the_same_packings(bc):
             if count >= 3:
                 assert key in b, (key, sorted(paper.items()), sorted(fast.items()))
     assert len(set(paper) ^ set(fast)) <= 1, (sorted(paper.items()), sorted(fast.items()))
+
+
+def _flw_start(n, seed):
+    """A jammed flw cell, compressed by 1 % and perturbed: a minimization with a definite answer."""
+    cell = jam("flw", n, seed=seed).cell
+    cell.affine(np.eye(2) * 1.01 ** -0.5, scale_rest=True)
+    rng = np.random.default_rng(seed)
+    cell.set_x(cell.x + rng.normal(0.0, 1e-3, cell.x.shape) * cell.free)
+    return cell
+
+
+def test_vertex_mass_changes_the_path_not_the_minimum():
+    """Masses change FIRE's dynamics, not the fixed points: from the same start near a minimum,
+    vertex masses 1 and 3 reach force balance at the same state (energy and every distance between
+    non-rattler bodies: a free-standing flw cell may end translated or rotated as a whole)."""
+    for seed in range(3):
+        a, b = _flw_start(8, seed), _flw_start(8, seed)
+        sa, fa, Ua, oka = minimize(a, FireParams(ftol=1e-12))
+        sb, fb, Ub, okb = minimize(b, FireParams(ftol=1e-12, vertex_mass=3.0))
+        assert oka and okb and fa < 1e-12 and fb < 1e-12
+        assert sa != sb                                  # a different trajectory ...
+        assert abs(Ua - Ub) <= 1e-9 * Ua                 # ... to the same minimum
+        keep = [j for j in range(a.n + a.nv) if j not in analyze(a).rattlers]   # rattlers float
+        pa, pb = a.x.reshape(-1, 2)[keep], b.x.reshape(-1, 2)[keep]
+        da = np.linalg.norm(pa[:, None] - pa[None], axis=2)
+        db = np.linalg.norm(pb[:, None] - pb[None], axis=2)
+        assert np.abs(da - db).max() < 1e-6
+
+
+def test_vertex_mass_one_is_the_unit_mass_loop():
+    """vertex_mass = 1 is bitwise the plain unit-mass reference loop (flw: vertices are free)."""
+    cell = _flw_start(8, 0)
+    x1, x2 = cell.x, cell.x
+    prm = FireParams(ftol=1e-12, vertex_mass=1.0).array()
+    assert fire_minimize(x1, cell.free, *cell.kernel_args(), prm) == \
+        reference_fire_minimize(x2, cell.free, *cell.kernel_args(), prm)
+    assert np.array_equal(x1, x2)
