@@ -209,11 +209,11 @@ def to_tensor(C: np.ndarray) -> np.ndarray:
     """Voigt (engineering shear) 3x3 -> 2x2x2x2 tensor with minor and major symmetries."""
     C = np.asarray(C, dtype=float)
     T = np.zeros((2, 2, 2, 2))
-    for I, (a, b) in enumerate(VOIGT):
-        for J, (c, d) in enumerate(VOIGT):
+    for m, (a, b) in enumerate(VOIGT):
+        for n, (c, d) in enumerate(VOIGT):
             for (p, q) in {(a, b), (b, a)}:
                 for (u, v) in {(c, d), (d, c)}:
-                    T[p, q, u, v] = C[I, J]
+                    T[p, q, u, v] = C[m, n]
     return T
 
 

@@ -61,7 +61,8 @@ def shear_table(theta=0.37, p=1e-4, quick=False):
         if err < 1e-6 and (best is None or t < best[1]):
             best = (err, t)
     md = (f"G_c(theta={theta}, p={p:g}) of fxw N=4 seed 1; error relative to linear response; 10 shear "
-          f"steps each, centred on gamma = 0 unless marked one-sided.\n\n" + table(["method", "d gamma", "1 - R^2", "G", "rel. error", "ms", "x linear"], rows))
+          f"steps each, centred on gamma = 0 unless marked one-sided.\n\n"
+          + table(["method", "d gamma", "1 - R^2", "G", "rel. error", "ms", "x linear"], rows))
     return md, t_lin, best
 
 
@@ -99,7 +100,8 @@ def main(argv=None):
                f"{t_all * 1e3:.0f} ms; linear >= 1000x faster than shear at equal or better error -> "
                f"fastest shear run with error < 1e-6 is {ratio:.0f}x slower than one linear call "
                f"(Hessian, solve and C for a single (theta, p)); amortized over the 32 angles of the map "
-               f"one linear G costs {t_G / 352 * 1e3:.3f} ms, {best[1] / (t_G / 352):.0f}x less than shear." if best else "")
+               f"one linear G costs {t_G / 352 * 1e3:.3f} ms, {best[1] / (t_G / 352):.0f}x less than shear."
+               if best else "")
     md = f"## bench_mechanics ({machine()})\n\n{md1}\n\n{md2}\n\n{summary}\n"
     print(md)
     write_section("bench_mechanics", md)

@@ -57,12 +57,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"enumjam {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     for name in COMMANDS:
-        try:
-            mod = importlib.import_module(f"enumjam.commands.{name}")
-        except ModuleNotFoundError as exc:
-            if exc.name == f"enumjam.commands.{name}":
-                continue
-            raise
+        mod = importlib.import_module(f"enumjam.commands.{name}")
         p = mod.register(sub)
         p.set_defaults(_run=mod.run)
     return parser

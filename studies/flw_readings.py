@@ -127,7 +127,8 @@ def figure(data: dict, ids: list) -> None:
             ax.tick_params(labelsize=7)
     axes[0, 0].legend(fontsize=6, loc="best")
     fig.suptitle(r"flw N = 4, rattler-free hypostatic: $\lambda_c(\theta)$ against $\epsilon_{bb}$ "
-                 r"(dimensionless: G and p both in $\epsilon_{pp}/\sigma_s^2$); top linear, bottom symlog axis", fontsize=9)
+                 r"(dimensionless: G and p both in $\epsilon_{pp}/\sigma_s^2$); top linear, bottom symlog axis",
+                 fontsize=9)
     fig.tight_layout()
     FIGURE.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(FIGURE, dpi=130)
@@ -156,7 +157,8 @@ def report(data: dict, ids: list, theta_steps: int) -> str:
     summary = {}
     for rest in RESTS:
         lines += [f"## rest = {rest}", "",
-                  "| id | eps_bb | pressure | lambda min | lambda max | lambda_dc | lambda_a | sign | n used | network kept |",
+                  "| id | eps_bb | pressure | lambda min | lambda max | lambda_dc | lambda_a | sign | n used "
+                  "| network kept |",
                   "|---|---|---|---|---|---|---|---|---|---|"]
         convs, signs100 = [], []
         for pid in ids:

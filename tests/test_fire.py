@@ -1,4 +1,4 @@
-"""FIRE 2.0 and the jamming protocol (issue 2).  Speed is never asserted here."""
+"""FIRE 2.0 and the jamming protocol.  Speed is never asserted here."""
 from __future__ import annotations
 
 from collections import Counter
@@ -97,7 +97,7 @@ def test_paper_and_fast_protocols_reach_the_same_packings(bc):
     """Distinct N=4 packings (phi at target to 1e-6 plus contact count) of both protocols.
 
     Over 60 seeds each: every packing found at least 3 times by one protocol is found by the
-    other (frequencies differ between protocols, MODEL.md; a packing seen once or twice in 60 may
+    other (frequencies differ between protocols, docs/model.md; a packing seen once or twice in 60 may
     be missed by chance), and at most one rare packing is missing from either side.
     """
     seeds = range(60)

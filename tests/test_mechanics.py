@@ -203,7 +203,8 @@ def test_mpmath_energy_matches_float64(cells):
     x = m.cell.x
     for delta in (1e-3, 1e-2):
         xd = x + delta * m.vectors[:, 0]
-        assert abs(float(Em.energy(Em.to_mp(xd))) - P.energy(m.cell, xd)) < 1e-8 * P.energy(m.cell, xd)   # float64 overlaps ~1e-7 carry ~1e-9 relative error
+        # float64 overlaps ~1e-7 carry ~1e-9 relative error
+        assert abs(float(Em.energy(Em.to_mp(xd))) - P.energy(m.cell, xd)) < 1e-8 * P.energy(m.cell, xd)
     _, F = Em.energy(Em.to_mp(x), grad=True)
     assert np.allclose([float(f) for f in F], P.energy_forces(m.cell)[1], atol=1e-15)
     _, fres = MD.mp_polish(Em, m)

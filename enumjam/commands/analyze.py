@@ -87,11 +87,8 @@ def analyze_catalog(cat: dict, thetas, pressures, entry_cell, rest: str = "fixed
 
 
 def run(args):
+    from .. import catalog as C
     from ..mechanics.compression import parse_pressures, theta_grid
-    try:
-        from .. import catalog as C
-    except ImportError:
-        raise EnumjamError("enumjam.catalog is not available in this installation") from None
     cat = C.load(args.catalog)
     thetas, pressures = theta_grid(args.theta_steps), parse_pressures(args.pressures)
     out = Path(args.out) if args.out else companion_path(cat, args.rest)

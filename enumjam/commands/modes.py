@@ -22,10 +22,7 @@ def load_source(args):
     if args.catalog:
         if args.id is None:
             raise EnumjamError("--catalog needs --id K (the packing id)")
-        try:
-            from .. import catalog as C
-        except ImportError:  # an installation without the catalog module
-            raise EnumjamError("enumjam.catalog is not available in this installation") from None
+        from .. import catalog as C
         cat = C.load(args.catalog)
         return C.entry_cell(cat, args.id), f"{args.catalog} id {args.id}"
     raise EnumjamError("give --catalog FILE --id K or --cell FILE")

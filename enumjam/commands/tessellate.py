@@ -74,10 +74,7 @@ def load_packings(args):
         from ..io import load_cell
         return {0: load_cell(args.cell)}, None, str(args.cell)
     if args.catalog:
-        try:
-            from .. import catalog as C
-        except ImportError:
-            raise EnumjamError("enumjam.catalog is not available in this installation") from None
+        from .. import catalog as C
         cat = C.load(args.catalog)
         if args.layout:
             lay = _layout(args.layout)

@@ -96,7 +96,8 @@ class MpEnergy:
         # check that the image shifts reproduce the float64 separations
         x = cell.x
         for (j, k, sx, sy, _), g in zip(self.pp, it.pp_geo):
-            if abs(x[2 * j] - x[2 * k] + float(sx) - g[0]) > 1e-9 or abs(x[2 * j + 1] - x[2 * k + 1] + float(sy) - g[1]) > 1e-9:
+            if (abs(x[2 * j] - x[2 * k] + float(sx) - g[0]) > 1e-9
+                    or abs(x[2 * j + 1] - x[2 * k + 1] + float(sy) - g[1]) > 1e-9):
                 raise EnumjamError("internal: periodic image shifts do not match the interaction list")
 
     def to_mp(self, x):

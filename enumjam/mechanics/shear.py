@@ -1,6 +1,7 @@
 """The quasistatic shear protocol (paper Methods; docs/model.md protocol 3), for cells and assemblies.
 
-Rotate the cell clockwise by theta, clamp every vertex (an assembly keeps its vertex mask), then apply simple shear x += d gamma * y
+Rotate the cell clockwise by theta, clamp every vertex (an assembly keeps its vertex mask), then apply
+simple shear x += d gamma * y
 (Lees-Edwards lattice deformation for ``pbc``) in ``n_steps`` steps, each followed by FIRE and a
 Newton polish of the disks (residual forces ~1e-16, so that G agrees with linear response to 1e-6).
 By default the steps go both ways from gamma = 0 (``centered``), which removes the O(dgamma) bias of

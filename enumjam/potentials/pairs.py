@@ -249,8 +249,20 @@ def central_hessian(blocks, geo, eps, two_sided, rows, cols, vals, start):
         for p in range(2):
             for s in range(2):
                 kv = K[p][s]
-                rows[q] = 2 * a + p; cols[q] = 2 * a + s; vals[q] = kv; q += 1
-                rows[q] = 2 * b + p; cols[q] = 2 * b + s; vals[q] = kv; q += 1
-                rows[q] = 2 * a + p; cols[q] = 2 * b + s; vals[q] = -kv; q += 1
-                rows[q] = 2 * b + p; cols[q] = 2 * a + s; vals[q] = -kv; q += 1
+                rows[q] = 2 * a + p
+                cols[q] = 2 * a + s
+                vals[q] = kv
+                q += 1
+                rows[q] = 2 * b + p
+                cols[q] = 2 * b + s
+                vals[q] = kv
+                q += 1
+                rows[q] = 2 * a + p
+                cols[q] = 2 * b + s
+                vals[q] = -kv
+                q += 1
+                rows[q] = 2 * b + p
+                cols[q] = 2 * a + s
+                vals[q] = -kv
+                q += 1
     return q - start

@@ -128,20 +128,20 @@ def segment_hessian(x, jab, geo, kind, eps, rows, cols, vals, start):
         c = wx * ey - wy * ex
         s = 1.0 if c >= 0.0 else -1.0
         l2 = ex * ex + ey * ey
-        l = math.sqrt(l2)
-        l3 = l2 * l
-        h = s * c / l
+        el = math.sqrt(l2)
+        l3 = l2 * el
+        h = s * c / el
         if h >= R:
             continue
         du = nb_dudr(eps, nb_overlap(h, R), R)
         d2u = nb_stiffness(eps, R)
         # gradient in (w, e)
         g = np.empty(4)
-        g[0] = s * ey / l
-        g[1] = -s * ex / l
+        g[0] = s * ey / el
+        g[1] = -s * ex / el
         mx, my = -wy, wx
-        g[2] = s * (mx / l - c * ex / l3)
-        g[3] = s * (my / l - c * ey / l3)
+        g[2] = s * (mx / el - c * ex / l3)
+        g[3] = s * (my / el - c * ey / l3)
         # hessian of h in (w, e)
         Hh = np.zeros((4, 4))
         Je0, Je1 = ey, -ex
@@ -151,7 +151,7 @@ def segment_hessian(x, jab, geo, kind, eps, rows, cols, vals, start):
         Jm = ((0.0, 1.0), (-1.0, 0.0))
         for i in range(2):
             for k in range(2):
-                Hh[i, 2 + k] = s * (Jm[i][k] / l - Je[i] * e[k] / l3)
+                Hh[i, 2 + k] = s * (Jm[i][k] / el - Je[i] * e[k] / l3)
                 Hh[2 + k, i] = Hh[i, 2 + k]
                 Hh[2 + i, 2 + k] = s * (-(mm[i] * e[k] + e[i] * mm[k]) / l3
                                         + 3.0 * c * e[i] * e[k] / (l3 * l2))
