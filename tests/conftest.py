@@ -16,8 +16,8 @@ from functools import lru_cache
 from pathlib import Path
 from types import SimpleNamespace
 
-import numpy as np
 import pytest
+from _fd import central_gradient, central_second
 
 from enumjam import catalog as CAT
 
@@ -53,23 +53,6 @@ def catalog_ids():
         assert out, f"no {bc} N={n} catalog entry with {where}"
         return out
     return ids
-
-
-def central_gradient(f, x, h: float):
-    """d f / d x_i by central differences (f(x + h e_i) - f(x - h e_i)) / (2 h); f may return an
-    array, then the result is the Jacobian with one column per x_i.  Error O(h^2 f''')."""
-    x = np.asarray(x, dtype=float)
-    cols = []
-    for i in range(x.size):
-        e = np.zeros_like(x)
-        e.flat[i] = h
-        cols.append((np.asarray(f(x + e)) - np.asarray(f(x - e))) / (2 * h))
-    return np.stack(cols, axis=-1)
-
-
-def central_second(f, x, h: float):
-    """d2 f / d x^2 of a scalar function of one variable by (f(x + h) - 2 f(x) + f(x - h)) / h^2."""
-    return (f(x + h) - 2 * f(x) + f(x - h)) / h ** 2
 
 
 @pytest.fixture(scope="session")
