@@ -22,6 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from enumjam import tessellation as T
+from enumjam.mechanics.compression import fit_lambda
 from enumjam.plot import draw_cell, plt
 from enumjam.report import machine, table
 
@@ -108,7 +109,7 @@ def main(argv=None):
                 common[x["index"]:] = False
     lam_c = {}
     for key, r in [(f"{n * n} cells", asm_res[n]) for n in sizes] + [(f"single {e}", single[e]) for e in (0.05, 0.1)]:
-        lam_c[key] = T._fit_lambda(pressures, r["G"], common)[1] if common.sum() >= 2 else None
+        lam_c[key] = fit_lambda(pressures, r["G"], common)[1] if common.sum() >= 2 else None
     if common.sum() >= 2:
         md.append(f"\nSame fits restricted to the common pressures without any rearrangement "
                   f"(p <= {pressures[common].max():.1e}, {int(common.sum())} pressures):\n")

@@ -6,7 +6,6 @@ numbering (`grid`) are particular to assemblies; their mechanics is the one stac
 `enumjam.mechanics`, which takes an assembly as it takes a single cell (`sweep` records G(theta, p)
 along the compression).  `compat` keeps the former entry points as adapters over that stack.
 """
-from ..mechanics.compression import fit_lambda as _fit_lambda  # noqa: F401  (former name)
 from ..mechanics.compression import parse_pressures, pressure_grid, theta_grid
 from ..mechanics.nonaffine import cell_vertex_offsets, falk_langer, nonaffine
 from .compat import LinearResponse, linear_response, nonaffine_linear, shear_protocol

@@ -12,9 +12,7 @@ import numpy as np
 
 from ..cell import Cell
 from ..fire import FireParams
-from ..mechanics.compression import fit_lambda as _fit_lambda  # noqa: F401  (re-exported)
 from ..mechanics.elastic import Elastic, elastic, mechanics_cell
-from ..mechanics.nonaffine import falk_langer  # noqa: F401  (re-exported)
 from ..mechanics.nonaffine import nonaffine_linear as _nonaffine_linear
 from ..mechanics.shear import shear_modulus
 from .construct import assembly_fire
