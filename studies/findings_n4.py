@@ -19,100 +19,41 @@ Catalog defaults: catalog/<bc>/N4.json.
 from __future__ import annotations
 
 import argparse
-import json
-import subprocess
 import sys
-import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
+from n4_cli import part5
+from n4_common import (
+    BCS,
+    DOCS,
+    DPI,
+    FIG,
+    MARK,
+    ROOT,
+    lam_fits,
+    paper_config,
+    positive_ranges,
+    rattler_free,
+    shown,
+    study,
+)
+from n4_quartic import fig_quartic, part3
+from n4_stiffness import fig_stiffness, part4
 
 from enumjam import catalog as CAT
-from enumjam import potentials as P
-from enumjam.errors import EnumjamError
-from enumjam.fourier import fourier_fit
 from enumjam.mechanics.compression import (
-    G_map,
     compress_series,
-    fit_lambda,
-    fit_sinusoid,
     modulus_study,
-    network_key,
     pressure_grid,
     theta_grid,
-    with_stiffness,
 )
 from enumjam.mechanics.elastic import C33_closed_form, elastic, mechanics_cell, relax, rotate_C, rotated_stress_yy
-from enumjam.mechanics.modes import quartic_analysis
 from enumjam.mechanics.shear import linear_fit, shear_modulus
 from enumjam.plot import plt
 from enumjam.report import machine, table
 from enumjam.report import num as f
-
-ROOT = Path(__file__).resolve().parents[1]
-DOCS = ROOT / "docs"
-FIG = DOCS / "figures"
-BCS = ("pbc", "fxw", "flw")
-DPI = 110
-
-
-# ------------------------------------------------------------------ helpers
-def paper_config(bc, e):
-    """The paper's configuration number where N_c / N' identify it (Fig. fourparticle_config)."""
-    nc, nr = e["n_contacts"], e["n_rattlers"]
-    if bc == "pbc":
-        return {7: "1", 8: "2", 9: "3"}.get(nc, "?")
-    if bc == "fxw":
-        return {1: "5", 2: "6"}.get(nr, "1-4")
-    if nr:
-        return "7"
-    return "6" if e["stability"] == "hyperstatic" else "1-5"
-
-
-def positive_ranges(theta, lam):
-    """theta/pi intervals (grid points) where lambda > 0, as text."""
-    pos = np.asarray(lam) > 0
-    if not pos.any():
-        return "none"
-    if pos.all():
-        return "all"
-    t = np.asarray(theta) / np.pi
-    out, j, n = [], 0, len(t)
-    while j < n:
-        if pos[j]:
-            k = j
-            while k + 1 < n and pos[k + 1]:
-                k += 1
-            out.append(f"{t[j]:.3f}-{t[k]:.3f}")
-            j = k + 1
-        else:
-            j += 1
-    return ", ".join(out)
-
-
-def min_eig(state):
-    return elastic(mechanics_cell(state.cell), prepared=True).min_eig
-
-
-def lam_fits(pr, G, use, th):
-    G0, lam, q = fit_lambda(pr, G, use)
-    la, th0, ldc, r2 = fit_sinusoid(th, lam)
-    c5, _, r2_5 = fourier_fit(th, lam)           # 1, cos 2t, sin 2t, cos 4t, sin 4t
-    fit = G0[None, :] + lam[None, :] * pr[:, None]
-    dev = float(np.abs((G - fit)[use]).max() / np.abs(G[use]).max())
-    return {"G0": G0, "lam": lam, "1mR2": q, "la": la, "th0": th0, "ldc": ldc, "r2": r2, "c5": c5,
-            "r2_5": r2_5, "dev": dev}
-
-
-def shown(path: Path) -> str:
-    """A path as the report shows it: relative to the repository when inside it."""
-    p = Path(path).resolve()
-    return str(p.relative_to(ROOT)) if p.is_relative_to(ROOT) else str(path)
-
-
-def rattler_free(cat):
-    return [e for e in sorted(cat["packings"], key=lambda e: e["id"]) if int(e["n_rattlers"]) == 0]
 
 
 # ------------------------------------------------------------------ 1. linear vs shear, C(0) rotation
@@ -186,16 +127,6 @@ def part1(cats, md):
     md.append(f"\nWorst: rotated C(0) vs direct {worst['C']:.1e}, vs shear {worst['C_shear']:.1e}.\n")
     print("\n".join(md[-5:]))
     return worst
-
-
-# ------------------------------------------------------------------ 2. G(theta, p) and lambda(theta)
-def study(cell, pr, th):
-    states = compress_series(cell, pr)
-    G, Cs = G_map(states, th, "linear")
-    me = np.array([min_eig(s) for s in states])
-    rearr = np.array([s.rearranged for s in states])
-    S = np.array([s.stress_total for s in states])
-    return states, G, me, rearr, S
 
 
 def part2(cats, md):
@@ -301,9 +232,6 @@ def fig_G_p(res, pr, th, picks, path):
     plt.close(fig)
 
 
-MARK = ["o", "x", "^", "s", "D", "<", ">", "v"]
-
-
 def fig_lambda(res, th, path):
     fig, axs = plt.subplots(1, 3, figsize=(10.5, 3.2))
     tt = np.linspace(0, 0.5, 200)
@@ -328,325 +256,6 @@ def fig_lambda(res, th, path):
     fig.tight_layout()
     fig.savefig(path, dpi=DPI)
     plt.close(fig)
-
-
-# ------------------------------------------------------------------ 3. quartic modes
-def part3(cats, md):
-    rows = []
-    ok = True
-    fig_rec = None
-    for bc in BCS:
-        cat = cats[bc]
-        for e in sorted(cat["packings"], key=lambda e: e["id"]):
-            cell = CAT.entry_cell(cat, e["id"])
-            hypo = e["stability"] == "hypostatic"
-            q = quartic_analysis(cell, scan_all=not hypo)
-            ev = np.array(q["eigenvalues"])
-            nsmall = int((ev < 1e-3).sum())
-            qm = q["quartic_modes"]
-            good = q["n_quartic"] == q["expected_quartic"]
-            ok &= good
-            rows.append([bc, e["id"], paper_config(bc, e), q["stability"], q["n_contacts"], q["n_dof"],
-                         q["expected_quartic"], q["n_quartic"], nsmall, len(q["scanned"]),
-                         ", ".join(f(m["eigenvalue"], ".2e") for m in qm) or "-",
-                         ", ".join(f(m["exponent_small"], ".3f") for m in qm) or
-                         (f(min(s["exponent_small"] for s in q["scanned"]), ".3f") + "-" +
-                          f(max(s["exponent_small"] for s in q["scanned"]), ".3f") if q["scanned"] else "-"),
-                         ", ".join(f(m["exponent_large"], ".3f") for m in qm) or "-",
-                         ", ".join(f(m["delta_c"], ".2e") for m in qm) or "-",
-                         f(ev[ev >= 1e-3].min() if (ev >= 1e-3).any() else np.nan, ".3g"),
-                         f(np.abs(q["zero_eigenvalues"]).max() if q["n_zero"] else 0.0, ".0e"),
-                         f(q["residual_force_mp"], ".0e"), "yes" if good else "**NO**"])
-            if bc == "flw" and hypo and e["n_rattlers"] == 0 and fig_rec is None:
-                fig_rec = (e["id"], quartic_analysis(cell, scan_all=True))
-    md.append("## 3. Quartic modes\n")
-    md.append("`enumjam.mechanics.modes.quartic_analysis` on the catalog entry (flw vertices free, rattlers "
-              "removed, rigid-body modes projected out, Delta U in mpmath, 50 digits, delta = 1e-10..1e-2, 41 "
-              "points). Hypostatic packings: the modes with eigenvalue < 1e-3 scanned; all others: every "
-              "non-trivial mode scanned (`--all`), so 'none quartic' is tested, not assumed. 'small alpha' = "
-              "exponent over the first decade of delta (for non-quartic packings the range over all modes); "
-              "'large alpha' = largest local exponent beyond delta_c.\n")
-    md.append(table(["bc", "id", "paper cfg", "stability", "N_c", "N_d", "N_d - N_c", "quartic", "eig < 1e-3",
-                     "modes scanned", "quartic eigenvalue", "small alpha", "large alpha", "delta_c",
-                     "smallest quadratic eig", "max abs rigid eig", "mp residual force", "match"], rows))
-    print("\n".join(md[-3:]))
-    return ok, fig_rec
-
-
-def fig_quartic(fig_rec, path):
-    pid, rec = fig_rec
-    fig, (a, b) = plt.subplots(1, 2, figsize=(8.5, 3.3))
-    zero = np.abs(rec["zero_eigenvalues"])
-    ev = np.asarray(rec["eigenvalues"])
-    nz = len(zero)
-    qm = {q["mode"] for q in rec["quartic_modes"]}
-    cols = plt.cm.viridis(np.linspace(0, 0.9, len(ev)))
-    a.semilogy(np.arange(1, nz + 1), np.maximum(zero, 1e-30), "o", color="0.5", label="rigid body (|.|)")
-    for i, lam in enumerate(ev):
-        a.semilogy(nz + i + 1, lam, "s" if i in qm else "o", color=cols[i], ms=7 if i in qm else 5)
-    a.set_xlabel("$i$")
-    a.set_ylabel(r"$\lambda^M_i$")
-    a.legend(fontsize=7)
-    a.set_title("(a) sorted eigenvalues of the dynamical matrix", fontsize=8)
-    d = np.asarray(rec["deltas"])
-    for s in rec["scanned"]:
-        b.loglog(d, np.abs(s["dU"]), "o-" if s["quartic"] else "-", ms=2.5, lw=0.8, color=cols[s["mode"]])
-    q = [s for s in rec["scanned"] if s["quartic"]][0]
-    du = np.asarray(q["dU"])
-    b.loglog(d[:20], du[0] * (d[:20] / d[0]) ** 2 * 3, "k--", lw=0.9, label="slope 2")
-    b.loglog(d[-14:], du[-1] * (d[-14:] / d[-1]) ** 4 * 3, "k-.", lw=0.9, label="slope 4")
-    b.axvline(q["delta_c"], color="r", lw=0.6, ls=":", label=rf"$\delta_c$ = {q['delta_c']:.1e}")
-    b.set_xlabel(r"$\delta$")
-    b.set_ylabel(r"$\Delta U$")
-    b.legend(fontsize=7)
-    b.set_title("(b) energy along the eigenvectors (squares/dots: quartic)", fontsize=8)
-    fig.suptitle(f"flw N=4 id {pid} (hypostatic), catalog entry at p = 1e-7", fontsize=9)
-    fig.tight_layout()
-    fig.savefig(path, dpi=DPI)
-    plt.close(fig)
-
-
-# ------------------------------------------------------------------ 4. boundary stiffness
-def sweep_point(cell, kw, pr, th, split_bb=False):
-    key0 = network_key(cell)
-    try:
-        c = with_stiffness(cell, **kw)
-    except EnumjamError as exc:   # reported, not fatal
-        return {"failed": str(exc)}
-    preserved = network_key(c)[:2] == key0[:2]
-    states, G, me, rearr, S = study(c, pr, th)
-    use = (~rearr) & (me > 0)
-    ft = lam_fits(pr, G, use, th)
-    out = {"preserved": preserved, "rearr": int(rearr.sum()), "unstable": int((me <= 0).sum()), "ft": ft,
-           "p": P.pressure(c)}
-    if split_bb:   # springs act only on the clamped vertices: G = G_gran + eps_bb g_bb exactly
-        for s in states:
-            s.cell.eps_bb = 0.0
-        Gg, _ = G_map(states, th, "linear")
-        out["gran"] = lam_fits(pr, Gg, use, th)
-        out["bb_per_eps"] = (ft["lam"] - out["gran"]["lam"]) / c.eps_bb
-        out["G0bb_per_eps"] = (ft["G0"] - out["gran"]["G0"]) / c.eps_bb
-        phi = np.array([s.phi for s in states])
-        out["dlnphi"] = linear_fit(pr[use], np.log(phi[use]))[1]
-    return out
-
-
-def part4(cats, md, values):
-    pr = pressure_grid(1e-7, 1e-2, 11)
-    th = theta_grid(32)
-    sw = {}
-    for bc, name in (("fxw", "eps_pb"), ("flw", "eps_bb")):
-        cat = cats[bc]
-        for e in rattler_free(cat):
-            cell = CAT.entry_cell(cat, e["id"])
-            for v in values:
-                sw[(bc, e["id"], v)] = sweep_point(cell, {name: v}, pr, th, split_bb=(bc == "flw"))
-    md.append("## 4. Boundary stiffness (paper Fig. boundarystiffness)\n")
-    md.append("`with_stiffness` re-balances the catalog entry at the new stiffness (expand, re-jam to 1e-7 with "
-              "the boundary as loaded), then protocol 2 and `linear` G at 32 angles, 11 pressures; lambda fitted "
-              "over the stable, non-rearranged states 1e-7..1e-2. fxw: eps_pb/eps_pp varied (eps_bb irrelevant, "
-              "vertices fixed); flw: eps_bb/eps_pp varied at eps_pb = 1. 'net kept': the onset contact network "
-              "survived the re-balancing. 'lam>0': fraction of the 32 angles with lambda > 0.\n")
-    for bc, name in (("fxw", "eps_pb"), ("flw", "eps_bb")):
-        rows = []
-        for e in rattler_free(cats[bc]):
-            for v in values:
-                r = sw[(bc, e["id"], v)]
-                if "failed" in r:
-                    rows.append([e["id"], f(v, "g"), f"**{r['failed']}**"] + ["-"] * (9 + 8 * (bc == "flw")))
-                    continue
-                ft = r["ft"]
-                row = [e["id"], f(v, "g"), "yes" if r["preserved"] else "**no**", r["rearr"], r["unstable"],
-                       f(ft["ldc"], ".4g"), f(ft["la"], ".4g"), f(ft["th0"] / np.pi, ".4f"), f(ft["r2"], ".3f"),
-                       f(ft["lam"].min(), ".4g"), f(ft["lam"].max(), ".4g"), f"{(ft['lam'] > 0).mean():.2f}"]
-                if bc == "flw":
-                    g = r["gran"]
-                    j = int(np.argmax(r["bb_per_eps"]))
-                    row += [f(g["ldc"], ".4g"), f(g["la"], ".4g"), f(g["lam"].max(), ".4g"),
-                            f(r["bb_per_eps"].min(), ".4g"), f(r["bb_per_eps"].max(), ".4g"),
-                            f(r["G0bb_per_eps"].min(), ".3g"), f(r["bb_per_eps"][j] / r["G0bb_per_eps"][j], ".3g"),
-                            f(r["dlnphi"], ".3g")]
-                rows.append(row)
-        hdr = ["id", name, "net kept", "rearranged", "unstable", "lambda_dc", "lambda_a", "theta_0/pi", "R^2",
-               "min lambda", "max lambda", "lam>0"]
-        if bc == "flw":
-            hdr += ["granular lambda_dc", "granular lambda_a", "granular max lambda",
-                    "min d lambda/d eps_bb", "max d lambda/d eps_bb", "min g_bb0", "lambda_bb/g_bb0 at max",
-                    "d ln phi/dp"]
-        md.append(f"### {bc}: {name}/eps_pp\n")
-        if bc == "flw":
-            md.append("With every vertex clamped the springs see only the affine motion of the vertices, so "
-                      "G = G_gran + eps_bb g_bb(theta, p) exactly at fixed geometry; 'granular' = G with the "
-                      "spring energy switched off on the same states, d lambda/d eps_bb = (lambda - "
-                      "lambda_gran)/eps_bb; g_bb0(theta) = the spring part of G0 per unit eps_bb. The spring "
-                      "part of G is eps_bb x (affine stretch of the walls)^2 / A with the walls at their rest "
-                      "length (L0 scales with the compression), so it grows as 1/A: lambda_bb ~ g_bb0 d ln phi/dp "
-                      "(compare the last two columns).\n")
-        md.append(table(hdr, rows))
-        md.append("")
-        # convergence at large stiffness
-        conv = []
-        for e in rattler_free(cats[bc]):
-            ra, rb = sw[(bc, e["id"], values[-2])], sw[(bc, e["id"], values[-1])]
-            if "failed" in ra or "failed" in rb:
-                conv.append(f"id {e['id']}: re-jam failed")
-                continue
-            a, b = ra["ft"], rb["ft"]
-            conv.append(f"id {e['id']}: lambda_dc {a['ldc']:.4g} -> {b['ldc']:.4g}, lambda_a {a['la']:.4g} -> "
-                        f"{b['la']:.4g}")
-        md.append(f"{name} {values[-2]:g} -> {values[-1]:g}: " + "; ".join(conv) + ".\n")
-    print("\n".join(md[-12:]))
-    return sw, pr, th
-
-
-def fig_stiffness(sw, cats, values, path):
-    fig, axs = plt.subplots(2, 3, figsize=(10.5, 6.0))
-    th = theta_grid(32)
-    for row, (bc, name) in enumerate((("fxw", r"\epsilon_{pb}"), ("flw", r"\epsilon_{bb}"))):
-        ids = [e["id"] for e in rattler_free(cats[bc])]
-        ex = ids[0]
-        ax = axs[row, 0]
-        cols = plt.cm.plasma(np.linspace(0, 0.85, len(values)))
-        for v, c in zip(values, cols):
-            if "failed" not in sw[(bc, ex, v)]:
-                ax.plot(th / np.pi, sw[(bc, ex, v)]["ft"]["lam"], "-o", ms=2, lw=0.8, color=c, label=f"{v:g}")
-        ax.axhline(0, ls="--", color="k", lw=0.7)
-        ax.set_xlabel(r"$\theta/\pi$")
-        ax.set_ylabel(r"$\lambda_c$")
-        if bc == "flw":
-            ax.set_yscale("symlog", linthresh=1.0)
-        ax.set_title(f"({'ad'[row]}) {bc} id {ex}: ${name}/\\epsilon_{{pp}}$", fontsize=8)
-        ax.legend(fontsize=6, ncol=2)
-        for k, (key, lab) in enumerate((("ldc", r"\lambda_{c,dc}"), ("la", r"\lambda_{c,a}"))):
-            ax = axs[row, 1 + k]
-            for i, pid in enumerate(ids):
-                def get(part, bc=bc, pid=pid, key=key):
-                    return [sw[(bc, pid, v)][part][key] if "failed" not in sw[(bc, pid, v)] else np.nan
-                            for v in values]
-
-                (ln,) = ax.plot(values, get("ft"), "-" + MARK[i], ms=4,
-                                mfc="none", lw=0.8, label=f"id {pid}")
-                if bc == "flw":
-                    ax.plot(values, get("gran"), "--", lw=0.8,
-                            color=ln.get_color())
-            ax.set_xscale("log")
-            if bc == "flw":
-                ax.set_yscale("symlog", linthresh=0.1)
-            ax.set_xlabel(f"${name}/\\epsilon_{{pp}}$")
-            ax.set_ylabel(f"${lab}$")
-            ax.set_title(f"({'be'[row] if k == 0 else 'cf'[row]}) {bc}" +
-                         (" (dashed: granular part only)" if bc == "flw" else ""), fontsize=8)
-            ax.legend(fontsize=6)
-    fig.tight_layout()
-    fig.savefig(path, dpi=DPI)
-    plt.close(fig)
-
-
-# ------------------------------------------------------------------ 5. CLI: tessellate, analyze
-def cli(args, timeout=600):
-    t0 = time.perf_counter()
-    p = subprocess.run([sys.executable, "-m", "enumjam", *args], capture_output=True, text=True, timeout=timeout,
-                       cwd=str(ROOT))
-    return p.returncode, p.stdout, p.stderr, time.perf_counter() - t0
-
-
-def part5(cats, paths, md, res2):
-    md.append("## 5. The catalog path end to end: `enumjam tessellate` and `enumjam analyze`\n")
-    flw = cats["flw"]
-    ids = [e["id"] for e in rattler_free(flw) if e["stability"] == "hypostatic"]
-    rows, problems = [], []
-    tmp = Path(tempfile.mkdtemp(prefix="findings_n4_"))
-    for pid in ids:
-        for n in (2, 3):
-            a = ["tessellate", "--catalog", str(paths["flw"]), "--id", str(pid), "--size", str(n), "--method",
-                 "linear", "--eps-bb", "0.1", "--theta-steps", "8", "--pressures", "1e-7:1e-2:6", "--json"]
-            if pid == ids[0] and n == 2:
-                a += ["--plot", str(tmp / "tess.png")]
-            rc, out, err, sec = cli(a)
-            if rc != 0:
-                rows.append([pid, n, rc, "-", "-", "-", "-", "-", "-", "-", f"{sec:.1f}", err.strip()[-200:]])
-                problems.append(f"tessellate id {pid} size {n}: rc {rc}: {err.strip()[-300:]}")
-                continue
-            d = json.loads(out)
-            ndisk = d["n_disks"]
-            exp = ((n + 1) ** 2, 2 * n * n + 2 * n, 2 * ndisk + 2 * (n - 1) ** 2)
-            got = (d["n_vertices"], d["n_springs"], d["n_free_dof"])
-            sc = (d.get("single_cell") or {}).get(str(pid)) or {}
-            lam = np.array(d["lambda"]) if d.get("lambda") is not None else None
-            rms05 = "-"
-            single = sc.get("0.05")
-            if single is not None and lam is not None and len(single) == len(lam):
-                rms05 = f(float(np.sqrt(np.mean((lam - np.array(single)) ** 2))), ".3g")
-            nonaff = d.get("nonaffine", {}).get("max_abs")
-            nonaff = f(float(np.max(nonaff)), ".1e") if nonaff is not None else "-"
-            plot_ok = "-"
-            if "--plot" in a:
-                plot_ok = "ok" if (tmp / "tess.png").exists() and (tmp / "tess_lambda.png").exists() else "**missing**"
-            rows.append([pid, n, rc, f"{got}", "ok" if got == exp else f"**expected {exp}**",
-                         (", ".join(f"{r_['pressure']:.0e} ({len(r_['cells'])} cells)" for r_ in d["rearrangements"])
-                          or "none"), f(d.get("lambda_dc"), ".4g"), f(d.get("lambda_a"), ".4g"),
-                         rms05, nonaff, f"{sec:.1f}", plot_ok])
-            if got != exp:
-                problems.append(f"tessellate id {pid} size {n}: counts {got}, expected {exp}")
-    md.append("`python -m enumjam tessellate --catalog FLW --id K --size n --method linear --eps-bb 0.1 "
-              "--theta-steps 8 --pressures 1e-7:1e-2:6 --json` for every hypostatic rattler-free flw packing "
-              "(the paper's eps_bb = 0.1 for assemblies). Counts (vertices, springs, free DOFs) against "
-              "(n+1)^2, 2n^2 + 2n, 2 N_disks + 2 (n-1)^2; 'rms vs single 0.05': rms over theta of the "
-              "assembly's lambda minus the single cell's at eps_bb = 0.05 (from the JSON's `single_cell`); "
-              "'nonaffine' = max |F_xy - gamma| over cells, steps, pressures and angles (linear response).\n")
-    md.append(table(["id", "n", "rc", "counts", "check", "rearrangements", "lambda_dc", "lambda_a",
-                     "rms vs single 0.05", "nonaffine", "seconds", "plot / stderr"], rows))
-    md.append("")
-    # ---- analyze
-    arows = []
-    for bc in BCS:
-        out = tmp / f"{bc}.mechanics.json"
-        rc, so, err, sec = cli(["analyze", "--catalog", str(paths[bc]), "--out", str(out)])
-        if rc != 0:
-            arows.append([bc, rc, "-", "-", "-", "-", "-", "-", f"{sec:.1f}", err.strip()[-200:]])
-            problems.append(f"analyze {bc}: rc {rc}: {err.strip()[-300:]}")
-            continue
-        txt = out.read_text()
-        nan_in = ("NaN" in txt) or ("Infinity" in txt)
-        doc = json.loads(txt)
-        cat = cats[bc]
-        want = [e["id"] for e in rattler_free(cat)]
-        got = [p["id"] for p in doc["packings"]]
-        skipped = [s["id"] for s in doc["skipped"]]
-        want_sk = [e["id"] for e in cat["packings"] if e["n_rattlers"] > 0]
-        dlam, dG0, qbad = 0.0, 0.0, []
-        flag_unstable = []
-        for p in doc["packings"]:
-            r = res2.get((bc, p["id"]))
-            if r is not None:
-                dlam = max(dlam, float(np.abs(np.array(p["lambda"]) - r["lib"]["lam"]).max()))
-                dG0 = max(dG0, float(np.abs(np.array(p["G0"]) - r["lib"]["G0"]).max()))
-                if (r["me"] <= 0).any() and not p.get("unstable"):
-                    flag_unstable.append(p["id"])     # saddles fitted without the file saying so
-            if p["n_quartic"] != p["expected_quartic"]:
-                qbad.append(p["id"])
-        ok_fields = all(k in doc for k in ("format", "theta", "pressures", "packings", "skipped"))
-        arows.append([bc, rc, f"{got} / {want}", f"{sorted(skipped)} / {sorted(want_sk)}", f(dlam, ".0e"),
-                      f(dG0, ".0e"), qbad or "none", "yes" if nan_in else "no",
-                      f"{sec:.1f}", (f"packings {flag_unstable} include unstable states, not flagged"
-                                     if flag_unstable else "-") + ("" if ok_fields else "; fields missing")])
-        if got != want or sorted(skipped) != sorted(want_sk):
-            problems.append(f"analyze {bc}: packings {got} (want {want}), skipped {skipped} (want {want_sk})")
-        if flag_unstable:
-            problems.append(f"analyze {bc}: lambda of packings {flag_unstable} is fitted through compressed "
-                            "states that are saddles (negative Hessian eigenvalue); "
-                            "the companion file does not say so")
-        if nan_in:
-            problems.append(f"analyze {bc}: companion JSON contains NaN/Infinity (not strict JSON)")
-    md.append("`python -m enumjam analyze --catalog CAT --out TMP/<bc>.mechanics.json` (the default writes "
-              "beside the catalog, `<stem>.mechanics.json`). Checked: packings analysed = rattler-free ids, "
-              "skipped = ids with rattlers, lambda and G0 equal to the fits of section 2 over the same "
-              "pressures, n_quartic = N_d - N_c, strict JSON.\n")
-    md.append(table(["bc", "rc", "analysed / expected", "skipped / expected", "max abs dlambda vs sec. 2",
-                     "max abs dG0", "quartic mismatch", "NaN in JSON", "seconds", "remarks"], arows))
-    md.append("")
-    print("\n".join(md[-8:]))
-    return problems
 
 
 # ------------------------------------------------------------------ main
