@@ -1,0 +1,243 @@
+"""The discovery protocol: a jammed state at p_t by a short route (``--protocol discover``).
+
+The paper protocol (protocol 1 of docs/model.md) compresses by d phi / phi = 2e-3 from phi0 = 5e-4,
+restores and halves on every overshoot, and so spends ~3,000 dilute compressions and a long
+restore-and-halve ladder per cell.  Discovery is not bound to those trajectories; it keeps what
+makes a state a packing: every accepted state is a FIRE minimum at max |F_free| < ftol with
+|p - p_t| / p_t < p_tol (p the granular pp + pb pressure), and the caller tests and classifies it
+exactly as a paper-protocol state (rattlers, Maxwell count, stability, verification).
+
+Control variable q = ln(phi / phi0) (phi -> phi e^dq is the affine scale s = e^(-dq/2) of disks,
+vertices, lattice and rest lengths, as in protocol 1).  From random centres at phi0 (default 0.5):
+
+1. Growth: while the minimized state carries no load (p < ``p_load`` p_t) the step grows,
+   dq <- min(grow dq, dq_max), from the last minimized state.
+2. Bracket: the last state below the band (lo) and the last above it (hi).  Once both exist the next
+   q is the regula-falsi (secant) root of p(q) between them, with the Illinois halving of the stale
+   end's pressure so the bracket always shrinks.  Near jamming p(q) = k (q - q_J) + O(p^2) while the
+   contact network holds, so two loaded points give the target in one secant step; when it changes
+   the bracket keeps the search safe (the fallback of the paper's restore-and-halve ladder).
+3. Start of each trial: the bracket end nearest the trial q that carries load (hi, or lo when it is
+   loaded), scaled affinely to q: a decompression of a jammed state along its own network converges
+   in a few hundred FIRE steps, where compressing an unjammed state onto the jamming manifold takes
+   thousands.
+4. Staged tolerances: each trial runs FIRE to ``ftol_loose`` first; a state whose pressure is outside
+   the band by more than ``decide`` times the band is decided there (its p only sets the next secant
+   step, it is never accepted).  A state inside or near the band is minimized on to the full ftol.
+
+All of it is one Numba call per cell (`discover_loop`), calling the FIRE kernel `enumjam.fire.fire_run`.
+"""
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+from numba import njit
+
+from .cell import random_cell, validate
+from .fire import (
+    P_FTOL,
+    P_MAXSTEPS,
+    S_FMAX,
+    S_STEP,
+    S_W,
+    FireParams,
+    fire_init,
+    fire_run,
+    free_index,
+    nl_new,
+    params_for,
+)
+from .protocols import JamResult, _area, _scale
+
+PHI0 = 0.5            # start of the discovery protocol (the literature's moderate start)
+DQ0 = 0.02            # first step in ln phi
+DQ_MAX = 0.08         # largest step while unloaded
+GROW = 2.0            # step growth while unloaded
+P_LOAD = 0.05         # a state with p < P_LOAD p_t carries no load (loose-stage residuals reach 1e-9)
+FTOL_LOOSE = 1e-9     # first-stage FIRE tolerance of a trial
+DECIDE = 500.0        # decide a trial at the loose stage when |p - p_t| > DECIDE p_tol p_t (5 %)
+
+
+@njit(cache=True, error_model="numpy")
+def _affine_slope(xb, lb, rb, q, free, fidx, radii, cell_start, cell_verts, springs, eps, periodic, n, nv,
+                  prm, pb, xw, lw, rw, vw, Fw):
+    """dp/dq of the state (xb, lb, rb) under affine decompression (no relaxation): an upper bound of
+    the relaxed slope, so the first step from a state above the band stays above it."""
+    h = 1e-2 * pb + 1e-12
+    xw[:] = xb
+    lw[:, :] = lb
+    rw[:] = rb
+    _scale(xw, lw, rw, n, nv, math.exp(0.5 * h), periodic)
+    st = fire_init(prm)
+    nl, nlb = nl_new(radii)
+    fire_run(xw, vw, Fw, st, fidx, radii, lw, cell_start, cell_verts, springs, rw, eps, periodic, n, prm,
+             -1.0, 0, nl, nlb)
+    pa = st[S_W] / (2.0 * _area(xw, lw, cell_verts, n, periodic))
+    return (pb - pa) / h
+
+
+@njit(cache=True, error_model="numpy")
+def discover_loop(x, free, radii, lattice, cell_start, cell_verts, springs, rest, eps, periodic, n, prm,
+                  p_target, p_tol, dq0, dq_max, grow, p_load, ftol_loose, decide, max_trials, trace):
+    """Growth, bracket and secant to the target pressure (x, lattice, rest modified in place).
+
+    Returns (status, pressure, n_trials, n_fire_steps, max_force): status 0 reached the target,
+    1 bracket collapsed, 2 too many trials, 3 FIRE did not converge.
+    """
+    nv = (len(x) - 2 * n) // 2
+    m = len(x)
+    F = np.zeros(m)
+    v = np.zeros(m)
+    fidx = free_index(free)
+    nl, nlb = nl_new(radii)
+    ftol = prm[P_FTOL]
+    max_steps = int(prm[P_MAXSTEPS])
+    band = p_tol * p_target
+    xl = x.copy()
+    ll = lattice.copy()
+    rl = rest.copy()
+    xh = x.copy()
+    lh = lattice.copy()
+    rh = rest.copy()
+    ql = 0.0
+    pl = -1.0          # lo pressure; < 0: no lo state yet
+    qh = 0.0
+    ph = -1.0          # hi pressure; < 0: no hi state yet
+    q1 = p1 = q2 = p2 = 0.0   # the two latest loaded trials (secant)
+    n_loaded = 0
+    xw = x.copy()      # work arrays of the affine slope
+    lw = lattice.copy()
+    rw = rest.copy()
+    vw = np.zeros(m)
+    Fw = np.zeros(m)
+    q = 0.0
+    dq = dq0
+    total = 0
+    p = 0.0
+    fmax = 0.0
+    for it in range(max_trials):
+        # ---- minimize the trial state at q (loose stage, then full tolerance if needed)
+        v[:] = 0.0
+        st = fire_init(prm)
+        t = max(ftol, ftol_loose)
+        while True:
+            status, nl = fire_run(x, v, F, st, fidx, radii, lattice, cell_start, cell_verts, springs,
+                                  rest, eps, periodic, n, prm, t, max_steps, nl, nlb)
+            if status != 0:
+                total += int(st[S_STEP])
+                return 3, p, it + 1, total, st[S_FMAX]
+            p = st[S_W] / (2.0 * _area(x, lattice, cell_verts, n, periodic))
+            if t <= ftol or st[S_FMAX] < ftol or abs(p - p_target) > decide * band:
+                break
+            t = ftol
+        total += int(st[S_STEP])
+        fmax = st[S_FMAX]
+        if it < len(trace):
+            trace[it, 0] = q
+            trace[it, 1] = p
+            trace[it, 2] = st[S_STEP]
+            trace[it, 3] = fmax
+        converged = t <= ftol or fmax < ftol
+        if converged and abs(p - p_target) < band:
+            return 0, p, it + 1, total, fmax
+        # ---- update the bracket
+        if p > p_target:
+            xh[:] = x
+            lh[:, :] = lattice
+            rh[:] = rest
+            qh = q
+            ph = p
+        else:
+            xl[:] = x
+            ll[:, :] = lattice
+            rl[:] = rest
+            ql = q
+            pl = p
+        # ---- next q
+        loaded = p > p_load * p_target
+        if loaded:                      # remember the two latest loaded points for the secant
+            q2, p2 = q1, p1
+            q1, p1 = q, p
+            n_loaded += 1
+        if ph < 0.0 and pl < p_load * p_target:
+            # growth: nothing loaded yet
+            dq = min(dq * grow, dq_max) if it > 0 else dq
+            qn = ql + dq
+            base = -1
+        else:
+            # base: the loaded bracket end closest to the target in ln p
+            if ph > 0.0 and (pl < p_load * p_target or math.log(ph / p_target) < math.log(p_target / pl)):
+                base = 1
+                qb, pb = qh, ph
+            else:
+                base = -1
+                qb, pb = ql, pl
+            k = -1.0
+            if n_loaded >= 2 and q1 != q2:
+                k = (p1 - p2) / (q1 - q2)
+            if not k > 0.0:
+                if base == 1:
+                    k = _affine_slope(xh, lh, rh, q, free, fidx, radii, cell_start, cell_verts, springs,
+                                      eps, periodic, n, nv, prm, pb, xw, lw, rw, vw, Fw)
+                else:
+                    k = _affine_slope(xl, ll, rl, q, free, fidx, radii, cell_start, cell_verts, springs,
+                                      eps, periodic, n, nv, prm, pb, xw, lw, rw, vw, Fw)
+            qn = qb - (pb - p_target) / k
+            if ph > 0.0 and pl >= 0.0:
+                # keep it inside the bracket; outside: bisect (the ladder's fallback)
+                if not (ql < qn < qh):
+                    qn = 0.5 * (ql + qh)
+                if qh - ql < 1e-14:
+                    return 1, p, it + 1, total, fmax
+            elif ph > 0.0 and not qn < qh:
+                qn = qh - dq0
+        # ---- start state: the chosen base (or the lo state while growing)
+        if base == 1:
+            x[:] = xh
+            lattice[:, :] = lh
+            rest[:] = rh
+            qb = qh
+        else:
+            x[:] = xl
+            lattice[:, :] = ll
+            rest[:] = rl
+            qb = ql
+        _scale(x, lattice, rest, n, nv, math.exp(-0.5 * (qn - qb)), periodic)
+        nlb[3] = 0.0                    # B_OK: rebuild the candidate list
+        q = qn
+    return 2, p, max_trials, total, fmax
+
+
+def discover_cell(cell, p_target: float = 1e-7, p_tol: float = 1e-4, fire: FireParams | None = None,
+                  dq0: float = DQ0, dq_max: float = DQ_MAX, grow: float = GROW, p_load: float = P_LOAD,
+                  ftol_loose: float = FTOL_LOOSE, decide: float = DECIDE, max_trials: int = 10_000,
+                  trace: np.ndarray | None = None) -> JamResult:
+    """Run the discovery protocol on ``cell`` (modified in place); n_compressions counts trials."""
+    fire = params_for(cell, fire)
+    t0 = time.perf_counter()
+    x = cell.x
+    lattice = cell.lattice.copy()
+    rest = cell.rest.copy()
+    radii, _, cs, cv, spr, _, eps, per, n = cell.kernel_args()
+    status, p, nt, ns, fmax = discover_loop(x, cell.free, radii, lattice, cs, cv, spr, rest, eps, per, n,
+                                            fire.array(), p_target, p_tol, dq0, dq_max, grow, p_load,
+                                            ftol_loose, decide, max_trials,
+                                            np.zeros((0, 4)) if trace is None else trace)
+    cell.set_x(x)
+    cell.lattice = lattice
+    cell.rest = rest
+    return JamResult(cell, int(status), float(p), int(nt), int(ns), float(fmax), time.perf_counter() - t0)
+
+
+def discover(bc: str, n: int, ratio: float = 1.4, seed: int = 0, p_target: float = 1e-7, eps_pb: float = 1.0,
+             eps_bb: float = 1.0, p_tol: float = 1e-4, fire: FireParams | None = None, phi0: float = PHI0,
+             **kw) -> JamResult:
+    """A seeded jammed cell by the discovery protocol: random centres at ``phi0``, then `discover_cell`."""
+    validate(bc, n, ratio, eps_pb, eps_bb, p_target)
+    cell = random_cell(bc, n, ratio, seed, phi0, eps_pb=eps_pb, eps_bb=eps_bb)
+    return discover_cell(cell, p_target=p_target, p_tol=p_tol, fire=fire, **kw)
+
+
+__all__ = ["discover", "discover_cell", "discover_loop", "np"]
