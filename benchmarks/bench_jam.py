@@ -5,8 +5,8 @@
 
 For N = 2, 4, 8, 16 and each boundary:
 
-* ms per jammed cell, paper protocol (MODEL.md protocol 1 from phi0 = 5e-4) and fast protocol
-  (phi0 = 0.3): median and interquartile range over seeds 0..S-1 (each seed is one cell).
+* ms per jammed cell, paper protocol (docs/model.md protocol 1 from phi0 = 5e-4), fast protocol
+  (phi0 = 0.3) and the discovery protocol (`enumjam.discover`, phi0 = 0.5): median and interquartile range over seeds 0..S-1 (each seed is one cell).
 * One minimization from the same start for every method: the paper-protocol cell of seed 0,
   compressed by 1% in phi (affine, L0 too for flw) and its free DOFs perturbed by N(0, 1e-3),
   relaxed to max |F_free| < --ftol (default 1e-12) by
@@ -44,9 +44,11 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from benchmarks._results import machine, table, write_section  # noqa: E402
 from enumjam.fire import FireParams, fire_minimize, reference_fire_minimize  # noqa: E402
 from enumjam.potentials import energy_forces  # noqa: E402
+from enumjam.contacts import analyze
 from enumjam.protocols import jam  # noqa: E402
 
 BCS = ("pbc", "fxw", "flw")
+PROTOS = ("paper", "fast", "discover")
 
 
 def q(a):
@@ -255,24 +257,29 @@ def main(argv=None):
     have_jax = jax_available()
     jam("fxw", 4, seed=0)  # compile / load caches
     jam("pbc", 4, seed=0)
+    for bc in BCS:
+        jam(bc, 4, seed=0, protocol="discover")
     rows_jam, rows_min = [], []
     t_start = time.perf_counter()
     for n in ns:
         for bc in BCS:
             s_here = max(3, seeds // 2) if n >= 16 else seeds
             rec = {}
-            for proto in ("paper", "fast"):
-                ts, steps, bad = [], [], 0
+            for proto in PROTOS:
+                ts, steps, bad, rej = [], [], 0, 0
                 for s in range(s_here):
                     r = jam(bc, n, seed=s, protocol=proto)
                     ts.append(1e3 * r.seconds)
                     steps.append(r.n_fire_steps)
                     bad += r.status != 0
-                rec[proto] = (q(ts), float(np.median(steps)), bad)
-            (pm, pi), psteps, pbad = rec["paper"]
-            (fm_, fi), fsteps, fbad = rec["fast"]
-            rows_jam.append([bc, n, s_here, fmt(pm, pi), f"{psteps:.3g}", pbad, fmt(fm_, fi),
-                             f"{fsteps:.3g}", fbad])
+                    rej += r.status == 0 and not analyze(r.cell).stable     # outside the timing
+                rec[proto] = (q(ts), float(np.median(steps)), bad, rej)
+            row = [bc, n, s_here]
+            for proto in PROTOS:
+                (m_, i_), st_, bad, rej = rec[proto]
+                row += [fmt(m_, i_), f"{st_:.3g}", f"{bad}/{rej}"]
+            row.append(f"{rec['paper'][0][0] / rec['discover'][0][0]:.3g}x")
+            rows_jam.append(row)
             print("jam", rows_jam[-1], flush=True)
 
             cell = start_state(bc, n)
@@ -316,11 +323,13 @@ def main(argv=None):
         "",
         "### Jammed cells (MODEL.md protocol 1 to p_t = 1e-7 within 1e-4)",
         "",
-        "ms per jammed cell, median ± IQR over seeds 0..S-1; steps = median FIRE steps per cell; "
-        "fail = cells that did not reach the target (status != 0).",
+        "ms per jammed cell, median ± IQR over seeds 0..S-1 (same seeds for every protocol); steps = median "
+        "FIRE steps per cell; fail/rej = cells that did not reach the target (status != 0) / reached it "
+        "but are not mechanically stable (contacts.analyze, not timed); paper/discover = ratio of the "
+        "median times.",
         "",
-        table(["bc", "N", "S", "paper ms", "paper steps", "fail", "fast ms", "fast steps", "fail"],
-              rows_jam),
+        table(["bc", "N", "S", "paper ms", "paper steps", "fail/rej", "fast ms", "fast steps", "fail/rej",
+               "discover ms", "discover steps", "fail/rej", "paper/discover"], rows_jam),
         "",
         f"### One minimization to max |F| < {a.ftol:g} from the same start",
         "",

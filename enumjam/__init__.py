@@ -8,3 +8,4 @@ eps_pp / sigma_s^2.
 __version__ = "0.1.0"
 
 from .cell import Cell, BOUNDARIES, random_cell  # noqa: E402,F401
+from .protocols import jam  # noqa: E402,F401

@@ -51,9 +51,9 @@ from .fire import (
 )
 from .protocols import JamResult, _area, _scale
 
-PHI0 = 0.5            # start of the discovery protocol (the literature's moderate start)
+PHI0 = 0.5            # start of the discovery protocol (the literature's moderate start; = protocols.PROTOCOLS)
 DQ0 = 0.02            # first step in ln phi
-DQ_MAX = 0.08         # largest step while unloaded
+DQ_MAX = 0.04         # largest step while unloaded (0.08: 10 % of N = 8 cells rejected, 0.04: 6 %, bench_jam)
 GROW = 2.0            # step growth while unloaded
 P_LOAD = 0.05         # a state with p < P_LOAD p_t carries no load (loose-stage residuals reach 1e-9)
 FTOL_LOOSE = 1e-9     # first-stage FIRE tolerance of a trial

@@ -19,7 +19,7 @@ def register(sub):
     p.add_argument("--ratio", type=positive_float, default=1.4)
     p.add_argument("--eps-pb", type=positive_float, default=1.0)
     p.add_argument("--eps-bb", type=positive_float, default=1.0)
-    p.add_argument("--protocol", default="paper")
+    p.add_argument("--protocol", default="paper", choices=("paper", "fast", "discover"))
     p.add_argument("--p-target", type=positive_float, default=1e-7)
     p.add_argument("--dps", type=int, default=50, help="mpmath working precision of the refinement")
     p.add_argument("--no-progress", action="store_true")

@@ -19,7 +19,8 @@ def register(sub):
     p.add_argument("--p-tol", type=positive_float, default=1e-4, help="relative tolerance on p")
     p.add_argument("--eps-pb", type=positive_float, default=1.0)
     p.add_argument("--eps-bb", type=positive_float, default=1.0)
-    p.add_argument("--protocol", default="paper", help="paper (start at phi=5e-4) or fast (phi=0.3)")
+    p.add_argument("--protocol", default="paper", choices=("paper", "fast", "discover"),
+                   help="paper (start at phi=5e-4), fast (phi=0.3) or discover (phi=0.5, secant; docs/discovery.md)")
     p.add_argument("--ftol", type=positive_float, default=None, help="FIRE force tolerance")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--plot", metavar="FILE.png", help="draw the jammed cell")
