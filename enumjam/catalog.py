@@ -7,10 +7,19 @@ protocol failed) and one line per new class with its full entry.  The catalog is
 so an interrupted run resumes without losing or repeating a sample, and extending ``--samples`` keeps
 every existing id.
 
+A discovery pass (``--protocol discover``, `enumjam.discover`) extends a catalog without touching the
+paper pass: its samples go to the compact log ``N<n>.discover.log`` (a JSON meta line, then one line
+per finished sample holding only its class, sample i on line i + 2: ~4 bytes a sample), new classes
+are appended to ``N<n>.log.jsonl`` with the next ids.  Every entry then carries ``count`` (paper
+samples: the frequencies of the paper's statistics) and ``discover_count`` (discovery samples); a class
+found only by discovery has count 0 and is still a packing.  With discovery samples the completeness
+estimates are computed on them (``completeness``; the paper pass's own in ``completeness_paper``).
+
 Completeness (species-richness estimators over the sample counts of the S classes seen):
     f1 = classes seen exactly once, f2 = classes seen exactly twice,
     Good-Turing unseen probability  P0 = f1 / n_samples,
-    Chao1 total number of classes   S_chao1 = S + f1^2 / (2 f2)   (S + f1 (f1 - 1) / 2 if f2 = 0).
+    Chao1 total number of classes   S_chao1 = S + f1^2 / (2 f2)   (S + f1 (f1 - 1) / 2 if f2 = 0),
+    complete when P0 < 1e-5 (`COMPLETE_P0`).
 """
 from __future__ import annotations
 
@@ -24,6 +33,7 @@ from . import __version__
 from .errors import EnumjamError
 
 FORMAT = "enumjam-catalog/1"
+COMPLETE_P0 = 1e-5          # a catalog is complete when its Good-Turing unseen probability is below this
 ENTRY_FIELDS = ("id", "phi_J", "phi_at_target", "n_contacts", "n_rattlers", "rattlers", "n_dof", "stability",
                 "count", "graph", "labels", "radii", "positions", "vertices", "lattice", "rest", "seed")
 
@@ -36,7 +46,7 @@ def completeness(counts: list, n_samples: int) -> dict:
     chao1 = S + (f1 * f1 / (2.0 * f2) if f2 > 0 else f1 * (f1 - 1) / 2.0)
     return {"classes": S, "singletons": f1, "doubletons": f2,
             "good_turing_unseen": f1 / n_samples if n_samples else 1.0, "chao1": chao1,
-            "complete": bool(S > 0 and (f1 == 0 or f1 / max(n_samples, 1) < 1e-4))}
+            "complete": bool(S > 0 and n_samples > 0 and f1 / n_samples < COMPLETE_P0)}
 
 
 def atomic_write_json(path, obj) -> None:
@@ -121,8 +131,73 @@ class ResumeLog:
         self.fh.close()
 
 
-def build(meta: dict, classes: list, samples: dict, n_samples: int) -> dict:
-    """The catalog document from the log's classes and the samples 0..n_samples-1 finished so far."""
+def discover_log_path(out) -> Path:
+    out = Path(out)
+    return out.with_name(out.stem + ".discover.log")
+
+
+class DiscoverLog:
+    """The compact resume log of a discovery pass: a JSON meta line, then the class of sample i
+    (-1 rejected, -2 failed) alone on line i + 2.  Samples are finished strictly in order, so the line
+    number is the sample index; a line cut by an interrupt is dropped and redone."""
+
+    def __init__(self, path, meta: dict):
+        self.path = Path(path)
+        self.meta = meta
+        self.classes: list = []
+        if self.path.exists() and self.path.stat().st_size:
+            self._read()
+        else:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+            self.path.write_text(json.dumps({"type": "meta", **meta}, separators=(",", ":")) + "\n")
+        self.fh = open(self.path, "a")  # noqa: SIM115 - kept open for the run, closed by close()
+
+    def _read(self):
+        text = self.path.read_text()
+        lines = text.split("\n")
+        if not text.endswith("\n"):                  # cut by an interrupt: drop it
+            self.path.write_text("".join(ln + "\n" for ln in lines[:-1]))
+        lines = [ln for ln in lines[:-1] if ln]
+        rec = json.loads(lines[0])
+        for key in ("bc", "n", "ratio", "eps_pb", "eps_bb", "protocol", "p_target", "seed"):
+            if rec.get(key) != self.meta.get(key):
+                raise EnumjamError(f"discovery log {self.path} was written with {key}={rec.get(key)!r}, "
+                                   f"not {self.meta.get(key)!r}: choose another --out or the same options")
+        try:
+            self.classes = [int(ln) for ln in lines[1:]]
+        except ValueError:
+            raise EnumjamError(f"discovery log {self.path} is corrupt (a line is not a class id)") from None
+
+    def add_sample(self, cls: int):
+        self.classes.append(int(cls))
+        self.fh.write(f"{int(cls)}\n")
+
+    def sync(self):
+        self.fh.flush()
+        os.fsync(self.fh.fileno())
+
+    def close(self):
+        self.sync()
+        self.fh.close()
+
+
+def _tally(classes_done, known):
+    counts = dict.fromkeys(known, 0)
+    rejected = failed = 0
+    for c in classes_done:
+        if c == -1:
+            rejected += 1
+        elif c == -2:
+            failed += 1
+        elif c in counts:
+            counts[c] += 1
+    return counts, rejected, failed
+
+
+def build(meta: dict, classes: list, samples: dict, n_samples: int, discover: list | None = None,
+          n_discover: int = 0) -> dict:
+    """The catalog document from the log's classes and the samples 0..n_samples-1 finished so far;
+    ``discover`` (class per discovery sample, in order) adds ``discover_count`` to every entry."""
     counts = {e["id"]: 0 for e in classes}
     # samples of a class whose entry is still being computed are left out until it is there
     done = [samples[i] for i in sorted(samples) if i < n_samples and (samples[i]["class"] < 0
@@ -136,23 +211,37 @@ def build(meta: dict, classes: list, samples: dict, n_samples: int) -> dict:
             failed += 1
         else:
             counts[c] += 1
+    dcounts, d_rejected, d_failed = _tally(discover or [], counts)
     entries, unverified = [], []
     for e in sorted(classes, key=lambda e: e["id"]):
         e = dict(e)
         e["count"] = counts[e["id"]]
-        if not e["count"]:
+        if discover:
+            e["discover_count"] = dcounts[e["id"]]
+        if not e["count"] and not e.get("discover_count"):
             continue
         if e.get("verified", True):
             entries.append(e)
         else:       # not a catalog packing until its representative is repaired: listed, with its seed
-            unverified.append({"id": e["id"], "seed": e["seed"], "count": e["count"], "reason": e["verify_reason"]})
+            unverified.append({"id": e["id"], "seed": e["seed"], "count": e["count"], "reason": e["verify_reason"],
+                               **({"discover_count": e["discover_count"]} if discover else {})})
     n_unverified = sum(u["count"] for u in unverified)
     ok = len(done) - rejected - failed - n_unverified
+    paper_completeness = completeness([e["count"] for e in entries], ok)
+    extra = {}
+    if discover:
+        d_unverified = sum(u["discover_count"] for u in unverified)
+        d_ok = sum(e["discover_count"] for e in entries)
+        extra = {"discover_samples": d_ok + d_unverified + d_rejected + d_failed, "discover_samples_requested": n_discover,
+                 "discover_rejected": d_rejected, "discover_failed": d_failed,
+                 "discover_unverified_samples": d_unverified, "completeness_paper": paper_completeness}
     return {
         "format": FORMAT, "version": __version__, **{k: v for k, v in meta.items() if k != "type"},
         "samples": len(done), "samples_requested": n_samples, "rejected": rejected, "failed": failed,
         "unverified_samples": n_unverified, "unverified": unverified,
-        "completeness": completeness([e["count"] for e in entries], ok),
+        **extra,
+        "completeness": (completeness([e["discover_count"] for e in entries], d_ok) if discover
+                         else paper_completeness),
         "by_stability": {s: sum(1 for e in entries if e["stability"] == s)
                          for s in ("isostatic", "hypostatic", "hyperstatic")},
         "packings": entries,

@@ -56,7 +56,16 @@ DQ0 = 0.02            # first step in ln phi
 DQ_MAX = 0.04         # largest step while unloaded (0.08: 10 % of N = 8 cells rejected, 0.04: 6 %, bench_jam)
 GROW = 2.0            # step growth while unloaded
 P_LOAD = 0.05         # a state with p < P_LOAD p_t carries no load (loose-stage residuals reach 1e-9)
+# an overshoot to p > P_OVER p_t from an unloaded state is retaken from below with the step shrunk by
+# SHRINK: decompressing from deep overshoots ends on unstable states (chains, saddles) in 4-10 % of
+# pbc and fxw N = 8 cells, none with P_OVER = 1e4 (100 seeds); flw keeps the decompression (its
+# compressions from below cost 2-4x more; its rare unstable ends are restarted by `retry_unstable`)
+P_OVER = {"pbc": 1e4, "fxw": 1e4, "flw": math.inf}
+SHRINK = 0.5
 FTOL_LOOSE = 1e-9     # first-stage FIRE tolerance of a trial
+RETRIES = 3           # restarts of a discovery that ends on an unstable state (`retry_unstable`)
+RETRY_DQ = 0.05       # decompression in ln phi before a restart
+RETRY_NOISE = 1e-2    # displacement of the free DOFs before a restart (sigma_s)
 DECIDE = 500.0        # decide a trial at the loose stage when |p - p_t| > DECIDE p_tol p_t (5 %)
 
 
@@ -80,7 +89,8 @@ def _affine_slope(xb, lb, rb, q, free, fidx, radii, cell_start, cell_verts, spri
 
 @njit(cache=True, error_model="numpy")
 def discover_loop(x, free, radii, lattice, cell_start, cell_verts, springs, rest, eps, periodic, n, prm,
-                  p_target, p_tol, dq0, dq_max, grow, p_load, ftol_loose, decide, max_trials, trace):
+                  p_target, p_tol, dq0, dq_max, grow, p_load, p_over, shrink, ftol_loose, decide, max_trials,
+                  trace):
     """Growth, bracket and secant to the target pressure (x, lattice, rest modified in place).
 
     Returns (status, pressure, n_trials, n_fire_steps, max_force): status 0 reached the target,
@@ -107,6 +117,9 @@ def discover_loop(x, free, radii, lattice, cell_start, cell_verts, springs, rest
     ph = -1.0          # hi pressure; < 0: no hi state yet
     q1 = p1 = q2 = p2 = 0.0   # the two latest loaded trials (secant)
     n_loaded = 0
+    loose = ftol_loose
+    el = True          # the lo / hi ends were minimized to the full tolerance
+    eh = True
     xw = x.copy()      # work arrays of the affine slope
     lw = lattice.copy()
     rw = rest.copy()
@@ -121,7 +134,7 @@ def discover_loop(x, free, radii, lattice, cell_start, cell_verts, springs, rest
         # ---- minimize the trial state at q (loose stage, then full tolerance if needed)
         v[:] = 0.0
         st = fire_init(prm)
-        t = max(ftol, ftol_loose)
+        t = max(ftol, loose)
         while True:
             status, nl = fire_run(x, v, F, st, fidx, radii, lattice, cell_start, cell_verts, springs,
                                   rest, eps, periodic, n, prm, t, max_steps, nl, nlb)
@@ -149,12 +162,14 @@ def discover_loop(x, free, radii, lattice, cell_start, cell_verts, springs, rest
             rh[:] = rest
             qh = q
             ph = p
+            eh = converged
         else:
             xl[:] = x
             ll[:, :] = lattice
             rl[:] = rest
             ql = q
             pl = p
+            el = converged
         # ---- next q
         loaded = p > p_load * p_target
         if loaded:                      # remember the two latest loaded points for the secant
@@ -164,6 +179,11 @@ def discover_loop(x, free, radii, lattice, cell_start, cell_verts, springs, rest
         if ph < 0.0 and pl < p_load * p_target:
             # growth: nothing loaded yet
             dq = min(dq * grow, dq_max) if it > 0 else dq
+            qn = ql + dq
+            base = -1
+        elif pl >= 0.0 and pl < p_load * p_target and ph > p_over * p_target:
+            # overshoot far above the target from an unloaded state: shrink the step, from below
+            dq = (qh - ql) * shrink
             qn = ql + dq
             base = -1
         else:
@@ -189,8 +209,17 @@ def discover_loop(x, free, radii, lattice, cell_start, cell_verts, springs, rest
                 # keep it inside the bracket; outside: bisect (the ladder's fallback)
                 if not (ql < qn < qh):
                     qn = 0.5 * (ql + qh)
-                if qh - ql < 1e-14:
-                    return 1, p, it + 1, total, fmax
+                if qh - ql < 1e-12:
+                    if eh and el:       # a jump of p(q) across the band at fixed q: give up
+                        return 1, p, it + 1, total, fmax
+                    # a bracket end decided at the loose tolerance was wrong (the pressure of an
+                    # unconverged state near a change of network): forget it, no more loose stages
+                    loose = 0.0
+                    if not eh:
+                        ph = -1.0
+                        qn = ql + dq0 * 1e-3
+                    if not el:
+                        pl = 0.0
             elif ph > 0.0 and not qn < qh:
                 qn = qh - dq0
         # ---- start state: the chosen base (or the lo state while growing)
@@ -212,10 +241,13 @@ def discover_loop(x, free, radii, lattice, cell_start, cell_verts, springs, rest
 
 def discover_cell(cell, p_target: float = 1e-7, p_tol: float = 1e-4, fire: FireParams | None = None,
                   dq0: float = DQ0, dq_max: float = DQ_MAX, grow: float = GROW, p_load: float = P_LOAD,
+                  p_over: float | None = None, shrink: float = SHRINK,
                   ftol_loose: float = FTOL_LOOSE, decide: float = DECIDE, max_trials: int = 10_000,
                   trace: np.ndarray | None = None) -> JamResult:
     """Run the discovery protocol on ``cell`` (modified in place); n_compressions counts trials."""
     fire = params_for(cell, fire)
+    if p_over is None:
+        p_over = P_OVER[cell.bc]
     t0 = time.perf_counter()
     x = cell.x
     lattice = cell.lattice.copy()
@@ -223,7 +255,7 @@ def discover_cell(cell, p_target: float = 1e-7, p_tol: float = 1e-4, fire: FireP
     radii, _, cs, cv, spr, _, eps, per, n = cell.kernel_args()
     status, p, nt, ns, fmax = discover_loop(x, cell.free, radii, lattice, cs, cv, spr, rest, eps, per, n,
                                             fire.array(), p_target, p_tol, dq0, dq_max, grow, p_load,
-                                            ftol_loose, decide, max_trials,
+                                            p_over, shrink, ftol_loose, decide, max_trials,
                                             np.zeros((0, 4)) if trace is None else trace)
     cell.set_x(x)
     cell.lattice = lattice
@@ -240,4 +272,31 @@ def discover(bc: str, n: int, ratio: float = 1.4, seed: int = 0, p_target: float
     return discover_cell(cell, p_target=p_target, p_tol=p_tol, fire=fire, **kw)
 
 
-__all__ = ["discover", "discover_cell", "discover_loop", "np"]
+def retry_unstable(res: JamResult, seed: int, p_target: float = 1e-7, p_tol: float = 1e-4,
+                   fire: FireParams | None = None, retries: int = RETRIES):
+    """Test a discovery result as every sample is tested (`enumjam.contacts.analyze`) and, while it is
+    not a mechanically stable packing, restart the search from it: decompress by ``RETRY_DQ`` in ln phi,
+    displace the free DOFs by N(0, ``RETRY_NOISE``) (seeded by (seed, attempt)) and run `discover_cell`
+    again.  A state that reaches p_t but is unstable (a saddle of the decompression, or a chain jammed in
+    one direction only) is never accepted; it only seeds the next attempt.  Returns (result, network,
+    attempts); times and FIRE steps of every attempt are summed into the result."""
+    from .contacts import analyze
+
+    net = analyze(res.cell) if res.ok else None
+    attempt = 0
+    while attempt < retries and (net is None or not net.stable):
+        attempt += 1
+        cell = res.cell
+        rng = np.random.default_rng([seed, attempt])
+        cell.affine(np.eye(2) * math.exp(0.5 * RETRY_DQ), scale_rest=True)
+        cell.set_x(cell.x + rng.normal(0.0, RETRY_NOISE, cell.x.shape) * cell.free)
+        nxt = discover_cell(cell, p_target=p_target, p_tol=p_tol, fire=fire)
+        nxt.seconds += res.seconds
+        nxt.n_fire_steps += res.n_fire_steps
+        nxt.n_compressions += res.n_compressions
+        res = nxt
+        net = analyze(res.cell) if res.ok else None
+    return res, net, attempt
+
+
+__all__ = ["discover", "discover_cell", "discover_loop", "retry_unstable"]

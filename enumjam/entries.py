@@ -1,0 +1,167 @@
+"""Catalog entries: the expensive per-class work and the checks of a stored representative.
+
+`new_entry` turns the first sample of a new class into its catalog entry: mpmath refinement at the
+target pressure with the sample's contact network held fixed (`enumjam.refine.refine`), rattlers
+relaxed off residual-level overlaps (`relax_rattlers`), phi_J by continuation to p -> 0
+(`enumjam.refine.jamming_point`), the canonical orientation (`enumjam.classify.canonical_transform`),
+the contact margins (`contact_margins`) and the verification of the stored representative (`verify`).
+`with_margins` brings an entry logged by an earlier version up to date.  Sampling
+(`enumjam.sampling`) only samples and classifies; the contact network of the sample is passed along
+(``net``) instead of being recomputed.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from . import catalog as C
+from .classify import (
+    apply_transform,
+    canonical_transform,
+    graph_edges,
+    graph_from_edges,
+)
+
+
+def _rattler_fire():
+    from .fire import FireParams
+    return FireParams(ftol=1e-300)     # a rattler's force is exactly zero once it touches nothing
+
+
+RATTLER_FIRE = _rattler_fire()
+
+
+def new_entry(pid: int, res: dict, p_target: float, dps: int) -> dict:
+    """The expensive per-class work: mpmath refinement, phi_J, canonical representative."""
+    from .catalog import decimal
+    from .contacts import analyze
+    from .io import cell_from_dict
+    from .refine import jamming_point, refine
+
+    cell = cell_from_dict(res["cell"])
+    net = res.get("net")              # the sample's network, passed along by `sampling.process_sample`
+    if net is None:
+        net = analyze(cell, with_hessian=False)
+    rm = refine(cell, p_target, precision="mp", dps=dps, net=net)
+    # rattlers are not part of the refined network: let them move off any residual-level overlap
+    x_mp = relax_rattlers(rm, net.rattlers)
+    # the continuation to p -> 0 starts from the refined state (FIRE leaves quartic modes far out)
+    phi_j = jamming_point(rm.cell, dps=dps, net=net)
+    tr = canonical_transform(rm.cell)
+    pos, verts, rest = apply_transform(rm.cell, x_mp, rm.lattice, rm.rest, tr)
+    order = list(tr[2])
+    inv = {int(old): new for new, old in enumerate(order)}
+    G = graph_from_edges(cell.n, res["labels"], res["edges"], cell.nv > 0)
+    relabel = {j: inv[j] for j in range(cell.n)}
+    vperm = tr[3]
+    if vperm is not None:            # new wall i joins old vertices vperm[i], vperm[i+1]
+        for i in range(4):
+            a, b = vperm[i], vperm[(i + 1) % 4]
+            relabel[f"w{a if (a + 1) % 4 == b else b}"] = f"w{i}"
+    G = nx_relabel(G, relabel)
+    digits = dps - 10
+    entry = {
+        "id": pid, "phi_J": decimal(phi_j, digits), "phi_at_target": decimal(rm.phi, digits),
+        "n_contacts": res["n_contacts"], "n_rattlers": res["n_rattlers"],
+        "rattlers": sorted(inv[j] for j in res["rattlers"]), "n_dof": res["n_dof"],
+        "stability": res["stability"], "count": 0, "graph": graph_edges(G),
+        "labels": [G.nodes[j]["label"] for j in range(cell.n)],
+        "radii": [repr(float(cell.radii[j])) for j in order],
+        "positions": [[decimal(a, digits), decimal(b, digits)] for a, b in pos],
+        "vertices": [[decimal(a, digits), decimal(b, digits)] for a, b in verts],
+        "lattice": [decimal(v, digits) for v in rm.lattice],
+        "rest": [decimal(v, digits) for v in rest],
+        "seed": res["seed"], "seed_protocol": res.get("protocol", "paper"), "phi_J_float": res["phi_J"],
+        "refine_residuals": [float(h) for h in rm.residuals], "rattlers_relaxed": True,
+        **contact_margins(rm.cell),
+    }
+    stored = C.entry_cell({"bc": cell.bc, "eps_pb": cell.eps_pb, "eps_bb": cell.eps_bb, "packings": [entry]}, pid)
+    entry["verified"], entry["verify_reason"] = verify(entry, stored)
+    return entry
+
+
+def relax_rattlers(rm, rattlers) -> list:
+    """The refined DOFs with every rattler relaxed by FIRE, all other bodies held: a rattler resting on
+    a neighbour at the residual level (~1e-13 overlap) would otherwise push it once the disks have been
+    resized by the refinement.  Rattler coordinates are then float64, the rest keep their precision."""
+    if not rattlers:
+        return list(rm.x)
+    from .fire import minimize
+
+    c = rm.cell.copy()
+    c.free[:] = False
+    for j in rattlers:
+        c.free[2 * j: 2 * j + 2] = True
+    minimize(c, RATTLER_FIRE)           # until the rattlers' forces vanish exactly (no overlap left)
+    x = list(rm.x)
+    xr = c.x
+    for j in rattlers:
+        x[2 * j], x[2 * j + 1] = float(xr[2 * j]), float(xr[2 * j + 1])
+    rm.cell.set_x(np.array([float(v) for v in x]))
+    return x
+
+
+def contact_margins(cell) -> dict:
+    """Why a contact is not a matter of threshold: the smallest overlap 1 - r/sigma among contacts,
+    the smallest gap r/sigma - 1 among non-touching non-rattler pairs (within 5% of touching), and
+    the largest residual force of the refined representative (float64)."""
+    from .contacts import analyze
+    from .potentials import energy_forces
+
+    net = analyze(cell, margin=0.05, with_hessian=False)
+    _, F = energy_forces(cell)
+    keep = cell.free.copy()
+    for j in net.rattlers:
+        keep[2 * j: 2 * j + 2] = False
+    gap = net.min_gap if np.isfinite(net.min_gap) else None      # None: no pair within 5% of touching
+    return {"min_overlap": net.min_overlap, "min_gap": gap,
+            "max_force": float(abs(F[keep]).max()) if keep.any() else 0.0}
+
+
+def verify(entry: dict, cell) -> tuple:
+    """Is the stored representative the packing the samples were classified as?  Its contact network
+    (after rattler removal) must be the entry's, it must be stable, and phi_J < phi_at_target."""
+    import mpmath as mp
+
+    from .contacts import analyze
+    net = analyze(cell)
+    reasons = []
+    if net.n_contacts != entry["n_contacts"] or sorted(net.rattlers) != sorted(entry["rattlers"]):
+        reasons.append(f"refined state has {net.n_contacts} contacts and rattlers {net.rattlers}, the samples "
+                       f"{entry['n_contacts']} and {entry['rattlers']} (the refinement changed the network)")
+    elif not net.stable:
+        reasons.append("refined state is not mechanically stable")
+    if not mp.mpf(entry["phi_J"]) < mp.mpf(entry["phi_at_target"]):
+        reasons.append("phi_J >= phi at the target pressure (the p -> 0 continuation left the family)")
+    return (not reasons), "; ".join(reasons)
+
+
+def with_margins(entry: dict, meta: dict) -> dict:
+    """Bring an entry logged by an earlier version up to date: relax its rattlers (`relax_rattlers`)
+    and fill in `contact_margins`.  Deterministic, so resumed and fresh runs agree."""
+    if entry.get("rattlers_relaxed") and "min_overlap" in entry and "verified" in entry:
+        return entry
+    from .fire import minimize
+
+    cell = C.entry_cell({"bc": meta["bc"], "eps_pb": meta["eps_pb"], "eps_bb": meta["eps_bb"],
+                         "packings": [entry]}, entry["id"])
+    entry = dict(entry)
+    if entry["rattlers"] and not entry.get("rattlers_relaxed"):
+        c = cell.copy()
+        c.free[:] = False
+        for j in entry["rattlers"]:
+            c.free[2 * j: 2 * j + 2] = True
+        minimize(c, RATTLER_FIRE)
+        pos = [list(p) for p in entry["positions"]]
+        for j in entry["rattlers"]:
+            pos[j] = [repr(float(c.pos[j, 0])), repr(float(c.pos[j, 1]))]
+        entry["positions"] = pos
+        cell = c
+    entry["rattlers_relaxed"] = True
+    if "verified" not in entry:
+        entry["verified"], entry["verify_reason"] = verify(entry, cell)
+    return {**entry, **contact_margins(cell)}
+
+
+def nx_relabel(G, mapping):
+    import networkx as nx
+    return nx.relabel_nodes(G, mapping, copy=True)
