@@ -36,12 +36,18 @@ def sample_seed(base: int, i: int) -> int:
     return base * SEED_STRIDE + i
 
 
+KEY_RTOL = 1e-8      # bucket of phi(p_t) in the exact-key cache of a discovery pass
+HYPO_RTOL = 1e-6     # phi_J tolerance between hypostatic samples (their float64 phi_J is good to ~1e-7)
+
+
 def process_sample(bc, n, ratio, seed, eps_pb, eps_bb, protocol, p_target) -> dict:
-    """Jam one seeded cell and describe it (cheap, per sample; runs on workers)."""
+    """Jam one seeded cell and describe it (cheap, per sample; runs on workers).
+
+    A discovery sample is described lazily: jam, contact analysis and the exact key (`quick_key`) only;
+    the float64 refinement and phi_J (`describe`) run only when the key is not known yet."""
     from .contacts import analyze
     from .io import cell_to_dict
     from .protocols import jam
-    from .refine import phi_j_float, refine
 
     res = jam(bc, n, ratio, seed, p_target, eps_pb, eps_bb, protocol)
     if protocol == "discover":          # discovery restarts from an unstable end state (see its doc)
@@ -53,13 +59,58 @@ def process_sample(bc, n, ratio, seed, eps_pb, eps_bb, protocol, p_target) -> di
         return {"seed": seed, "status": "failed", "reason": res.status}
     if not net.stable:
         return {"seed": seed, "status": "rejected"}
-    rf = refine(res.cell, p_target, net=net)
+    out = {"seed": seed, "protocol": protocol, "status": "ok", "n_contacts": net.n_contacts,
+           "n_rattlers": net.n_rattlers, "rattlers": net.rattlers, "n_dof": net.n_dof,
+           "stability": net.stability, "cell": cell_to_dict(res.cell), "net": net}
+    if protocol == "discover":
+        out["key"] = quick_key(res.cell, net)
+        return out
+    return describe(out, p_target, res.cell)
+
+
+def describe(res: dict, p_target: float, cell=None) -> dict:
+    """The per-sample description used by the classifier: float64 refinement at p_t (network held),
+    phi_J (Richardson, `refine.phi_j_float`) and the contact graph.  Fills ``res`` in place."""
+    from .io import cell_from_dict
+    from .refine import phi_j_float, refine
+
+    cell = cell_from_dict(res["cell"]) if cell is None else cell
+    net = res["net"]
+    rf = refine(cell, p_target, net=net)
     G = contact_graph(rf.cell, net)
-    return {"seed": seed, "protocol": protocol, "status": "ok", "phi_at_target": float(rf.phi),
-            "phi_J": float(phi_j_float(rf.cell, p_target, net=net)),
-            "n_contacts": net.n_contacts, "n_rattlers": net.n_rattlers, "rattlers": net.rattlers,
-            "n_dof": net.n_dof, "stability": net.stability, "edges": graph_edges(G),
-            "labels": [G.nodes[j]["label"] for j in range(n)], "cell": cell_to_dict(res.cell), "net": net}
+    res.update({"phi_at_target": float(rf.phi), "phi_J": float(phi_j_float(rf.cell, p_target, net=net)),
+                "edges": graph_edges(G), "labels": [G.nodes[j]["label"] for j in range(cell.n)]})
+    return res
+
+
+def quick_key(cell, net) -> tuple:
+    """An exact dictionary key of a sample, cheap enough for every sample: a two-round
+    Weisfeiler-Lehman signature of the labelled contact graph (pure Python, no networkx) and
+    phi(p_t) of the jammed state rounded to ``KEY_RTOL`` (for isostatic and hyperstatic packings
+    phi(p_t) is fixed to ~4e-11 by the pressure band).  A key maps to the class its first sample was
+    classified as by the full test (graph isomorphism and phi_J); a sample whose key is new takes the
+    full test.  Keys are never compared approximately, so a bucket edge only costs a full test."""
+    import math
+
+    lab = {j: ("S" if cell.radii[j] <= cell.radii.min() * (1 + 1e-9) else "L") for j in range(cell.n)}
+    rat = set(net.rattlers)
+    nodes = {j: lab[j] + ("r" if j in rat else "") for j in range(cell.n)}
+    adj = collections.defaultdict(collections.Counter)
+    for j, k, *_ in net.pp:
+        adj[j][("pp", k)] += 1
+        if j != k:
+            adj[k][("pp", j)] += 1
+    for j, wall, kind, _ in net.pb:
+        w = f"w{wall}"
+        nodes[w] = "wall"
+        adj[j][("corner" if kind else "pb", w)] += 1
+        adj[w][("corner" if kind else "pb", j)] += 1
+    sig = dict(nodes)
+    for _ in range(2):
+        sig = {u: (sig[u], tuple(sorted((kind, m, sig.get(v, "wall")) for (kind, v), m in adj[u].items())))
+               for u in sig}
+    phi = cell.phi()
+    return (tuple(sorted(map(repr, sig.values()))), round(math.log(phi) / KEY_RTOL))
 
 
 class Classifier:
@@ -86,10 +137,14 @@ class Classifier:
         self.next_id = max(self.next_id, pid + 1)
 
     def match(self, res: dict):
+        """The class of a described sample: same graph hash, phi_J within PHI_RTOL (HYPO_RTOL between
+        hypostatic packings: a quartic mode leaves phi(p_t), hence the float64 phi_J, a little free),
+        isomorphic graphs."""
         G = graph_from_edges(len(res["labels"]), res["labels"], res["edges"], len(res["cell"]["vertices"]) > 0)
         h = graph_hash(G)
+        tol = HYPO_RTOL if res.get("stability") == "hypostatic" else PHI_RTOL
         for pid, phi, H in self.by_hash.get(h, []):
-            if abs(phi - res["phi_J"]) <= PHI_RTOL * phi and same_graph(G, H):
+            if abs(phi - res["phi_J"]) <= tol * phi and same_graph(G, H):
                 return pid
         return None
 
@@ -211,7 +266,8 @@ def enumerate_packings(bc: str, n: int, samples: int, out, seed: int = 0, ratio:
         if c >= 0 and c not in known:
             first.setdefault(c, (sample_seed(seed, i), args))
     for pid, (sd, a) in sorted(first.items()):
-        log.add_class(new_entry(pid, process_sample(*a[:3], sd, *a[3:]), p_target, dps))
+        res = process_sample(*a[:3], sd, *a[3:])
+        log.add_class(new_entry(pid, res if "phi_J" in res else describe(res, p_target), p_target, dps))
     clf = Classifier(log.classes)
     if discovering:
         todo = [(i, sample_seed(seed, i)) for i in range(len(dlog.classes), samples)]
@@ -231,6 +287,7 @@ def enumerate_packings(bc: str, n: int, samples: int, out, seed: int = 0, ratio:
         from tqdm import tqdm
         bar = tqdm(total=samples, initial=samples - len(todo), desc=f"{bc} N={n} {protocol}", unit="sample",
                    dynamic_ncols=True)
+    keys = {}               # exact key (`quick_key`) -> class id, for a discovery pass
     pending = {}            # class id -> future of its catalog entry (the expensive per-class work)
 
     def harvest(block):
@@ -248,7 +305,12 @@ def enumerate_packings(bc: str, n: int, samples: int, out, seed: int = 0, ratio:
                 elif res["status"] == "rejected":
                     cls = -1
                 else:
-                    cls = clf.match(res)
+                    cls = keys.get(res["key"]) if "key" in res else None
+                    if cls is None and "key" in res:
+                        describe(res, p_target)
+                    cls = clf.match(res) if cls is None else cls
+                    if "key" in res:
+                        keys[res["key"]] = cls if cls is not None else clf.next_id
                     if cls is None:
                         cls = clf.add_result(res)
                         pending[cls] = runner.submit(new_entry, cls, res, p_target, dps)
