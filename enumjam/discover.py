@@ -51,7 +51,10 @@ from .fire import (
 )
 from .protocols import JamResult, _area, _scale
 
-PHI0 = 0.5            # start of the discovery protocol (the literature's moderate start; = protocols.PROTOCOLS)
+# start (random centres): a walled cell cannot reach a packing of phi_J below its start (the fxw walls
+# never open), and the committed catalogs reach down to phi_J = 0.409 (fxw N = 4) and 0.460 (flw N = 6);
+# pbc packings start at 0.63 (N = 6); the literature's moderate start is 0.5
+PHI0 = {"pbc": 0.5, "fxw": 0.3, "flw": 0.3}
 DQ0 = 0.02            # first step in ln phi
 DQ_MAX = 0.04         # largest step while unloaded (0.08: 10 % of N = 8 cells rejected, 0.04: 6 %, bench_jam)
 GROW = 2.0            # step growth while unloaded
@@ -264,11 +267,11 @@ def discover_cell(cell, p_target: float = 1e-7, p_tol: float = 1e-4, fire: FireP
 
 
 def discover(bc: str, n: int, ratio: float = 1.4, seed: int = 0, p_target: float = 1e-7, eps_pb: float = 1.0,
-             eps_bb: float = 1.0, p_tol: float = 1e-4, fire: FireParams | None = None, phi0: float = PHI0,
+             eps_bb: float = 1.0, p_tol: float = 1e-4, fire: FireParams | None = None, phi0: float | None = None,
              **kw) -> JamResult:
     """A seeded jammed cell by the discovery protocol: random centres at ``phi0``, then `discover_cell`."""
     validate(bc, n, ratio, eps_pb, eps_bb, p_target)
-    cell = random_cell(bc, n, ratio, seed, phi0, eps_pb=eps_pb, eps_bb=eps_bb)
+    cell = random_cell(bc, n, ratio, seed, PHI0[bc] if phi0 is None else phi0, eps_pb=eps_pb, eps_bb=eps_bb)
     return discover_cell(cell, p_target=p_target, p_tol=p_tol, fire=fire, **kw)
 
 

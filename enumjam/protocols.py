@@ -24,8 +24,8 @@ from .fire import (params_for, B_OK, B_S, P_FTOL, P_FTOL_DECIDE, P_MAXSTEPS, P_S
                    FireParams, fire_init, fire_run, free_index, nl_new)
 from .potentials import polygon_area
 
-PROTOCOLS = {"paper": 5e-4, "fast": 0.3, "discover": 0.5}   # initial packing fraction of each protocol
-# "discover" is not the ladder: growth, bracket and secant (`enumjam.discover`)
+PROTOCOLS = {"paper": 5e-4, "fast": 0.3, "discover": 0.3}   # initial packing fraction of each protocol
+# "discover" is not the ladder: growth, bracket and secant (`enumjam.discover`; phi0 per boundary there)
 
 
 @njit(cache=True)
@@ -216,10 +216,11 @@ def jam(bc: str, n: int, ratio: float = 1.4, seed: int = 0, p_target: float = 1e
     validate(bc, n, ratio, eps_pb, eps_bb, p_target)
     if protocol not in PROTOCOLS:
         raise EnumjamError(f"unknown protocol {protocol!r}: choose one of {', '.join(PROTOCOLS)}")
-    cell = random_cell(bc, n, ratio, seed, PROTOCOLS[protocol], eps_pb=eps_pb, eps_bb=eps_bb)
     if protocol == "discover":
-        from .discover import discover_cell
+        from .discover import PHI0, discover_cell
+        cell = random_cell(bc, n, ratio, seed, PHI0[bc], eps_pb=eps_pb, eps_bb=eps_bb)
         return discover_cell(cell, p_target=p_target, p_tol=p_tol, fire=fire)
+    cell = random_cell(bc, n, ratio, seed, PROTOCOLS[protocol], eps_pb=eps_pb, eps_bb=eps_bb)
     return jam_cell(cell, p_target=p_target, p_tol=p_tol, fire=fire, check=check)
 
 
