@@ -1,11 +1,19 @@
-"""Regenerate the committed catalog: every distinct packing for N = 2, 4, 6, 8 and pbc, fxw, flw.
+"""Regenerate the committed catalog: every distinct packing for N = 2, 4, 6, 8 and pbc, fxw, flw (+ pbc N = 10).
 
-    python catalog/generate.py [--samples 10000] [--max-samples 50000] [--workers 1] [--only flw:8 ...]
+    python catalog/generate.py [--pass paper|discover|both] [--workers 1] [--only flw:8 ...]
 
-Each (boundary, N) runs `enumjam enumerate` to --samples, then keeps extending by --samples until the
-list is complete by its own estimate (no class seen only once, or Good-Turing unseen probability
-< 1e-4) or --max-samples is reached.  Runs resume from catalog/<bc>/N<n>.log.jsonl, so an interrupted
-generation loses nothing: rerun the same command.  Finally catalog/README.md's table is rewritten.
+Two passes per (boundary, N):
+
+* paper: the paper protocol to --samples (10^4) samples: the frequencies (`count`) the paper's
+  statistics use.  Resumes from catalog/<bc>/N<n>.log.jsonl.
+* discover: the discovery protocol (`enumjam.discover`), extended by --chunk samples at a time until
+  the Good-Turing unseen probability of its samples is below 1e-5 (`complete`) and at least the
+  minimum for that N (`DISCOVER_MIN`: 10^5 at N <= 4, 5 x 10^5 at N = 6, 10^6 at N >= 8) is reached,
+  or --max-discover.  Adds `discover_count`, new classes (count 0) and the completeness estimates.
+  Resumes from catalog/<bc>/N<n>.discover.log.
+
+The order is small N first (`ORDER`).  An interrupted generation loses nothing: rerun the same command
+(progress bars show each pass).  catalog/README.md's table is rewritten after every chunk.
 """
 from __future__ import annotations
 
@@ -16,23 +24,29 @@ from pathlib import Path
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent))
 
-from enumjam import catalog as C  # noqa: E402
-from enumjam.sampling import enumerate_packings  # noqa: E402
+from enumjam import catalog as C
+from enumjam.sampling import enumerate_packings
 
 ORDER = [(bc, n) for n in (2, 4, 6, 8) for bc in ("pbc", "fxw", "flw")]
+DISCOVER_ORDER = ORDER + [("pbc", 10)]
+PAPER_N = (2, 4, 6, 8)                       # the paper pass covers these N
+DISCOVER_MIN = {2: 100_000, 4: 100_000, 6: 500_000, 8: 1_000_000, 10: 1_000_000}
 
 
 def summary_table() -> str:
-    rows = ["| boundary | N | samples | rejected | packings | isostatic | hypostatic | hyperstatic | seen once | "
-            "Good-Turing unseen | Chao1 | complete |", "|" + "---|" * 12]
-    for bc, n in sorted(ORDER, key=lambda t: (("pbc", "fxw", "flw").index(t[0]), t[1])):
+    rows = [("| boundary | N | paper samples | rejected | discovery samples | rejected | packings | only by discovery | "
+             "isostatic | hypostatic | hyperstatic | seen once | Good-Turing unseen | Chao1 | complete |"),
+            "|" + "---|" * 15]
+    for bc, n in sorted(DISCOVER_ORDER, key=lambda t: (("pbc", "fxw", "flw").index(t[0]), t[1])):
         f = HERE / bc / f"N{n}.json"
         if not f.exists():
-            rows.append(f"| {bc} | {n} | - | - | not yet generated | | | | | | | |")
+            rows.append(f"| {bc} | {n} | - | - | - | - | not yet generated | | | | | | | | |")
             continue
         c = C.load(f)
         b, k = c["by_stability"], c["completeness"]
-        rows.append(f"| {bc} | {n} | {c['samples']} | {c['rejected']} | {len(c['packings'])} | {b['isostatic']} | "
+        only = sum(1 for e in c["packings"] if e["count"] == 0)
+        rows.append(f"| {bc} | {n} | {c['samples']} | {c['rejected']} | {c.get('discover_samples', '-')} | "
+                    f"{c.get('discover_rejected', '-')} | {len(c['packings'])} | {only} | {b['isostatic']} | "
                     f"{b['hypostatic']} | {b['hyperstatic']} | {k['singletons']} | {k['good_turing_unseen']:.1e} | "
                     f"{k['chao1']:.1f} | {'yes' if k['complete'] else 'no'} |")
     return "\n".join(rows)
@@ -50,27 +64,46 @@ def write_readme():
     readme.write_text(text)
 
 
+def paper_pass(bc, n, samples, workers):
+    out = HERE / bc / f"N{n}.json"
+    enumerate_packings(bc, n, samples, out, workers=workers)
+    write_readme()
+
+
+def discover_pass(bc, n, chunk, max_samples, workers):
+    out = HERE / bc / f"N{n}.json"
+    log = C.discover_log_path(out)
+    done = max(0, log.read_text().count("\n") - 1) if log.exists() else 0      # samples already logged
+    target = max(chunk, -(-done // chunk) * chunk)
+    while True:
+        cat = enumerate_packings(bc, n, target, out, workers=workers, protocol="discover")
+        write_readme()
+        if (cat["completeness"]["complete"] and target >= DISCOVER_MIN[n]) or target >= max_samples:
+            return cat
+        target = min(target + chunk, max_samples)
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--samples", type=int, default=10_000)
-    ap.add_argument("--max-samples", type=int, default=50_000)
+    ap.add_argument("--pass", dest="which", choices=("paper", "discover", "both"), default="both")
+    ap.add_argument("--samples", type=int, default=10_000, help="paper-pass samples")
+    ap.add_argument("--chunk", type=int, default=50_000, help="discovery samples per extension")
+    ap.add_argument("--max-discover", type=int, default=2_000_000)
     ap.add_argument("--workers", type=int, default=1)
-    ap.add_argument("--only", nargs="*", default=None, help="e.g. flw:8 pbc:6")
+    ap.add_argument("--only", nargs="*", default=None, help="e.g. flw:8 pbc:10")
     ap.add_argument("--table-only", action="store_true")
     args = ap.parse_args(argv)
     if args.table_only:
         write_readme()
         return 0
-    todo = ORDER if not args.only else [(s.split(":")[0], int(s.split(":")[1])) for s in args.only]
-    for bc, n in todo:
-        out = HERE / bc / f"N{n}.json"
-        target = args.samples
-        while True:
-            cat = enumerate_packings(bc, n, target, out, workers=args.workers)
-            write_readme()
-            if cat["completeness"]["complete"] or target >= args.max_samples:
-                break
-            target = min(target + args.samples, args.max_samples)
+    only = None if not args.only else [(s.split(":")[0], int(s.split(":")[1])) for s in args.only]
+    if args.which in ("paper", "both"):
+        for bc, n in only or ORDER:
+            if n in PAPER_N:
+                paper_pass(bc, n, args.samples, args.workers)
+    if args.which in ("discover", "both"):
+        for bc, n in only or DISCOVER_ORDER:
+            discover_pass(bc, n, args.chunk, args.max_discover, args.workers)
     return 0
 
 

@@ -285,8 +285,9 @@ def enumerate_packings(bc: str, n: int, samples: int, out, seed: int = 0, ratio:
     bar = None
     if progress:
         from tqdm import tqdm
+        import sys
         bar = tqdm(total=samples, initial=samples - len(todo), desc=f"{bc} N={n} {protocol}", unit="sample",
-                   dynamic_ncols=True)
+                   dynamic_ncols=True, mininterval=0.5 if sys.stderr.isatty() else 60.0)
     keys = {}               # exact key (`quick_key`) -> class id, for a discovery pass
     pending = {}            # class id -> future of its catalog entry (the expensive per-class work)
 
@@ -321,7 +322,7 @@ def enumerate_packings(bc: str, n: int, samples: int, out, seed: int = 0, ratio:
                 harvest(block=False)
                 if bar is not None:
                     bar.update(1)
-                    bar.set_postfix(classes=clf.next_id)
+                    bar.set_postfix(classes=clf.next_id, refresh=False)
                 if time.monotonic() - last > write_every:
                     log.sync()
                     if discovering:
