@@ -1,0 +1,119 @@
+"""The discovery protocol: it reaches the paper's packings, by a shorter route, and extends catalogs safely."""
+import json
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from enumjam import catalog as C
+from enumjam import jam
+from enumjam.classify import contact_graph, same_graph
+from enumjam.contacts import analyze
+from enumjam.discover import discover_cell
+from enumjam.fire import FireParams
+from enumjam.potentials import pressure
+from enumjam.protocols import jam_cell
+from enumjam.refine import phi_j_float
+from enumjam.sampling import enumerate_packings
+
+CATALOG = Path(__file__).resolve().parents[1] / "catalog"
+BCS = ("pbc", "fxw", "flw")
+
+
+@pytest.mark.parametrize("bc", BCS)
+def test_discovered_states_are_packings_at_the_target(bc):
+    """Every accepted state is a FIRE minimum (max |F_free| < ftol) inside the pressure band, and its
+    pressure recomputed from scratch (potentials.pressure) is the one the loop reports."""
+    ftol = FireParams().ftol
+    for seed in range(4):
+        r = jam(bc, 6, seed=seed, protocol="discover")
+        assert r.ok, (seed, r.status)
+        assert abs(r.pressure - 1e-7) < 1e-4 * 1e-7
+        assert r.max_force < ftol
+        assert pressure(r.cell) == pytest.approx(r.pressure, rel=1e-9)
+        assert r.seconds > 0
+
+
+@pytest.mark.parametrize("bc", ("pbc", "fxw"))
+def test_secant_gives_the_ladders_packing_where_the_network_holds(bc):
+    """From one state just below onset (a discovered packing decompressed by 2e-4 in ln phi: every
+    contact opens, the network is held on recompression), the paper's restore-and-halve ladder and the
+    discovery secant reach the same packing: same contact graph and phi_J to 1e-9."""
+    res = jam(bc, 6, seed=1, protocol="discover")
+    start = res.cell.copy()
+    start.affine(np.eye(2) * np.exp(0.5 * 2e-4), scale_rest=True)
+    a, b = start.copy(), start.copy()
+    ra = jam_cell(a, dphi=2e-5)                 # the ladder, from below
+    rb = discover_cell(b, dq0=2e-5)             # growth, bracket and secant
+    assert ra.ok and rb.ok
+    na, nb = analyze(ra.cell), analyze(rb.cell)
+    assert na.stable and nb.stable
+    assert same_graph(contact_graph(ra.cell, na), contact_graph(rb.cell, nb))
+    assert phi_j_float(ra.cell, net=na) == pytest.approx(phi_j_float(rb.cell, net=nb), rel=1e-9)
+    assert rb.n_fire_steps < ra.n_fire_steps
+
+
+def _copy_catalog(bc, n, tmp_path):
+    d = tmp_path / bc
+    d.mkdir()
+    for suffix in (".json", ".log.jsonl"):
+        shutil.copy(CATALOG / bc / f"N{n}{suffix}", d / f"N{n}{suffix}")
+    return d / f"N{n}.json"
+
+
+@pytest.mark.parametrize("bc", BCS)
+def test_discovery_at_n4_finds_only_the_paper_classes(bc, tmp_path):
+    """A discovery pass over a committed paper catalog (10^4 paper samples) finds no class the paper
+    protocol did not find, keeps every id and count of the paper pass, and hits the common classes."""
+    out = _copy_catalog(bc, 4, tmp_path)
+    paper = C.load(out)
+    cat = enumerate_packings(bc, 4, 150, out, protocol="discover", progress=False)
+    old = {e["id"]: e["count"] for e in paper["packings"]}
+    new = {e["id"]: (e["count"], e["discover_count"]) for e in cat["packings"]}
+    assert set(new) == set(old)                                  # nothing new, nothing lost
+    assert all(new[i][0] == old[i] for i in old)                 # paper counts kept
+    assert sum(d for _, d in new.values()) + cat["discover_rejected"] + cat["discover_failed"] == 150
+    common = [i for i in old if old[i] > 0.1 * paper["samples"]]
+    assert all(new[i][1] > 0 for i in common)
+
+
+def test_extending_a_catalog_by_discovery_keeps_ids_and_counts(tmp_path):
+    """Paper pass, then a discovery pass that finds new classes: every paper id, count, phi_J and seed
+    is kept; new classes get the next ids with count 0; the compact log costs a few bytes a sample; a
+    resumed discovery pass equals an uninterrupted one."""
+    out = tmp_path / "a" / "N6.json"
+    paper = enumerate_packings("fxw", 6, 30, out, seed=5, progress=False)
+    cat = enumerate_packings("fxw", 6, 60, out, seed=5, protocol="discover", progress=False)
+    before = {e["id"]: e for e in paper["packings"]}
+    after = {e["id"]: e for e in cat["packings"]}
+    for i, e in before.items():
+        assert after[i]["count"] == e["count"]
+        assert after[i]["phi_J"] == e["phi_J"] and after[i]["seed"] == e["seed"]
+    only = [e for e in cat["packings"] if e["id"] not in before]
+    assert only, "60 discovery samples at fxw N=6 find classes 30 paper samples did not"
+    assert all(e["count"] == 0 and e["discover_count"] > 0 and e["seed_protocol"] == "discover" for e in only)
+    assert min(e["id"] for e in only) > max(before)
+    assert cat["samples"] == 30 and cat["discover_samples"] == 60
+    log = C.discover_log_path(out)
+    body = log.read_text().splitlines()[1:]
+    assert len(body) == 60 and log.stat().st_size - len(log.read_text().splitlines()[0]) < 6 * 60
+    # the same two passes, the discovery one cut in two
+    out2 = tmp_path / "b" / "N6.json"
+    enumerate_packings("fxw", 6, 30, out2, seed=5, progress=False)
+    enumerate_packings("fxw", 6, 25, out2, seed=5, protocol="discover", progress=False)
+    cat2 = enumerate_packings("fxw", 6, 60, out2, seed=5, protocol="discover", progress=False)
+    keep = ("id", "count", "discover_count", "phi_J", "seed")
+    assert [{k: e[k] for k in keep} for e in cat2["packings"]] == [{k: e[k] for k in keep} for e in cat["packings"]]
+    assert cat2["completeness"] == cat["completeness"]
+
+
+def test_completeness_is_computed_on_the_discovery_samples(tmp_path):
+    """With discovery samples the estimates use discover_count; the paper pass's own are kept beside."""
+    out = tmp_path / "N4.json"
+    enumerate_packings("pbc", 4, 20, out, progress=False)
+    cat = enumerate_packings("pbc", 4, 40, out, protocol="discover", progress=False)
+    d = [e["discover_count"] for e in cat["packings"]]
+    assert cat["completeness"] == C.completeness(d, sum(d))
+    assert cat["completeness_paper"] == C.completeness([e["count"] for e in cat["packings"]], 20)
+    json.dumps(cat)
