@@ -52,15 +52,40 @@ def summary_table() -> str:
     return "\n".join(rows)
 
 
+def equivalence_table() -> str:
+    """Paper against discovery class frequencies for every file that has both passes."""
+    rows = [("| boundary | N | paper samples | discovery samples | classes paper | classes discovery | in both | "
+             "only discovery | TVD | chi-square (dof) | p-value |"), "|" + "---|" * 11]
+    for bc, n in sorted(ORDER, key=lambda t: (("pbc", "fxw", "flw").index(t[0]), t[1])):
+        f = HERE / bc / f"N{n}.json"
+        if not f.exists():
+            continue
+        c = C.load(f)
+        if not c.get("discover_samples"):
+            continue
+        q = C.compare_passes(c)
+        only = q["classes_discover"] - q["classes_both"]
+        chi = "-" if q["chi2"] is None else f"{q['chi2']:.4g} ({q['dof']})"
+        pv = "-" if q["p_value"] is None else f"{q['p_value']:.2g}"
+        tvd = "-" if q["tvd"] is None else f"{q['tvd']:.3f}"
+        rows.append(f"| {bc} | {n} | {q['paper_samples']} | {q['discover_samples']} | {q['classes_paper']} | "
+                    f"{q['classes_discover']} | {q['classes_both']} | {only} | {tvd} | {chi} | {pv} |")
+    return "\n".join(rows)
+
+
+def _replace_block(text, tag, body):
+    start, end = f"<!-- {tag} -->", f"<!-- /{tag} -->"
+    block = f"{start}\n{body}\n{end}"
+    if start in text:
+        return text[:text.index(start)] + block + text[text.index(end) + len(end):]
+    return text.rstrip() + "\n\n" + block + "\n"
+
+
 def write_readme():
     readme = HERE / "README.md"
     text = readme.read_text() if readme.exists() else "# Catalog\n"
-    start, end = "<!-- table -->", "<!-- /table -->"
-    block = f"{start}\n{summary_table()}\n{end}"
-    if start in text:
-        text = text[:text.index(start)] + block + text[text.index(end) + len(end):]
-    else:
-        text = text.rstrip() + "\n\n" + block + "\n"
+    text = _replace_block(text, "table", summary_table())
+    text = _replace_block(text, "equivalence", equivalence_table())
     readme.write_text(text)
 
 

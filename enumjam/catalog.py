@@ -49,6 +49,28 @@ def completeness(counts: list, n_samples: int) -> dict:
             "complete": bool(S > 0 and n_samples > 0 and f1 / n_samples < COMPLETE_P0)}
 
 
+def compare_passes(cat: dict) -> dict:
+    """Class frequencies of the paper pass (``count``) against the discovery pass (``discover_count``):
+    total variation distance TVD = 1/2 sum_i |p_i - q_i| and Pearson's chi-square test of homogeneity
+    on the 2 x S table of counts (scipy.stats.chi2_contingency; classes seen by neither are dropped)."""
+    from scipy.stats import chi2_contingency
+
+    rows = [(e["count"], e.get("discover_count", 0)) for e in cat["packings"]]
+    rows = [r for r in rows if r[0] + r[1] > 0]
+    a = np.array(rows, dtype=float).T
+    na, nb = a.sum(axis=1)
+    out = {"classes_paper": int((a[0] > 0).sum()), "classes_discover": int((a[1] > 0).sum()),
+           "classes_both": int(((a[0] > 0) & (a[1] > 0)).sum()), "paper_samples": int(na),
+           "discover_samples": int(nb)}
+    if na == 0 or nb == 0:
+        return {**out, "tvd": None, "chi2": None, "dof": None, "p_value": None}
+    tvd = 0.5 * float(np.abs(a[0] / na - a[1] / nb).sum())
+    if a.shape[1] < 2:
+        return {**out, "tvd": tvd, "chi2": 0.0, "dof": 0, "p_value": 1.0}
+    chi2, pval, dof, _ = chi2_contingency(a)
+    return {**out, "tvd": tvd, "chi2": float(chi2), "dof": int(dof), "p_value": float(pval)}
+
+
 def atomic_write_json(path, obj) -> None:
     """Write JSON to a temporary file in the same folder, fsync, then rename over ``path``."""
     path = Path(path)

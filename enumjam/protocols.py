@@ -24,7 +24,7 @@ from .fire import (params_for, B_OK, B_S, P_FTOL, P_FTOL_DECIDE, P_MAXSTEPS, P_S
                    FireParams, fire_init, fire_run, free_index, nl_new)
 from .potentials import polygon_area
 
-PROTOCOLS = {"paper": 5e-4, "fast": 0.3, "discover": 0.3}   # initial packing fraction of each protocol
+PROTOCOLS = {"paper": 5e-4, "fast": 0.3, "discover": 0.05}   # initial packing fraction of each protocol
 # "discover" is not the ladder: growth, bracket and secant (`enumjam.discover`; phi0 per boundary there)
 
 
