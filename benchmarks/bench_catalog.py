@@ -15,10 +15,12 @@ import tempfile
 import time
 from pathlib import Path
 
+import numpy as np
+
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-from benchmarks._results import machine, table, write_section  # noqa: E402
-from enumjam.sampling import enumerate_packings  # noqa: E402
+from benchmarks._results import machine, table, write_section
+from enumjam.sampling import enumerate_packings
 
 
 def rate(bc, n, samples, workers):
@@ -28,11 +30,106 @@ def rate(bc, n, samples, workers):
         return samples / (time.perf_counter() - t0)
 
 
+def overhead(bc, n, samples):
+    """Per-sample stages of a discovery sample (ms, medians over seeds 0..samples-1): the jam, the contact
+    analysis (with its restart check), the exact key, and the full description a key miss costs
+    (float64 refinement + phi_J + graph) with the classifier's hash + isomorphism test."""
+    import json
+
+    from enumjam.discover import retry_unstable
+    from enumjam.io import cell_to_dict
+    from enumjam.protocols import jam
+    from enumjam.sampling import Classifier, describe, quick_key
+
+    cat = json.loads((Path(__file__).resolve().parent.parent / "catalog" / bc / f"N{n}.json").read_text())
+    clf = Classifier(cat["packings"])
+    t = {k: [] for k in ("jam", "analyze", "key", "describe", "match")}
+    for s in range(samples):
+        t0 = time.perf_counter()
+        r = jam(bc, n, seed=s, protocol="discover")
+        t1 = time.perf_counter()
+        r, net, _ = retry_unstable(r, s)
+        t2 = time.perf_counter()
+        if not (r.ok and net.stable):
+            continue
+        quick_key(r.cell, net)
+        t3 = time.perf_counter()
+        res = {"cell": cell_to_dict(r.cell), "net": net, "stability": net.stability}
+        describe(res, 1e-7, r.cell)
+        t4 = time.perf_counter()
+        clf.match(res)
+        t5 = time.perf_counter()
+        for k, a, b in (("jam", t0, t1), ("analyze", t1, t2), ("key", t2, t3), ("describe", t3, t4),
+                        ("match", t4, t5)):
+            t[k].append(1e3 * (b - a))
+    return {k: float(np.median(v)) for k, v in t.items()}
+
+
+def per_class(bc, n, k):
+    """Seconds of the per-class work (`entries.new_entry`: mpmath refinement, phi_J to 40 digits,
+    canonical form, verification) for the first k committed classes of the file, from their seeds."""
+    import json
+
+    from enumjam.entries import new_entry
+    from enumjam.sampling import process_sample
+
+    cat = json.loads((Path(__file__).resolve().parent.parent / "catalog" / bc / f"N{n}.json").read_text())
+    out = []
+    for e in cat["packings"][:k]:
+        res = process_sample(bc, n, 1.4, e["seed"], 1.0, 1.0, "paper", 1e-7)
+        t0 = time.perf_counter()
+        new_entry(e["id"], res, 1e-7, 50)
+        out.append((e["stability"], time.perf_counter() - t0))
+    return out
+
+
+def main_overhead(args):
+    rows = []
+    for bc in ("pbc", "fxw", "flw"):
+        o = overhead(bc, args.n, args.samples)
+        miss = o["describe"] + o["match"]
+        rows.append([bc, args.n, args.samples, f"{o['jam']:.2f}", f"{o['analyze']:.2f}", f"{o['key']:.3f}",
+                     f"{o['describe']:.2f}", f"{o['match']:.2f}", f"{o['jam'] + o['analyze'] + o['key']:.2f}",
+                     f"{o['jam'] + o['analyze'] + miss:.2f}"])
+        print(*rows[-1], flush=True)
+    pc = []
+    for bc in ("pbc", "fxw", "flw"):
+        ts = per_class(bc, args.n, args.classes)
+        med = float(np.median([t for _, t in ts]))
+        hyp = [t for s, t in ts if s == "hypostatic"]
+        pc.append([bc, args.n, len(ts), f"{med:.2f}", f"{max(t for _, t in ts):.2f}",
+                   f"{np.median(hyp):.2f}" if hyp else "-"])
+        print(*pc[-1], flush=True)
+    md = "\n".join([
+        "## bench_catalog: per-sample and per-class cost of a discovery pass",
+        (f"`python benchmarks/bench_catalog.py --overhead --n {args.n} --samples {args.samples} "
+        f"--classes {args.classes}` on {machine()} (shared; compare columns of one run)."),
+        ("ms per discovery sample, medians: jam (`protocol=\"discover\"`), contact analysis with the restart "
+        "check (`discover.retry_unstable`), the exact key (`sampling.quick_key`); a key miss adds the "
+        "float64 description (`sampling.describe`: refinement, phi_J, graph) and the classifier "
+        "(WL hash + isomorphism).  A known key costs jam + analysis + key."),
+        "",
+        table(["bc", "N", "samples", "jam", "analysis", "key", "describe", "hash + iso", "sample (key hit)",
+               "sample (key miss)"], rows),
+        "",
+        "Per-class work (`entries.new_entry`) on the first committed classes of catalog/<bc>/N<n>.json, s:",
+        "",
+        table(["bc", "N", "classes", "median s", "max s", "median s (hypostatic)"], pc),
+    ])
+    print(md)
+    write_section("bench_catalog_overhead", md)
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser()
     ap.add_argument("--samples", type=int, default=60)
     ap.add_argument("--quick", action="store_true", help="N = 2, 4 only, 20 samples")
+    ap.add_argument("--overhead", action="store_true", help="per-sample stages and per-class work instead")
+    ap.add_argument("--n", type=int, default=8)
+    ap.add_argument("--classes", type=int, default=6)
     args = ap.parse_args(argv)
+    if args.overhead:
+        return main_overhead(args)
     ns = (2, 4) if args.quick else (2, 4, 6, 8)
     samples = 20 if args.quick else args.samples
     rate("fxw", 2, 4, 1)                       # compile / load the Numba cache
@@ -54,8 +151,8 @@ def main(argv=None):
         "",
         table(["bc", "N", "samples/s serial", "samples/s 2 workers", "speed-up", "min per 10^4 (2 workers)"], rows),
         "",
-        f"Estimated whole catalog (3 x N in {list(ns)} x 10^4 samples, 2 workers): {total / 60:.1f} min "
-        f"(target: under 30 min).",
+        (f"Estimated whole catalog (3 x N in {list(ns)} x 10^4 samples, 2 workers): {total / 60:.1f} min "
+        f"(target: under 30 min)."),
     ])
     print(md)
     write_section("bench_catalog", md)

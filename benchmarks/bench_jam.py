@@ -45,6 +45,7 @@ from benchmarks._results import machine, table, write_section  # noqa: E402
 from enumjam.fire import FireParams, fire_minimize, reference_fire_minimize  # noqa: E402
 from enumjam.potentials import energy_forces  # noqa: E402
 from enumjam.contacts import analyze
+from enumjam.discover import retry_unstable
 from enumjam.protocols import jam  # noqa: E402
 
 BCS = ("pbc", "fxw", "flw")
@@ -266,18 +267,24 @@ def main(argv=None):
             s_here = max(3, seeds // 2) if n >= 16 else seeds
             rec = {}
             for proto in PROTOS:
-                ts, steps, bad, rej = [], [], 0, 0
+                ts, steps, bad, rej, lost = [], [], 0, 0, 0
                 for s in range(s_here):
                     r = jam(bc, n, seed=s, protocol=proto)
                     ts.append(1e3 * r.seconds)
                     steps.append(r.n_fire_steps)
                     bad += r.status != 0
                     rej += r.status == 0 and not analyze(r.cell).stable     # outside the timing
+                    if proto == "discover":         # what sampling keeps: after the restarts, untimed
+                        r2, net, _ = retry_unstable(r, s)
+                        lost += not (r2.ok and net.stable)
                 rec[proto] = (q(ts), float(np.median(steps)), bad, rej)
+                if proto == "discover":
+                    rec["lost"] = lost
             row = [bc, n, s_here]
             for proto in PROTOS:
                 (m_, i_), st_, bad, rej = rec[proto]
                 row += [fmt(m_, i_), f"{st_:.3g}", f"{bad}/{rej}"]
+            row.append(rec["lost"])
             row.append(f"{rec['paper'][0][0] / rec['discover'][0][0]:.3g}x")
             rows_jam.append(row)
             print("jam", rows_jam[-1], flush=True)
@@ -325,11 +332,12 @@ def main(argv=None):
         "",
         "ms per jammed cell, median ± IQR over seeds 0..S-1 (same seeds for every protocol); steps = median "
         "FIRE steps per cell; fail/rej = cells that did not reach the target (status != 0) / reached it "
-        "but are not mechanically stable (contacts.analyze, not timed); paper/discover = ratio of the "
-        "median times.",
+        "but are not mechanically stable (contacts.analyze, not timed); lost after restarts = discovery cells "
+        "that are still no packing after `discover.retry_unstable` (what a catalog run keeps; untimed); "
+        "paper/discover = ratio of the median times.",
         "",
         table(["bc", "N", "S", "paper ms", "paper steps", "fail/rej", "fast ms", "fast steps", "fail/rej",
-               "discover ms", "discover steps", "fail/rej", "paper/discover"], rows_jam),
+               "discover ms", "discover steps", "fail/rej", "lost after restarts", "paper/discover"], rows_jam),
         "",
         f"### One minimization to max |F| < {a.ftol:g} from the same start",
         "",
