@@ -32,21 +32,21 @@ for _v in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_v, "1")
 os.environ.setdefault("XLA_FLAGS", "--xla_cpu_multi_thread_eigen=false intra_op_parallelism_threads=1")
 
-import argparse  # noqa: E402
-import sys  # noqa: E402
+import argparse
+import sys
 import time
 from pathlib import Path
 
-import numpy as np  # noqa: E402
+import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from benchmarks._results import machine, table, write_section  # noqa: E402
-from enumjam.fire import FireParams, fire_minimize, reference_fire_minimize  # noqa: E402
-from enumjam.potentials import energy_forces  # noqa: E402
+from benchmarks._results import machine, table, write_section
 from enumjam.contacts import analyze
 from enumjam.discover import retry_unstable
-from enumjam.protocols import jam  # noqa: E402
+from enumjam.fire import FireParams, fire_minimize, reference_fire_minimize
+from enumjam.potentials import energy_forces
+from enumjam.protocols import jam
 
 BCS = ("pbc", "fxw", "flw")
 PROTOS = ("paper", "fast", "discover")
@@ -93,7 +93,7 @@ def run_lbfgs(cell, ftol):
 
     t0 = time.perf_counter()
     r = sp_minimize(fun, x0[idx], jac=True, method="L-BFGS-B",
-                    options=dict(gtol=ftol, ftol=0.0, maxiter=200_000, maxfun=400_000, maxcor=20))
+                    options={"gtol": ftol, "ftol": 0.0, "maxiter": 200_000, "maxfun": 400_000, "maxcor": 20})
     dt = time.perf_counter() - t0
     xf[idx] = r.x
     _, F = energy_forces(cell, xf)
@@ -114,7 +114,7 @@ def jax_available():
             import jax.numpy as jnp  # noqa: F401
             from jax_md import minimize, space  # noqa: F401
             _JAX = True
-        except Exception:  # pragma: no cover - optional dependency
+        except Exception:  # noqa: BLE001 - optional dependency, any import failure means absent
             _JAX = False
     return _JAX
 
@@ -237,7 +237,7 @@ def run_fire(fn, cell, prm, reps):
     for _ in range(reps):
         x = x0.copy()
         t0 = time.perf_counter()
-        steps, fmax, U, _, _, ok = fn(x, cell.free, *args, prm)
+        steps, fmax, _, _, _, ok = fn(x, cell.free, *args, prm)
         ts.append(time.perf_counter() - t0)
     return ts, int(steps), float(fmax), bool(ok)
 
@@ -290,23 +290,22 @@ def main(argv=None):
             print("jam", rows_jam[-1], flush=True)
 
             cell = start_state(bc, n)
-            tf, steps_f, fmax_f, ok_f = run_fire(fire_minimize, cell, prm, reps)
-            tr, steps_r, _, _ = run_fire(reference_fire_minimize, cell, prm, max(2, reps // 2))
+            tf, steps_f, _, _ = run_fire(fire_minimize, cell, prm, reps)
+            tr, _steps_r, _, _ = run_fire(reference_fire_minimize, cell, prm, max(2, reps // 2))
             run_lbfgs(cell.copy(), a.ftol)  # warm-up (imports, first calls)
             tl = []
             for _ in range(max(2, reps // 2)):
                 dt, nit, fmax_l, nfev = run_lbfgs(cell.copy(), a.ftol)
                 tl.append(dt)
             if have_jax:
-                tj, steps_j, fmax_j, uerr = run_jaxmd(cell, a.ftol, fp, max(2, reps // 2))
+                tj, steps_j, _, uerr = run_jaxmd(cell, a.ftol, fp, max(2, reps // 2))
             else:
-                tj, steps_j, fmax_j, uerr = [np.nan], 0, np.nan, np.nan
+                tj, steps_j, uerr = [np.nan], 0, np.nan
             mf = float(np.median(tf))
             mr = float(np.median(tr))
             ml = float(np.median(tl))
             mj = float(np.median(tj))
             us_f = 1e6 * mf / max(steps_f, 1)
-            us_r = 1e6 * mr / max(steps_r, 1)
             us_j = 1e6 * mj / max(steps_j, 1) if have_jax else np.nan
             rows_min.append([
                 bc, n, f"{steps_f}", fmt(1e3 * mf), fmt(us_f, 1e6 * (np.quantile(tf, .75) - np.quantile(tf, .25)) / max(steps_f, 1)),
@@ -330,25 +329,25 @@ def main(argv=None):
         "",
         "### Jammed cells (MODEL.md protocol 1 to p_t = 1e-7 within 1e-4)",
         "",
-        "ms per jammed cell, median ± IQR over seeds 0..S-1 (same seeds for every protocol); steps = median "
+        ("ms per jammed cell, median ± IQR over seeds 0..S-1 (same seeds for every protocol); steps = median "
         "FIRE steps per cell; fail/rej = cells that did not reach the target (status != 0) / reached it "
         "but are not mechanically stable (contacts.analyze, not timed); lost after restarts = discovery cells "
         "that are still no packing after `discover.retry_unstable` (what a catalog run keeps; untimed); "
-        "paper/discover = ratio of the median times.",
+        "paper/discover = ratio of the median times."),
         "",
         table(["bc", "N", "S", "paper ms", "paper steps", "fail/rej", "fast ms", "fast steps", "fail/rej",
                "discover ms", "discover steps", "fail/rej", "lost after restarts", "paper/discover"], rows_jam),
         "",
         f"### One minimization to max |F| < {a.ftol:g} from the same start",
         "",
-        "Start: the seed-0 paper-protocol cell compressed by 1% in phi, free DOFs perturbed by "
+        ("Start: the seed-0 paper-protocol cell compressed by 1% in phi, free DOFs perturbed by "
         "N(0, 1e-3). FIRE = enumjam.fire.fire_minimize; ref = the plain FIRE loop calling "
         "potentials.forces (identical trajectory, reported as its time ratio); ratios are "
         "peer time / enumjam FIRE time in this run; us/step ± IQR over repeats. "
         "jax-md runs its FIRE (not 2.0) with the same dt/alpha parameters, so its step count differs; "
         "'dU' is the relative difference of the jax energy and enumjam's at the start. "
         "L-BFGS-B ends on its line search before the tolerance wherever its max F is above it; "
-        "its time is the time to that stop.",
+        "its time is the time to that stop."),
         "",
         table(["bc", "N", "FIRE steps", "FIRE ms", "FIRE us/step", "ref/FIRE", "L-BFGS-B", "L-BFGS-B ms",
                "ratio", "L-BFGS-B max F", "jax-md steps", "jax-md ms", "ratio", "jax-md us/step",
