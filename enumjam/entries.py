@@ -41,7 +41,7 @@ def new_entry(pid: int, res: dict, p_target: float, dps: int) -> dict:
     net = res.get("net")              # the sample's network, passed along by `sampling.process_sample`
     if net is None:
         net = analyze(cell, with_hessian=False)
-    rm = refine(cell, p_target, precision="mp", dps=dps, net=net)
+    rm = refine(cell, p_target, precision="mp", dps=dps, net=net, mixed=True)
     # rattlers are not part of the refined network: let them move off any residual-level overlap
     x_mp = relax_rattlers(rm, net.rattlers)
     # the continuation to p -> 0 starts from the refined state (FIRE leaves quartic modes far out)

@@ -285,8 +285,24 @@ def _residual_norm(topo, x0, u, p_target, precision):
     return mp.sqrt(sum(v * v for v in R[0]))
 
 
+def _mixed_residual(topo, x0, u, p_target):
+    """The mpmath residual vector (force, pressure and gauge rows) at u, real arithmetic only."""
+    X = np.array(x0, dtype=object)[None, :].copy()
+    X[0, topo.unknown] = np.array(u[:-1], dtype=object)
+    r = list(_residual(topo, X, np.array([u[-1]], dtype=object), p_target, _MP_SQRT)[0])
+    if len(topo.gauge):
+        z0 = np.array([x0[i] for i in topo.unknown], dtype=object)
+        r += list(topo.gauge.astype(object) @ (np.array(u[:-1], dtype=object) - z0))
+    return r
+
+
+def _float_jacobian(topo, x0, u, p_target):
+    """The Jacobian of `_system` in float64 (complex step) at float(u)."""
+    return _system(topo, [float(v) for v in x0], [float(v) for v in u], float(p_target), "float64")[1]
+
+
 def newton(topo: Topology, p_target, precision="float64", dps=50, x_start=None, rho_start=1.0,
-           max_iter=200, tol=None):
+           max_iter=200, tol=None, mixed=False):
     """Gauss-Newton with backtracking on the fixed-network equations.
 
     Returns (x, rho, residual history, converged).  A step is halved (up to 12 times) until the
@@ -310,6 +326,8 @@ def newton(topo: Topology, p_target, precision="float64", dps=50, x_start=None, 
         ok_tol = max(tol, 1e-6 * p_target)
     u = [x0[i] for i in topo.unknown] + [rho]
     hist = []
+    if mixed and precision != "float64":
+        return _newton_mixed(topo, x0, u, p_target, tol, ok_tol, max_iter)
     for _ in range(max_iter):
         r, J = _system(topo, x0, u, p_target, precision)
         nres = len(r) - len(topo.gauge)
@@ -340,6 +358,31 @@ def newton(topo: Topology, p_target, precision="float64", dps=50, x_start=None, 
     return x, u[-1], hist, bool(hist[-1] < ok_tol)
 
 
+def _newton_mixed(topo, x0, u, p_target, tol, ok_tol, max_iter):
+    """Newton by iterative refinement: the residual in mpmath, the Jacobian and the solve in float64.
+    Each step gains ~16 - log10(cond J) digits (quadratic convergence is not needed when the float64
+    Jacobian is accurate to 1e-16 relative), at one real mpmath residual evaluation per step instead
+    of one complex evaluation per unknown.  For well-conditioned systems only (the refinement at p_t,
+    the contact equations); the continuation to p -> 0 of a hypostatic packing (cond ~ 1/p) keeps
+    the mpmath Jacobian."""
+    hist = []
+    for _ in range(max_iter):
+        r = _mixed_residual(topo, x0, u, p_target)
+        nres = len(r) - len(topo.gauge)
+        hist.append(max(abs(v) for v in r[:nres]))
+        if hist[-1] < tol:
+            break
+        if len(hist) > 4 and not min(hist[-4:-1]) > hist[-1]:
+            break          # stalled (too ill-conditioned for a float64 Jacobian)
+        J = _float_jacobian(topo, x0, u, p_target)
+        du = np.linalg.lstsq(J, -np.array([float(v) for v in r]), rcond=None)[0]
+        u = [a + mp.mpf(float(b)) for a, b in zip(u, du)]
+    x = list(x0)
+    for m, idx in enumerate(topo.unknown):
+        x[idx] = u[m]
+    return x, u[-1], hist, bool(hist[-1] < ok_tol)
+
+
 def _canonical_cell(topo: Topology, x, rho) -> Cell:
     """Divide every length by rho (radii back to canonical) and return a float64 Cell."""
     c = topo.cell.copy()
@@ -351,12 +394,13 @@ def _canonical_cell(topo: Topology, x, rho) -> Cell:
 
 
 def refine(cell: Cell, p_target: float = 1e-7, precision: str = "float64", dps: int = 50,
-           net: ContactNetwork | None = None) -> Refined:
-    """Refine a relaxed cell (e.g. from FIRE) to force balance at exactly ``p_target``."""
+           net: ContactNetwork | None = None, mixed: bool = False) -> Refined:
+    """Refine a relaxed cell (e.g. from FIRE) to force balance at exactly ``p_target``; ``mixed``: an
+    mpmath refinement with the float64 Jacobian (`_newton_mixed`)."""
     if not p_target > 0:
         raise EnumjamError(f"refinement needs a positive target pressure, got {p_target}")
     topo = topology(cell, net)
-    x, rho, hist, ok = newton(topo, p_target, precision, dps)
+    x, rho, hist, ok = newton(topo, p_target, precision, dps, mixed=mixed)
     xc = [v / rho for v in x]
     lat = [v / rho for v in np.asarray(cell.lattice, dtype=object).ravel()] if cell.periodic else []
     rest = [v / rho for v in np.asarray(cell.rest, dtype=object)]
@@ -399,7 +443,9 @@ def jamming_point(cell: Cell, dps: int = 50, net: ContactNetwork | None = None,
     x_good, rho_good, p_good = None, 1.0, None
     f_now = mp.mpf(factor)
     while True:
-        xt, rt, hist, ok = newton(topo, p, "mp", work, x_start=x_good, rho_start=rho_good)
+        xt, rt, _, ok = newton(topo, p, "mp", work, x_start=x_good, rho_start=rho_good, mixed=True)
+        if not ok:          # too ill-conditioned for the float64 Jacobian (cond ~ 1/p): full mpmath
+            xt, rt, _, ok = newton(topo, p, "mp", work, x_start=x_good, rho_start=rho_good)
         if not ok:
             # too long a step down in p along a quartic mode: halve it (in log p) from the last solution
             f_now = mp.sqrt(f_now)
@@ -466,16 +512,28 @@ def jamming_point_contacts(cell: Cell, net: ContactNetwork | None = None, dps: i
     g = topo.gauge.astype(object)
     u = list(z0) + [mp.mpf(1)]
     tol = mp.mpf(10) ** (-(dps - 8))
+    xf = [float(v) for v in x0]
+    gf = topo.gauge
+    hist = []
     for _ in range(60):
-        r, J = _complex_step(topo, x0, u, lambda X, rho, sq: _contact_residual(topo, X, rho, sq), "mp")
+        # iterative refinement: the residual in mpmath, the Jacobian in float64 (the contact equations
+        # of an isostatic or hyperstatic packing are well conditioned), as `_newton_mixed`
+        X = np.array(x0, dtype=object)[None, :].copy()
+        X[0, topo.unknown] = np.array(u[:-1], dtype=object)
+        r = _contact_residual(topo, X, np.array([u[-1]], dtype=object), _MP_SQRT)[0]
         if len(g):
             r = np.concatenate([r, g @ (np.array(u[:-1], dtype=object) - z0)])
-            J = np.concatenate([J, np.concatenate([g, np.zeros((len(g), 1), dtype=object)], axis=1)])
-        if max(abs(v) for v in r) < tol:
+        hist.append(max(abs(v) for v in r))
+        if hist[-1] < tol or (len(hist) > 4 and not min(hist[-4:-1]) > hist[-1]):
             break
-        Jm = mp.matrix(J.tolist())
-        du = mp.lu_solve(Jm.T * Jm, -(Jm.T * mp.matrix(list(r))))
-        u = [v + du[k] for k, v in enumerate(u)]
+        _, J = _complex_step(topo, xf, [float(v) for v in u],
+                             lambda X, rho, sq: _contact_residual(topo, X, rho, sq), "float64")
+        if len(gf):
+            J = np.concatenate([J, np.concatenate([gf, np.zeros((len(gf), 1))], axis=1)])
+        du = np.linalg.lstsq(J, -np.array([float(v) for v in r]), rcond=None)[0]
+        u = [v + mp.mpf(float(du[k])) for k, v in enumerate(u)]
+    if not hist[-1] < mp.mpf(10) ** (-(dps // 2)):
+        raise EnumjamError(f"jamming point: the contact equations did not converge (residual {mp.nstr(hist[-1], 3)})")
     X = list(x0)
     for m, idx in enumerate(topo.unknown):
         X[idx] = u[m]
