@@ -31,7 +31,11 @@ def test_entries_are_consistent_stable_packings(path):
     unverified = cat.get("unverified_samples", 0)
     assert sum(e["count"] for e in cat["packings"]) + cat["rejected"] + cat["failed"] + unverified == cat["samples"]
     for u in cat.get("unverified", []):          # listed apart, each with its seed and the reason
-        assert u["reason"] and isinstance(u["seed"], int) and u["count"] >= 1
+        assert u["reason"] and isinstance(u["seed"], int) and u["count"] + u.get("discover_count", 0) >= 1
+    if "discover_samples" in cat:                # the discovery pass adds up the same way
+        assert (sum(e["discover_count"] for e in cat["packings"]) + cat["discover_rejected"] + cat["discover_failed"]
+                + cat["discover_unverified_samples"]) == cat["discover_samples"]
+        assert all(e["count"] + e["discover_count"] > 0 for e in cat["packings"])
     assert cat["samples"] >= min(cat["samples_requested"], 1)
     for e in cat["packings"]:
         n_prime = cat["n"] - e["n_rattlers"]
@@ -66,11 +70,24 @@ def test_entries_reproduce_from_their_seed(bc):
     cat = C.load(ROOT / bc / "N4.json")
     for e in cat["packings"][:3]:
         res = jam(bc, cat["n"], cat["ratio"], e["seed"], cat["p_target"], cat["eps_pb"], cat["eps_bb"],
-                  cat["protocol"])
+                  e.get("seed_protocol", cat["protocol"]))
         net = analyze(res.cell)
         assert net.stable and net.n_contacts == e["n_contacts"]
         assert phi_j_float(res.cell, cat["p_target"], net=net) == pytest.approx(float(mp.mpf(e["phi_J"])),
                                                                                  rel=1e-11)
+
+
+DISCOVERED = [p for p in FILES if int(p.stem[1:]) <= 4 and C.load(p).get("discover_samples", 0) >= 100_000]
+
+
+@pytest.mark.parametrize("path", DISCOVERED, ids=[f"{p.parent.name}-{p.stem}" for p in DISCOVERED])
+def test_discovery_finds_exactly_the_paper_classes(path):
+    """N <= 4 with a finished discovery pass (>= 10^5 samples): the discovery protocol found every class
+    of the paper pass (10^4 samples) and no other."""
+    cat = C.load(path)
+    paper = {e["id"] for e in cat["packings"] if e["count"] > 0}
+    found = {e["id"] for e in cat["packings"] if e["discover_count"] > 0}
+    assert found == paper
 
 
 # The paper's published N = 4 results (Results, "Jammed configurations" and "Contact Number"): an
