@@ -51,13 +51,13 @@ from .fire import (
 )
 from .protocols import JamResult, _area, _scale
 
-# start (random centres): a walled cell cannot reach a packing of phi_J below its start (the fxw walls
-# never open), and the committed catalogs reach down to phi_J = 0.409 (fxw N = 4) and 0.460 (flw N = 6).
-# A dilute start matters more than that bound: from 0.3, 4000 discovery samples at flw N = 4 missed two
-# of the seven classes (paper frequencies 0.22 % and 0.49 %) and fxw N = 4 class 5 came 10x rarer than
-# in the paper; from 0.05 all classes appear in 2000 samples (TVD to the paper 0.033 at fxw N = 4).
-# pbc packings start at 0.63 (N = 6); there the literature's moderate start 0.5 keeps TVD at 0.022.
-PHI0 = {"pbc": 0.5, "fxw": 0.05, "flw": 0.05}
+# start (random centres).  The start decides which packings discovery can reach: from a moderate start
+# some classes are unreachable.  A walled cell cannot reach a packing of phi_J below its start (fxw N = 4
+# class 5 has phi_J = 0.409), and even above it the overlapping random state relaxes into a subset:
+# from 0.3, 4000 samples at flw N = 4 missed two of the seven classes; from 0.5, pbc N = 6 class 6
+# (phi_J 0.740, 4.7 % of the paper's samples) never appeared in 400 samples.  From 0.05 every one of
+# them does (pbc class 6: 10 of 400).
+PHI0 = {"pbc": 0.05, "fxw": 0.05, "flw": 0.05}
 DQ0 = 0.02            # first step in ln phi
 DQ_MAX = 0.04         # largest step while unloaded (0.08: 10 % of N = 8 cells rejected, 0.04: 6 %, bench_jam)
 GROW = 2.0            # step growth while unloaded
