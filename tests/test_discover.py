@@ -117,3 +117,16 @@ def test_completeness_is_computed_on_the_discovery_samples(tmp_path):
     assert cat["completeness"] == C.completeness(d, sum(d))
     assert cat["completeness_paper"] == C.completeness([e["count"] for e in cat["packings"]], 20)
     json.dumps(cat)
+
+
+def test_discovery_through_a_dask_local_cluster_equals_serial(tmp_path):
+    """The recipe of docs/discovery.md for large N on a cluster, run on a LocalCluster: the discovery
+    pass through the dask scheduler gives the serial pass's catalog (every id, count and phi_J)."""
+    distributed = pytest.importorskip("distributed")
+    kw = {"bc": "pbc", "n": 6, "samples": 24, "seed": 2, "protocol": "discover", "progress": False}
+    serial = enumerate_packings(out=tmp_path / "s" / "N6.json", **kw)
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                  dashboard_address=None) as cluster:
+        dk = enumerate_packings(out=tmp_path / "d" / "N6.json", scheduler=cluster.scheduler_address, **kw)
+    keep = ("id", "count", "discover_count", "phi_J", "seed")
+    assert [{k: e[k] for k in keep} for e in dk["packings"]] == [{k: e[k] for k in keep} for e in serial["packings"]]
