@@ -3,7 +3,7 @@
 `new_entry` turns the first sample of a new class into its catalog entry: mpmath refinement at the
 target pressure with the sample's contact network held fixed (`enumjam.refine.refine`), rattlers
 relaxed off residual-level overlaps (`relax_rattlers`), phi_J by continuation to p -> 0
-(`enumjam.refine.jamming_point`), the canonical orientation (`enumjam.classify.canonical_transform`),
+(`enumjam.onset.jamming_point`), the canonical orientation (`enumjam.classify.canonical_transform`),
 the contact margins (`contact_margins`) and the verification of the stored representative (`verify`).
 `with_margins` brings an entry logged by an earlier version up to date.  Sampling
 (`enumjam.sampling`) only samples and classifies; the contact network of the sample is passed along
@@ -35,7 +35,8 @@ def new_entry(pid: int, res: dict, p_target: float, dps: int) -> dict:
     from .catalog import decimal
     from .contacts import analyze
     from .io import cell_from_dict
-    from .refine import jamming_point, refine
+    from .onset import jamming_point
+    from .refine import refine
 
     cell = cell_from_dict(res["cell"])
     net = res.get("net")              # the sample's network, passed along by `sampling.process_sample`
