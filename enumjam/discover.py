@@ -37,6 +37,7 @@ from numba import njit
 
 from .cell import random_cell, validate
 from .fire import (
+    B_OK,
     P_FTOL,
     P_MAXSTEPS,
     S_FMAX,
@@ -240,7 +241,7 @@ def discover_loop(x, free, radii, lattice, cell_start, cell_verts, springs, rest
             rest[:] = rl
             qb = ql
         _scale(x, lattice, rest, n, nv, math.exp(-0.5 * (qn - qb)), periodic)
-        nlb[3] = 0.0                    # B_OK: rebuild the candidate list
+        nlb[B_OK] = 0.0                 # rebuild the candidate list
         q = qn
     return 2, p, max_trials, total, fmax
 

@@ -1,6 +1,6 @@
 """FIRE 2.0 energy minimization (Guenole et al., Comput. Mater. Sci. 175, 109584 (2020)), in Numba.
 
-Unit masses, semi-implicit Euler integration, velocity mixing
+Unit masses (wall vertices: ``FireParams.vertex_mass``), semi-implicit Euler integration, velocity mixing
     v <- (1 - alpha) v + alpha |v| F/|F|,
 and on an uphill step (P = F.v <= 0) the half step back x <- x - dt v / 2, v <- 0, dt <- dt f_dec,
 alpha <- alpha_start (dt is not decreased during the first n_delay steps).  After n_delay downhill
@@ -20,7 +20,7 @@ Speed (none of this changes a single bit of the trajectory):
   overlap, so they contribute exactly nothing there either; `tests/test_fire.py` checks equality).
   The list is rebuilt when the accumulated displacement bound 2 D (D = sum over steps of
   sqrt(2) dt max_i |v_i|) reaches S skin - (1 - S) sigma_max, S the product of the affine scale
-  factors applied since the build (`_nl_valid`).
+  factors applied since the build (`enumjam.verlet`).
 * The FIRE state (v, dt, alpha, counters) lives in a small array ``st`` so that a minimization can
   be stopped at a loose tolerance and resumed at a tighter one; resuming reproduces the
   uninterrupted run bit for bit (the jamming loop uses this, `enumjam.protocols`).
@@ -34,9 +34,21 @@ from dataclasses import dataclass, fields
 import numpy as np
 from numba import njit
 
-from .potentials import forces
-from .potentials.pairs import image_range, inverse2, min_image
+from .criterion import stiffest  # noqa: F401  (re-exported: part of this module's API)
+from .potentials.law import nb_contact_distance, nb_energy, nb_force_over_r, nb_overlap
+from .potentials.pairs import inverse2, min_image
 from .potentials.walls import _closest
+from .verlet import (  # noqa: F401
+    B_D,
+    B_NBUILD,
+    B_OK,
+    B_S,
+    B_SIGMAX,
+    _fast,
+    _nl_valid,
+    nl_build,
+    nl_new,
+)
 
 
 @dataclass
@@ -44,13 +56,17 @@ class FireParams:
     """Every FIRE 2.0 parameter (times in units sqrt(m sigma_s^2 / eps_pp)).
 
     ``skin`` (length, sigma_s) only sets how often the candidate list is rebuilt: results do not
-    depend on it.  ``ftol_decide`` and ``decide_safety`` are used by the jamming loop only: after a
-    compression FIRE is run to ftol_decide, then ftol_decide/100, ... and finally ftol (each stage
-    resumes the previous one exactly); at a loose stage the compression is decided early when the
-    pressure is above the target band by more than C fmax (N + V) / (2 A), see
-    `enumjam.protocols.jam_loop`.  Off by default (ftol_decide = 0): FIRE can linger near a
-    saddle with small forces and a steady pressure and then unjam, so no force-residual bound makes
-    the early decision safe (counterexample in jam_loop's doc).
+    depend on it.  New fields are added at the end only, so that the ``P_*`` indices of the
+    parameter array keep their values.
+
+    ``vertex_mass`` (opt-in; 1.0 is the paper protocol, bit for bit): the mass of the flw wall
+    vertices, whose velocity update becomes v += dt F / m_v.  A vertex carries, by the lever rule,
+    the wall contacts of its two walls, so its stiffness grows with the number of disks on them;
+    at flw N = 16 the largest eigenvalue of M^-1 H is ~10-12 with unit masses (stability limit of
+    the integrator dt < 2 / sqrt(lambda_max) ~ 0.57-0.63, just above dt_max = 0.5) and ~6.5 with
+    m_v = 3 (limit ~0.79).  Near that limit FIRE keeps stepping uphill: from bench_jam's seed-0
+    start it took 13,150 steps with m_v = 1, 1,231 with m_v = 3 (jax-md's fire_descent: 1,310),
+    see benchmarks/bench_vertex_mass.py.  Masses change the path, not the minima.
     """
     ftol: float = 1e-13        # max |F_i| over free DOFs at convergence
     dt_start: float = 0.05
@@ -64,9 +80,7 @@ class FireParams:
     max_steps: int = 200_000
     n_uphill_max: int = 2000   # give up after this many uphill steps in a row
     skin: float = 0.3          # Verlet candidate-list skin (speed only)
-    # jamming loop only (`enumjam.protocols.jam_loop`): early decisions at loose tolerances
-    ftol_decide: float = 0.0   # loosest tolerance of the ladder ftol_decide, /100, ..., ftol (0: off)
-    decide_safety: float = 1e4  # C in the pressure error bound C fmax (N + V) / (2 A)
+    vertex_mass: float = 1.0   # mass of the wall vertices (disks have mass 1); opt-in, see above
 
     def array(self) -> np.ndarray:
         return np.array([getattr(self, f.name) for f in fields(self)], dtype=np.float64)
@@ -82,113 +96,39 @@ def FireParams_default():
 
 # indices into the parameter array
 P_FTOL, P_DT, P_DTMAX, P_DTMIN, P_FINC, P_FDEC, P_ASTART, P_FALPHA, P_NDELAY, P_MAXSTEPS, P_NUP, \
-    P_SKIN, P_FTOL_DECIDE, P_SAFETY = range(14)
+    P_SKIN, P_VMASS = range(13)
+# what `fire_run` returns (4, a stale candidate list, never leaves it)
+FIRE_STATUS = {0: "converged", 1: "max steps", 2: "too many uphill steps in a row",
+               3: "non-finite energy (coincident bodies)"}
 # indices into the FIRE state array ``st``
 S_DT, S_ALPHA, S_NPOS, S_NNEG, S_STEP, S_U, S_W, S_WB, S_FMAX, S_VMAX, S_NEEDF = range(11)
-# indices into the candidate-list bookkeeping array ``nlb``: cumulative scale, displacement bound,
-# largest contact distance sigma_max, valid flag, number of builds (diagnostic)
-B_S, B_D, B_SIGMAX, B_OK, B_NBUILD = range(5)
-
-
-# Kernels of the hot loop are compiled with error_model='numpy' and inlined into `fire_run`: a
-# call to a function that may raise (Numba's default float division) costs ~100 ns of argument
-# reference counting per call, more than the whole force evaluation of a small cell.
-_fast = dict(cache=True, error_model="numpy")
-
-
-@njit(**_fast)
-def nl_build(x, radii, lattice, cell_start, cell_verts, n, periodic, skin):
-    """Candidate pairs within contact distance + skin, in the loop order of `potentials.forces`.
-
-    Returns (pp, pimg, pstart, pb): pp (P, 2) disk pairs; for pbc pimg (I, 2) the absolute lattice
-    images (relative image minus the wrap of the pair) with pair p's images at
-    pstart[p]:pstart[p+1]; pb (B, 3) rows (vertex block a, vertex block b, disk) in the
-    (cell, wall, disk) order of `potentials.walls.pb_forces`.
-    """
-    if periodic:
-        inv = inverse2(lattice)
-        reach = 2.0 * radii.max() + skin
-        k1, k2 = image_range(lattice, reach)
-        a00, a01, a10, a11 = lattice[0, 0], lattice[0, 1], lattice[1, 0], lattice[1, 1]
-        npair = n * (n + 1) // 2
-        pp = np.empty((npair, 2), dtype=np.int64)
-        pstart = np.zeros(npair + 1, dtype=np.int64)
-        pimg = np.empty((npair * (2 * k1 + 1) * (2 * k2 + 1), 2), dtype=np.int64)
-        cp = 0
-        ci = 0
-        for j in range(n):
-            for k in range(j, n):
-                dx0 = x[2 * j] - x[2 * k]
-                dy0 = x[2 * j + 1] - x[2 * k + 1]
-                bx, by, _, _, w1, w2 = min_image(dx0, dy0, inv, lattice)
-                lim = radii[j] + radii[k] + skin
-                c0 = ci
-                for n1 in range(-k1, k1 + 1):
-                    for n2 in range(-k2, k2 + 1):
-                        if j == k and (n1 < 0 or (n1 == 0 and n2 <= 0)):
-                            continue
-                        dx = bx + n1 * a00 + n2 * a01
-                        dy = by + n1 * a10 + n2 * a11
-                        if dx * dx + dy * dy < lim * lim:
-                            pimg[ci, 0] = n1 - int(w1)
-                            pimg[ci, 1] = n2 - int(w2)
-                            ci += 1
-                if ci > c0:
-                    pp[cp, 0] = j
-                    pp[cp, 1] = k
-                    cp += 1
-                    pstart[cp] = ci
-        pb = np.empty((0, 3), dtype=np.int64)
-        return pp[:cp], pimg[:ci], pstart[:cp + 1], pb
-    cap = 0
-    capb = 0
-    for c in range(len(cell_start) - 1):
-        m = cell_start[c + 1] - cell_start[c]
-        cap += m * (m - 1) // 2
-        capb += 4 * m
-    pp = np.empty((cap, 2), dtype=np.int64)
-    cp = 0
-    for c in range(len(cell_start) - 1):
-        for j in range(cell_start[c], cell_start[c + 1]):
-            for k in range(j + 1, cell_start[c + 1]):
-                dx = x[2 * j] - x[2 * k]
-                dy = x[2 * j + 1] - x[2 * k + 1]
-                lim = radii[j] + radii[k] + skin
-                if dx * dx + dy * dy < lim * lim:
-                    pp[cp, 0] = j
-                    pp[cp, 1] = k
-                    cp += 1
-    pb = np.empty((capb if len(cell_verts) > 0 else 0, 3), dtype=np.int64)
-    cb = 0
-    if len(cell_verts) > 0:
-        for c in range(len(cell_start) - 1):
-            for i in range(4):
-                va = n + cell_verts[c, i]
-                vb = n + cell_verts[c, (i + 1) % 4]
-                ax, ay = x[2 * va], x[2 * va + 1]
-                bx, by = x[2 * vb], x[2 * vb + 1]
-                for j in range(cell_start[c], cell_start[c + 1]):
-                    px, py = x[2 * j], x[2 * j + 1]
-                    qx, qy, t = _closest(px, py, ax, ay, bx, by)
-                    dx, dy = px - qx, py - qy
-                    lim = radii[j] + skin
-                    if dx * dx + dy * dy < lim * lim:
-                        pb[cb, 0] = va
-                        pb[cb, 1] = vb
-                        pb[cb, 2] = j
-                        cb += 1
-    pstart = np.zeros(1, dtype=np.int64)
-    return pp[:cp], np.zeros((0, 2), dtype=np.int64), pstart, pb[:cb]
-
-
-@njit(inline="always", **_fast)
-def _nl_valid(nlb, skin):
-    """True while no pair left out of the list can have come into contact (see module doc)."""
-    S = nlb[B_S]
-    return nlb[B_OK] > 0.0 and 2.0 * nlb[B_D] < 0.999 * (S * skin - (1.0 - S) * nlb[B_SIGMAX])
-
-
 # ------------------------------------------------------------------ FIRE 2.0
+@njit(inline="always", **_fast)
+def fire_schedule(P, step, dt, alpha, n_pos, n_neg, n_delay, n_up_max, dt_max, dt_min, f_inc, f_dec,
+                  alpha_start, f_alpha):
+    """The FIRE 2.0 time-step and mixing schedule after the power P = F.v of a step.
+
+    Downhill (P > 0): n_pos += 1, n_neg = 0, and after n_delay such steps in a row
+    dt <- min(dt f_inc, dt_max), alpha <- alpha f_alpha.  Uphill: n_pos = 0, n_neg += 1 and, unless
+    n_neg exceeds n_up_max (the caller then gives up) or within the first n_delay steps,
+    dt <- max(dt f_dec, dt_min), alpha <- alpha_start.  Returns (dt, alpha, n_pos, n_neg); the
+    caller does the half step back and zeroes v on an uphill step.  Scalars only, inlined.
+    """
+    if P > 0.0:
+        n_pos += 1
+        n_neg = 0
+        if n_pos > n_delay:
+            dt = min(dt * f_inc, dt_max)
+            alpha *= f_alpha
+    else:
+        n_pos = 0
+        n_neg += 1
+        if n_neg <= n_up_max and step >= n_delay:
+            dt = max(dt * f_dec, dt_min)
+            alpha = alpha_start
+    return dt, alpha, n_pos, n_neg
+
+
 @njit(**_fast)
 def fire_init(prm):
     """A fresh FIRE state array (dt = dt_start, alpha = alpha_start, counters 0, forces pending)."""
@@ -210,6 +150,12 @@ def _fire_steps(x, v, F, st, fidx, radii, lattice, inv, springs, rest, eps, peri
     dt_max, dt_min = prm[P_DTMAX], prm[P_DTMIN]
     f_inc, f_dec, alpha_start, f_alpha = prm[P_FINC], prm[P_FDEC], prm[P_ASTART], prm[P_FALPHA]
     n_delay, n_up_max, skin = int(prm[P_NDELAY]), int(prm[P_NUP]), prm[P_SKIN]
+    # vertex DOFs (index >= 2n) are fidx[q_vert:] (fidx is sorted); their velocity update is
+    # dt F / m_v (exact: multiplying by 1.0 changes no bit, so the default mass is the old loop)
+    inv_mv = 1.0 / prm[P_VMASS]
+    q_vert = 0
+    while q_vert < len(fidx) and fidx[q_vert] < 2 * n:
+        q_vert += 1
     dt = st[S_DT]
     alpha = st[S_ALPHA]
     n_pos = int(st[S_NPOS])
@@ -242,7 +188,7 @@ def _fire_steps(x, v, F, st, fidx, radii, lattice, inv, springs, rest, eps, peri
                     dx0 = x[2 * j] - x[2 * k]
                     dy0 = x[2 * j + 1] - x[2 * k + 1]
                     bx, by, _, _, w1, w2 = min_image(dx0, dy0, inv, lattice)
-                    sig = radii[j] + radii[k]
+                    sig = nb_contact_distance(radii[j], radii[k])
                     sig2 = sig * sig
                     iw1 = int(w1)
                     iw2 = int(w2)
@@ -254,9 +200,9 @@ def _fire_steps(x, v, F, st, fidx, radii, lattice, inv, springs, rest, eps, peri
                         r2 = dx * dx + dy * dy
                         if r2 < sig2:
                             r = math.sqrt(r2)
-                            d = 1.0 - r / sig
-                            U += 0.5 * e * d * d
-                            fm = e * d / (sig * r)
+                            d = nb_overlap(r, sig)
+                            U += nb_energy(e, d)
+                            fm = nb_force_over_r(e, d, sig, r)
                             W += fm * r2
                             if j != k:
                                 F[2 * j] += fm * dx
@@ -269,13 +215,13 @@ def _fire_steps(x, v, F, st, fidx, radii, lattice, inv, springs, rest, eps, peri
                     k = pp[p, 1]
                     dx = x[2 * j] - x[2 * k]
                     dy = x[2 * j + 1] - x[2 * k + 1]
-                    sig = radii[j] + radii[k]
+                    sig = nb_contact_distance(radii[j], radii[k])
                     r2 = dx * dx + dy * dy
                     if r2 < sig * sig:
                         r = math.sqrt(r2)
-                        d = 1.0 - r / sig
-                        U += 0.5 * e * d * d
-                        fm = e * d / (sig * r)
+                        d = nb_overlap(r, sig)
+                        U += nb_energy(e, d)
+                        fm = nb_force_over_r(e, d, sig, r)
                         W += fm * r2
                         F[2 * j] += fm * dx
                         F[2 * j + 1] += fm * dy
@@ -298,9 +244,9 @@ def _fire_steps(x, v, F, st, fidx, radii, lattice, inv, springs, rest, eps, peri
                     h2 = dx * dx + dy * dy
                     if h2 < R * R:
                         h = math.sqrt(h2)
-                        d = 1.0 - h / R
-                        u += 0.5 * e * d * d
-                        fm = e * d / (R * h)
+                        d = nb_overlap(h, R)
+                        u += nb_energy(e, d)
+                        fm = nb_force_over_r(e, d, R, h)
                         w += fm * h2
                         fx, fy = fm * dx, fm * dy
                         F[2 * j] += fx
@@ -323,9 +269,9 @@ def _fire_steps(x, v, F, st, fidx, radii, lattice, inv, springs, rest, eps, peri
                     dy = x[2 * i + 1] - x[2 * k + 1]
                     r = math.sqrt(dx * dx + dy * dy)
                     L0 = rest[s]
-                    d = 1.0 - r / L0
-                    u += 0.5 * e * d * d
-                    fm = e * d / (L0 * r)
+                    d = nb_overlap(r, L0)
+                    u += nb_energy(e, d)
+                    fm = nb_force_over_r(e, d, L0, r)
                     Wb += fm * r * r
                     F[2 * i] += fm * dx
                     F[2 * i + 1] += fm * dy
@@ -342,26 +288,22 @@ def _fire_steps(x, v, F, st, fidx, radii, lattice, inv, springs, rest, eps, peri
                 fmax = a
             P += F[i] * v[i]
         if fmax < ftol:
-            status = 0 if U == U else 3
+            # NaN forces (coincident bodies: 0/0) never raise fmax, and NaN bodies then touch
+            # nothing: test the energy, the power and the positions once, at convergence
+            xsum = 0.0
+            for q in range(len(fidx)):
+                xsum += x[fidx[q]]
+            status = 0 if U == U and P == P and xsum - xsum == 0.0 else 3
             break
         if step >= max_steps:
             status = 1
             break
-        if P > 0.0:
-            n_pos += 1
-            n_neg = 0
-            if n_pos > n_delay:
-                dt = min(dt * f_inc, dt_max)
-                alpha *= f_alpha
-        else:
-            n_pos = 0
-            n_neg += 1
+        dt, alpha, n_pos, n_neg = fire_schedule(P, step, dt, alpha, n_pos, n_neg, n_delay, n_up_max,
+                                                dt_max, dt_min, f_inc, f_dec, alpha_start, f_alpha)
+        if not P > 0.0:
             if n_neg > n_up_max:
                 status = 2
                 break
-            if step >= n_delay:
-                dt = max(dt * f_dec, dt_min)
-                alpha = alpha_start
             for q in range(len(fidx)):
                 i = fidx[q]
                 x[i] -= 0.5 * dt * v[i]
@@ -370,9 +312,14 @@ def _fire_steps(x, v, F, st, fidx, radii, lattice, inv, springs, rest, eps, peri
         # semi-implicit Euler with FIRE mixing
         vn = 0.0
         fn = 0.0
-        for q in range(len(fidx)):
+        for q in range(q_vert):
             i = fidx[q]
             v[i] += dt * F[i]
+            vn += v[i] * v[i]
+            fn += F[i] * F[i]
+        for q in range(q_vert, len(fidx)):
+            i = fidx[q]
+            v[i] += dt * F[i] * inv_mv
             vn += v[i] * v[i]
             fn += F[i] * F[i]
         vmax = 0.0
@@ -443,16 +390,6 @@ def fire_run(x, v, F, st, fidx, radii, lattice, cell_start, cell_verts, springs,
 
 
 @njit(**_fast)
-def nl_new(radii):
-    """An empty, invalid candidate list and its bookkeeping (the first `fire_run` builds it)."""
-    nlb = np.zeros(5)
-    nlb[B_S] = 1.0
-    nlb[B_SIGMAX] = 2.0 * radii.max()
-    z2 = np.zeros((0, 2), dtype=np.int64)
-    return (z2, z2.copy(), np.zeros(1, dtype=np.int64), np.zeros((0, 3), dtype=np.int64)), nlb
-
-
-@njit(**_fast)
 def free_index(free):
     return np.flatnonzero(free)
 
@@ -490,88 +427,6 @@ def fire_minimize(x, free, radii, lattice, cell_start, cell_verts, springs, rest
     return int(st[S_STEP]), st[S_FMAX], st[S_U], st[S_W], st[S_WB], status == 0
 
 
-@njit(cache=True)
-def reference_fire_minimize(x, free, radii, lattice, cell_start, cell_verts, springs, rest, eps,
-                            periodic, n, prm):
-    """The plain FIRE 2.0 loop calling `potentials.forces` on every step (no list, no fusion).
-
-    Kept as the reference that `fire_minimize` must reproduce bit for bit (tests, benchmarks).
-    """
-    ftol, dt, dt_max, dt_min = prm[0], prm[1], prm[2], prm[3]
-    f_inc, f_dec, alpha_start, f_alpha = prm[4], prm[5], prm[6], prm[7]
-    n_delay, max_steps, n_up_max = int(prm[8]), int(prm[9]), int(prm[10])
-    m = len(x)
-    F = np.zeros(m)
-    v = np.zeros(m)
-    alpha = alpha_start
-    n_pos = 0
-    n_neg = 0
-    U, W, Wb = forces(x, radii, lattice, cell_start, cell_verts, springs, rest, eps, periodic, n, F)
-    for i in range(m):
-        if not free[i]:
-            F[i] = 0.0
-    step = 0
-    fmax = 0.0
-    while True:
-        fmax = 0.0
-        for i in range(m):
-            a = abs(F[i])
-            if a > fmax:
-                fmax = a
-        if fmax < ftol:
-            return step, fmax, U, W, Wb, True
-        if step >= max_steps:
-            return step, fmax, U, W, Wb, False
-        P = 0.0
-        for i in range(m):
-            P += F[i] * v[i]
-        if P > 0.0:
-            n_pos += 1
-            n_neg = 0
-            if n_pos > n_delay:
-                dt = min(dt * f_inc, dt_max)
-                alpha *= f_alpha
-        else:
-            n_pos = 0
-            n_neg += 1
-            if n_neg > n_up_max:
-                return step, fmax, U, W, Wb, False
-            if step >= n_delay:
-                dt = max(dt * f_dec, dt_min)
-                alpha = alpha_start
-            for i in range(m):
-                x[i] -= 0.5 * dt * v[i]
-                v[i] = 0.0
-        vn = 0.0
-        fn = 0.0
-        for i in range(m):
-            v[i] += dt * F[i]
-            vn += v[i] * v[i]
-            fn += F[i] * F[i]
-        if fn > 0.0:
-            mix = alpha * math.sqrt(vn / fn)
-            for i in range(m):
-                v[i] = (1.0 - alpha) * v[i] + mix * F[i]
-        for i in range(m):
-            x[i] += dt * v[i]
-        U, W, Wb = forces(x, radii, lattice, cell_start, cell_verts, springs, rest, eps, periodic, n, F)
-        for i in range(m):
-            if not free[i]:
-                F[i] = 0.0
-        step += 1
-
-
-def stiffest(cell) -> float:
-    """Largest single-interaction stiffness of the cell: eps_pp/sigma_min^2, eps_pb/R_min^2,
-    eps_bb/L0_min^2 (units eps_pp/sigma_s^2, unit masses)."""
-    k = cell.eps_pp / (2 * cell.radii.min()) ** 2
-    if cell.nv:
-        k = max(k, cell.eps_pb / cell.radii.min() ** 2)
-    if len(cell.rest):
-        k = max(k, cell.eps_bb / cell.rest.min() ** 2)
-    return k
-
-
 def params_for(cell, params: FireParams | None = None) -> FireParams:
     """FIRE parameters for ``cell``: the given ones, or the defaults with every time step scaled by
     min(1, 2 / sqrt(k_max)) so that stiff walls or springs (eps_pb, eps_bb >> 1) stay stable.
@@ -600,3 +455,11 @@ def minimize(cell, params: FireParams | None = None):
     steps, fmax, U, _, _, ok = fire_minimize(x, cell.free, *cell.kernel_args(), params.array())
     cell.set_x(x)
     return int(steps), float(fmax), float(U), bool(ok)
+
+
+def __getattr__(name):
+    """`reference_fire_minimize` lives in `enumjam.fire_reference` (imported on first use)."""
+    if name == "reference_fire_minimize":
+        from .fire_reference import reference_fire_minimize
+        return reference_fire_minimize
+    raise AttributeError(name)
