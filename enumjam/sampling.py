@@ -284,8 +284,9 @@ def enumerate_packings(bc: str, n: int, samples: int, out, seed: int = 0, ratio:
 
     bar = None
     if progress:
-        from tqdm import tqdm
         import sys
+
+        from tqdm import tqdm
         bar = tqdm(total=samples, initial=samples - len(todo), desc=f"{bc} N={n} {protocol}", unit="sample",
                    dynamic_ncols=True, mininterval=0.5 if sys.stderr.isatty() else 60.0)
     keys = {}               # exact key (`quick_key`) -> class id, for a discovery pass
