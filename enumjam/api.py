@@ -59,9 +59,28 @@ def run_command(command: str, **kwargs) -> dict:
     return json.loads(out.getvalue())
 
 
-def jam(**kwargs) -> dict:
-    """``enumjam jam --json``: jam one seeded cell (bc=, n=, seed=, ratio=, p_target=, protocol=, ...)."""
-    return run_command("jam", **kwargs)
+class Record(dict):
+    """A command's JSON document, with its keys also readable as attributes (``rec.phi`` is
+    ``rec["phi"]``).  ``rec.ok``: the command succeeded (a failed jam raises `EnumjamError`, so a
+    returned record is always ok); ``rec.seconds``: its run time where the command reports one."""
+
+    def __getattr__(self, key):
+        try:
+            return self[key]
+        except KeyError:
+            raise AttributeError(key) from None
+
+    @property
+    def ok(self) -> bool:
+        return True
+
+
+def jam(bc=None, n=None, **kwargs) -> Record:
+    """``enumjam jam --json``: jam one seeded cell, ``jam("pbc", 6, seed=2, protocol="discover")``
+    (bc, n, seed=, ratio=, p_target=, protocol= paper | fast | discover, eps_pb=, eps_bb=, ...).
+    Returns the `Record` the CLI prints (``.ok``, ``.seconds``, ``.phi``, ``.contacts``, ...); the
+    engine-level result with the `Cell` is `enumjam.protocols.jam`."""
+    return Record(run_command("jam", bc=bc, n=n, **kwargs))
 
 
 def modulus(**kwargs) -> dict:

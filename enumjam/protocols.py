@@ -43,7 +43,8 @@ from .fire import (
 )
 from .potentials import polygon_area
 
-PROTOCOLS = {"paper": 5e-4, "fast": 0.3}   # initial packing fraction of each protocol
+PROTOCOLS = {"paper": 5e-4, "fast": 0.3, "discover": 0.05}   # initial packing fraction of each protocol
+# "discover" is not the ladder: growth, bracket and secant (`enumjam.discover`; phi0 per boundary there)
 P_RESOLUTION = 10.0   # pressure band >= P_RESOLUTION x the force tolerance (units sigma_s = 1)
 
 
@@ -205,6 +206,10 @@ def jam(bc: str, n: int, ratio: float = 1.4, seed: int = 0, p_target: float = 1e
     validate(bc, n, ratio, eps_pb, eps_bb, p_target)
     if protocol not in PROTOCOLS:
         raise EnumjamError(f"unknown protocol {protocol!r}: choose one of {', '.join(PROTOCOLS)}")
+    if protocol == "discover":
+        from .discover import PHI0, discover_cell
+        cell = random_cell(bc, n, ratio, seed, PHI0[bc], eps_pb=eps_pb, eps_bb=eps_bb)
+        return discover_cell(cell, p_target=p_target, p_tol=p_tol, fire=fire)
     cell = random_cell(bc, n, ratio, seed, PROTOCOLS[protocol], eps_pb=eps_pb, eps_bb=eps_bb)
     return jam_cell(cell, p_target=p_target, p_tol=p_tol, fire=fire)
 

@@ -290,8 +290,24 @@ def _residual_norm(topo, x0, u, p_target, precision):
     return mp.sqrt(sum(v * v for v in R[0]))
 
 
+def _mixed_residual(topo, x0, u, p_target):
+    """The mpmath residual vector (force, pressure and gauge rows) at u, real arithmetic only."""
+    X = np.array(x0, dtype=object)[None, :].copy()
+    X[0, topo.unknown] = np.array(u[:-1], dtype=object)
+    r = list(_residual(topo, X, np.array([u[-1]], dtype=object), p_target, _MP_SQRT)[0])
+    if len(topo.gauge):
+        z0 = np.array([x0[i] for i in topo.unknown], dtype=object)
+        r += list(topo.gauge.astype(object) @ (np.array(u[:-1], dtype=object) - z0))
+    return r
+
+
+def _float_jacobian(topo, x0, u, p_target):
+    """The Jacobian of `_system` in float64 (complex step) at float(u)."""
+    return _system(topo, [float(v) for v in x0], [float(v) for v in u], float(p_target), "float64")[1]
+
+
 def newton(topo: Topology, p_target, precision="float64", dps=50, x_start=None, rho_start=1.0,
-           max_iter=200, tol=None):
+           max_iter=200, tol=None, mixed=False):
     """Gauss-Newton with backtracking on the fixed-network equations.
 
     Returns (x, rho, residual history, converged).  A step is halved (up to 12 times) until the
@@ -303,10 +319,10 @@ def newton(topo: Topology, p_target, precision="float64", dps=50, x_start=None, 
     mpmath work runs at ``dps`` digits inside ``mp.workdps``: the global precision is left as it was.
     """
     with mp.workdps(dps) if precision != "float64" else nullcontext():
-        return _newton(topo, p_target, precision, dps, x_start, rho_start, max_iter, tol)
+        return _newton(topo, p_target, precision, dps, x_start, rho_start, max_iter, tol, mixed)
 
 
-def _newton(topo, p_target, precision, dps, x_start, rho_start, max_iter, tol):
+def _newton(topo, p_target, precision, dps, x_start, rho_start, max_iter, tol, mixed=False):
     x0 = list(topo.cell.x) if x_start is None else list(x_start)
     if precision != "float64":
         x0 = [mp.mpf(v) for v in x0]
@@ -320,6 +336,8 @@ def _newton(topo, p_target, precision, dps, x_start, rho_start, max_iter, tol):
         ok_tol = max(tol, 1e-6 * p_target)
     u = [x0[i] for i in topo.unknown] + [rho]
     hist = []
+    if mixed and precision != "float64":
+        return _newton_mixed(topo, x0, u, p_target, tol, ok_tol, max_iter)
     for _ in range(max_iter):
         r, J = _system(topo, x0, u, p_target, precision)
         nres = len(r) - len(topo.gauge)
@@ -350,6 +368,31 @@ def _newton(topo, p_target, precision, dps, x_start, rho_start, max_iter, tol):
     return x, u[-1], hist, bool(hist[-1] < ok_tol)
 
 
+def _newton_mixed(topo, x0, u, p_target, tol, ok_tol, max_iter):
+    """Newton by iterative refinement: the residual in mpmath, the Jacobian and the solve in float64.
+    Each step gains ~16 - log10(cond J) digits (quadratic convergence is not needed when the float64
+    Jacobian is accurate to 1e-16 relative), at one real mpmath residual evaluation per step instead
+    of one complex evaluation per unknown.  For well-conditioned systems only (the refinement at p_t,
+    the contact equations); the continuation to p -> 0 of a hypostatic packing (cond ~ 1/p) keeps
+    the mpmath Jacobian."""
+    hist = []
+    for _ in range(max_iter):
+        r = _mixed_residual(topo, x0, u, p_target)
+        nres = len(r) - len(topo.gauge)
+        hist.append(max(abs(v) for v in r[:nres]))
+        if hist[-1] < tol:
+            break
+        if len(hist) > 4 and not min(hist[-4:-1]) > hist[-1]:
+            break          # stalled (too ill-conditioned for a float64 Jacobian)
+        J = _float_jacobian(topo, x0, u, p_target)
+        du = np.linalg.lstsq(J, -np.array([float(v) for v in r]), rcond=None)[0]
+        u = [a + mp.mpf(float(b)) for a, b in zip(u, du)]
+    x = list(x0)
+    for m, idx in enumerate(topo.unknown):
+        x[idx] = u[m]
+    return x, u[-1], hist, bool(hist[-1] < ok_tol)
+
+
 def _canonical_cell(topo: Topology, x, rho) -> Cell:
     """Divide every length by rho (radii back to canonical) and return a float64 Cell."""
     c = topo.cell.copy()
@@ -361,13 +404,14 @@ def _canonical_cell(topo: Topology, x, rho) -> Cell:
 
 
 def refine(cell: Cell, p_target: float = 1e-7, precision: str = "float64", dps: int = 50,
-           net: ContactNetwork | None = None) -> Refined:
-    """Refine a relaxed cell (e.g. from FIRE) to force balance at exactly ``p_target``."""
+           net: ContactNetwork | None = None, mixed: bool = False) -> Refined:
+    """Refine a relaxed cell (e.g. from FIRE) to force balance at exactly ``p_target``; ``mixed``: an
+    mpmath refinement with the float64 Jacobian (`_newton_mixed`)."""
     if not p_target > 0:
         raise EnumjamError(f"refinement needs a positive target pressure, got {p_target}")
     topo = topology(cell, net)
     with mp.workdps(dps) if precision != "float64" else nullcontext():
-        x, rho, hist, ok = newton(topo, p_target, precision, dps)
+        x, rho, hist, ok = newton(topo, p_target, precision, dps, mixed=mixed)
         xc = [v / rho for v in x]
         lat = [v / rho for v in np.asarray(cell.lattice, dtype=object).ravel()] if cell.periodic else []
         rest = [v / rho for v in np.asarray(cell.rest, dtype=object)]
@@ -382,55 +426,6 @@ def refine(cell: Cell, p_target: float = 1e-7, precision: str = "float64", dps: 
     return out
 
 
-def jamming_point(cell: Cell, dps: int = 50, net: ContactNetwork | None = None,
-                  p_start: float | None = None, factor: float = 1e-6):
-    """phi_J in mpmath at working precision ``dps``.
-
-    Isostatic and hyperstatic packings: the contact equations (`jamming_point_contacts`).
-    Hypostatic packings (quartic modes leave the contact equations underdetermined): continuation of
-    the force-balance solution from p_start (default: the cell's own pressure) down to
-    p_J = 10^-(dps - 10) by factors ``factor`` (a step that does not converge is retried with the square
-    root of the factor), with 40 guard digits; phi(p) = phi_J + O(p), so phi(p_J) is phi_J to
-    ~dps - 10 digits.
-    """
-    net = analyze(cell, with_hessian=False) if net is None else net
-    if net.n_contacts >= net.n_dof:
-        return jamming_point_contacts(cell, net, dps)
-    # Along a quartic mode the force is ~ k u + c u^3 with k ~ p, so a force residual eps fixes u only to
-    # eps / k: work with 40 guard digits so that eps / k stays far below 10^-dps at p_J.
-    work = dps + 40
-    if p_start is None:                     # continue from the cell's own pressure
-        from .potentials import pressure
-        p_start = pressure(cell)
-    topo = topology(cell, net)
-    mp.mp.dps = work
-    p_final = mp.mpf(10) ** (-(dps - 10))
-    p = mp.mpf(p_start)
-    x, rho = None, 1.0
-    x_good, rho_good, p_good = None, 1.0, None
-    f_now = mp.mpf(factor)
-    while True:
-        xt, rt, hist, ok = newton(topo, p, "mp", work, x_start=x_good, rho_start=rho_good)
-        if not ok:
-            # too long a step down in p along a quartic mode: halve it (in log p) from the last solution
-            f_now = mp.sqrt(f_now)
-            if p_good is None or f_now > mp.mpf("0.5"):
-                raise EnumjamError(f"jamming point: the force-balance continuation did not converge at "
-                                   f"p = {mp.nstr(p, 3)} (a state far out along a quartic mode: refine it "
-                                   f"from a higher pressure first)")
-            p = max(p_good * f_now, p_final)
-            continue
-        x_good, rho_good, p_good = xt, rt, p
-        if p <= p_final:
-            break
-        f_now = mp.mpf(factor)
-        p = max(p * f_now, p_final)
-    x, rho = x_good, rho_good
-    phi = _phi(topo, x, rho, "mp")
-    mp.mp.dps = dps
-    return +phi
-
-
 def phi_j_float(cell: Cell, p_target: float = 1e-7, net: ContactNetwork | None = None) -> float:
     """phi_J in float64 by Richardson extrapolation of phi(p) from p_t and p_t/2."""
     topo = topology(cell, net)
@@ -439,55 +434,10 @@ def phi_j_float(cell: Cell, p_target: float = 1e-7, net: ContactNetwork | None =
     return 2 * _phi(topo, x2, r2, "float64") - _phi(topo, x1, r1, "float64")
 
 
-def _contact_residual(topo: Topology, X, rho, sqrt):
-    """|d_c| / (rho sigma_c) - 1 for every contact, and r / L0 - 1 for every spring (batched)."""
-    a = topo.arrays
-    rho = rho[:, None]
-    out = []
-    dx = X[:, 2 * a.pp_j] - X[:, 2 * a.pp_k] + a.pp_sx
-    dy = X[:, 2 * a.pp_j + 1] - X[:, 2 * a.pp_k + 1] + a.pp_sy
-    out.append(sqrt(dx * dx + dy * dy) / (rho * a.pp_sig) - 1)
-    dx = X[:, 2 * a.co_j] - X[:, 2 * a.co_v]
-    dy = X[:, 2 * a.co_j + 1] - X[:, 2 * a.co_v + 1]
-    out.append(sqrt(dx * dx + dy * dy) / (rho * a.co_R) - 1)
-    wx = X[:, 2 * a.in_j] - X[:, 2 * a.in_a]
-    wy = X[:, 2 * a.in_j + 1] - X[:, 2 * a.in_a + 1]
-    ex = X[:, 2 * a.in_b] - X[:, 2 * a.in_a]
-    ey = X[:, 2 * a.in_b + 1] - X[:, 2 * a.in_a + 1]
-    out.append(a.in_s * (wx * ey - wy * ex) / sqrt(ex * ex + ey * ey) / (rho * a.in_R) - 1)
-    dx = X[:, 2 * a.sp_i] - X[:, 2 * a.sp_k]         # free springs are at rest at p -> 0
-    dy = X[:, 2 * a.sp_i + 1] - X[:, 2 * a.sp_k + 1]
-    out.append(sqrt(dx * dx + dy * dy) / a.sp_L - 1)
-    return np.concatenate(out, axis=1)
-
-
-def jamming_point_contacts(cell: Cell, net: ContactNetwork | None = None, dps: int = 50):
-    """phi_J from the contact equations |d_c| = rho sigma_c (plus gauge), Gauss-Newton in mpmath.
-
-    Determined for isostatic and hyperstatic packings (N_c >= N_d); raises for hypostatic ones, whose
-    contact equations leave the quartic directions free.
-    """
-    net = analyze(cell, with_hessian=False) if net is None else net
-    if net.n_contacts < net.n_dof:
-        raise EnumjamError("contact equations do not determine a hypostatic packing's jamming point")
-    topo = topology(cell, net)
-    mp.mp.dps = dps
-    x0 = [mp.mpf(v) for v in cell.x]
-    z0 = np.array([x0[i] for i in topo.unknown], dtype=object)
-    g = topo.gauge.astype(object)
-    u = list(z0) + [mp.mpf(1)]
-    tol = mp.mpf(10) ** (-(dps - 8))
-    for _ in range(60):
-        r, J = _complex_step(topo, x0, u, lambda X, rho, sq: _contact_residual(topo, X, rho, sq), "mp")
-        if len(g):
-            r = np.concatenate([r, g @ (np.array(u[:-1], dtype=object) - z0)])
-            J = np.concatenate([J, np.concatenate([g, np.zeros((len(g), 1), dtype=object)], axis=1)])
-        if max(abs(v) for v in r) < tol:
-            break
-        Jm = mp.matrix(J.tolist())
-        du = mp.lu_solve(Jm.T * Jm, -(Jm.T * mp.matrix(list(r))))
-        u = [v + du[k] for k, v in enumerate(u)]
-    X = list(x0)
-    for m, idx in enumerate(topo.unknown):
-        X[idx] = u[m]
-    return _phi(topo, X, u[-1], "mp")
+def __getattr__(name):
+    """The jamming point (p -> 0) lives in `enumjam.onset`; its names resolve here for existing callers
+    (lazily: onset imports this module)."""
+    if name in ("jamming_point", "jamming_point_contacts"):
+        from . import onset
+        return getattr(onset, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

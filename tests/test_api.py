@@ -79,6 +79,14 @@ def test_jam_returns_what_the_cli_prints():
     assert rec == cli
 
 
+def test_jam_record_reads_as_attributes_and_takes_bc_n_positionally():
+    rec = enumjam.jam("pbc", 4, seed=2, protocol="discover")
+    assert rec.ok and rec.seconds == rec["seconds"] > 0
+    assert rec.bc == "pbc" and rec.n == 4 and rec.pressure == pytest.approx(1e-7, rel=1e-4)
+    with pytest.raises(AttributeError):
+        rec.no_such_field
+
+
 def test_api_bad_input_is_an_enumjam_error():
     with pytest.raises(EnumjamError, match="--n"):
         enumjam.jam(bc="pbc", n="four")

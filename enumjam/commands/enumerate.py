@@ -28,7 +28,8 @@ def register(sub):
     p.add_argument("--eps-pb", type=positive_float, default=1.0, help="disk-wall stiffness")
     p.add_argument("--eps-bb", type=positive_float, default=1.0, help="wall-spring stiffness")
     p.add_argument("--protocol", default="paper", choices=tuple(PROTOCOLS),
-                   help="jamming protocol: paper (start at phi = 5e-4) or fast (phi = 0.3)")
+                   help="jamming protocol: paper (start at phi = 5e-4), fast (phi = 0.3) or discover "
+                        "(phi = 0.05, growing steps and a secant to p_t; docs/discovery.md)")
     p.add_argument("--p-target", type=positive_float, default=1e-7, help="target pressure")
     p.add_argument("--dps", type=dps_int, default=50, help="mpmath working precision of the refinement (>= 20)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")

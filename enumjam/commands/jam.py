@@ -22,7 +22,8 @@ def register(sub):
     p.add_argument("--eps-pb", type=positive_float, default=1.0, help="disk-wall stiffness")
     p.add_argument("--eps-bb", type=positive_float, default=1.0, help="wall-spring stiffness")
     p.add_argument("--protocol", default="paper", choices=tuple(PROTOCOLS),
-                   help="paper (start at phi=5e-4) or fast (phi=0.3)")
+                   help="paper (start at phi=5e-4), fast (phi=0.3) or discover (phi=0.05, growing steps "
+                        "and a secant to p_t; docs/discovery.md)")
     p.add_argument("--ftol", type=positive_float, default=None, help="FIRE force tolerance (default: FIRE's own)")
     p.add_argument("--force", action="store_true", help="allow N beyond the size limit")
     p.add_argument("--json", action="store_true", help="print one JSON object")
@@ -68,7 +69,9 @@ def run(args):
     check_disks(args.n, args.force)
     if args.plot:
         check_plot(args.plot)
-    fire = FireParams() if args.ftol is None else FireParams(ftol=args.ftol)
+    # no --ftol: the library's defaults for this cell (time steps and tolerance scaled for stiff
+    # walls, the step budget of low target pressures), as `enumjam.protocols.jam` chooses them
+    fire = None if args.ftol is None else FireParams(ftol=args.ftol)
     res = jam(args.bc, args.n, args.ratio, args.seed, args.p_target, args.eps_pb, args.eps_bb,
               args.protocol, p_tol=args.p_tol, fire=fire)
     rec, net = jam_report(res, args.ratio, args.seed)
