@@ -31,7 +31,17 @@ RATTLER_FIRE = _rattler_fire()
 
 
 def new_entry(pid: int, res: dict, p_target: float, dps: int) -> dict:
-    """The expensive per-class work: mpmath refinement, phi_J, canonical representative."""
+    """The expensive per-class work: mpmath refinement, phi_J, canonical representative.
+
+    All of it runs at ``dps`` digits inside ``mp.workdps`` (the canonical transform of the refined
+    coordinates too); the global mpmath precision is left as it was."""
+    import mpmath as mp
+
+    with mp.workdps(dps):
+        return _new_entry(pid, res, p_target, dps)
+
+
+def _new_entry(pid: int, res: dict, p_target: float, dps: int) -> dict:
     from .catalog import decimal
     from .contacts import analyze
     from .io import cell_from_dict

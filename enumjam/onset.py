@@ -40,34 +40,34 @@ def jamming_point(cell: Cell, dps: int = 50, net: ContactNetwork | None = None,
         from .potentials import pressure
         p_start = pressure(cell)
     topo = topology(cell, net)
-    mp.mp.dps = work
-    p_final = mp.mpf(10) ** (-(dps - 10))
-    p = mp.mpf(p_start)
-    x, rho = None, 1.0
-    x_good, rho_good, p_good = None, 1.0, None
-    f_now = mp.mpf(factor)
-    while True:
-        xt, rt, _, ok = newton(topo, p, "mp", work, x_start=x_good, rho_start=rho_good, mixed=True)
-        if not ok:          # too ill-conditioned for the float64 Jacobian (cond ~ 1/p): full mpmath
-            xt, rt, _, ok = newton(topo, p, "mp", work, x_start=x_good, rho_start=rho_good)
-        if not ok:
-            # too long a step down in p along a quartic mode: halve it (in log p) from the last solution
-            f_now = mp.sqrt(f_now)
-            if p_good is None or f_now > mp.mpf("0.5"):
-                raise EnumjamError(f"jamming point: the force-balance continuation did not converge at "
-                                   f"p = {mp.nstr(p, 3)} (a state far out along a quartic mode: refine it "
-                                   f"from a higher pressure first)")
-            p = max(p_good * f_now, p_final)
-            continue
-        x_good, rho_good, p_good = xt, rt, p
-        if p <= p_final:
-            break
+    with mp.workdps(work):
+        p_final = mp.mpf(10) ** (-(dps - 10))
+        p = mp.mpf(p_start)
+        x, rho = None, 1.0
+        x_good, rho_good, p_good = None, 1.0, None
         f_now = mp.mpf(factor)
-        p = max(p * f_now, p_final)
-    x, rho = x_good, rho_good
-    phi = _phi(topo, x, rho, "mp")
-    mp.mp.dps = dps
-    return +phi
+        while True:
+            xt, rt, _, ok = newton(topo, p, "mp", work, x_start=x_good, rho_start=rho_good, mixed=True)
+            if not ok:          # too ill-conditioned for the float64 Jacobian (cond ~ 1/p): full mpmath
+                xt, rt, _, ok = newton(topo, p, "mp", work, x_start=x_good, rho_start=rho_good)
+            if not ok:
+                # too long a step down in p along a quartic mode: halve it (in log p) from the last solution
+                f_now = mp.sqrt(f_now)
+                if p_good is None or f_now > mp.mpf("0.5"):
+                    raise EnumjamError(f"jamming point: the force-balance continuation did not converge at "
+                                       f"p = {mp.nstr(p, 3)} (a state far out along a quartic mode: refine it "
+                                       f"from a higher pressure first)")
+                p = max(p_good * f_now, p_final)
+                continue
+            x_good, rho_good, p_good = xt, rt, p
+            if p <= p_final:
+                break
+            f_now = mp.mpf(factor)
+            p = max(p * f_now, p_final)
+        x, rho = x_good, rho_good
+        phi = _phi(topo, x, rho, "mp")
+    with mp.workdps(dps):
+        return +phi
 
 
 def _contact_residual(topo: Topology, X, rho, sqrt):
@@ -102,35 +102,36 @@ def jamming_point_contacts(cell: Cell, net: ContactNetwork | None = None, dps: i
     if net.n_contacts < net.n_dof:
         raise EnumjamError("contact equations do not determine a hypostatic packing's jamming point")
     topo = topology(cell, net)
-    mp.mp.dps = dps
-    x0 = [mp.mpf(v) for v in cell.x]
-    z0 = np.array([x0[i] for i in topo.unknown], dtype=object)
-    g = topo.gauge.astype(object)
-    u = list(z0) + [mp.mpf(1)]
-    tol = mp.mpf(10) ** (-(dps - 8))
-    xf = [float(v) for v in x0]
-    gf = topo.gauge
-    hist = []
-    for _ in range(60):
-        # iterative refinement: the residual in mpmath, the Jacobian in float64 (the contact equations
-        # of an isostatic or hyperstatic packing are well conditioned), as `_newton_mixed`
-        X = np.array(x0, dtype=object)[None, :].copy()
-        X[0, topo.unknown] = np.array(u[:-1], dtype=object)
-        r = _contact_residual(topo, X, np.array([u[-1]], dtype=object), _MP_SQRT)[0]
-        if len(g):
-            r = np.concatenate([r, g @ (np.array(u[:-1], dtype=object) - z0)])
-        hist.append(max(abs(v) for v in r))
-        if hist[-1] < tol or (len(hist) > 4 and not min(hist[-4:-1]) > hist[-1]):
-            break
-        _, J = _complex_step(topo, xf, [float(v) for v in u],
-                             lambda X, rho, sq: _contact_residual(topo, X, rho, sq), "float64")
-        if len(gf):
-            J = np.concatenate([J, np.concatenate([gf, np.zeros((len(gf), 1))], axis=1)])
-        du = np.linalg.lstsq(J, -np.array([float(v) for v in r]), rcond=None)[0]
-        u = [v + mp.mpf(float(du[k])) for k, v in enumerate(u)]
-    if not hist[-1] < mp.mpf(10) ** (-(dps // 2)):
-        raise EnumjamError(f"jamming point: the contact equations did not converge (residual {mp.nstr(hist[-1], 3)})")
-    X = list(x0)
-    for m, idx in enumerate(topo.unknown):
-        X[idx] = u[m]
-    return _phi(topo, X, u[-1], "mp")
+    with mp.workdps(dps):
+        x0 = [mp.mpf(v) for v in cell.x]
+        z0 = np.array([x0[i] for i in topo.unknown], dtype=object)
+        g = topo.gauge.astype(object)
+        u = list(z0) + [mp.mpf(1)]
+        tol = mp.mpf(10) ** (-(dps - 8))
+        xf = [float(v) for v in x0]
+        gf = topo.gauge
+        hist = []
+        for _ in range(60):
+            # iterative refinement: the residual in mpmath, the Jacobian in float64 (the contact equations
+            # of an isostatic or hyperstatic packing are well conditioned), as `_newton_mixed`
+            X = np.array(x0, dtype=object)[None, :].copy()
+            X[0, topo.unknown] = np.array(u[:-1], dtype=object)
+            r = _contact_residual(topo, X, np.array([u[-1]], dtype=object), _MP_SQRT)[0]
+            if len(g):
+                r = np.concatenate([r, g @ (np.array(u[:-1], dtype=object) - z0)])
+            hist.append(max(abs(v) for v in r))
+            if hist[-1] < tol or (len(hist) > 4 and not min(hist[-4:-1]) > hist[-1]):
+                break
+            _, J = _complex_step(topo, xf, [float(v) for v in u],
+                                 lambda X, rho, sq: _contact_residual(topo, X, rho, sq), "float64")
+            if len(gf):
+                J = np.concatenate([J, np.concatenate([gf, np.zeros((len(gf), 1))], axis=1)])
+            du = np.linalg.lstsq(J, -np.array([float(v) for v in r]), rcond=None)[0]
+            u = [v + mp.mpf(float(du[k])) for k, v in enumerate(u)]
+        if not hist[-1] < mp.mpf(10) ** (-(dps // 2)):
+            raise EnumjamError(f"jamming point: the contact equations did not converge "
+                               f"(residual {mp.nstr(hist[-1], 3)})")
+        X = list(x0)
+        for m, idx in enumerate(topo.unknown):
+            X[idx] = u[m]
+        return _phi(topo, X, u[-1], "mp")
