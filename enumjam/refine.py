@@ -315,11 +315,28 @@ def newton(topo: Topology, p_target, precision="float64", dps=50, x_start=None, 
     dominates (a state far out along a quartic mode, e.g. from FIRE at low p) convergence is only
     linear, so the floor test applies only below the converged tolerance.  Iteration stops at ``tol``,
     at the floor of the working precision, or after three steps without progress.  ``converged`` means
-    the final residual is below max(tol, 1e-6 p) in float64 and max(tol, 10^(-dps/2) p) in mpmath.
+    the final residual is below max(tol, 1e-6 p, `float64_floor`) in float64 and max(tol, 10^(-dps/2) p)
+    in mpmath.
     mpmath work runs at ``dps`` digits inside ``mp.workdps``: the global precision is left as it was.
     """
     with mp.workdps(dps) if precision != "float64" else nullcontext():
         return _newton(topo, p_target, precision, dps, x_start, rho_start, max_iter, tol, mixed)
+
+
+def float64_floor(cell: Cell) -> float:
+    """The residual float64 can resolve for ``cell``: REFINE_FLOOR x U_ROUND k_max max|x|, the force
+    noise of one interaction (`enumjam.criterion`: a coordinate of size |x| is known to U_ROUND |x|,
+    through the stiffest interaction k_max) times a few terms summed per component.  It matters for
+    stiff walls (eps_pb, eps_bb >> 1: 2e-12 at eps_pb = 100 in the paper protocol's frame, |x| ~ 50),
+    where the old absolute acceptance max(5e-14, 1e-6 p_t) sat below the floor and refused every
+    jam; at the defaults (k_max = 4) it is 2e-13, next to the 1e-13 of 1e-6 p_t."""
+    from .criterion import floor_coefficient
+    x = np.abs(cell.x)
+    X = max(float(x.max()) if len(x) else 0.0, float(np.abs(cell.lattice).max()))
+    return REFINE_FLOOR * floor_coefficient(cell) * X
+
+
+REFINE_FLOOR = 10.0
 
 
 def _newton(topo, p_target, precision, dps, x_start, rho_start, max_iter, tol, mixed=False):
@@ -333,7 +350,7 @@ def _newton(topo, p_target, precision, dps, x_start, rho_start, max_iter, tol, m
     else:
         rho = float(rho_start)
         tol = 5e-14 if tol is None else tol
-        ok_tol = max(tol, 1e-6 * p_target)
+        ok_tol = max(tol, 1e-6 * p_target, float64_floor(topo.cell))
     u = [x0[i] for i in topo.unknown] + [rho]
     hist = []
     if mixed and precision != "float64":

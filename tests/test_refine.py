@@ -118,3 +118,24 @@ def test_refinement_far_from_the_cell_pressure_reports_a_broken_network():
     assert refine(cell, 1e-7).network_ok
     far = refine(cell, 1e-2)
     assert not far.network_ok
+
+
+def test_float64_refinement_accepts_the_float64_floor_of_stiff_walls():
+    """eps_pb = 100: Newton's residual stalls at the float64 floor U_ROUND k_max |x| (~1e-12), above
+    the absolute 1e-6 p_t = 1e-13 that refused every such jam; the floor-scaled acceptance takes it,
+    and the refined state is still a force-balanced packing at p_t with the sample's network."""
+    from enumjam.contacts import analyze
+    from enumjam.potentials import energy_forces, pressure
+    from enumjam.protocols import jam
+    from enumjam.refine import float64_floor, refine
+
+    r = jam("fxw", 8, seed=0, eps_pb=100.0)
+    assert r.ok
+    net = analyze(r.cell)
+    rf = refine(r.cell, 1e-7, net=net)
+    assert rf.residuals[-1] > 1e-13                      # below what the old acceptance asked for
+    assert rf.converged and rf.residuals[-1] < float64_floor(r.cell)
+    assert analyze(rf.cell).n_contacts == net.n_contacts
+    assert pressure(rf.cell) == pytest.approx(1e-7, rel=1e-4)
+    _, F = energy_forces(rf.cell)
+    assert abs(F[rf.cell.free]).max() < 1e-3 * 1e-7      # far below the contact forces (~p_t)
