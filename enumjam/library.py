@@ -52,7 +52,7 @@ def resolve(spec, n: int | None = None) -> Path:
     f = catalog_root() / name
     if not f.is_file():
         have = ", ".join(f"{g.parent.name}/{g.stem}" for g in catalog_files())
-        raise EnumjamError(f"no catalog {spec if n is None else f'{spec} N={n}'} (committed: {have})")
+        raise EnumjamError(f"catalog {spec if n is None else f'{spec} N={n}'} not found (committed: {have})")
     return f
 
 
