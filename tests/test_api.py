@@ -50,7 +50,7 @@ def test_load_catalog_by_name_and_path_and_errors(tmp_path):
     b = enumjam.load_catalog("fxw/N4")
     c = enumjam.load_catalog(a.path)
     assert [p.id for p in a] == [p.id for p in b] == [p.id for p in c]
-    with pytest.raises(EnumjamError, match="no catalog"):
+    with pytest.raises(EnumjamError, match="not found"):
         enumjam.load_catalog("fxw", 5)
     bad = tmp_path / "bad.json"
     bad.write_text("{not json")
