@@ -289,7 +289,8 @@ def build(meta: dict, classes: list, samples: dict, n_samples: int, discover: li
     if discover:
         d_unverified = sum(u["discover_count"] for u in unverified)
         d_ok = sum(e["discover_count"] for e in entries)
-        extra = {"discover_samples": d_ok + d_unverified + d_rejected + d_failed, "discover_samples_requested": n_discover,
+        extra = {"discover_samples": d_ok + d_unverified + d_rejected + d_failed,
+                 "discover_samples_requested": n_discover,
                  "discover_rejected": d_rejected, "discover_failed": d_failed,
                  "discover_unverified_samples": d_unverified, "completeness_paper": paper_completeness}
     return {
@@ -385,8 +386,8 @@ def check(cat, where: str = "catalog") -> None:
     dup = sorted({i for i in ids if ids.count(i) > 1})
     if dup:
         raise EnumjamError(f"{where}: packing ids {dup} occur more than once (edited by hand, or two writers)")
-    if any(e["count"] < 1 for e in cat["packings"]):
-        raise EnumjamError(f"{where}: a packing has count 0")
+    if any(e["count"] < 1 and e.get("discover_count", 0) < 1 for e in cat["packings"]):
+        raise EnumjamError(f"{where}: a packing was seen by neither pass (count 0, discover_count 0)")
     unv = cat.get("unverified_samples", 0)
     if not _is_int(unv) or any(not _is_int(cat[f]) or cat[f] < 0 for f in ("samples", "rejected", "failed")):
         raise EnumjamError(f"{where}: sample counts are not non-negative integers")
@@ -394,6 +395,14 @@ def check(cat, where: str = "catalog") -> None:
     if total != cat["samples"]:
         raise EnumjamError(f"{where} is inconsistent: counts + rejected + failed + unverified = {total}, "
                            f"but samples = {cat['samples']}")
+    if "discover_samples" in cat:      # a discovery pass: the same balance over its own samples
+        parts = [cat.get(f, 0) for f in ("discover_rejected", "discover_failed", "discover_unverified_samples")]
+        if any(not _is_int(v) or v < 0 for v in parts + [cat["discover_samples"]]):
+            raise EnumjamError(f"{where}: discovery sample counts are not non-negative integers")
+        dtotal = sum(e.get("discover_count", 0) for e in cat["packings"]) + sum(parts)
+        if dtotal != cat["discover_samples"]:
+            raise EnumjamError(f"{where} is inconsistent: discover counts + rejected + failed + unverified = "
+                               f"{dtotal}, but discover_samples = {cat['discover_samples']}")
 
 
 def load(path) -> dict:

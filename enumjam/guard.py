@@ -197,6 +197,10 @@ def prepare_target(out, meta: dict, samples: int, force: bool = False) -> list:
     out = Path(out)
     check_output(out, "--out")
     log = C.log_path(out)
+    # a discovery pass extends the paper pass of ``out``: the catalog and its main log carry the paper
+    # protocol, the discovery samples are counted in <out>.discover.log
+    discovering = meta.get("protocol") == "discover"
+    cmeta = {**meta, "protocol": "paper"} if discovering else meta
     problems = []
     if out.exists():
         try:
@@ -204,23 +208,27 @@ def prepare_target(out, meta: dict, samples: int, force: bool = False) -> list:
         except EnumjamError as exc:
             problems.append(str(exc))
         else:
-            diff = [k for k in RUN_KEYS if cat.get(k) != meta.get(k)]
+            diff = [k for k in RUN_KEYS if cat.get(k) != cmeta.get(k)]
+            done = cat.get("discover_samples_requested", 0) if discovering else cat["samples"]
             if diff:
                 problems.append("it is the catalog of another run (" + ", ".join(
-                    f"{k}={cat.get(k)!r}, not {meta.get(k)!r}" for k in diff) + ")")
+                    f"{k}={cat.get(k)!r}, not {cmeta.get(k)!r}" for k in diff) + ")")
             elif not log.exists():
                 problems.append(f"its resume log {log.name} is missing, so this run would recompute it from "
                                 f"sample 0 and replace it")
-            elif cat["samples"] > samples:
-                problems.append(f"it records {cat['samples']} samples, more than --samples {samples} "
-                                f"(a catalog is extended, never shrunk)")
+            elif done > samples:
+                problems.append(f"it records {done} {'discovery ' if discovering else ''}samples, more than "
+                                f"--samples {samples} (a catalog is extended, never shrunk)")
     if log.exists() and not problems:
         lmeta, top, bad = _log_state(log)
+        if discovering:
+            dlog = C.discover_log_path(out)
+            top = (sum(1 for _ in open(dlog)) - 2) if dlog.exists() else -1
         if bad:
             problems.append(bad)
-        elif lmeta is not None and any(lmeta.get(k) != meta.get(k) for k in RUN_KEYS):
-            k = next(k for k in RUN_KEYS if lmeta.get(k) != meta.get(k))
-            problems.append(f"its resume log {log.name} was written with {k}={lmeta.get(k)!r}, not {meta.get(k)!r}")
+        elif lmeta is not None and any(lmeta.get(k) != cmeta.get(k) for k in RUN_KEYS):
+            k = next(k for k in RUN_KEYS if lmeta.get(k) != cmeta.get(k))
+            problems.append(f"its resume log {log.name} was written with {k}={lmeta.get(k)!r}, not {cmeta.get(k)!r}")
         elif top >= samples:
             problems.append(f"its resume log records sample {top}, beyond --samples {samples} "
                             f"(a catalog is extended, never shrunk)")
@@ -290,7 +298,8 @@ def finish_pending_classes(out, samples: int, budget: float = 20.0) -> int:
             added += 1
         if added:
             log.sync()
-            C.atomic_write_json(out, C.build(meta, log.classes, log.samples, samples))
+            if not C.discover_log_path(out).exists():   # a discovery pass: its next run rebuilds the file
+                C.atomic_write_json(out, C.build(meta, log.classes, log.samples, samples))
     finally:
         log.close()
     return added

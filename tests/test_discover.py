@@ -54,10 +54,18 @@ def test_secant_gives_the_ladders_packing_where_the_network_holds(bc):
 
 
 def _copy_catalog(bc, n, tmp_path):
+    """The committed paper pass of (bc, n) in a scratch folder: its resume log, and the catalog file
+    rebuilt from that log alone (the committed file also records a discovery pass, whose log is not
+    copied: a catalog that claims a pass without its log is refused as a target, rightly)."""
     d = tmp_path / bc
     d.mkdir()
-    for suffix in (".json", ".log.jsonl"):
-        shutil.copy(CATALOG / bc / f"N{n}{suffix}", d / f"N{n}{suffix}")
+    shutil.copy(CATALOG / bc / f"N{n}.log.jsonl", d / f"N{n}.log.jsonl")
+    committed = json.loads((CATALOG / bc / f"N{n}.json").read_text())
+    meta = json.loads((d / f"N{n}.log.jsonl").read_text().splitlines()[0])
+    meta.pop("type", None)
+    log = C.ResumeLog(d / f"N{n}.log.jsonl", meta)
+    C.atomic_write_json(d / f"N{n}.json", C.build(meta, log.classes, log.samples, committed["samples"]))
+    log.close()
     return d / f"N{n}.json"
 
 
