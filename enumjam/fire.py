@@ -35,9 +35,10 @@ import numpy as np
 from numba import njit
 
 from .criterion import stiffest  # noqa: F401  (re-exported: part of this module's API)
-from .potentials.law import nb_contact_distance, nb_energy, nb_force_over_r, nb_overlap
-from .potentials.pairs import inverse2, min_image
-from .potentials.walls import _closest
+from .potentials.law import nb_contact_distance
+from .potentials.pairs import inverse2, min_image, pair_contact
+from .potentials.springs import spring_term
+from .potentials.walls import _closest, wall_contact
 from .verlet import (  # noqa: F401
     B_D,
     B_NBUILD,
@@ -199,16 +200,9 @@ def _fire_steps(x, v, F, st, fidx, radii, lattice, inv, springs, rest, eps, peri
                         dy = by + n1 * a10 + n2 * a11
                         r2 = dx * dx + dy * dy
                         if r2 < sig2:
-                            r = math.sqrt(r2)
-                            d = nb_overlap(r, sig)
-                            U += nb_energy(e, d)
-                            fm = nb_force_over_r(e, d, sig, r)
-                            W += fm * r2
-                            if j != k:
-                                F[2 * j] += fm * dx
-                                F[2 * j + 1] += fm * dy
-                                F[2 * k] -= fm * dx
-                                F[2 * k + 1] -= fm * dy
+                            u, w = pair_contact(F, j, k, dx, dy, r2, sig, e)
+                            U += u
+                            W += w
             else:
                 for p in range(len(pp)):
                     j = pp[p, 0]
@@ -218,15 +212,9 @@ def _fire_steps(x, v, F, st, fidx, radii, lattice, inv, springs, rest, eps, peri
                     sig = nb_contact_distance(radii[j], radii[k])
                     r2 = dx * dx + dy * dy
                     if r2 < sig * sig:
-                        r = math.sqrt(r2)
-                        d = nb_overlap(r, sig)
-                        U += nb_energy(e, d)
-                        fm = nb_force_over_r(e, d, sig, r)
-                        W += fm * r2
-                        F[2 * j] += fm * dx
-                        F[2 * j + 1] += fm * dy
-                        F[2 * k] -= fm * dx
-                        F[2 * k + 1] -= fm * dy
+                        u, w = pair_contact(F, j, k, dx, dy, r2, sig, e)
+                        U += u
+                        W += w
             if has_walls:
                 u = 0.0
                 w = 0.0
@@ -243,40 +231,24 @@ def _fire_steps(x, v, F, st, fidx, radii, lattice, inv, springs, rest, eps, peri
                     dx, dy = px - qx, py - qy
                     h2 = dx * dx + dy * dy
                     if h2 < R * R:
-                        h = math.sqrt(h2)
-                        d = nb_overlap(h, R)
-                        u += nb_energy(e, d)
-                        fm = nb_force_over_r(e, d, R, h)
-                        w += fm * h2
-                        fx, fy = fm * dx, fm * dy
-                        F[2 * j] += fx
-                        F[2 * j + 1] += fy
-                        F[2 * va] -= (1.0 - t) * fx
-                        F[2 * va + 1] -= (1.0 - t) * fy
-                        F[2 * vb] -= t * fx
-                        F[2 * vb + 1] -= t * fy
+                        du, dw = wall_contact(F, j, va, vb, dx, dy, h2, t, R, e)
+                        u += du
+                        w += dw
                 U += u
                 W += w
             Wb = 0.0
             if len(springs) > 0:
-                # `potentials.springs.bb_forces`, written out: measured faster here than inlining it
+                # `potentials.springs.bb_forces` with its loop written out here (inlining the
+                # array-taking kernel was measured slower); the per-spring term is shared
                 u = 0.0
                 e = eps[2]
                 for s in range(len(springs)):
                     i = n + springs[s, 0]
                     k = n + springs[s, 1]
-                    dx = x[2 * i] - x[2 * k]
-                    dy = x[2 * i + 1] - x[2 * k + 1]
-                    r = math.sqrt(dx * dx + dy * dy)
-                    L0 = rest[s]
-                    d = nb_overlap(r, L0)
-                    u += nb_energy(e, d)
-                    fm = nb_force_over_r(e, d, L0, r)
-                    Wb += fm * r * r
-                    F[2 * i] += fm * dx
-                    F[2 * i + 1] += fm * dy
-                    F[2 * k] -= fm * dx
-                    F[2 * k + 1] -= fm * dy
+                    du, dw = spring_term(F, i, k, x[2 * i] - x[2 * k], x[2 * i + 1] - x[2 * k + 1],
+                                         rest[s], e)
+                    u += du
+                    Wb += dw
                 U += u
             need_f = False
         fmax = 0.0

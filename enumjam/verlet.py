@@ -13,8 +13,8 @@ import numpy as np
 from numba import njit
 
 from .potentials.law import nb_contact_distance
-from .potentials.pairs import image_range, inverse2, min_image
-from .potentials.walls import _closest
+from .potentials.pairs import cell_pairs, first_image, image_grid, image_range, inverse2, pair_base
+from .potentials.walls import wall_rows, wall_separation
 
 # indices into the candidate-list bookkeeping array ``nlb``: cumulative scale, displacement bound,
 # largest contact distance sigma_max, valid flag, number of builds (diagnostic)
@@ -38,78 +38,55 @@ def nl_build(x, radii, lattice, cell_start, cell_verts, n, periodic, skin):
     """
     if periodic:
         inv = inverse2(lattice)
-        reach = 2.0 * radii.max() + skin
-        k1, k2 = image_range(lattice, reach)
+        grid = image_grid(*image_range(lattice, 2.0 * radii.max() + skin))
         a00, a01, a10, a11 = lattice[0, 0], lattice[0, 1], lattice[1, 0], lattice[1, 1]
         npair = n * (n + 1) // 2
         pp = np.empty((npair, 2), dtype=np.int64)
         pstart = np.zeros(npair + 1, dtype=np.int64)
-        pimg = np.empty((npair * (2 * k1 + 1) * (2 * k2 + 1), 2), dtype=np.int64)
+        pimg = np.empty((npair * len(grid), 2), dtype=np.int64)
         cp = 0
         ci = 0
         for j in range(n):
             for k in range(j, n):
-                dx0 = x[2 * j] - x[2 * k]
-                dy0 = x[2 * j + 1] - x[2 * k + 1]
-                bx, by, _, _, w1, w2 = min_image(dx0, dy0, inv, lattice)
+                bx, by, _, _, w1, w2 = pair_base(x, j, k, inv, lattice)
                 lim = nb_contact_distance(radii[j], radii[k]) + skin
                 c0 = ci
-                for n1 in range(-k1, k1 + 1):
-                    for n2 in range(-k2, k2 + 1):
-                        if j == k and (n1 < 0 or (n1 == 0 and n2 <= 0)):
-                            continue
-                        dx = bx + n1 * a00 + n2 * a01
-                        dy = by + n1 * a10 + n2 * a11
-                        if dx * dx + dy * dy < lim * lim:
-                            pimg[ci, 0] = n1 - int(w1)
-                            pimg[ci, 1] = n2 - int(w2)
-                            ci += 1
+                for g in range(first_image(j, k, len(grid)), len(grid)):
+                    n1, n2 = grid[g, 0], grid[g, 1]
+                    dx = bx + n1 * a00 + n2 * a01
+                    dy = by + n1 * a10 + n2 * a11
+                    if dx * dx + dy * dy < lim * lim:
+                        pimg[ci, 0] = n1 - int(w1)
+                        pimg[ci, 1] = n2 - int(w2)
+                        ci += 1
                 if ci > c0:
                     pp[cp, 0] = j
                     pp[cp, 1] = k
                     cp += 1
                     pstart[cp] = ci
-        pb = np.empty((0, 3), dtype=np.int64)
-        return pp[:cp], pimg[:ci], pstart[:cp + 1], pb
-    cap = 0
-    capb = 0
-    for c in range(len(cell_start) - 1):
-        m = cell_start[c + 1] - cell_start[c]
-        cap += m * (m - 1) // 2
-        capb += 4 * m
-    pp = np.empty((cap, 2), dtype=np.int64)
+        return pp[:cp], pimg[:ci], pstart[:cp + 1], np.empty((0, 3), dtype=np.int64)
+    jk = cell_pairs(cell_start)
+    pp = np.empty((len(jk), 2), dtype=np.int64)
     cp = 0
-    for c in range(len(cell_start) - 1):
-        for j in range(cell_start[c], cell_start[c + 1]):
-            for k in range(j + 1, cell_start[c + 1]):
-                dx = x[2 * j] - x[2 * k]
-                dy = x[2 * j + 1] - x[2 * k + 1]
-                lim = nb_contact_distance(radii[j], radii[k]) + skin
-                if dx * dx + dy * dy < lim * lim:
-                    pp[cp, 0] = j
-                    pp[cp, 1] = k
-                    cp += 1
-    pb = np.empty((capb if len(cell_verts) > 0 else 0, 3), dtype=np.int64)
+    for p in range(len(jk)):
+        j, k = jk[p, 0], jk[p, 1]
+        dx = x[2 * j] - x[2 * k]
+        dy = x[2 * j + 1] - x[2 * k + 1]
+        lim = nb_contact_distance(radii[j], radii[k]) + skin
+        if dx * dx + dy * dy < lim * lim:
+            pp[cp] = jk[p]
+            cp += 1
+    rows = wall_rows(cell_start, cell_verts, n)
+    pb = np.empty((len(rows), 3), dtype=np.int64)
     cb = 0
-    if len(cell_verts) > 0:
-        for c in range(len(cell_start) - 1):
-            for i in range(4):
-                va = n + cell_verts[c, i]
-                vb = n + cell_verts[c, (i + 1) % 4]
-                ax, ay = x[2 * va], x[2 * va + 1]
-                bx, by = x[2 * vb], x[2 * vb + 1]
-                for j in range(cell_start[c], cell_start[c + 1]):
-                    px, py = x[2 * j], x[2 * j + 1]
-                    qx, qy, t = _closest(px, py, ax, ay, bx, by)
-                    dx, dy = px - qx, py - qy
-                    lim = radii[j] + skin
-                    if dx * dx + dy * dy < lim * lim:
-                        pb[cb, 0] = va
-                        pb[cb, 1] = vb
-                        pb[cb, 2] = j
-                        cb += 1
-    pstart = np.zeros(1, dtype=np.int64)
-    return pp[:cp], np.zeros((0, 2), dtype=np.int64), pstart, pb[:cb]
+    for m in range(len(rows)):
+        va, vb, j = rows[m, 0], rows[m, 1], rows[m, 2]
+        dx, dy, _ = wall_separation(x, va, vb, j)
+        lim = radii[j] + skin
+        if dx * dx + dy * dy < lim * lim:
+            pb[cb] = rows[m, :3]
+            cb += 1
+    return pp[:cp], np.zeros((0, 2), dtype=np.int64), np.zeros(1, dtype=np.int64), pb[:cb]
 
 
 @njit(inline="always", **_fast)

@@ -69,28 +69,88 @@ def min_image(dx0, dy0, inv, lattice):
     return lattice[0, 0] * s1 + lattice[0, 1] * s2, lattice[1, 0] * s1 + lattice[1, 1] * s2, s1, s2, w1, w2
 
 
+@njit(cache=True, inline="always", error_model="numpy")
+def pair_contact(F, j, k, dx, dy, r2, sig, e):
+    """One overlapping central pair (r2 = |d|^2 < sig^2, d = x_j - x_k + image): the law of
+    `law` with s = sig.  Adds f = (f/r) d to F_j and -f to F_k (nothing for a self image, j == k:
+    its separation does not depend on x) and returns (U, f.d) = (eps/2 delta^2, (f/r) r^2).
+    Scalars and F only, inlined: the fused FIRE loop and `pp_forces_*` share it at no cost.
+    """
+    r = math.sqrt(r2)
+    d = nb_overlap(r, sig)
+    u = nb_energy(e, d)
+    fm = nb_force_over_r(e, d, sig, r)
+    if j != k:
+        F[2 * j] += fm * dx
+        F[2 * j + 1] += fm * dy
+        F[2 * k] -= fm * dx
+        F[2 * k + 1] -= fm * dy
+    return u, fm * r2
+
+
+@njit(cache=True)
+def cell_pairs(cell_start):
+    """Disk pairs (j, k), j < k, of each cell, in the loop order every pp kernel sums in."""
+    cap = 0
+    for c in range(len(cell_start) - 1):
+        m = cell_start[c + 1] - cell_start[c]
+        cap += m * (m - 1) // 2
+    jk = np.empty((cap, 2), dtype=np.int64)
+    q = 0
+    for c in range(len(cell_start) - 1):
+        for j in range(cell_start[c], cell_start[c + 1]):
+            for k in range(j + 1, cell_start[c + 1]):
+                jk[q, 0] = j
+                jk[q, 1] = k
+                q += 1
+    return jk
+
+
+@njit(cache=True)
+def image_grid(k1, k2):
+    """Lattice images (n1, n2), |n1| <= k1, |n2| <= k2, n1 outer, in the order every pbc kernel sums.
+
+    The pairs of a disk with its own images, (n, -n) being one contact, use the second half of the
+    grid only (`first_image`): the images after (0, 0), i.e. n1 > 0 or (n1 = 0 and n2 > 0).
+    """
+    g = np.empty(((2 * k1 + 1) * (2 * k2 + 1), 2), dtype=np.int64)
+    q = 0
+    for n1 in range(-k1, k1 + 1):
+        for n2 in range(-k2, k2 + 1):
+            g[q, 0] = n1
+            g[q, 1] = n2
+            q += 1
+    return g
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def first_image(j, k, n_grid):
+    """Index of the first image of `image_grid` that pair (j, k) sums: 0, or past (0, 0) if j == k."""
+    return n_grid // 2 + 1 if j == k else 0
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def pair_base(x, j, k, inv, lattice):
+    """`min_image` of x_j - x_k: (bx, by, s1, s2, w1, w2)."""
+    return min_image(x[2 * j] - x[2 * k], x[2 * j + 1] - x[2 * k + 1], inv, lattice)
+
+
 @njit(cache=True)
 def pp_forces_cells(x, radii, cell_start, eps, F):
     """Disk-disk energy, forces (added to F) and granular virial trace sum f.r, within each cell."""
     U = 0.0
     W = 0.0
-    for c in range(len(cell_start) - 1):
-        for j in range(cell_start[c], cell_start[c + 1]):
-            for k in range(j + 1, cell_start[c + 1]):
-                dx = x[2 * j] - x[2 * k]
-                dy = x[2 * j + 1] - x[2 * k + 1]
-                sig = nb_contact_distance(radii[j], radii[k])
-                r2 = dx * dx + dy * dy
-                if r2 < sig * sig:
-                    r = math.sqrt(r2)
-                    d = nb_overlap(r, sig)
-                    U += nb_energy(eps, d)
-                    fm = nb_force_over_r(eps, d, sig, r)
-                    W += fm * r2
-                    F[2 * j] += fm * dx
-                    F[2 * j + 1] += fm * dy
-                    F[2 * k] -= fm * dx
-                    F[2 * k + 1] -= fm * dy
+    jk = cell_pairs(cell_start)
+    for p in range(len(jk)):
+        j, k = jk[p, 0], jk[p, 1]
+        dx = x[2 * j] - x[2 * k]
+        dy = x[2 * j + 1] - x[2 * k + 1]
+        sig = nb_contact_distance(radii[j], radii[k])
+        r2 = dx * dx + dy * dy
+        if r2 < sig * sig:
+            u, w = pair_contact(F, j, k, dx, dy, r2, sig, eps)
+            U += u
+            W += w
     return U, W
 
 
@@ -99,36 +159,24 @@ def pp_forces_pbc(x, radii, lattice, eps, F):
     """Disk-disk energy, forces and virial trace in a periodic cell, summed over all images."""
     n = len(radii)
     inv = inverse2(lattice)
-    reach = 2.0 * radii.max()
-    k1, k2 = image_range(lattice, reach)
+    grid = image_grid(*image_range(lattice, 2.0 * radii.max()))
     a00, a01, a10, a11 = lattice[0, 0], lattice[0, 1], lattice[1, 0], lattice[1, 1]
     U = 0.0
     W = 0.0
     for j in range(n):
         for k in range(j, n):
-            dx0 = x[2 * j] - x[2 * k]
-            dy0 = x[2 * j + 1] - x[2 * k + 1]
-            bx, by, _, _, _, _ = min_image(dx0, dy0, inv, lattice)
+            bx, by, _, _, _, _ = pair_base(x, j, k, inv, lattice)
             sig = nb_contact_distance(radii[j], radii[k])
             sig2 = sig * sig
-            for n1 in range(-k1, k1 + 1):
-                for n2 in range(-k2, k2 + 1):
-                    if j == k and (n1 < 0 or (n1 == 0 and n2 <= 0)):
-                        continue
-                    dx = bx + n1 * a00 + n2 * a01
-                    dy = by + n1 * a10 + n2 * a11
-                    r2 = dx * dx + dy * dy
-                    if r2 < sig2:
-                        r = math.sqrt(r2)
-                        d = nb_overlap(r, sig)
-                        U += nb_energy(eps, d)
-                        fm = nb_force_over_r(eps, d, sig, r)
-                        W += fm * r2
-                        if j != k:
-                            F[2 * j] += fm * dx
-                            F[2 * j + 1] += fm * dy
-                            F[2 * k] -= fm * dx
-                            F[2 * k + 1] -= fm * dy
+            for g in range(first_image(j, k, len(grid)), len(grid)):
+                n1, n2 = grid[g, 0], grid[g, 1]
+                dx = bx + n1 * a00 + n2 * a01
+                dy = by + n1 * a10 + n2 * a11
+                r2 = dx * dx + dy * dy
+                if r2 < sig2:
+                    u, w = pair_contact(F, j, k, dx, dy, r2, sig, eps)
+                    U += u
+                    W += w
     return U, W
 
 
@@ -136,26 +184,22 @@ def pp_forces_pbc(x, radii, lattice, eps, F):
 @njit(cache=True)
 def pp_list_cells(x, radii, cell_start, margin):
     """Disk pairs of each cell with r < sigma (1 + margin): (j, k, dx, dy, sigma)."""
-    cap = 0
-    for c in range(len(cell_start) - 1):
-        m = cell_start[c + 1] - cell_start[c]
-        cap += m * (m - 1) // 2
-    ij = np.empty((cap, 2), dtype=np.int64)
-    geo = np.empty((cap, 3))
+    jk = cell_pairs(cell_start)
+    ij = np.empty((len(jk), 2), dtype=np.int64)
+    geo = np.empty((len(jk), 3))
     cnt = 0
-    for c in range(len(cell_start) - 1):
-        for j in range(cell_start[c], cell_start[c + 1]):
-            for k in range(j + 1, cell_start[c + 1]):
-                dx = x[2 * j] - x[2 * k]
-                dy = x[2 * j + 1] - x[2 * k + 1]
-                sig = nb_contact_distance(radii[j], radii[k])
-                if dx * dx + dy * dy < (sig * (1.0 + margin)) ** 2:
-                    ij[cnt, 0] = j
-                    ij[cnt, 1] = k
-                    geo[cnt, 0] = dx
-                    geo[cnt, 1] = dy
-                    geo[cnt, 2] = sig
-                    cnt += 1
+    for p in range(len(jk)):
+        j, k = jk[p, 0], jk[p, 1]
+        dx = x[2 * j] - x[2 * k]
+        dy = x[2 * j + 1] - x[2 * k + 1]
+        sig = nb_contact_distance(radii[j], radii[k])
+        if dx * dx + dy * dy < (sig * (1.0 + margin)) ** 2:
+            ij[cnt, 0] = j
+            ij[cnt, 1] = k
+            geo[cnt, 0] = dx
+            geo[cnt, 1] = dy
+            geo[cnt, 2] = sig
+            cnt += 1
     return ij[:cnt], geo[:cnt], np.zeros((cnt, 2), dtype=np.int64)
 
 
@@ -164,35 +208,30 @@ def pp_list_pbc(x, radii, lattice, margin):
     """Periodic image pairs with r < sigma (1 + margin): (j, k), (dx, dy, sigma) and image (n1, n2)."""
     n = len(radii)
     inv = inverse2(lattice)
-    reach = 2.0 * radii.max() * (1.0 + margin)
-    k1, k2 = image_range(lattice, reach)
-    cap = (n * (n + 1) // 2) * (2 * k1 + 1) * (2 * k2 + 1)
+    grid = image_grid(*image_range(lattice, 2.0 * radii.max() * (1.0 + margin)))
+    cap = (n * (n + 1) // 2) * len(grid)
     ij = np.empty((cap, 2), dtype=np.int64)
     geo = np.empty((cap, 3))
     img = np.empty((cap, 2), dtype=np.int64)
     cnt = 0
     for j in range(n):
         for k in range(j, n):
-            dx0 = x[2 * j] - x[2 * k]
-            dy0 = x[2 * j + 1] - x[2 * k + 1]
-            _, _, s1, s2, w1, w2 = min_image(dx0, dy0, inv, lattice)
+            _, _, s1, s2, w1, w2 = pair_base(x, j, k, inv, lattice)
             sig = nb_contact_distance(radii[j], radii[k])
-            for n1 in range(-k1, k1 + 1):
-                for n2 in range(-k2, k2 + 1):
-                    if j == k and (n1 < 0 or (n1 == 0 and n2 <= 0)):
-                        continue
-                    dx = lattice[0, 0] * (s1 + n1) + lattice[0, 1] * (s2 + n2)
-                    dy = lattice[1, 0] * (s1 + n1) + lattice[1, 1] * (s2 + n2)
-                    if dx * dx + dy * dy < (sig * (1.0 + margin)) ** 2:
-                        ij[cnt, 0] = j
-                        ij[cnt, 1] = k
-                        geo[cnt, 0] = dx
-                        geo[cnt, 1] = dy
-                        geo[cnt, 2] = sig
-                        # image of k seen by j, in whole lattice vectors relative to the raw positions
-                        img[cnt, 0] = n1 - int(w1)
-                        img[cnt, 1] = n2 - int(w2)
-                        cnt += 1
+            for g in range(first_image(j, k, len(grid)), len(grid)):
+                n1, n2 = grid[g, 0], grid[g, 1]
+                dx = lattice[0, 0] * (s1 + n1) + lattice[0, 1] * (s2 + n2)
+                dy = lattice[1, 0] * (s1 + n1) + lattice[1, 1] * (s2 + n2)
+                if dx * dx + dy * dy < (sig * (1.0 + margin)) ** 2:
+                    ij[cnt, 0] = j
+                    ij[cnt, 1] = k
+                    geo[cnt, 0] = dx
+                    geo[cnt, 1] = dy
+                    geo[cnt, 2] = sig
+                    # image of k seen by j, in whole lattice vectors relative to the raw positions
+                    img[cnt, 0] = n1 - int(w1)
+                    img[cnt, 1] = n2 - int(w2)
+                    cnt += 1
     return ij[:cnt], geo[:cnt], img[:cnt]
 
 

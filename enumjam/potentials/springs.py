@@ -18,6 +18,22 @@ from .law import nb_energy, nb_force_over_r, nb_overlap
 
 
 @njit(cache=True, inline="always", error_model="numpy")
+def spring_term(F, i, k, dx, dy, L0, e):
+    """One spring (two-sided: any r) between vertex blocks i, k with d = x_i - x_k: the law of `law`
+    with s = L0.  Adds f = (f/r) d to F_i, -f to F_k; returns (U, f.d) = (eps/2 delta^2, (f/r) r r).
+    Scalars and F only, inlined (the fused FIRE loop and `bb_forces` share it)."""
+    r = math.sqrt(dx * dx + dy * dy)
+    d = nb_overlap(r, L0)
+    u = nb_energy(e, d)
+    fm = nb_force_over_r(e, d, L0, r)
+    F[2 * i] += fm * dx
+    F[2 * i + 1] += fm * dy
+    F[2 * k] -= fm * dx
+    F[2 * k + 1] -= fm * dy
+    return u, fm * r * r
+
+
+@njit(cache=True, inline="always", error_model="numpy")
 def bb_forces(x, springs, rest, n, eps, F):
     """Spring energy and forces on vertices (added to F); returns (U, virial trace sum f.r)."""
     U = 0.0
@@ -25,18 +41,9 @@ def bb_forces(x, springs, rest, n, eps, F):
     for s in range(len(springs)):
         i = n + springs[s, 0]
         k = n + springs[s, 1]
-        dx = x[2 * i] - x[2 * k]
-        dy = x[2 * i + 1] - x[2 * k + 1]
-        r = math.sqrt(dx * dx + dy * dy)
-        L0 = rest[s]
-        d = nb_overlap(r, L0)
-        U += nb_energy(eps, d)
-        fm = nb_force_over_r(eps, d, L0, r)
-        W += fm * r * r
-        F[2 * i] += fm * dx
-        F[2 * i + 1] += fm * dy
-        F[2 * k] -= fm * dx
-        F[2 * k + 1] -= fm * dy
+        u, w = spring_term(F, i, k, x[2 * i] - x[2 * k], x[2 * i + 1] - x[2 * k + 1], rest[s], eps)
+        U += u
+        W += w
     return U, W
 
 

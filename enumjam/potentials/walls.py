@@ -38,36 +38,70 @@ def _closest(px, py, ax, ay, bx, by):
     return ax + t * ex, ay + t * ey, t
 
 
+@njit(cache=True, inline="always", error_model="numpy")
+def wall_contact(F, j, va, vb, dx, dy, h2, t, R, e):
+    """One overlapping disk-wall contact (h2 = |p - q|^2 < R^2, (dx, dy) = p - q, q = a + t e):
+    the law of `law` with s = R.  Adds f = (f/h) (p - q) to disk j and the lever-rule reactions
+    -(1 - t) f to vertex a, -t f to vertex b; returns (U, f.(p - q)).  Scalars and F only, inlined.
+    """
+    h = math.sqrt(h2)
+    d = nb_overlap(h, R)
+    u = nb_energy(e, d)
+    fm = nb_force_over_r(e, d, R, h)
+    fx, fy = fm * dx, fm * dy
+    F[2 * j] += fx
+    F[2 * j + 1] += fy
+    F[2 * va] -= (1.0 - t) * fx
+    F[2 * va + 1] -= (1.0 - t) * fy
+    F[2 * vb] -= t * fx
+    F[2 * vb + 1] -= t * fy
+    return u, fm * h2
+
+
+@njit(cache=True)
+def wall_rows(cell_start, cell_verts, n):
+    """Every (vertex block a, vertex block b, disk, wall 4 c + i) of a walled cell, in the
+    (cell, wall, disk) order every pb kernel sums in."""
+    cap = 0
+    if len(cell_verts) > 0:
+        for c in range(len(cell_start) - 1):
+            cap += 4 * (cell_start[c + 1] - cell_start[c])
+    rows = np.empty((cap, 4), dtype=np.int64)
+    q = 0
+    for c in range(len(cell_start) - 1 if len(cell_verts) > 0 else 0):
+        for i in range(4):
+            for j in range(cell_start[c], cell_start[c + 1]):
+                rows[q, 0] = n + cell_verts[c, i]
+                rows[q, 1] = n + cell_verts[c, (i + 1) % 4]
+                rows[q, 2] = j
+                rows[q, 3] = 4 * c + i
+                q += 1
+    return rows
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def wall_separation(x, va, vb, j):
+    """(dx, dy, t): p - q from the closest point q = a + t e of wall a-b to disk centre p = x_j."""
+    px, py = x[2 * j], x[2 * j + 1]
+    qx, qy, t = _closest(px, py, x[2 * va], x[2 * va + 1], x[2 * vb], x[2 * vb + 1])
+    return px - qx, py - qy, t
+
+
 @njit(cache=True)
 def pb_forces(x, radii, cell_start, cell_verts, n, eps, F):
     """Disk-wall energy, forces on disks and vertices (added to F), and virial trace sum f.(p - q)."""
     U = 0.0
     W = 0.0
-    for c in range(len(cell_start) - 1):
-        for i in range(4):
-            va = n + cell_verts[c, i]
-            vb = n + cell_verts[c, (i + 1) % 4]
-            ax, ay = x[2 * va], x[2 * va + 1]
-            bx, by = x[2 * vb], x[2 * vb + 1]
-            for j in range(cell_start[c], cell_start[c + 1]):
-                px, py = x[2 * j], x[2 * j + 1]
-                R = radii[j]
-                qx, qy, t = _closest(px, py, ax, ay, bx, by)
-                dx, dy = px - qx, py - qy
-                h2 = dx * dx + dy * dy
-                if h2 < R * R:
-                    h = math.sqrt(h2)
-                    d = nb_overlap(h, R)
-                    U += nb_energy(eps, d)
-                    fm = nb_force_over_r(eps, d, R, h)
-                    W += fm * h2
-                    fx, fy = fm * dx, fm * dy
-                    F[2 * j] += fx
-                    F[2 * j + 1] += fy
-                    F[2 * va] -= (1.0 - t) * fx
-                    F[2 * va + 1] -= (1.0 - t) * fy
-                    F[2 * vb] -= t * fx
-                    F[2 * vb + 1] -= t * fy
+    rows = wall_rows(cell_start, cell_verts, n)
+    for m in range(len(rows)):
+        va, vb, j = rows[m, 0], rows[m, 1], rows[m, 2]
+        R = radii[j]
+        dx, dy, t = wall_separation(x, va, vb, j)
+        h2 = dx * dx + dy * dy
+        if h2 < R * R:
+            u, w = wall_contact(F, j, va, vb, dx, dy, h2, t, R, eps)
+            U += u
+            W += w
     return U, W
 
 
@@ -79,35 +113,27 @@ def pb_list(x, radii, cell_start, cell_verts, n, margin):
     with (dx, dy) = p - q, wall = 4 c + i, kind 0 for an interior contact, 1 for a corner at a,
     2 for a corner at b.
     """
-    cap = 0
-    for c in range(len(cell_start) - 1):
-        cap += 4 * (cell_start[c + 1] - cell_start[c])
+    rows = wall_rows(cell_start, cell_verts, n)
+    cap = len(rows)
     jab = np.empty((cap, 3), dtype=np.int64)
     geo = np.empty((cap, 3))
     wall = np.empty(cap, dtype=np.int64)
     kind = np.empty(cap, dtype=np.int64)
     cnt = 0
-    for c in range(len(cell_start) - 1):
-        for i in range(4):
-            va = n + cell_verts[c, i]
-            vb = n + cell_verts[c, (i + 1) % 4]
-            ax, ay = x[2 * va], x[2 * va + 1]
-            bx, by = x[2 * vb], x[2 * vb + 1]
-            for j in range(cell_start[c], cell_start[c + 1]):
-                px, py = x[2 * j], x[2 * j + 1]
-                R = radii[j]
-                qx, qy, t = _closest(px, py, ax, ay, bx, by)
-                dx, dy = px - qx, py - qy
-                if dx * dx + dy * dy < (R * (1.0 + margin)) ** 2:
-                    jab[cnt, 0] = j
-                    jab[cnt, 1] = va
-                    jab[cnt, 2] = vb
-                    geo[cnt, 0] = dx
-                    geo[cnt, 1] = dy
-                    geo[cnt, 2] = R
-                    wall[cnt] = 4 * c + i
-                    kind[cnt] = 0 if 0.0 < t < 1.0 else (1 if t <= 0.0 else 2)
-                    cnt += 1
+    for m in range(cap):
+        va, vb, j = rows[m, 0], rows[m, 1], rows[m, 2]
+        R = radii[j]
+        dx, dy, t = wall_separation(x, va, vb, j)
+        if dx * dx + dy * dy < (R * (1.0 + margin)) ** 2:
+            jab[cnt, 0] = j
+            jab[cnt, 1] = va
+            jab[cnt, 2] = vb
+            geo[cnt, 0] = dx
+            geo[cnt, 1] = dy
+            geo[cnt, 2] = R
+            wall[cnt] = rows[m, 3]
+            kind[cnt] = 0 if 0.0 < t < 1.0 else (1 if t <= 0.0 else 2)
+            cnt += 1
     return jab[:cnt], geo[:cnt], wall[:cnt], kind[:cnt]
 
 
