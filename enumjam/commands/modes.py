@@ -28,6 +28,19 @@ def load_source(args):
     raise EnumjamError("give --catalog FILE --id K or --cell FILE")
 
 
+def publish(args, rec, fields, save_plot, title) -> bool:
+    """The common tail of the one-packing commands: add ``fields`` to ``rec`` (in their order, after
+    the keys already there), write ``--plot`` with ``save_plot(rec, path, title=title)``, print the
+    record for ``--json``.  True when the JSON was printed (the caller then prints nothing else)."""
+    rec.update(fields)
+    if args.plot:
+        save_plot(rec, args.plot, title=title)
+    if args.json:
+        emit_json(rec)
+        return True
+    return False
+
+
 def register(sub):
     p = sub.add_parser("modes", help="eigenmodes and quartic modes of one packing",
                        description="Dynamical-matrix eigenvalues over the free DOFs (rattlers removed, "
@@ -66,11 +79,7 @@ def run(args):
     cell, label = load_source(args)
     rec = quartic_analysis(cell, parse_range(args.delta_range), small=args.small, scan_all=args.all,
                            dps=args.dps)
-    rec["source"] = label
-    if args.plot:
-        save_modes_plot(rec, args.plot, title=f"{cell.bc} N={cell.n} ({label})")
-    if args.json:
-        emit_json(rec)
+    if publish(args, rec, {"source": label}, save_modes_plot, f"{cell.bc} N={cell.n} ({label})"):
         return 0
     print(f"{label}: {cell.bc} N={cell.n}, N_c = {rec['n_contacts']}, N_d = {rec['n_dof']} ({rec['stability']}), "
           f"rattlers {rec['rattlers']}")

@@ -2,8 +2,8 @@
 from __future__ import annotations
 
 from ..errors import EnumjamError
-from .common import check_plot, emit_json, int_at_least, log_range, positive_float, positive_int
-from .modes import add_source_args, load_source
+from .common import check_plot, int_at_least, log_range, positive_float, positive_int
+from .modes import add_source_args, load_source, publish
 
 
 def register(sub):
@@ -61,12 +61,8 @@ def run(args):
     if args.method == "shear":
         kw = {"dgamma": args.dgamma, "n_steps": args.shear_steps, "centered": not args.one_sided}
     rec = modulus_study(cell, thetas, pressures, args.method, shear_kw=kw, rest=args.rest)
-    rec["source"] = label
-    rec["network_preserved_by_eps"] = preserved
-    if args.plot:
-        save_modulus_plot(rec, args.plot, title=f"{cell.bc} N={cell.n} ({label}), {args.method}")
-    if args.json:
-        emit_json(rec)
+    if publish(args, rec, {"source": label, "network_preserved_by_eps": preserved}, save_modulus_plot,
+               f"{cell.bc} N={cell.n} ({label}), {args.method}"):
         return 0
     print(f"{label}: {cell.bc} N={cell.n}, eps_pb = {cell.eps_pb:g}, eps_bb = {cell.eps_bb:g}, method {args.method}, "
           f"rest {args.rest}, lambda against the {rec['pressure_kind']} pressure")
