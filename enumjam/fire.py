@@ -36,7 +36,7 @@ from numba import njit
 
 from .criterion import stiffest  # noqa: F401  (re-exported: part of this module's API)
 from .potentials.law import nb_contact_distance
-from .potentials.pairs import inverse2, min_image, pair_contact
+from .potentials.pairs import inverse2, min_image, pair_force, pair_law
 from .potentials.springs import spring_term
 from .potentials.walls import _closest, wall_contact
 from .verlet import (  # noqa: F401
@@ -200,9 +200,11 @@ def _fire_steps(x, v, F, st, fidx, radii, lattice, inv, springs, rest, eps, peri
                         dy = by + n1 * a10 + n2 * a11
                         r2 = dx * dx + dy * dy
                         if r2 < sig2:
-                            u, w = pair_contact(F, j, k, dx, dy, r2, sig, e)
+                            u, fm = pair_law(r2, sig, e)
                             U += u
-                            W += w
+                            W += fm * r2
+                            if j != k:
+                                pair_force(F, j, k, fm, dx, dy)
             else:
                 for p in range(len(pp)):
                     j = pp[p, 0]
@@ -212,9 +214,10 @@ def _fire_steps(x, v, F, st, fidx, radii, lattice, inv, springs, rest, eps, peri
                     sig = nb_contact_distance(radii[j], radii[k])
                     r2 = dx * dx + dy * dy
                     if r2 < sig * sig:
-                        u, w = pair_contact(F, j, k, dx, dy, r2, sig, e)
+                        u, fm = pair_law(r2, sig, e)
                         U += u
-                        W += w
+                        W += fm * r2
+                        pair_force(F, j, k, fm, dx, dy)
             if has_walls:
                 u = 0.0
                 w = 0.0

@@ -70,22 +70,21 @@ def min_image(dx0, dy0, inv, lattice):
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def pair_contact(F, j, k, dx, dy, r2, sig, e):
-    """One overlapping central pair (r2 = |d|^2 < sig^2, d = x_j - x_k + image): the law of
-    `law` with s = sig.  Adds f = (f/r) d to F_j and -f to F_k (nothing for a self image, j == k:
-    its separation does not depend on x) and returns (U, f.d) = (eps/2 delta^2, (f/r) r^2).
-    Scalars and F only, inlined: the fused FIRE loop and `pp_forces_*` share it at no cost.
-    """
+def pair_law(r2, s, e):
+    """(U, f/r) of one central pair in contact at squared separation r2: the law of `law`,
+    U = eps/2 delta^2, f/r = eps delta / (s r), delta = 1 - r/s.  Scalars only, inlined."""
     r = math.sqrt(r2)
-    d = nb_overlap(r, sig)
-    u = nb_energy(e, d)
-    fm = nb_force_over_r(e, d, sig, r)
-    if j != k:
-        F[2 * j] += fm * dx
-        F[2 * j + 1] += fm * dy
-        F[2 * k] -= fm * dx
-        F[2 * k + 1] -= fm * dy
-    return u, fm * r2
+    d = nb_overlap(r, s)
+    return nb_energy(e, d), nb_force_over_r(e, d, s, r)
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def pair_force(F, j, k, fm, dx, dy):
+    """Add the central force f = (f/r) d, d = (dx, dy), to block j and -f to block k of F (inlined)."""
+    F[2 * j] += fm * dx
+    F[2 * j + 1] += fm * dy
+    F[2 * k] -= fm * dx
+    F[2 * k + 1] -= fm * dy
 
 
 @njit(cache=True)
@@ -148,9 +147,10 @@ def pp_forces_cells(x, radii, cell_start, eps, F):
         sig = nb_contact_distance(radii[j], radii[k])
         r2 = dx * dx + dy * dy
         if r2 < sig * sig:
-            u, w = pair_contact(F, j, k, dx, dy, r2, sig, eps)
+            u, fm = pair_law(r2, sig, eps)
             U += u
-            W += w
+            W += fm * r2
+            pair_force(F, j, k, fm, dx, dy)
     return U, W
 
 
@@ -174,9 +174,11 @@ def pp_forces_pbc(x, radii, lattice, eps, F):
                 dy = by + n1 * a10 + n2 * a11
                 r2 = dx * dx + dy * dy
                 if r2 < sig2:
-                    u, w = pair_contact(F, j, k, dx, dy, r2, sig, eps)
+                    u, fm = pair_law(r2, sig, eps)
                     U += u
-                    W += w
+                    W += fm * r2
+                    if j != k:  # a self image: no force (its separation does not depend on x)
+                        pair_force(F, j, k, fm, dx, dy)
     return U, W
 
 

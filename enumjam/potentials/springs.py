@@ -15,6 +15,7 @@ import numpy as np
 from numba import njit
 
 from .law import nb_energy, nb_force_over_r, nb_overlap
+from .pairs import pair_force
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -26,10 +27,7 @@ def spring_term(F, i, k, dx, dy, L0, e):
     d = nb_overlap(r, L0)
     u = nb_energy(e, d)
     fm = nb_force_over_r(e, d, L0, r)
-    F[2 * i] += fm * dx
-    F[2 * i + 1] += fm * dy
-    F[2 * k] -= fm * dx
-    F[2 * k + 1] -= fm * dy
+    pair_force(F, i, k, fm, dx, dy)
     return u, fm * r * r
 
 
