@@ -183,6 +183,16 @@ def pp_forces_pbc(x, radii, lattice, eps, F):
 
 
 # ------------------------------------------------------------------ interaction lists
+@njit(cache=True, inline="always", error_model="numpy")
+def put_pair(ij, geo, q, a, b, dx, dy, s):
+    """Row q of an interaction list: blocks (a, b) and geometry (dx, dy, s) (inlined)."""
+    ij[q, 0] = a
+    ij[q, 1] = b
+    geo[q, 0] = dx
+    geo[q, 1] = dy
+    geo[q, 2] = s
+
+
 @njit(cache=True)
 def pp_list_cells(x, radii, cell_start, margin):
     """Disk pairs of each cell with r < sigma (1 + margin): (j, k, dx, dy, sigma)."""
@@ -196,11 +206,7 @@ def pp_list_cells(x, radii, cell_start, margin):
         dy = x[2 * j + 1] - x[2 * k + 1]
         sig = nb_contact_distance(radii[j], radii[k])
         if dx * dx + dy * dy < (sig * (1.0 + margin)) ** 2:
-            ij[cnt, 0] = j
-            ij[cnt, 1] = k
-            geo[cnt, 0] = dx
-            geo[cnt, 1] = dy
-            geo[cnt, 2] = sig
+            put_pair(ij, geo, cnt, j, k, dx, dy, sig)
             cnt += 1
     return ij[:cnt], geo[:cnt], np.zeros((cnt, 2), dtype=np.int64)
 
@@ -225,11 +231,7 @@ def pp_list_pbc(x, radii, lattice, margin):
                 dx = lattice[0, 0] * (s1 + n1) + lattice[0, 1] * (s2 + n2)
                 dy = lattice[1, 0] * (s1 + n1) + lattice[1, 1] * (s2 + n2)
                 if dx * dx + dy * dy < (sig * (1.0 + margin)) ** 2:
-                    ij[cnt, 0] = j
-                    ij[cnt, 1] = k
-                    geo[cnt, 0] = dx
-                    geo[cnt, 1] = dy
-                    geo[cnt, 2] = sig
+                    put_pair(ij, geo, cnt, j, k, dx, dy, sig)
                     # image of k seen by j, in whole lattice vectors relative to the raw positions
                     img[cnt, 0] = n1 - int(w1)
                     img[cnt, 1] = n2 - int(w2)

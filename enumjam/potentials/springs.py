@@ -15,7 +15,7 @@ import numpy as np
 from numba import njit
 
 from .law import nb_energy, nb_force_over_r, nb_overlap
-from .pairs import pair_force
+from .pairs import pair_force, put_pair
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -54,9 +54,5 @@ def bb_list(x, springs, rest, n):
     for s in range(m):
         i = n + springs[s, 0]
         k = n + springs[s, 1]
-        blocks[s, 0] = i
-        blocks[s, 1] = k
-        geo[s, 0] = x[2 * i] - x[2 * k]
-        geo[s, 1] = x[2 * i + 1] - x[2 * k + 1]
-        geo[s, 2] = rest[s]
+        put_pair(blocks, geo, s, i, k, x[2 * i] - x[2 * k], x[2 * i + 1] - x[2 * k + 1], rest[s])
     return blocks, geo

@@ -23,6 +23,7 @@ import numpy as np
 from numba import njit
 
 from .law import nb_dudr, nb_energy, nb_force_over_r, nb_overlap, nb_stiffness
+from .pairs import put_pair
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -125,12 +126,8 @@ def pb_list(x, radii, cell_start, cell_verts, n, margin):
         R = radii[j]
         dx, dy, t = wall_separation(x, va, vb, j)
         if dx * dx + dy * dy < (R * (1.0 + margin)) ** 2:
-            jab[cnt, 0] = j
-            jab[cnt, 1] = va
+            put_pair(jab, geo, cnt, j, va, dx, dy, R)
             jab[cnt, 2] = vb
-            geo[cnt, 0] = dx
-            geo[cnt, 1] = dy
-            geo[cnt, 2] = R
             wall[cnt] = rows[m, 3]
             kind[cnt] = 0 if 0.0 < t < 1.0 else (1 if t <= 0.0 else 2)
             cnt += 1

@@ -249,23 +249,16 @@ def build(cells, n_rows: int, n_cols: int | None = None, layout=None, release=()
 
     # springs: horizontal edges (bottom of (i, j) = edge 0, top of (i-1, j) = edge 2),
     # vertical edges (left of (i, j) = edge 3, right of (i, j-1) = edge 1); each once
+    # (rest length: the mean over the one or two tiles that share the edge)
     springs, rest = [], []
     for i in range(nvr):
         for j in range(n_cols):
-            L = []
-            if i < n_rows:
-                L.append(rests[lay[i, j]][0])
-            if i > 0:
-                L.append(rests[lay[i - 1, j]][2])
+            L = ([rests[lay[i, j]][0]] if i < n_rows else []) + ([rests[lay[i - 1, j]][2]] if i > 0 else [])
             springs.append((grid_id(i, j, n_cols), grid_id(i, j + 1, n_cols)))
             rest.append(float(np.mean(L)))
     for i in range(n_rows):
         for j in range(nvc):
-            L = []
-            if j < n_cols:
-                L.append(rests[lay[i, j]][3])
-            if j > 0:
-                L.append(rests[lay[i, j - 1]][1])
+            L = ([rests[lay[i, j]][3]] if j < n_cols else []) + ([rests[lay[i, j - 1]][1]] if j > 0 else [])
             springs.append((grid_id(i, j, n_cols), grid_id(i + 1, j, n_cols)))
             rest.append(float(np.mean(L)))
 
