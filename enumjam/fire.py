@@ -175,8 +175,11 @@ def _fire_steps(x, v, F, st, fidx, radii, lattice, inv, springs, rest, eps, peri
     while True:
         if need_f:
             # ---- forces: `potentials.forces` over the candidate list, same expressions and
-            # accumulation order, hence bitwise the same F, U, W, Wb (written out here: an inlined
-            # call with array arguments costs reference counting on every step)
+            # accumulation order, hence bitwise the same F, U, W, Wb.  The loops are written out
+            # here (an inlined kernel taking x, radii, ... costs reference counting on every step);
+            # the per-interaction terms are the shared scalar helpers pair_law / pair_force,
+            # wall_contact and spring_term (scalars and F only: free).  The self-image test stays
+            # out of the walled-cell loop: a branch there cost ~30 % us/step at fxw N = 8.
             F[:] = 0.0
             U = 0.0
             W = 0.0
