@@ -104,7 +104,19 @@ def log_path(out) -> Path:
     return out.with_name(out.stem + ".log.jsonl")
 
 
-class ResumeLog:
+class _AppendOnly:
+    """An append-only log file ``self.fh``, kept open for a run: flushed and fsynced on `sync`."""
+
+    def sync(self):
+        self.fh.flush()
+        os.fsync(self.fh.fileno())
+
+    def close(self):
+        self.sync()
+        self.fh.close()
+
+
+class ResumeLog(_AppendOnly):
     """Append-only JSON-lines log of finished samples and new classes (flushed line by line)."""
 
     def __init__(self, path, meta: dict):
@@ -179,13 +191,6 @@ class ResumeLog:
         self.samples[i] = rec
         self._append(rec)
 
-    def sync(self):
-        self.fh.flush()
-        os.fsync(self.fh.fileno())
-
-    def close(self):
-        self.sync()
-        self.fh.close()
 
 
 def discover_log_path(out) -> Path:
@@ -193,7 +198,7 @@ def discover_log_path(out) -> Path:
     return out.with_name(out.stem + ".discover.log")
 
 
-class DiscoverLog:
+class DiscoverLog(_AppendOnly):
     """The compact resume log of a discovery pass: a JSON meta line, then the class of sample i
     (-1 rejected, -2 failed) alone on line i + 2.  Samples are finished strictly in order, so the line
     number is the sample index; a line cut by an interrupt is dropped and redone."""
@@ -229,13 +234,6 @@ class DiscoverLog:
         self.classes.append(int(cls))
         self.fh.write(f"{int(cls)}\n")
 
-    def sync(self):
-        self.fh.flush()
-        os.fsync(self.fh.fileno())
-
-    def close(self):
-        self.sync()
-        self.fh.close()
 
 
 def _tally(classes_done, known):
