@@ -12,7 +12,7 @@ import sys
 from .errors import EnumjamError
 
 # subcommand name -> module in enumjam.commands providing register(subparsers) and run(args)
-COMMANDS = ("jam", "enumerate", "catalog", "modes", "modulus", "analyze", "tessellate")
+COMMANDS = ("jam", "enumerate", "catalog", "modes", "modulus", "analyze", "tessellate", "survey")
 
 
 class _Parser(argparse.ArgumentParser):

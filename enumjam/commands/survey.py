@@ -1,0 +1,60 @@
+"""`enumjam survey`: sampled statistics of one (boundary, N) without a catalog (`enumjam.survey`)."""
+from __future__ import annotations
+
+import signal
+
+from ..cell import BOUNDARIES
+from .common import positive_float
+
+
+def register(sub):
+    p = sub.add_parser("survey", help="sampled P(iso/hyper/hypo), P(rattler), P_+ of S cells, with intervals",
+                       description="Jam S seeded cells (paper protocol), count contacts and stability, fit "
+                                   "lambda(theta) of every rattler-free cell by linear response, and write "
+                                   "catalog/survey/<bc>/N<n>.json with 95%% Wilson intervals. Resumable: one "
+                                   "record per cell in <out>.cells.jsonl.")
+    p.add_argument("--bc", required=True, help=f"boundary: {', '.join(BOUNDARIES)}")
+    p.add_argument("--n", type=int, required=True)
+    p.add_argument("--samples", type=int, required=True)
+    p.add_argument("--seed", type=int, default=0, help="base seed K: sample i uses seed K*1000000 + i")
+    p.add_argument("--workers", type=int, default=1, help="local worker processes")
+    p.add_argument("--scheduler", default=None, help="address of a running dask.distributed scheduler")
+    p.add_argument("--out", default=None, help="summary file (default catalog/survey/<bc>/N<n>.json)")
+    p.add_argument("--rest", default="fixed", choices=("fixed", "scaled"),
+                   help="flw rest lengths above onset (docs/model.md protocol 2)")
+    p.add_argument("--ratio", type=positive_float, default=1.4)
+    p.add_argument("--eps-pb", type=positive_float, default=1.0)
+    p.add_argument("--eps-bb", type=positive_float, default=1.0)
+    p.add_argument("--protocol", default="paper")
+    p.add_argument("--p-target", type=positive_float, default=1e-7)
+    p.add_argument("--pressures", default="1e-7:1e-2:11", metavar="LO:HI:K",
+                   help="protocol-2 pressures of the lambda fits (log-spaced)")
+    p.add_argument("--theta-steps", type=int, default=16, metavar="K", help="angles j pi/(2K) (>= 5)")
+    p.add_argument("--no-progress", action="store_true")
+    return p
+
+
+def _sigterm(signum, frame):
+    raise KeyboardInterrupt
+
+
+def run(args):
+    from ..mechanics.compression import parse_pressures
+    from ..survey import PROBS, survey
+
+    out = args.out or f"catalog/survey/{args.bc}/N{args.n}.json"
+    pressures = parse_pressures(args.pressures)
+    signal.signal(signal.SIGTERM, _sigterm)      # finish the summary, as on Ctrl-C
+    doc = survey(args.bc, args.n, args.samples, out, seed=args.seed, ratio=args.ratio, eps_pb=args.eps_pb,
+                 eps_bb=args.eps_bb, protocol=args.protocol, p_target=args.p_target, pressures=pressures,
+                 theta_steps=args.theta_steps, rest=args.rest, workers=args.workers,
+                 scheduler=args.scheduler, progress=not args.no_progress)
+    print(f"# {doc['bc']} N={doc['n']}: {doc['samples']} cells ({doc['accepted']} accepted, {doc['rejected']} "
+          f"rejected, {doc['failed']} failed), {doc['classes']} classes ({doc['singletons']} singletons), "
+          f"rest {doc['rest_used']}")
+    for name in PROBS:
+        v, (lo, hi) = doc[name], doc[name + "_ci"]
+        k, m = doc[name + "_counts"]
+        print(f"{name:>10} = {'-' if v is None else f'{v:.4f}'}  [{lo:.4f}, {hi:.4f}]  ({k}/{m})")
+    print(f"# written to {out}")
+    return 0

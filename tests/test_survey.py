@@ -1,0 +1,127 @@
+"""`enumjam survey`: its N = 4 statistics against the committed catalog, resume, workers, the CLI."""
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from enumjam import catalog as C
+from enumjam.survey import records_path, summarize, survey, wilson
+
+ROOT = Path(__file__).resolve().parent.parent
+FEW_P = [1e-7, 1e-5, 1e-3]          # protocol-2 pressures of the test runs (the statistics do not use them)
+
+
+def catalog_probs(bc):
+    """Count-weighted P(iso), P(hyper), P(hypo), P(rattler) of catalog/<bc>/N4.json (10^4 samples)."""
+    cat = C.load(ROOT / "catalog" / bc / "N4.json")
+    P = cat["packings"]
+    w = np.array([e["count"] for e in P], dtype=float)
+    W = w.sum()
+    st = np.array([e["stability"] for e in P])
+    return {"p_iso": w[st == "isostatic"].sum() / W, "p_hyper": w[st == "hyperstatic"].sum() / W,
+            "p_hypo": w[st == "hypostatic"].sum() / W,
+            "p_rattler": w[np.array([e["n_rattlers"] > 0 for e in P])].sum() / W}
+
+
+def test_wilson_interval():
+    """Wilson score interval: known value (k=5, n=10 -> [0.2366, 0.7634]) and the edge cases."""
+    lo, hi = wilson(5, 10)
+    assert lo == pytest.approx(0.23659309, abs=1e-6) and hi == pytest.approx(0.76340691, abs=1e-6)
+    assert wilson(0, 50)[0] == 0.0 and 0 < wilson(0, 50)[1] < 0.1
+    assert wilson(50, 50)[1] == 1.0 and 0.9 < wilson(50, 50)[0] < 1.0
+
+
+@pytest.mark.parametrize("bc", ["pbc", "fxw", "flw"])
+def test_n4_statistics_agree_with_catalog(bc, tmp_path):
+    """A 400-cell survey (base seed 0, the seed rule of `enumerate`) agrees with the 10^4-sample
+    catalog within its 95 % Wilson intervals, and each of its cells is the catalog's sample of the same
+    index: same status, and for an accepted cell the phi_J (to 1e-9) and stability of the catalog class
+    that sample was counted in."""
+    out = tmp_path / "N4.json"
+    doc = survey(bc, 4, 400, out, seed=0, pressures=FEW_P, theta_steps=8, progress=False)
+    assert doc["samples"] == 400 and doc["accepted"] + doc["rejected"] + doc["failed"] == 400
+    ref = catalog_probs(bc)
+    for name, p in ref.items():
+        lo, hi = doc[name + "_ci"]
+        assert lo - 1e-12 <= p <= hi + 1e-12, (bc, name, p, doc[name], (lo, hi))
+    cat = C.load(ROOT / "catalog" / bc / "N4.json")
+    assert doc["classes"] <= len(cat["packings"])
+    by_id = {e["id"]: e for e in cat["packings"]}
+    log = [json.loads(s) for s in (ROOT / "catalog" / bc / "N4.log.jsonl").read_text().splitlines()]
+    cls = {r["i"]: r["class"] for r in log if r.get("type") == "sample"}
+    recs = [json.loads(s) for s in records_path(out).read_text().splitlines()[1:]]
+    assert len(recs) == 400
+    for r in recs:
+        c = cls[r["i"]]
+        assert (r["s"] == "ok") == (c >= 0) and (r["s"] == "rejected") == (c == -1), (r, c)
+        if r["s"] == "ok" and c in by_id:
+            e = by_id[c]
+            assert abs(r["phi"] - float(e["phi_J"])) <= 1e-9 * float(e["phi_J"]), (r, e["id"])
+            assert e["stability"].startswith(r["st"]) and r["nr"] == e["n_rattlers"], (r, e["id"])
+    # rattler-free cells carry a lambda fit and P_+ is a proportion of them
+    m = doc["mechanics"]
+    assert m["fitted"] + m["no_fit"] + m["compression_failed"] == m["rattler_free"]
+    assert doc["p_plus_counts"][1] == m["fitted"] > 0
+
+
+def _records(path):
+    return records_path(path).read_text().splitlines()
+
+
+def _strip(doc):
+    return {k: v for k, v in doc.items() if k != "seconds_per_cell"}
+
+
+def test_resume_after_interrupt_gives_the_same_file(tmp_path):
+    kw = {"pressures": FEW_P, "theta_steps": 8, "progress": False}
+    a = tmp_path / "a" / "N4.json"
+    full = survey("flw", 4, 16, a, **kw)
+    b = tmp_path / "b" / "N4.json"
+    part = survey("flw", 4, 16, b, stop_after=6, **kw)            # an interrupt after 6 cells
+    assert part["samples"] == 6
+    lines = _records(b)
+    records_path(b).write_text("\n".join(lines) + "\n" + lines[-1][:25])    # plus a line cut by kill -9
+    resumed = survey("flw", 4, 16, b, **kw)
+    ra, rb = _records(a), _records(b)
+    strip_t = [json.dumps({k: v for k, v in json.loads(s).items() if k != "t"}) for s in ra]
+    assert strip_t == [json.dumps({k: v for k, v in json.loads(s).items() if k != "t"}) for s in rb]
+    assert _strip(resumed) == _strip(full)
+    assert _strip(json.loads(b.read_text())) == _strip(full)
+
+
+def test_two_workers_equal_serial(tmp_path):
+    kw = {"pressures": FEW_P, "theta_steps": 8, "progress": False}
+    s = survey("fxw", 4, 12, tmp_path / "s" / "N4.json", **kw)
+    p = survey("fxw", 4, 12, tmp_path / "p" / "N4.json", workers=2, **kw)
+    assert _strip(s) == _strip(p)
+    def no_t(path):
+        return [{k: v for k, v in json.loads(x).items() if k != "t"} for x in _records(path)]
+    assert no_t(tmp_path / "s" / "N4.json") == no_t(tmp_path / "p" / "N4.json")
+
+
+def test_summary_counts_follow_the_records():
+    """summarize() on hand-made records: the proportions, their bases and the class rule."""
+    meta = {"bc": "flw", "n": 4}
+    recs = {0: {"i": 0, "s": "ok", "nc": 7, "nr": 1, "nd": 8, "st": "hypos", "phi": 0.8, "g": "a"},
+            1: {"i": 1, "s": "ok", "nc": 9, "nr": 0, "nd": 10, "st": "hypos", "phi": 0.8 * (1 + 5e-10), "g": "a",
+                "mech": "ok", "pos": True, "pk": "granular"},
+            2: {"i": 2, "s": "ok", "nc": 13, "nr": 0, "nd": 10, "st": "hyper", "phi": 0.8 * (1 + 1e-8), "g": "a",
+                "mech": "ok", "pos": False, "pk": "granular"},
+            3: {"i": 3, "s": "rejected"}, 4: {"i": 4, "s": "failed"}}
+    d = summarize(meta, recs, 5, "N4.cells.jsonl")
+    assert (d["accepted"], d["rejected"], d["failed"]) == (3, 1, 1)
+    assert d["p_hypo_counts"] == [2, 3] and d["p_hyper_counts"] == [1, 3] and d["p_rattler_counts"] == [1, 3]
+    assert d["p_plus_counts"] == [1, 2] and d["p_plus"] == 0.5
+    assert d["classes"] == 2 and d["singletons"] == 1          # 0 and 1 share hash and phi to 1e-9; 2 does not
+
+
+def test_cli_bad_input_is_one_line(tmp_path):
+    for args in (["--bc", "box", "--n", "4", "--samples", "3"], ["--bc", "pbc", "--n", "4", "--samples", "0"],
+                 ["--bc", "flw", "--n", "4", "--samples", "3", "--rest", "loose"]):
+        r = subprocess.run([sys.executable, "-m", "enumjam", "survey", *args, "--out", str(tmp_path / "x.json")],
+                           check=False, capture_output=True, text=True, timeout=120)
+        assert r.returncode == 2 and "Traceback" not in r.stderr and len(r.stderr.strip().splitlines()) == 1, r.stderr
+    assert not (tmp_path / "x.json").exists()
