@@ -1,0 +1,20 @@
+#!/usr/bin/env bash
+# The long survey run: N = 10, 12, 14, 16 in every boundary, in rounds of increasing sample counts so
+# that every (boundary, N) has data early.  One process at a time, one worker, niced.  Resumable: rerun
+# the same script; each `enumjam survey` call continues its records file.
+#   usage: studies/survey_run.sh [CATALOG_DIR] [ROUNDS...]     (default: catalog/survey, 250 1000 2500 5000 10000)
+#   PYTHON, and PYTHONPATH (the enumjam checkout to run), come from the environment.
+set -u
+OUT=${1:-catalog/survey}
+shift || true
+ROUNDS=${*:-250 1000 2500 5000 10000}
+PY=${PYTHON:-python}
+for S in $ROUNDS; do
+  for N in 10 12 14 16; do
+    for BC in pbc fxw flw; do
+      echo "=== $(date -u +%H:%M:%S) $BC N=$N samples=$S"
+      "$PY" -m enumjam survey --bc "$BC" --n "$N" --samples "$S" --out "$OUT/$BC/N$N.json" 2>&1 \
+        || { rc=$?; echo "stopped (exit $rc)"; [ "$rc" = 130 ] && exit 130; }
+    done
+  done
+done
