@@ -10,7 +10,8 @@ the sampling `Runner` (`cell_record`, a pure function of the seed):
   ``failed`` (the protocol did not reach p_t);
 * for a rattler-free stable cell, protocol 2 (`compress_series`) over the pressures, G(theta, p) by
   linear response (`G_map`), rearranged and saddle states left out, G = G0 + lambda p per angle
-  (`fit_lambda`).  lambda(theta) holds exactly the Fourier terms 1, cos 2t, sin 2t, cos 4t, sin 4t
+  (`fit_lambda`) with p the pressure measured at each state (granular pp + pb; the total one for flw
+  under ``fixed`` rest lengths once mechanics supports that reading: `fit_pressure_kind`).  lambda(theta) holds exactly the Fourier terms 1, cos 2t, sin 2t, cos 4t, sin 4t
   (docs/mechanics.md), so the record keeps those five coefficients and the cell counts as positive
   (paper: lambda_c(theta) > 0 "for any nonzero range of theta") when that interpolant exceeds
   ``POS_TOL`` max|lambda| somewhere on a fine grid of theta in [0, pi/2).
@@ -68,6 +69,16 @@ def rest_used(bc: str, rest: str) -> str:
     return rest if rest_supported() else "scaled"
 
 
+def fit_pressure_kind(cell, rest: str) -> str:
+    """The pressure lambda is fitted against: mechanics' own rule once it has one (flw under ``fixed``
+    rest lengths: the total pressure, docs/model.md protocol 2), else the granular pressure (pp + pb)
+    as measured at each state."""
+    from .mechanics import compression as M
+    if hasattr(M, "pressure_kind") and rest_supported():
+        return M.pressure_kind(cell, rest)
+    return "granular"
+
+
 FOURIER = ("dc", "cos2", "sin2", "cos4", "sin4")
 
 
@@ -100,9 +111,8 @@ def mechanics_record(cell, pressures, thetas, rest: str) -> dict:
         out["mech"] = "nofit"
         return out
     G, _ = G_map(states, thetas, "linear")
-    # the pressure each fit uses: the state's own kind when mechanics names it (flw `fixed`: total)
-    kind = getattr(states[0], "pressure_kind", "granular")
-    p = [s.target for s in states]
+    kind = fit_pressure_kind(cell, rest)
+    p = [s.pressure_total if kind == "total" else s.pressure for s in states]
     _, lam, _ = fit_lambda(p, G, use)
     coef, *_ = np.linalg.lstsq(_basis(thetas), lam, rcond=None)
     out.update({"mech": "ok", "pk": kind, "lf": [float(f"{c:.7g}") for c in coef],
