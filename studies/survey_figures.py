@@ -84,6 +84,9 @@ def value(pt, name):
 
 def errorbars(ax, data, bc, name, label=True):
     c, m, lab = STYLE[bc]
+    rests = sorted({pt.get("rest_used") for (b, _), pt in data.items() if b == bc and pt.get("rest_used") not in (None, "none")})
+    if rests:
+        lab += f" (N >= 10: flw rest {'/'.join(rests)})"
     ns = sorted(n for (b, n) in data if b == bc and data[b, n][name + "_counts"][1] > 0)
     if not ns:
         return
@@ -120,6 +123,8 @@ def figures(data, fig_dir: Path):
     for bc in BCS:
         errorbars(ax, data, bc, "p_plus")
     ax.axvline(9, color="0.6", ls=":", lw=1)
+    ax.text(8.8, 1.0, "catalog", ha="right", va="bottom", fontsize=8, color="0.4")
+    ax.text(9.2, 1.0, "survey", ha="left", va="bottom", fontsize=8, color="0.4")
     ax.set_xlabel("number of disks $N$")
     ax.set_ylabel(r"${\cal P}_+$ (cells with $\lambda_c(\theta) > 0$ somewhere)")
     ax.set_xticks(CAT_NS + SURVEY_NS)

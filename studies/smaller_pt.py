@@ -1,0 +1,98 @@
+""""Our results do not change if we choose smaller p_t^j" (paper, Methods): classes at p_t = 1e-9 vs 1e-7.
+
+    PYTHONPATH=. python studies/smaller_pt.py --scratch DIR [--catalog-dir catalog]
+
+DIR holds catalogs made with `enumjam enumerate --bc BC --n N --samples S --p-target 1e-9 --out
+DIR/BC/NN.json` (never inside catalog/).  For every (boundary, N) present there, against the committed
+catalog (p_t = 1e-7, same seed rule, so sample i is the same random start in both):
+
+* class sets: every p_t = 1e-9 class has the phi_J (p -> 0 continuation, to 1e-9 relative) of a
+  p_t = 1e-7 class, and every 1e-7 class seen in the first S samples has one at 1e-9;
+* per sample: sample i lands at 1e-9 in the class of the same phi_J as at 1e-7 (or is rejected /
+  failed in both); the samples that differ are counted and listed.
+
+Prints a markdown table.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+from enumjam import catalog as C
+
+ROOT = Path(__file__).resolve().parent.parent
+TOL = 1e-9
+
+
+def sample_classes(path: Path) -> dict:
+    """i -> class id from a catalog's resume log."""
+    out = {}
+    for line in C.log_path(path).read_text().splitlines():
+        r = json.loads(line)
+        if r.get("type") == "sample":
+            out[int(r["i"])] = int(r["class"])
+    return out
+
+
+def phi_of(cat: dict) -> dict:
+    return {e["id"]: float(e["phi_J"]) for e in cat["packings"]}
+
+
+def same(a: float, b: float) -> bool:
+    return abs(a - b) <= TOL * max(a, b)
+
+
+def compare(ref_path: Path, new_path: Path) -> dict:
+    ref, new = C.load(ref_path), C.load(new_path)
+    pr, pn = phi_of(ref), phi_of(new)
+    cr, cn = sample_classes(ref_path), sample_classes(new_path)
+    S = new["samples"]
+    seen_ref = {cr[i] for i in range(S) if i in cr and cr[i] >= 0}
+    unmatched_new = [k for k, v in pn.items() if not any(same(v, w) for w in pr.values())]
+    unmatched_ref = [k for k in seen_ref if k in pr and not any(same(pr[k], w) for w in pn.values())]
+    differ = []
+    for i in range(S):
+        a, b = cr.get(i), cn.get(i)
+        if a is None or b is None:
+            continue
+        if a < 0 or b < 0:
+            if a != b:
+                differ.append(i)
+        elif a in pr and b in pn and not same(pr[a], pn[b]):
+            differ.append(i)
+    return {"bc": ref["bc"], "n": ref["n"], "samples": S, "classes_1e-9": len(pn),
+            "classes_1e-7_all": len(pr), "classes_1e-7_first_S": len(seen_ref & set(pr)),
+            "unmatched_1e-9": unmatched_new, "unmatched_1e-7": unmatched_ref, "samples_differ": differ,
+            "p_target": new["p_target"], "rejected": (ref_rej(cr, S), ref_rej(cn, S))}
+
+
+def ref_rej(cls: dict, S: int) -> int:
+    return sum(1 for i in range(S) if cls.get(i, 0) < 0)
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--scratch", type=Path, required=True)
+    ap.add_argument("--catalog-dir", type=Path, default=ROOT / "catalog")
+    args = ap.parse_args(argv)
+    print("| bc | N | samples at p_t=1e-9 | classes at 1e-9 | classes at 1e-7 in the same samples (all 10^4) | "
+          "1e-9 classes without a 1e-7 twin | 1e-7 classes without a 1e-9 twin | samples in a different class | "
+          "rejected+failed (1e-7 / 1e-9) |")
+    print("|---|---|---|---|---|---|---|---|---|")
+    for n in (4, 6):
+        for bc in ("pbc", "fxw", "flw"):
+            f = args.scratch / bc / f"N{n}.json"
+            if not f.exists():
+                continue
+            r = compare(args.catalog_dir / bc / f"N{n}.json", f)
+            d = r["samples_differ"]
+            print(f"| {bc} | {n} | {r['samples']} | {r['classes_1e-9']} | {r['classes_1e-7_first_S']} "
+                  f"({r['classes_1e-7_all']}) | {len(r['unmatched_1e-9'])} | {len(r['unmatched_1e-7'])} | "
+                  f"{len(d)}{' (i = ' + ', '.join(map(str, d[:8])) + (' ...' if len(d) > 8 else '') + ')' if d else ''} | "
+                  f"{r['rejected'][0]} / {r['rejected'][1]} |")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
