@@ -125,3 +125,51 @@ def test_cli_bad_input_is_one_line(tmp_path):
                            check=False, capture_output=True, text=True, timeout=120)
         assert r.returncode == 2 and "Traceback" not in r.stderr and len(r.stderr.strip().splitlines()) == 1, r.stderr
     assert not (tmp_path / "x.json").exists()
+
+
+def test_rest_is_passed_to_mechanics_once_it_takes_it(tmp_path, monkeypatch):
+    """With a `compress_series` that takes ``rest=`` and a `pressure_kind` (as the mechanics of
+    docs/model.md protocol 2 will have), the survey passes the asked reading through, records it as
+    used, and fits against the pressure kind mechanics names."""
+    import enumjam.mechanics.compression as M
+
+    orig, seen = M.compress_series, []
+
+    def compress_series(cell, pressures, p_tol=1e-4, fire=None, rest="fixed"):
+        seen.append(rest)
+        return orig(cell, pressures, p_tol=p_tol, fire=fire)
+
+    monkeypatch.setattr(M, "compress_series", compress_series)
+    monkeypatch.setattr(M, "pressure_kind", lambda cell, rest: "total" if rest == "fixed" else "granular",
+                        raising=False)
+    doc = survey("flw", 4, 6, tmp_path / "N4.json", rest="fixed", pressures=FEW_P, theta_steps=8, progress=False)
+    assert doc["rest"] == doc["rest_used"] == "fixed"
+    assert seen and set(seen) == {"fixed"}
+    assert doc["mechanics"]["pressure_kind"] == ["total"]
+    monkeypatch.undo()
+    # without that support the reading actually used is recorded as `scaled`, and the two do not mix
+    with pytest.raises(Exception, match="rest_used"):
+        survey("flw", 4, 6, tmp_path / "N4.json", rest="fixed", pressures=FEW_P, theta_steps=8, progress=False)
+
+
+def test_sigterm_writes_the_summary_and_resumes(tmp_path):
+    import signal
+    import time
+
+    out = tmp_path / "N4.json"
+    cmd = [sys.executable, "-m", "enumjam", "survey", "--bc", "pbc", "--n", "4", "--samples", "5000", "--out",
+           str(out), "--pressures", "1e-7:1e-5:2", "--theta-steps", "5", "--no-progress"]
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    rp = records_path(out)
+    t0 = time.time()
+    while (not rp.exists() or len(rp.read_text().splitlines()) < 6) and time.time() - t0 < 240:
+        time.sleep(0.2)
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130 and "Traceback" not in err, err
+    done = len(_records(out)) - 1
+    doc = json.loads(out.read_text())
+    assert doc["samples"] == done >= 5 and doc["samples_requested"] == 5000
+    r = subprocess.run(cmd[:9] + [str(done + 3)] + cmd[10:], check=False, capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    assert json.loads(out.read_text())["samples"] == done + 3 == len(_records(out)) - 1
