@@ -11,6 +11,10 @@ catalog (p_t = 1e-7, same seed rule, so sample i is the same random start in bot
 * per sample: sample i lands at 1e-9 in the class of the same phi_J as at 1e-7 (or is rejected /
   failed in both); the samples that differ are counted and listed.
 
+Where `enumerate` cannot make the p_t = 1e-9 catalog (flw: the 50-digit phi_J continuation of a
+hypostatic class fails at p = 1e-9), DIR/BC/NN.json may instead be an `enumjam survey --p-target 1e-9`
+summary: its per-cell float64 phi_J are then matched against the committed classes, sample by sample.
+
 Prints a markdown table.
 """
 from __future__ import annotations
@@ -67,6 +71,40 @@ def compare(ref_path: Path, new_path: Path) -> dict:
             "p_target": new["p_target"], "rejected": (ref_rej(cr, S), ref_rej(cn, S))}
 
 
+def compare_survey(ref_path: Path, new_path: Path) -> dict:
+    """The same comparison against a survey at the smaller p_t (float64 phi_J per cell)."""
+    ref = C.load(ref_path)
+    pr = phi_of(ref)
+    cr = sample_classes(ref_path)
+    recs = {}
+    for line in new_path.with_name(new_path.stem + ".cells.jsonl").read_text().splitlines()[1:]:
+        r = json.loads(line)
+        recs[int(r["i"])] = r
+    S = len(recs)
+    seen_ref = {cr[i] for i in range(S) if i in cr and cr[i] >= 0}
+    new_phis, differ = [], []
+    for i, r in sorted(recs.items()):
+        a = cr.get(i)
+        if r["s"] != "ok":
+            if a is None or a >= 0:
+                differ.append(i)
+            continue
+        new_phis.append(r["phi"])
+        if a is None or a < 0 or a not in pr or not same(pr[a], r["phi"]):
+            differ.append(i)
+    classes_new = []
+    for v in new_phis:
+        if not any(same(v, w) for w in classes_new):
+            classes_new.append(v)
+    p_t = json.loads(new_path.read_text())["p_target"]
+    return {"bc": ref["bc"], "n": ref["n"], "samples": S, "classes_1e-9": len(classes_new),
+            "classes_1e-7_all": len(pr), "classes_1e-7_first_S": len(seen_ref & set(pr)),
+            "unmatched_1e-9": [v for v in classes_new if not any(same(v, w) for w in pr.values())],
+            "unmatched_1e-7": [k for k in seen_ref if k in pr and not any(same(pr[k], w) for w in classes_new)],
+            "samples_differ": differ, "p_target": p_t,
+            "rejected": (ref_rej(cr, S), sum(1 for r in recs.values() if r["s"] != "ok")), "via": "survey"}
+
+
 def ref_rej(cls: dict, S: int) -> int:
     return sum(1 for i in range(S) if cls.get(i, 0) < 0)
 
@@ -75,19 +113,24 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--scratch", type=Path, required=True)
     ap.add_argument("--catalog-dir", type=Path, default=ROOT / "catalog")
+    ap.add_argument("--bcs", default="pbc,fxw,flw", help="boundaries to compare (comma-separated)")
+    ap.add_argument("--no-header", action="store_true")
     args = ap.parse_args(argv)
-    print("| bc | N | samples at p_t=1e-9 | classes at 1e-9 | classes at 1e-7 in the same samples (all 10^4) | "
-          "1e-9 classes without a 1e-7 twin | 1e-7 classes without a 1e-9 twin | samples in a different class | "
-          "rejected+failed (1e-7 / 1e-9) |")
-    print("|---|---|---|---|---|---|---|---|---|")
+    if not args.no_header:
+        print("| bc | N | samples at p_t=1e-9 | classes at 1e-9 | classes at 1e-7 in the same samples (all 10^4) | "
+              "1e-9 classes without a 1e-7 twin | 1e-7 classes without a 1e-9 twin | samples in a different class | "
+              "rejected+failed (1e-7 / 1e-9) |")
+        print("|---|---|---|---|---|---|---|---|---|")
     for n in (4, 6):
         for bc in ("pbc", "fxw", "flw"):
             f = args.scratch / bc / f"N{n}.json"
-            if not f.exists():
+            if bc not in args.bcs.split(",") or not f.exists():
                 continue
-            r = compare(args.catalog_dir / bc / f"N{n}.json", f)
+            survey_file = json.loads(f.read_text()).get("format", "").startswith("enumjam-survey")
+            r = (compare_survey if survey_file else compare)(args.catalog_dir / bc / f"N{n}.json", f)
             d = r["samples_differ"]
-            print(f"| {bc} | {n} | {r['samples']} | {r['classes_1e-9']} | {r['classes_1e-7_first_S']} "
+            via = " (survey, float64 phi_J)" if r.get("via") else ""
+            print(f"| {bc} | {n}{via} | {r['samples']} | {r['classes_1e-9']} | {r['classes_1e-7_first_S']} "
                   f"({r['classes_1e-7_all']}) | {len(r['unmatched_1e-9'])} | {len(r['unmatched_1e-7'])} | "
                   f"{len(d)}{' (i = ' + ', '.join(map(str, d[:8])) + (' ...' if len(d) > 8 else '') + ')' if d else ''} | "
                   f"{r['rejected'][0]} / {r['rejected'][1]} |")

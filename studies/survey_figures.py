@@ -129,7 +129,7 @@ def figures(data, fig_dir: Path):
     ax.set_ylabel(r"${\cal P}_+$ (cells with $\lambda_c(\theta) > 0$ somewhere)")
     ax.set_xticks(CAT_NS + SURVEY_NS)
     ax.set_ylim(-0.03, 1.05)
-    ax.legend(fontsize=8)
+    ax.legend(fontsize=8, loc="upper right", bbox_to_anchor=(1.0, 0.92))
     fig.tight_layout()
     fig.savefig(fig_dir / "survey_posprob.png", dpi=120)
     plt.close(fig)
