@@ -20,6 +20,7 @@ Prints a markdown table.
 from __future__ import annotations
 
 import argparse
+import itertools
 import json
 from pathlib import Path
 
@@ -92,6 +93,19 @@ def compare_survey(ref_path: Path, new_path: Path) -> dict:
         new_phis.append(r["phi"])
         if a is None or a < 0 or a not in pr or not same(pr[a], r["phi"]):
             differ.append(i)
+    # at a resolution float64 reaches: the nearest committed class in phi_J is the sample's own class,
+    # with the same N_c and N_r; its deviation against the smallest gap between committed classes
+    ent = {e["id"]: e for e in ref["packings"]}
+    nearest_ok, devs = 0, []
+    for i, r in sorted(recs.items()):
+        a = cr.get(i)
+        if r["s"] != "ok" or a is None or a not in pr:
+            continue
+        near = min(pr, key=lambda k: abs(pr[k] - r["phi"]))
+        devs.append(abs(pr[a] - r["phi"]) / pr[a])
+        nearest_ok += near == a and ent[a]["n_contacts"] == r["nc"] and ent[a]["n_rattlers"] == r["nr"]
+    vals = sorted(pr.values())
+    gap = min((b - a) / a for a, b in itertools.pairwise(vals)) if len(vals) > 1 else float("nan")
     classes_new = []
     for v in new_phis:
         if not any(same(v, w) for w in classes_new):
@@ -102,7 +116,9 @@ def compare_survey(ref_path: Path, new_path: Path) -> dict:
             "unmatched_1e-9": [v for v in classes_new if not any(same(v, w) for w in pr.values())],
             "unmatched_1e-7": [k for k in seen_ref if k in pr and not any(same(pr[k], w) for w in classes_new)],
             "samples_differ": differ, "p_target": p_t,
-            "rejected": (ref_rej(cr, S), sum(1 for r in recs.values() if r["s"] != "ok")), "via": "survey"}
+            "rejected": (ref_rej(cr, S), sum(1 for r in recs.values() if r["s"] != "ok")), "via": "survey",
+            "nearest_ok": nearest_ok, "n_ok": len(devs), "max_dev": max(devs, default=float("nan")),
+            "median_dev": float(sorted(devs)[len(devs) // 2]) if devs else float("nan"), "min_gap": gap}
 
 
 def ref_rej(cls: dict, S: int) -> int:
@@ -121,6 +137,7 @@ def main(argv=None):
               "1e-9 classes without a 1e-7 twin | 1e-7 classes without a 1e-9 twin | samples in a different class | "
               "rejected+failed (1e-7 / 1e-9) |")
         print("|---|---|---|---|---|---|---|---|---|")
+    notes = []
     for n in (4, 6):
         for bc in ("pbc", "fxw", "flw"):
             f = args.scratch / bc / f"N{n}.json"
@@ -134,6 +151,12 @@ def main(argv=None):
                   f"({r['classes_1e-7_all']}) | {len(r['unmatched_1e-9'])} | {len(r['unmatched_1e-7'])} | "
                   f"{len(d)}{' (i = ' + ', '.join(map(str, d[:8])) + (' ...' if len(d) > 8 else '') + ')' if d else ''} | "
                   f"{r['rejected'][0]} / {r['rejected'][1]} |")
+            if r.get("via"):
+                notes.append(f"* {bc} N={n} (survey at p_t = {r['p_target']:g}): {r['nearest_ok']} of {r['n_ok']} accepted "
+                             f"cells have their own p_t = 1e-7 class as nearest in phi_J with the same N_c and N_r; "
+                             f"|phi_J - phi_J(class)| / phi_J: median {r['median_dev']:.1e}, max {r['max_dev']:.1e}; "
+                             f"smallest relative gap between two committed classes {r['min_gap']:.1e}")
+    print("\n".join([""] + notes) if notes else "")
     return 0
 
 
