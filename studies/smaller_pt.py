@@ -13,7 +13,8 @@ catalog (p_t = 1e-7, same seed rule, so sample i is the same random start in bot
 
 Where `enumerate` cannot make the p_t = 1e-9 catalog (flw: the 50-digit phi_J continuation of a
 hypostatic class fails at p = 1e-9), DIR/BC/NN.json may instead be an `enumjam survey --p-target 1e-9`
-summary: its per-cell float64 phi_J are then matched against the committed classes, sample by sample.
+summary: its per-cell float64 phi_J are then matched, sample by sample, against the float64 phi_J of the
+committed classes (`phi_J_float`).
 
 Prints a markdown table.
 """
@@ -75,7 +76,9 @@ def compare(ref_path: Path, new_path: Path) -> dict:
 def compare_survey(ref_path: Path, new_path: Path) -> dict:
     """The same comparison against a survey at the smaller p_t (float64 phi_J per cell)."""
     ref = C.load(ref_path)
-    pr = phi_of(ref)
+    # like for like: the float64 phi_J each committed class had from its first sample at p_t = 1e-7
+    # (four flw isostatic entries have a 40-digit phi_J 3e-8..1.5e-7 away from it: docs/survey.md)
+    pr = {e["id"]: float(e.get("phi_J_float", e["phi_J"])) for e in ref["packings"]}
     cr = sample_classes(ref_path)
     recs = {}
     for line in new_path.with_name(new_path.stem + ".cells.jsonl").read_text().splitlines()[1:]:
