@@ -15,9 +15,9 @@ import sys
 from .errors import EnumjamError
 
 # subcommand name -> module in enumjam.commands providing register(subparsers) and run(args)
-COMMANDS = ("jam", "enumerate", "catalog", "modes", "modulus", "analyze", "tessellate", "gallery")
+COMMANDS = ("jam", "enumerate", "catalog", "modes", "modulus", "analyze", "tessellate", "survey", "gallery")
 # subcommands that run the Numba kernels (the others only read files)
-COMPUTES = {"jam", "enumerate", "modes", "modulus", "analyze", "tessellate"}
+COMPUTES = {"jam", "enumerate", "modes", "modulus", "analyze", "tessellate", "survey"}
 
 
 class _HelpFormatter(argparse.ArgumentDefaultsHelpFormatter):
