@@ -10,16 +10,13 @@ estimate of the whole catalog (3 boundaries x N = 2, 4, 6, 8 x 10^4 samples) is 
 from __future__ import annotations
 
 import argparse
-import sys
 import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
+from _results import machine, table, write_section
 
-sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
-
-from benchmarks._results import machine, table, write_section
 from enumjam.sampling import enumerate_packings
 
 

@@ -6,7 +6,8 @@
 For N = 2, 4, 8, 16 and each boundary:
 
 * ms per jammed cell, paper protocol (docs/model.md protocol 1 from phi0 = 5e-4), fast protocol
-  (phi0 = 0.3) and the discovery protocol (`enumjam.discover`, phi0 = 0.5): median and interquartile range over seeds 0..S-1 (each seed is one cell).
+  (phi0 = 0.3) and the discovery protocol (`enumjam.discover`, phi0 = 0.05): median and interquartile
+  range over seeds 0..S-1 (each seed is one cell).
 * One minimization from the same start for every method: the paper-protocol cell of seed 0,
   compressed by 1% in phi (affine, L0 too for flw) and its free DOFs perturbed by N(0, 1e-3),
   relaxed to max |F_free| < --ftol (default 1e-12) by
@@ -18,8 +19,9 @@ For N = 2, 4, 8, 16 and each boundary:
   - jax-md minimize.fire_descent (CPU, float64, its FIRE 1 with enumjam's dt_start/dt_max/...),
     energy written with jax.numpy for the same potentials (pp + pb + bb for walled cells, every
     periodic image for pbc), stepped in a jitted lax.while_loop until max |F| < ftol.
-  BLAS and XLA run single-threaded (one core).  Times are medians over repeats in one run; ratios are peer / enumjam FIRE in the same
-  run; "us/step" is time / steps.  jax is optional (pyproject extra "bench"): without it the jax-md
+  BLAS and XLA run single-threaded (one core).  Times are medians over repeats in one run; ratios are
+  peer / enumjam FIRE in the same run; "us/step" is time / steps.  jax is optional (pyproject extra
+  "bench"): without it the jax-md
   columns read n/a.
 """
 from __future__ import annotations
@@ -33,15 +35,11 @@ for _v in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
 os.environ.setdefault("XLA_FLAGS", "--xla_cpu_multi_thread_eigen=false intra_op_parallelism_threads=1")
 
 import argparse
-import sys
 import time
-from pathlib import Path
 
 import numpy as np
+from _results import machine, table, write_section
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-
-from benchmarks._results import machine, table, write_section
 from enumjam.contacts import analyze
 from enumjam.discover import retry_unstable
 from enumjam.fire import FireParams, fire_minimize, reference_fire_minimize
@@ -308,7 +306,8 @@ def main(argv=None):
             us_f = 1e6 * mf / max(steps_f, 1)
             us_j = 1e6 * mj / max(steps_j, 1) if have_jax else np.nan
             rows_min.append([
-                bc, n, f"{steps_f}", fmt(1e3 * mf), fmt(us_f, 1e6 * (np.quantile(tf, .75) - np.quantile(tf, .25)) / max(steps_f, 1)),
+                bc, n, f"{steps_f}", fmt(1e3 * mf),
+                fmt(us_f, 1e6 * (np.quantile(tf, .75) - np.quantile(tf, .25)) / max(steps_f, 1)),
                 f"{mr / mf:.2g}x",
                 f"{nit} it / {nfev} ev", fmt(1e3 * ml), f"{ml / mf:.3g}x", f"{fmax_l:.1e}",
                 f"{steps_j}" if have_jax else "n/a", fmt(1e3 * mj), f"{mj / mf:.3g}x" if have_jax else "n/a",

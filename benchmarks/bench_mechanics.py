@@ -14,8 +14,8 @@ import argparse
 import time
 
 import numpy as np
+from _results import machine, table, write_section
 
-from benchmarks._results import machine, table, write_section
 from enumjam.fire import FireParams
 from enumjam.mechanics import compression as CP
 from enumjam.mechanics import elastic as E

@@ -15,8 +15,8 @@ import argparse
 import time
 
 import numpy as np
+from _results import machine, table, write_section
 
-from benchmarks._results import machine, table, write_section
 from enumjam import tessellation as T
 from enumjam.mechanics import elastic as E
 from enumjam.mechanics import solve as S

@@ -15,9 +15,9 @@ from __future__ import annotations
 import argparse
 
 import numpy as np
+from _results import machine, table, write_section
+from bench_jam import jax_available, run_fire, run_jaxmd, start_state
 
-from benchmarks._results import machine, table, write_section
-from benchmarks.bench_jam import jax_available, run_fire, run_jaxmd, start_state
 from enumjam import potentials as P
 from enumjam.fire import FireParams, fire_minimize, minimize
 

@@ -21,11 +21,10 @@ import argparse
 import sys
 from pathlib import Path
 
-HERE = Path(__file__).resolve().parent
-sys.path.insert(0, str(HERE.parent))
-
 from enumjam import catalog as C
 from enumjam.sampling import enumerate_packings
+
+HERE = Path(__file__).resolve().parent
 
 ORDER = [(bc, n) for n in (2, 4, 6, 8) for bc in ("pbc", "fxw", "flw")]
 DISCOVER_ORDER = ORDER + [("pbc", 10)]
@@ -34,8 +33,9 @@ DISCOVER_MIN = {2: 100_000, 4: 100_000, 6: 500_000, 8: 1_000_000, 10: 1_000_000}
 
 
 def summary_table() -> str:
-    rows = [("| boundary | N | paper samples | rejected | discovery samples | rejected | packings | only by discovery | "
-             "isostatic | hypostatic | hyperstatic | seen once | Good-Turing unseen | Chao1 | complete |"),
+    rows = [("| boundary | N | paper samples | rejected | discovery samples | rejected | packings | "
+             "only by discovery | isostatic | hypostatic | hyperstatic | seen once | Good-Turing unseen | "
+             "Chao1 | complete |"),
             "|" + "---|" * 15]
     for bc, n in sorted(DISCOVER_ORDER, key=lambda t: (("pbc", "fxw", "flw").index(t[0]), t[1])):
         f = HERE / bc / f"N{n}.json"

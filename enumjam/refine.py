@@ -100,19 +100,20 @@ class _Arrays:
 def _arrays(topo: Topology) -> _Arrays:
     c = topo.cell
     L = c.lattice
-    I = np.int64
-    pp = np.array(topo.pp, dtype=I).reshape(-1, 4)
-    co = np.array(topo.pb_corner, dtype=I).reshape(-1, 2)
+    int64 = np.int64
+    pp = np.array(topo.pp, dtype=int64).reshape(-1, 4)
+    co = np.array(topo.pb_corner, dtype=int64).reshape(-1, 2)
     it = np.array(topo.pb_int, dtype=float).reshape(-1, 4)
     n = c.n
-    pa = np.array([n + int(cv[i]) for cv in c.cell_verts for i in range(4)], dtype=I)
-    pb = np.array([n + int(cv[(i + 1) % 4]) for cv in c.cell_verts for i in range(4)], dtype=I)
+    pa = np.array([n + int(cv[i]) for cv in c.cell_verts for i in range(4)], dtype=int64)
+    pb = np.array([n + int(cv[(i + 1) % 4]) for cv in c.cell_verts for i in range(4)], dtype=int64)
     return _Arrays(
         pp[:, 0], pp[:, 1], pp[:, 2] * L[0, 0] + pp[:, 3] * L[0, 1], pp[:, 2] * L[1, 0] + pp[:, 3] * L[1, 1],
         c.radii[pp[:, 0]] + c.radii[pp[:, 1]], pp[:, 0] != pp[:, 1],
         co[:, 0], co[:, 1], c.radii[co[:, 0]],
-        it[:, 0].astype(I), it[:, 1].astype(I), it[:, 2].astype(I), it[:, 3], c.radii[it[:, 0].astype(I)],
-        n + c.springs[:, 0].astype(I), n + c.springs[:, 1].astype(I), c.rest.astype(float), pa, pb)
+        it[:, 0].astype(int64), it[:, 1].astype(int64), it[:, 2].astype(int64), it[:, 3],
+        c.radii[it[:, 0].astype(int64)],
+        n + c.springs[:, 0].astype(int64), n + c.springs[:, 1].astype(int64), c.rest.astype(float), pa, pb)
 
 
 def _scatter(F, idx, vals):
@@ -163,13 +164,13 @@ def _residual(topo: Topology, X, rho, p_target, sqrt):
         s = a.in_s
         c = wx * ey - wy * ex
         l2 = ex * ex + ey * ey
-        l = sqrt(l2)
-        h = s * c / l
+        ln = sqrt(l2)
+        h = s * c / ln
         R = rho * a.in_R
         du = dudr(eps_pb, overlap(h, R), R)
-        gwx, gwy = s * ey / l, -s * ex / l
-        gex = s * (-wy / l - c * ex / (l2 * l))
-        gey = s * (wx / l - c * ey / (l2 * l))
+        gwx, gwy = s * ey / ln, -s * ex / ln
+        gex = s * (-wy / ln - c * ex / (l2 * ln))
+        gey = s * (wx / ln - c * ey / (l2 * ln))
         vir = vir - (du * h).sum(axis=1)
         for blk, vx, vy in ((a.in_j, -du * gwx, -du * gwy), (a.in_a, du * (gwx + gex), du * (gwy + gey)),
                             (a.in_b, -du * gex, -du * gey)):
@@ -187,7 +188,9 @@ def _residual(topo: Topology, X, rho, p_target, sqrt):
     if cell.periodic:
         A = abs(float(np.linalg.det(cell.lattice)))
     else:
-        A = ((X[:, 2 * a.poly_a] * X[:, 2 * a.poly_b + 1] - X[:, 2 * a.poly_b] * X[:, 2 * a.poly_a + 1]) / 2).sum(axis=1)
+        xa, ya = X[:, 2 * a.poly_a], X[:, 2 * a.poly_a + 1]
+        xb, yb = X[:, 2 * a.poly_b], X[:, 2 * a.poly_b + 1]
+        A = ((xa * yb - xb * ya) / 2).sum(axis=1)
     p = rho[:, 0] * rho[:, 0] * vir / (2 * A)
     return np.concatenate([F[:, topo.unknown], (p - p_target)[:, None]], axis=1)
 

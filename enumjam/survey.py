@@ -11,7 +11,8 @@ the sampling `Runner` (`cell_record`, a pure function of the seed):
 * for a rattler-free stable cell, protocol 2 (`compress_series`) over the pressures, G(theta, p) by
   linear response (`G_map`), rearranged and saddle states left out, G = G0 + lambda p per angle
   (`fit_lambda`) with p the pressure measured at each state (granular pp + pb; the total one for flw
-  under ``fixed`` rest lengths once mechanics supports that reading: `fit_pressure_kind`).  lambda(theta) holds exactly the Fourier terms 1, cos 2t, sin 2t, cos 4t, sin 4t
+  under ``fixed`` rest lengths once mechanics supports that reading: `fit_pressure_kind`).
+  lambda(theta) holds exactly the Fourier terms 1, cos 2t, sin 2t, cos 4t, sin 4t
   (docs/mechanics.md), so the record keeps those five coefficients and the cell counts as positive
   (paper: lambda_c(theta) > 0 "for any nonzero range of theta") when that interpolant exceeds
   ``POS_TOL`` max|lambda| somewhere on a fine grid of theta in [0, pi/2).

@@ -152,10 +152,12 @@ def main(argv=None):
             via = " (survey, float64 phi_J)" if r.get("via") else ""
             print(f"| {bc} | {n}{via} | {r['samples']} | {r['classes_1e-9']} | {r['classes_1e-7_first_S']} "
                   f"({r['classes_1e-7_all']}) | {len(r['unmatched_1e-9'])} | {len(r['unmatched_1e-7'])} | "
-                  f"{len(d)}{' (i = ' + ', '.join(map(str, d[:8])) + (' ...' if len(d) > 8 else '') + ')' if d else ''} | "
+                  f"{len(d)}"
+                  f"{' (i = ' + ', '.join(map(str, d[:8])) + (' ...' if len(d) > 8 else '') + ')' if d else ''} | "
                   f"{r['rejected'][0]} / {r['rejected'][1]} |")
             if r.get("via"):
-                notes.append(f"* {bc} N={n} (survey at p_t = {r['p_target']:g}): {r['nearest_ok']} of {r['n_ok']} accepted "
+                notes.append(f"* {bc} N={n} (survey at p_t = {r['p_target']:g}): "
+                             f"{r['nearest_ok']} of {r['n_ok']} accepted "
                              f"cells have their own p_t = 1e-7 class as nearest in phi_J with the same N_c and N_r; "
                              f"|phi_J - phi_J(class)| / phi_J: median {r['median_dev']:.1e}, max {r['max_dev']:.1e}; "
                              f"smallest relative gap between two committed classes {r['min_gap']:.1e}")

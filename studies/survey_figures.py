@@ -84,7 +84,8 @@ def value(pt, name):
 
 def errorbars(ax, data, bc, name, label=True):
     c, m, lab = STYLE[bc]
-    rests = sorted({pt.get("rest_used") for (b, _), pt in data.items() if b == bc and pt.get("rest_used") not in (None, "none")})
+    rests = sorted({pt.get("rest_used") for (b, _), pt in data.items()
+                    if b == bc and pt.get("rest_used") not in (None, "none")})
     if rests:
         lab += f" (N >= 10: flw rest {'/'.join(rests)})"
     ns = sorted(n for (b, n) in data if b == bc and data[b, n][name + "_counts"][1] > 0)
@@ -103,7 +104,8 @@ def figures(data, fig_dir: Path):
 
     fig_dir.mkdir(parents=True, exist_ok=True)
     fig, ax = plt.subplots(1, 2, figsize=(10, 3.8), sharey=True)
-    for a, name, title in ((ax[0], "p_hyper", "hyperstatic ($N_c > N_d$)"), (ax[1], "p_hypo", "hypostatic ($N_c < N_d$)")):
+    panels = ((ax[0], "p_hyper", "hyperstatic ($N_c > N_d$)"), (ax[1], "p_hypo", "hypostatic ($N_c < N_d$)"))
+    for a, name, title in panels:
         for bc in BCS:
             errorbars(a, data, bc, name)
         a.set_title(title)

@@ -7,8 +7,8 @@ from pathlib import Path
 import mpmath as mp
 import numpy as np
 import pytest
-
 from enumjam.analytic.maxwell import n_dof, stability
+
 from enumjam import catalog as C
 from enumjam.contacts import analyze
 from enumjam.potentials import energy_forces, pressure

@@ -4,33 +4,37 @@ from __future__ import annotations
 import signal
 
 from ..cell import BOUNDARIES
-from .common import positive_float
+from .common import int_at_least, log_range, nonneg_int, positive_float, positive_int
 
 
 def register(sub):
     p = sub.add_parser("survey", help="sampled P(iso/hyper/hypo), P(rattler), P_+ of S cells, with intervals",
                        description="Jam S seeded cells (paper protocol), count contacts and stability, fit "
                                    "lambda(theta) of every rattler-free cell by linear response, and write "
-                                   "catalog/survey/<bc>/N<n>.json with 95%% Wilson intervals. Resumable: one "
+                                   "catalog/survey/<bc>/N<n>.json with 95 % Wilson intervals. Resumable: one "
                                    "record per cell in <out>.cells.jsonl.")
-    p.add_argument("--bc", required=True, help=f"boundary: {', '.join(BOUNDARIES)}")
-    p.add_argument("--n", type=int, required=True)
-    p.add_argument("--samples", type=int, required=True)
-    p.add_argument("--seed", type=int, default=0, help="base seed K: sample i uses seed K*1000000 + i")
-    p.add_argument("--workers", type=int, default=1, help="local worker processes")
-    p.add_argument("--scheduler", default=None, help="address of a running dask.distributed scheduler")
-    p.add_argument("--out", default=None, help="summary file (default catalog/survey/<bc>/N<n>.json)")
+    p.add_argument("--bc", required=True, choices=BOUNDARIES, help="boundary")
+    p.add_argument("--n", type=int_at_least(2), required=True, help="number of disks (N <= 256 without --force)")
+    p.add_argument("--samples", type=positive_int, required=True,
+                   help="number of cells S (an existing survey is extended, never shrunk)")
+    p.add_argument("--seed", type=nonneg_int, default=0, help="base seed K: sample i uses seed K*1000000 + i")
+    p.add_argument("--workers", type=positive_int, default=1, help="local worker processes")
+    p.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                   help="address of a running dask.distributed scheduler")
+    p.add_argument("--out", default=None, metavar="FILE", help="summary file (default catalog/survey/<bc>/N<n>.json)")
     p.add_argument("--rest", default="fixed", choices=("fixed", "scaled"),
                    help="flw rest lengths above onset (docs/model.md protocol 2)")
-    p.add_argument("--ratio", type=positive_float, default=1.4)
-    p.add_argument("--eps-pb", type=positive_float, default=1.0)
-    p.add_argument("--eps-bb", type=positive_float, default=1.0)
-    p.add_argument("--protocol", default="paper")
-    p.add_argument("--p-target", type=positive_float, default=1e-7)
-    p.add_argument("--pressures", default="1e-7:1e-2:11", metavar="LO:HI:K",
+    p.add_argument("--ratio", type=positive_float, default=1.4, help="diameter ratio (1: monodisperse)")
+    p.add_argument("--eps-pb", type=positive_float, default=1.0, help="disk-wall stiffness")
+    p.add_argument("--eps-bb", type=positive_float, default=1.0, help="wall-spring stiffness")
+    p.add_argument("--protocol", default="paper", choices=("paper", "fast", "discover"),
+                   help="jamming protocol (the paper's statistics use paper)")
+    p.add_argument("--p-target", type=positive_float, default=1e-7, help="target pressure of the jamming onset")
+    p.add_argument("--pressures", type=log_range, default="1e-7:1e-2:11", metavar="LO:HI:K",
                    help="protocol-2 pressures of the lambda fits (log-spaced)")
-    p.add_argument("--theta-steps", type=int, default=16, metavar="K", help="angles j pi/(2K) (>= 5)")
-    p.add_argument("--no-progress", action="store_true")
+    p.add_argument("--theta-steps", type=int_at_least(5), default=16, metavar="K", help="angles j pi/(2K)")
+    p.add_argument("--force", action="store_true", help="allow N beyond the size limit")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar or progress lines")
     return p
 
 
@@ -39,10 +43,15 @@ def _sigterm(signum, frame):
 
 
 def run(args):
+    from ..cell import validate
     from ..mechanics.compression import parse_pressures
     from ..survey import PROBS, survey
+    from ..validate import check_disks, check_output
 
+    validate(args.bc, args.n, args.ratio, args.eps_pb, args.eps_bb, args.p_target)
+    check_disks(args.n, args.force)
     out = args.out or f"catalog/survey/{args.bc}/N{args.n}.json"
+    check_output(out, "--out")
     pressures = parse_pressures(args.pressures)
     signal.signal(signal.SIGTERM, _sigterm)      # finish the summary, as on Ctrl-C
     doc = survey(args.bc, args.n, args.samples, out, seed=args.seed, ratio=args.ratio, eps_pb=args.eps_pb,
