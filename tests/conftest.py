@@ -12,47 +12,31 @@ canonical representatives at the catalog's target pressure (p_t = 1e-7), already
 """
 from __future__ import annotations
 
-from functools import lru_cache
-from pathlib import Path
 from types import SimpleNamespace
 
 import pytest
+from _catalog import entry_cell, entry_ids, load
 from _fd import central_gradient, central_second
-
-from enumjam import catalog as CAT
-
-CATALOG = Path(__file__).resolve().parents[1] / "catalog"
-
-
-@lru_cache(maxsize=None)
-def _load(bc: str, n: int) -> dict:
-    return CAT.load(CATALOG / bc / f"N{n}.json")
 
 
 @pytest.fixture(scope="session")
 def catalog():
     """catalog(bc, n) -> the parsed catalog file (shared, do not modify)."""
-    return _load
+    return load
 
 
 @pytest.fixture(scope="session")
 def catalog_cell():
     """catalog_cell(bc, n, pid) -> a new float64 Cell of packing ``pid`` (`enumjam.catalog.entry_cell`)."""
-    def make(bc: str, n: int, pid: int):
-        return CAT.entry_cell(_load(bc, n), pid)
-    return make
+    return entry_cell
 
 
 @pytest.fixture(scope="session")
 def catalog_ids():
     """catalog_ids(bc, n, **where) -> sorted ids of the entries whose fields equal ``where``
-    (e.g. stability="hypostatic", n_rattlers=0); fails the test when none matches."""
-    def ids(bc: str, n: int, **where):
-        out = sorted(e["id"] for e in _load(bc, n)["packings"]
-                     if all(e[k] == v for k, v in where.items()))
-        assert out, f"no {bc} N={n} catalog entry with {where}"
-        return out
-    return ids
+    (e.g. stability="hypostatic", n_rattlers=0); fails the test when none matches.  For a
+    parametrisation over entries (collection time) import `entry_ids` from tests/_catalog.py."""
+    return entry_ids
 
 
 @pytest.fixture(scope="session")

@@ -7,29 +7,34 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from _catalog import entry_ids
 
 from enumjam import potentials as P
 from enumjam.cli import main
+from enumjam.contacts import analyze
 from enumjam.errors import EnumjamError
 from enumjam.io import cell_to_dict
 from enumjam.mechanics import compression as CP
 from enumjam.mechanics import elastic as E
 from enumjam.mechanics import modes as MD
 from enumjam.mechanics.shear import linear_fit, shear_modulus
-from enumjam.protocols import jam
 
-# seeds of N=4 (and N=2) packings without rattlers, one per kind the tests need
-SEEDS = {("pbc", 4): 0, ("fxw", 4): 1, ("flw", 4): 5, ("flw4hyper", 4): 2, ("flw", 2): 0, ("pbc", 2): 0}
+# the rattler-free packing of each kind the tests need, as a query on the committed catalog
+# (tests/_catalog.py; first match: pbc 4 -> id 0, fxw 4 -> 1, flw 4 -> 2, flw4hyper 4 -> flw id 1,
+# flw 2 -> 0, pbc 2 -> 0); the fixture re-derives stability and rattlers from the cell itself
+KINDS = {("pbc", 4): "hyperstatic", ("fxw", 4): "isostatic", ("flw", 4): "hypostatic",
+         ("flw4hyper", 4): "hyperstatic", ("flw", 2): "hypostatic", ("pbc", 2): "hyperstatic"}
 
 
 @pytest.fixture(scope="module")
-def cells():
+def cells(catalog_cell, catalog_ids):
     out = {}
-    for (name, n), seed in SEEDS.items():
+    for (name, n), stability in KINDS.items():
         bc = name[:3]
-        r = jam(bc, n, seed=seed)
-        assert r.ok
-        out[(name, n)] = r.cell
+        cell = catalog_cell(bc, n, catalog_ids(bc, n, stability=stability, n_rattlers=0)[0])
+        net = analyze(cell)
+        assert (net.stability, net.n_rattlers, net.stable) == (stability, 0, True), (name, n)
+        out[(name, n)] = cell
     return out
 
 
@@ -39,16 +44,16 @@ def series(cells):
     return {bc: CP.compress_series(cells[(bc, 4)], [1e-7, 1e-5, 1e-3]) for bc in ("pbc", "fxw", "flw")}
 
 
-# the distinct rattler-free N=4 packings found among seeds 0..39 (pbc: all 3 of the paper)
-ALL_N4 = [("pbc", 0), ("pbc", 1), ("pbc", 3), ("fxw", 1), ("fxw", 12), ("flw", 2), ("flw", 5), ("flw", 28)]
+# every rattler-free N=4 entry of each boundary's catalog (pbc: all 3 of the paper)
+ALL_N4 = [(bc, pid) for bc in ("pbc", "fxw", "flw") for pid in entry_ids(bc, 4, n_rattlers=0)]
 
 
 # ------------------------------------------------------------------ linear response vs shear
-@pytest.mark.parametrize("bc,seed", ALL_N4)
-def test_linear_and_shear_agree(bc, seed):
+@pytest.mark.parametrize("bc,pid", ALL_N4)
+def test_linear_and_shear_agree(catalog_cell, bc, pid):
     """G_c(theta) from the Hessian equals the quasistatic-shear slope to 1e-6 (of the cell's G scale)."""
     thetas = [0.0, 0.37, 1.1]
-    for s in CP.compress_series(jam(bc, 4, seed=seed).cell, [1e-7, 1e-5, 1e-3]):
+    for s in CP.compress_series(catalog_cell(bc, 4, pid), [1e-7, 1e-5, 1e-3]):
         assert not s.rearranged
         mc = E.mechanics_cell(s.cell)
         E.relax(mc)
@@ -64,9 +69,15 @@ def test_linear_and_shear_agree(bc, seed):
 
 
 def test_newton_polish_reaches_float64_floor(cells):
-    mc = E.mechanics_cell(cells[("fxw", 4)])
+    """From a FIRE minimum (max |F| ~1e-14) Newton reaches the float64 floor.  The catalog cell is
+    at the floor already: its free DOFs are displaced by 1e-9 (far below the ~1e-7 overlaps) and
+    relaxed by FIRE again to make the FIRE-level state."""
     from enumjam.fire import minimize
-    minimize(mc)
+    mc = E.mechanics_cell(cells[("fxw", 4)])
+    x = mc.x
+    x[mc.free] += 1e-9 * np.random.default_rng(0).standard_normal(int(mc.free.sum()))
+    mc.set_x(x)
+    assert minimize(mc)[3]
     _, F0 = P.energy_forces(mc)
     f = E.newton_polish(mc)
     assert f < 1e-15 < np.abs(F0[mc.free]).max()
@@ -274,14 +285,12 @@ def test_linear_fit_quality():
     assert np.allclose([a, b], [2, 3]) and q < 1e-25
 
 
-def test_saddle_states_are_flagged_and_left_out_of_fits():
+def test_saddle_states_are_flagged_and_left_out_of_fits(catalog_cell, catalog_ids):
     """An isostatic N=4 pbc packing compressed to p = 1e-2 relaxes onto a saddle of U (same contact
     network, a negative Hessian eigenvalue): it must be reported as unstable, not fitted."""
     from enumjam.mechanics.compression import compress_series, modulus_study
-    from enumjam.protocols import jam
-    from enumjam.refine import refine
 
-    c = refine(jam("pbc", 4, seed=1).cell).cell
+    c = catalog_cell("pbc", 4, catalog_ids("pbc", 4, stability="isostatic", n_rattlers=0)[0])
     states = compress_series(c, [1e-7, 1e-3, 1e-2])
     assert [s.rearranged for s in states] == [False, False, False]
     assert states[0].stable and states[0].min_eig > 0
@@ -290,7 +299,7 @@ def test_saddle_states_are_flagged_and_left_out_of_fits():
     assert out["n_used"] == 2 and [u["pressure"] for u in out["unstable"]] == [1e-2]
 
 
-def test_paper_spring_convention_is_the_literal_printed_stress():
+def test_paper_spring_convention_is_the_literal_printed_stress(cells):
     """G_paper - G = -2 sum_stretched g_s must equal the finite-difference derivative of the printed
     paper spring stress minus that of the signed one, under affine simple shear of a clamped flw cell."""
     from enumjam import potentials as P
@@ -300,9 +309,8 @@ def test_paper_spring_convention_is_the_literal_printed_stress():
         spring_terms_paper_literal,
         stretched,
     )
-    from enumjam.protocols import jam
 
-    cell = jam("flw", 4, seed=5).cell
+    cell = cells[("flw", 4)].copy()
     cell.clamp_vertices()
     assert stretched(cell).any()                          # disks push the walls out at jamming
     thetas = np.array([0.0, 0.3, 0.9])
@@ -323,12 +331,11 @@ def test_paper_spring_convention_is_the_literal_printed_stress():
         assert paper_G(cell, [th], G)[0] - 1.0 == pytest.approx(d_paper - d_signed, rel=1e-5, abs=1e-8)
 
 
-def test_a_failed_top_compression_keeps_the_family_below_it(monkeypatch):
+def test_a_failed_top_compression_keeps_the_family_below_it(cells, monkeypatch):
     """Protocol 2 failing at the highest pressure must not discard the packing: the series stops there,
     says so, and lambda is fitted over the pressures reached."""
     from enumjam import protocols
     from enumjam.mechanics.compression import modulus_study
-    from enumjam.protocols import jam
 
     real = protocols.compress_to
 
@@ -339,7 +346,7 @@ def test_a_failed_top_compression_keeps_the_family_below_it(monkeypatch):
         return res
 
     monkeypatch.setattr(protocols, "compress_to", failing)
-    out = modulus_study(jam("fxw", 4, seed=1).cell, [0.0, 0.5], [1e-7, 1e-5, 1e-3, 1e-2])
+    out = modulus_study(cells[("fxw", 4)], [0.0, 0.5], [1e-7, 1e-5, 1e-3, 1e-2])
     assert out["compression_failed"] == {"pressure": 1e-2, "status": 1}
     assert out["pressures"] == [1e-7, 1e-5, 1e-3] and out["n_used"] == 3 and out["lambda"] is not None
 
@@ -428,13 +435,11 @@ def test_cli_modulus_names_the_rest_reading(cell_file, capsys):
 
 
 # ------------------------------------------------------------------ bad states (failure mode 8)
-def test_elastic_refuses_a_loaded_chain():
+def test_elastic_refuses_a_loaded_chain(cells):
     """Two disks in a row between fxw walls: both are rattlers by the spanning test but carry load.
     elastic() refuses to strip them, and with prepared=True the (singular) Hessian is a one-line
     EnumjamError, not a numpy error or a silent G."""
     from enumjam.cell import square_cell
-    from enumjam.contacts import analyze
-
     c = square_cell("fxw", np.array([0.5, 0.5]), np.array([[0.495, 0.99], [1.485, 0.99]]), 1.98)
     assert analyze(c).loaded_rattlers == [0, 1]
     with pytest.raises(EnumjamError, match="carry load"):
@@ -442,5 +447,5 @@ def test_elastic_refuses_a_loaded_chain():
     with pytest.raises(EnumjamError, match="singular"):
         E.elastic(c, prepared=True)
     # a packing without loaded rattlers is unaffected, and its rattler-free copy keeps every disk
-    ok = E.strip_rattlers(jam("fxw", 4, seed=1).cell)
+    ok = E.strip_rattlers(cells[("fxw", 4)])
     assert ok.n == 4 and ok.cell_start.tolist() == [0, 4]

@@ -16,9 +16,19 @@ from enumjam.tessellation.sweep import shear_nonaffine
 
 
 @pytest.fixture(scope="module")
-def packing():
-    """A hypostatic, rattler-free N=4 flw packing at eps_bb = 0.1 (stand-in for a catalog entry)."""
-    cell, _ = T.hypostatic_packing(4, eps_bb=0.1)
+def packing(catalog_cell, catalog_ids):
+    """The first hypostatic rattler-free N=4 flw catalog entry (id 2), re-balanced at eps_bb = 0.1
+    (`with_stiffness`: walls and L0 kept, re-jammed to p_t = 1e-7); still hypostatic, stable and
+    rattler-free, on the catalog's contact network."""
+    from enumjam.contacts import analyze
+    from enumjam.mechanics.compression import network_key, with_stiffness
+
+    cat = catalog_cell("flw", 4, catalog_ids("flw", 4, stability="hypostatic", n_rattlers=0)[0])
+    cell = with_stiffness(cat, eps_bb=0.1)
+    net = analyze(cell)
+    assert (cell.eps_bb, net.stability, net.n_rattlers, net.stable) == (0.1, "hypostatic", 0, True)
+    assert network_key(cell)[:2] == network_key(cat)[:2]
+    assert P.pressure(cell) == pytest.approx(1e-7, rel=1e-4)
     return cell
 
 
