@@ -48,7 +48,8 @@ class PlainProgress:
         self._printed = self.n
         print(self._line(), file=self.file, flush=True)
 
-    def set_postfix(self, **kw):
+    def set_postfix(self, refresh=True, **kw):
+        """tqdm's signature: ``refresh`` only concerns tqdm's redraw, it is not a field."""
         self.postfix = ", ".join(f"{k}={v}" for k, v in kw.items())
 
     def close(self):

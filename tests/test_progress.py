@@ -9,13 +9,14 @@ def test_plain_progress_writes_a_line_every_five_per_cent():
     bar = PR.PlainProgress(500, desc="pbc N=4", unit="sample", file=buf)
     for _ in range(500):
         bar.update(1)
-        bar.set_postfix(classes=3)
+        bar.set_postfix(classes=3, refresh=False)        # tqdm's keyword, not a field
     bar.close()
     out = buf.getvalue()
     lines = out.splitlines()
     assert "\r" not in out
     assert len(lines) == 20                      # 5 %, 10 %, ..., 100 %: one line each, none repeated
     assert lines[-1].startswith("pbc N=4: 500/500 samples (100%)") and "classes=3" in lines[-1]
+    assert "refresh" not in out
     assert len(out) < 2000
 
 
