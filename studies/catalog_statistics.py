@@ -46,7 +46,7 @@ from pathlib import Path
 
 import numpy as np
 from stats_common import BCS, DEFS, FINE, NS, P_LOW, POS_TOL, ROOT, STABS
-from stats_report import claims, figures, markdown
+from stats_report import claims, f3, figures, markdown
 
 from enumjam.errors import EnumjamError
 from enumjam.fourier import design, fourier_fit
@@ -104,20 +104,21 @@ def structure_stats(cat):
 
 
 # ------------------------------------------------------------------------------------- mechanics
-def analyze_settings(args):
-    return {"theta_steps": args.theta_steps, "pressures": args.pressures}
+def analyze_settings(args, rest="fixed"):
+    """The `enumjam analyze` options of a run; ``rest`` is the flw reading of the rest lengths above onset."""
+    return {"theta_steps": args.theta_steps, "pressures": args.pressures, "rest": rest}
 
 
 RAW_KEYS = ("id", "stability", "n_contacts", "n_dof", "n_quartic", "expected_quartic", "G0", "lambda",
             "lambda_onset", "lambda_a", "lambda_dc", "theta_0", "fit_r2", "rearrangements", "n_used", "G", "seconds")
 
 
-def cache_path(out_dir: Path, bc, n):
-    return out_dir / f"{bc}_N{n}.results.json"
+def cache_path(out_dir: Path, bc, n, rest="fixed"):
+    return out_dir / f"{bc}_N{n}.{rest}.results.json"
 
 
 def read_cache(out_dir, bc, n, settings):
-    f = cache_path(out_dir, bc, n)
+    f = cache_path(out_dir, bc, n, settings["rest"])
     if not f.exists():
         return {}
     try:
@@ -130,7 +131,7 @@ def read_cache(out_dir, bc, n, settings):
 
 
 def write_cache(out_dir, bc, n, settings, packings):
-    f = cache_path(out_dir, bc, n)
+    f = cache_path(out_dir, bc, n, settings["rest"])
     tmp = f.with_name(f.name + ".tmp")
     tmp.write_text(json.dumps({"cache_format": 2, "settings": settings, "packings": packings}))
     os.replace(tmp, f)
@@ -138,7 +139,8 @@ def write_cache(out_dir, bc, n, settings, packings):
 
 def run_analyze(sub_catalog: Path, out: Path, settings, log):
     cmd = [sys.executable, "-m", "enumjam", "analyze", "--catalog", str(sub_catalog), "--out", str(out),
-           "--theta-steps", str(settings["theta_steps"]), "--pressures", settings["pressures"]]
+           "--theta-steps", str(settings["theta_steps"]), "--pressures", settings["pressures"],
+           "--rest", settings["rest"]]
     t0 = time.perf_counter()
     r = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True)
     dt = time.perf_counter() - t0
@@ -244,16 +246,16 @@ def plan_file(bc, n, info, args, settings):
         done_n = len(free) - len(todo)
         todo = todo[:max(0, args.max_per_file - done_n)]
     chunks = [todo[i:i + args.chunk] for i in range(0, len(todo), args.chunk)]
-    return {"bc": bc, "n": n, "info": info, "free": free, "cache": cache, "chunks": chunks,
+    return {"bc": bc, "n": n, "info": info, "free": free, "cache": cache, "chunks": chunks, "settings": settings,
             "analysed_now": 0, "analyse_seconds": 0.0, "skipped_budget": 0}
 
 
-def run_all(plans, args, settings, log, deadline):
+def run_all(plans, args, log, deadline):
     """Run every chunk of every file (smallest N first) on --jobs workers until the deadline."""
     tmpd = Path(tempfile.mkdtemp(prefix="run_", dir=args.out_dir))
     jobs = [(pl, ci, ch) for pl in plans for ci, ch in enumerate(pl["chunks"])]
     # smallest N first, and within one N the files round-robin (a time-out then thins every boundary)
-    jobs.sort(key=lambda j: (j[0]["n"], j[1], BCS.index(j[0]["bc"])))
+    jobs.sort(key=lambda j: (j[0]["n"], j[1], BCS.index(j[0]["bc"]), j[0]["settings"]["rest"]))
 
     def work(job):
         pl, ci, chunk = job
@@ -261,10 +263,10 @@ def run_all(plans, args, settings, log, deadline):
             return job, None, 0.0
         sub = dict(pl["info"]["cat"])
         sub["packings"] = chunk
-        tag = f"{pl['bc']}_N{pl['n']}_chunk{ci}"
+        tag = f"{pl['bc']}_N{pl['n']}_{pl['settings']['rest']}_chunk{ci}"
         sp = tmpd / f"{tag}.json"
         sp.write_text(json.dumps(sub))
-        doc, dt = run_analyze(sp, tmpd / f"{tag}.mechanics.json", settings, log)
+        doc, dt = run_analyze(sp, tmpd / f"{tag}.mechanics.json", pl["settings"], log)
         return job, doc, dt
 
     with ThreadPoolExecutor(max_workers=max(1, args.jobs)) as ex:
@@ -283,8 +285,8 @@ def run_all(plans, args, settings, log, deadline):
                 pl["analysed_now"] += 1
             for sk in doc["skipped"]:                   # errors (no rattlers here by construction)
                 pl["cache"][str(sk["id"])] = {"id": sk["id"], "fp": fps[sk["id"]], "error": sk["reason"]}
-            write_cache(args.out_dir, pl["bc"], pl["n"], settings, pl["cache"])
-            log(f"    {pl['bc']} N{pl['n']} chunk {ci}: {len(chunk)} packings in {dt:.1f} s "
+            write_cache(args.out_dir, pl["bc"], pl["n"], pl["settings"], pl["cache"])
+            log(f"    {pl['bc']} N{pl['n']} ({pl['settings']['rest']}) chunk {ci}: {len(chunk)} packings in {dt:.1f} s "
                 f"(elapsed {time.time() - (deadline - args.time_budget):.0f} s)")
     for f in tmpd.iterdir():
         f.unlink()
@@ -299,7 +301,8 @@ def write_companion(pl, settings, log):
         return
     t0 = time.perf_counter()
     subprocess.run([sys.executable, "-m", "enumjam", "analyze", "--catalog", str(info["path"]),
-                    "--theta-steps", str(settings["theta_steps"]), "--pressures", settings["pressures"]],
+                    "--theta-steps", str(settings["theta_steps"]), "--pressures", settings["pressures"],
+                    "--rest", settings["rest"]],
                    cwd=ROOT, check=False, capture_output=True)
     log(f"    companion {comp} written in {time.perf_counter() - t0:.1f} s")
 
@@ -358,6 +361,37 @@ def posprob(cat, free, results, half_phis=()):
     return out
 
 
+def readings_section(M, M_alt, rests):
+    """flw P_+ under every reading of the rest lengths, side by side, and what each says of the paper."""
+    if not M_alt:
+        return ""
+    alts = list(M_alt)
+    L = ["### flw P_+ under both readings of the rest lengths", "",
+         f"The table above gives flw under `{rests[0]}`. `fixed`: onset L0 kept, lambda fitted against the total "
+         "pressure; `scaled`: L0 shrinks with the compression, lambda against the granular pressure "
+         "(docs/model.md, protocol 2). Same definitions (low: p <= 1e-4; full: 1e-7..1e-2).", "",
+         "| N | analysed | " + " | ".join(f"P_+ low ({r}) | P_+ full ({r})" for r in [rests[0]] + alts) + " |",
+         "|" + "---|" * (2 + 2 * (1 + len(alts)))]
+    for n in NS:
+        if ("flw", n) not in M:
+            continue
+        ms = [M["flw", n]] + [M_alt[r].get(n) for r in alts]
+        cells = []
+        for m in ms:
+            cells += ["-", "-"] if m is None else [f3(m["low"]["P"]), f3(m["full"]["P"])]
+        L.append(f"| {n} | {ms[0]['low']['n']}/{ms[0]['n_free']} | " + " | ".join(cells) + " |")
+    L += [""]
+    for r, mm in [(rests[0], {n: M["flw", n] for n in NS if ("flw", n) in M})] + list(M_alt.items()):
+        seq = [(n, mm[n]["full"]["P"]) for n in NS if n in mm and mm[n]["full"]["n"] and n >= 4]
+        dec = all(b <= a for (_, a), (_, b) in zip(seq, seq[1:]))
+        mixed = all(0 < P < 1 for _, P in seq)
+        L.append(f"* rest `{r}`: P_+ (full) of flw for N = {', '.join(str(n) for n, _ in seq)}: "
+                 f"{', '.join(f3(P) for _, P in seq)}; \"P_+ decreases with N\" "
+                 f"{'reproduced' if dec and len(seq) > 1 else 'not reproduced'}; \"flw cells with lambda > 0 as "
+                 f"well as lambda < 0\" (0 < P_+ < 1 at every N) {'reproduced' if mixed else 'not reproduced'}.")
+    return "\n".join(L + [""])
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--catalog-dir", type=Path, default=ROOT / "catalog")
@@ -376,13 +410,17 @@ def main(argv=None):
                     help="also write the full companion file beside each catalog (catalog/<bc>/N<n>.mechanics.json)")
     ap.add_argument("--fresh", action="store_true", help="ignore the cache in --out-dir")
     ap.add_argument("--no-figures", action="store_true")
+    ap.add_argument("--rest", choices=("fixed", "scaled", "both"), default="both",
+                    help="flw rest lengths above onset for P_+ (docs/model.md, protocol 2); pbc and fxw have no "
+                         "springs; the main tables use the first reading of `both` (fixed)")
     args = ap.parse_args(argv)
+    rests = ["fixed", "scaled"] if args.rest == "both" else [args.rest]
     t_start = time.time()
     args.out_dir = args.out_dir.resolve()
     if args.out_dir.is_relative_to(args.catalog_dir.resolve()):
         raise SystemExit("--out-dir must not lie inside the catalog directory")
     args.out_dir.mkdir(parents=True, exist_ok=True)
-    settings = analyze_settings(args)
+    settings = analyze_settings(args, rests[0])
     log = lambda s: print(s, flush=True)  # noqa: E731
 
     cats = load_catalogs(args.catalog_dir)
@@ -392,18 +430,26 @@ def main(argv=None):
                                            if (bc, n) in S else ""))
     deadline = t_start + args.time_budget
     plans = [plan_file(bc, n, cats[bc, n], args, settings) for n in NS for bc in BCS if "cat" in cats[bc, n]]
-    log(f"to analyse: {sum(len(c) for pl in plans for c in pl['chunks'])} packings in "
-        f"{sum(len(pl['chunks']) for pl in plans)} chunks")
-    run_all(plans, args, settings, log, deadline)
-    M, timing_rows = {}, []
-    for pl in plans:
-        if args.write_companions:
+    extra = [plan_file("flw", n, cats["flw", n], args, analyze_settings(args, r))
+             for r in rests[1:] for n in NS if "cat" in cats["flw", n]]
+    log(f"to analyse: {sum(len(c) for pl in plans + extra for c in pl['chunks'])} packings in "
+        f"{sum(len(pl['chunks']) for pl in plans + extra)} chunks")
+    run_all(plans + extra, args, log, deadline)
+    M, M_alt, timing_rows = {}, {r: {} for r in rests[1:]}, []
+    for pl in plans + extra:
+        primary = pl["settings"]["rest"] == rests[0] or pl["bc"] != "flw"
+        if args.write_companions and primary:
             write_companion(pl, settings, log)
         half = cats.get((pl["bc"], pl["n"] // 2), {}).get("cat")
         half_phis = [float(e["phi_J"]) for e in half["packings"]] if half else []
-        M[pl["bc"], pl["n"]] = posprob(pl["info"]["cat"], pl["free"], file_results(pl), half_phis)
-        timing_rows.append((pl["bc"], pl["n"], len(pl["free"]), pl["analysed_now"], pl["analyse_seconds"],
-                            M[pl["bc"], pl["n"]]["sec_per_packing"], pl["skipped_budget"]))
+        m = posprob(pl["info"]["cat"], pl["free"], file_results(pl), half_phis)
+        if primary:
+            M[pl["bc"], pl["n"]] = m
+        else:
+            M_alt[pl["settings"]["rest"]][pl["n"]] = m
+        rtag = f" ({pl['settings']['rest']})" if pl["bc"] == "flw" else ""
+        timing_rows.append((pl["bc"] + rtag, pl["n"], len(pl["free"]), pl["analysed_now"], pl["analyse_seconds"],
+                            m["sec_per_packing"], pl["skipped_budget"]))
     total = time.time() - t_start
     timing = ("| bc | N | rattler-free packings | analysed in this run | subprocess seconds (summed over jobs) | "
               "analyze seconds per packing (in-process, from the companion) | left out (time budget) |\n"
@@ -414,10 +460,11 @@ def main(argv=None):
               "(a cached rerun only analyses new packings).")
     meta = {"when": time.strftime("%Y-%m-%d %H:%M"), "cmd": "`python studies/catalog_statistics.py "
             + " ".join(argv if argv is not None else sys.argv[1:]) + "`", "seconds": total, "settings": settings,
-            "claims": claims(cats, S, M), "timing": timing}
+            "claims": claims(cats, S, M), "timing": timing,
+            "readings": readings_section(M, M_alt, rests)}
     md = markdown(cats, S, M, meta)
     if not args.no_figures:
-        figures(S, M, args.fig_dir)
+        figures(S, M, args.fig_dir, M_alt, rests[0])
     args.doc.parent.mkdir(parents=True, exist_ok=True)
     args.doc.write_text(md)
     print(md)

@@ -57,7 +57,7 @@ from enumjam.report import num as f
 
 
 # ------------------------------------------------------------------ 1. linear vs shear, C(0) rotation
-def part1(cats, md):
+def part1(cats, md, rest="fixed"):
     P3 = [1e-7, 1e-5, 1e-3]
     th16, th8 = theta_grid(16), theta_grid(8)
     rows, crow = [], []
@@ -65,7 +65,7 @@ def part1(cats, md):
     for bc in BCS:
         cat = cats[bc]
         for e in rattler_free(cat):
-            states = compress_series(CAT.entry_cell(cat, e["id"]), P3)
+            states = compress_series(CAT.entry_cell(cat, e["id"]), P3, rest=rest)
             for s in states:
                 mc = mechanics_cell(s.cell)
                 relax(mc)
@@ -129,30 +129,40 @@ def part1(cats, md):
     return worst
 
 
-def part2(cats, md):
+def part2(cats, md, rests=("fixed",)):
+    """G(theta, p) and lambda fits of every rattler-free packing; flw under every reading of ``rests``.
+
+    Returns (res, alt, pr, th): ``res[(bc, id)]`` under the first reading, ``alt[rest][id]`` the flw
+    records under each reading (the first included)."""
     pr = pressure_grid(1e-7, 1e-2, 11)
     th = theta_grid(32)
-    res = {}
+    res, alt = {}, {r: {} for r in rests}
     rows_a, rows_b, rows_c, rows_d = [], [], [], []
-    for bc in BCS:
+    jobs = [(bc, rests[0]) for bc in BCS if bc != "flw"] + [("flw", r) for r in rests]
+    for bc, rest in jobs:
         cat = cats[bc]
         for e in rattler_free(cat):
             cell = CAT.entry_cell(cat, e["id"])
-            states, G, me, rearr, S = study(cell, pr, th)
-            lib = modulus_study(cell, th, pr, "linear")
+            states, G, me, rearr, S, pf = study(cell, pr, th, rest)
+            lib = modulus_study(cell, th, pr, "linear", rest=rest, states=states)
             use_lib = ~rearr
             stable = me > 0
             use_st = use_lib & stable
             use_low = use_st & (pr <= 1e-4 * (1 + 1e-9))
-            fl = lam_fits(pr, G, use_lib, th)
-            fs = lam_fits(pr, G, use_st, th)
-            fw = lam_fits(pr, G, use_low, th)
+            fl = lam_fits(pf, G, use_lib, th)
+            fs = lam_fits(pf, G, use_st, th)
+            fw = lam_fits(pf, G, use_low, th)
             # period-pi part predicted from the stress anisotropy (exact, docs/mechanics.md)
-            _, d1, _ = linear_fit(pr[use_st], 0.5 * (S[use_st, 0, 0] - S[use_st, 1, 1]))
-            _, d2, _ = linear_fit(pr[use_st], S[use_st, 0, 1])
+            _, d1, _ = linear_fit(pf[use_st], 0.5 * (S[use_st, 0, 0] - S[use_st, 1, 1]))
+            _, d2, _ = linear_fit(pf[use_st], S[use_st, 0, 1])
             lam_libpkg = np.array(lib["lambda"])
-            res[(bc, e["id"])] = {"G": G, "me": me, "rearr": rearr, "lib": fl, "st": fs, "low": fw,
-                                  "lib_json": lib, "pi_stress": (d1, d2), "entry": e}
+            rec = {"G": G, "me": me, "rearr": rearr, "lib": fl, "st": fs, "low": fw, "pf": pf,
+                   "lib_json": lib, "pi_stress": (d1, d2), "entry": e, "rest": rest}
+            if bc == "flw":
+                alt[rest][e["id"]] = rec
+                if rest != rests[0]:
+                    continue
+            res[(bc, e["id"])] = rec
             rows_a.append([bc, e["id"], paper_config(bc, e), e["stability"], int(rearr.sum()),
                            int((~stable).sum()), ", ".join(f"{p:.0e}" for p in pr[~stable]) or "-",
                            f(me.min(), ".2e"), f(np.abs(lam_libpkg - fl["lam"]).max(), ".0e")])
@@ -171,7 +181,7 @@ def part2(cats, md):
                            f"{(fw['lam'] > 0).mean():.2f}", positive_ranges(th, fw["lam"]),
                            f(max(abs(c5[1] - d1), abs(c5[2] - d2)), ".0e")])
             if (~stable).any() or rearr.any():
-                res[(bc, e["id"])]["note"] = True
+                rec["note"] = True
     md.append("## 2. G_c(theta) against p, lambda_c(theta)\n")
     md.append(f"Protocol 2 (every vertex clamped, affine compression, disk-only FIRE + Newton) from the catalog "
               f"entry at 1e-7 to the 11 pressures {pr[0]:.0e}..{pr[-1]:.0e} (log-spaced), `linear` G at 32 angles "
@@ -203,42 +213,69 @@ def part2(cats, md):
               "(the prestress prediction, max abs difference).\n")
     md.append(table(["bc", "id", "paper cfg", "min lambda", "max lambda", "frac > 0 (full)", "theta/pi with "
                      "lambda > 0 (full)", "frac > 0 (p<=1e-4)", "theta/pi, p<=1e-4", "period-pi vs stress"], rows_d))
+    if len(rests) > 1:
+        md.append(both_readings_table(cats, alt, th, rests))
     print("\n".join(md[-9:]))
-    return res, pr, th
+    return res, alt, pr, th
+
+
+def both_readings_table(cats, alt, th, rests):
+    """The flw lambda fits of section 2 under each reading of the rest lengths, side by side."""
+    rows = []
+    for e in rattler_free(cats["flw"]):
+        row = [e["id"], paper_config("flw", e), e["stability"]]
+        for r in rests:
+            ft = alt[r][e["id"]]["st"]
+            row += [f(ft["ldc"], ".4g"), f(ft["la"], ".4g"), f(ft["lam"].min(), ".4g"), f(ft["lam"].max(), ".4g"),
+                    positive_ranges(th, ft["lam"])]
+        rows.append(row)
+    hdr = ["id", "paper cfg", "stability"] + [f"{c} ({r})" for r in rests for c in
+                                              ("lambda_dc", "lambda_a", "min lambda", "max lambda",
+                                               "theta/pi with lambda > 0")]
+    return ("\n**flw under both readings of the rest lengths** (eps_bb = 1 as in the catalog, stable states "
+            "1e-7..1e-2; `fixed`: lambda against the total pressure, `scaled`: against the granular one). "
+            "Sections 1 and 3 and the tables above use the first reading, `" + rests[0] + "`.\n\n"
+            + table(hdr, rows))
 
 
 def fig_G_p(res, pr, th, picks, path):
-    fig, axs = plt.subplots(1, 3, figsize=(10.5, 3.2))
+    fig, axs = plt.subplots(1, 3, figsize=(11.5, 3.4), layout="constrained")
     cols = plt.cm.coolwarm(np.linspace(0, 1, len(th)))
     for ax, key in zip(axs, picks):
         r = res[key]
         G = r["G"]
         bad = (r["me"] <= 0) | r["rearr"]
         for j in range(len(th)):
-            ax.semilogx(pr[~bad], G[~bad, j], "-o", color=cols[j], lw=0.8, ms=2)
+            pf = r["pf"]
+            ax.semilogx(pf[~bad], G[~bad, j], "-o", color=cols[j], lw=0.8, ms=2)
             if bad.any():
-                ax.semilogx(pr[bad], G[bad, j], "x", color=cols[j], ms=4)
-        ax.set_xlabel("$p$")
-        ax.set_ylabel(r"$G_c(\theta)$")
+                ax.semilogx(pf[bad], G[bad, j], "x", color=cols[j], ms=4)
+        ax.set_xlabel(("total" if r["lib_json"]["pressure_kind"] == "total" else "granular")
+                      + r" pressure $p$ ($\epsilon_{pp}/\sigma_s^2$)")
+        ax.set_ylabel(r"$G_c(\theta)$ ($\epsilon_{pp}/\sigma_s^2$)")
         e = r["entry"]
         ax.set_title(f"{key[0]} id {key[1]} (paper cfg {paper_config(key[0], e)}), {e['stability']}"
                      + (", x: unstable" if bad.any() else ""), fontsize=8)
         if bad.any():
             lo, hi = G[~bad].min(), G[~bad].max()
             ax.set_ylim(lo - 0.1 * (hi - lo), hi + 0.1 * (hi - lo))
-    fig.suptitle(r"$G_c(\theta)$ vs $p$, $\theta$ from 0 (blue) to $\pi/2$ (red), linear response", fontsize=9)
-    fig.tight_layout()
+    sm = plt.cm.ScalarMappable(cmap=plt.cm.coolwarm, norm=plt.Normalize(0, th[-1] / np.pi))
+    fig.colorbar(sm, ax=list(axs), label=r"$\theta/\pi$", fraction=0.02)
+    fig.suptitle(r"$G_c(\theta)$ vs $p$, linear response (flw: rest `" + res[picks[-1]]["rest"] + "`)", fontsize=9)
     fig.savefig(path, dpi=DPI)
     plt.close(fig)
 
 
-def fig_lambda(res, th, path):
-    fig, axs = plt.subplots(1, 3, figsize=(10.5, 3.2))
+def fig_lambda(res, alt, th, path):
+    panels = [(bc, None) for bc in BCS if bc != "flw"] + [("flw", r) for r in alt]
+    fig, axs = plt.subplots(1, len(panels), figsize=(3.6 * len(panels), 3.4))
     tt = np.linspace(0, 0.5, 200)
-    for ax, bc in zip(axs, BCS):
-        keys = [k for k in res if k[0] == bc]
+    for ax, (bc, rest) in zip(axs, panels):
+        recs = ({k: res[k] for k in res if k[0] == bc} if rest is None
+                else {("flw", pid): r for pid, r in alt[rest].items()})
+        keys = list(recs)
         for i, k in enumerate(keys):
-            ft = res[k]["st"]
+            ft = recs[k]["st"]
             (ln,) = ax.plot(th / np.pi, ft["lam"], MARK[i % len(MARK)], ms=3.5, mfc="none", label=f"id {k[1]}")
             c5 = ft["c5"]
             t = tt * np.pi
@@ -247,8 +284,9 @@ def fig_lambda(res, th, path):
             ax.plot(tt, ft["la"] * np.sin(4 * (t - ft["th0"])) + ft["ldc"], ":", lw=0.7, color=ln.get_color())
         ax.axhline(0, ls="--", color="k", lw=0.7)
         ax.set_xlabel(r"$\theta/\pi$")
-        ax.set_ylabel(r"$\lambda_c(\theta)$")
-        ax.set_title(f"{bc}: stable states 1e-7..1e-2", fontsize=8)
+        ax.set_ylabel(r"$\lambda_c(\theta) = dG_c/dp$ (dimensionless)")
+        ax.set_title(f"{bc}" + (f", rest `{rest}` ({'total' if rest == 'fixed' else 'granular'} p)" if rest else "")
+                     + ": stable states 1e-7..1e-2", fontsize=8)
         if bc == "pbc":
             ax.set_yscale("symlog", linthresh=1.0)
         ax.legend(fontsize=6, ncol=2)
@@ -266,7 +304,11 @@ def main(argv=None):
                         help=f"{bc} N=4 catalog (default catalog/{bc}/N4.json)")
     ap.add_argument("--stiffness", default="0.1,0.3,1,3,10,30,100", help="eps/eps_pp values of section 4")
     ap.add_argument("--skip-cli", action="store_true", help="skip section 5 (subprocess runs)")
+    ap.add_argument("--rest", choices=("fixed", "scaled", "both"), default="both",
+                    help="flw rest lengths above onset (docs/model.md, protocol 2); sections 1, 3, 5 and the "
+                         "main tables use the first of `both` (fixed)")
     args = ap.parse_args(argv)
+    rests = ("fixed", "scaled") if args.rest == "both" else (args.rest,)
     FIG.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
     paths = {bc: Path(getattr(args, bc)) for bc in BCS}
@@ -283,16 +325,16 @@ def main(argv=None):
     md.append("")   # placeholder for the summary
     timings = {}
     t = time.perf_counter()
-    w1 = part1(cats, md)
+    w1 = part1(cats, md, rests[0])
     timings["1"] = time.perf_counter() - t
     t = time.perf_counter()
-    res2, pr, th = part2(cats, md)
+    res2, alt, pr, th = part2(cats, md, rests)
     picks = [("pbc", [e["id"] for e in rattler_free(cats["pbc"]) if e["stability"] == "isostatic"][0])]
     fx = max((k for k in res2 if k[0] == "fxw"), key=lambda k: (res2[k]["st"]["lam"] > 0).mean())
     fl = [k for k in res2 if k[0] == "flw" and res2[k]["entry"]["stability"] == "hypostatic"][0]
     picks += [fx, fl]
     fig_G_p(res2, pr, th, picks, FIG / "n4_G_vs_p.png")
-    fig_lambda(res2, th, FIG / "n4_lambda_theta.png")
+    fig_lambda(res2, alt, th, FIG / "n4_lambda_theta.png")
     md.append(f"Figures: `figures/n4_G_vs_p.png` (G vs p for {', '.join(f'{a} id {b}' for a, b in picks)}), "
               "`figures/n4_lambda_theta.png` (lambda vs theta/pi, every rattler-free packing).\n")
     md.append("![G vs p](figures/n4_G_vs_p.png)\n\n![lambda vs theta](figures/n4_lambda_theta.png)\n")
@@ -304,8 +346,8 @@ def main(argv=None):
               "every non-trivial mode scanned.\n")
     timings["3"] = time.perf_counter() - t
     t = time.perf_counter()
-    sw, _, _ = part4(cats, md, values)
-    fig_stiffness(sw, cats, values, FIG / "n4_stiffness.png")
+    sw_r, _, _ = part4(cats, md, values, rests)
+    fig_stiffness(sw_r, cats, values, FIG / "n4_stiffness.png")
     md.append("![boundary stiffness](figures/n4_stiffness.png)\n")
     timings["4"] = time.perf_counter() - t
     problems = []
@@ -349,11 +391,15 @@ def main(argv=None):
     S.append(f"* Quartic modes: n_quartic = N_d - N_c for every packing of every boundary: {'yes' if ok3 else 'NO'}.")
     fl_ids = [e["id"] for e in rattler_free(cats["flw"])]
     big = values[-1]
-    okb = [pid for pid in fl_ids if "failed" not in sw[("flw", pid, big)]]
-    allneg = [pid for pid in okb if (sw[("flw", pid, big)]["ft"]["lam"] < 0).all()]
-    S.append(f"* flw at eps_bb = {big:g}: lambda < 0 for all theta in ids {allneg or 'none'} of {okb}; "
-             f"lambda_dc = " + ", ".join(f"{sw[('flw', pid, big)]['ft']['ldc']:.3g}" for pid in okb) + ".")
-    fails = [f"{a} id {b} at {v:g}: {r['failed']}" for (a, b, v), r in sw.items() if "failed" in r]
+    for rest, sw in sw_r.items():
+        okb = [pid for pid in fl_ids if "failed" not in sw[("flw", pid, big)]]
+        allneg = [pid for pid in okb if (sw[("flw", pid, big)]["ft"]["lam"] < 0).all()]
+        S.append(f"* flw at eps_bb = {big:g}, rest `{rest}`: lambda < 0 for all theta in ids {allneg or 'none'} "
+                 f"of {okb}; lambda_dc = " + ", ".join(f"{sw[('flw', pid, big)]['ft']['ldc']:.3g}" for pid in okb)
+                 + ".")
+    S += verdicts(res2, alt, sw_r, values, th, fl_ids)
+    fails = sorted({f"{a} id {b} at {v:g}: {r['failed']}" for sw in sw_r.values()
+                    for (a, b, v), r in sw.items() if "failed" in r})
     if fails:
         S.append("* Boundary-stiffness re-balancing failed (`with_stiffness`, see Bugs): " + "; ".join(fails) + ".")
     if problems:
@@ -365,6 +411,37 @@ def main(argv=None):
     print("\n".join(S))
     print(f"wrote {DOCS / 'findings_n4.md'} and docs/figures/n4_*.png")
     return 0
+
+
+def verdicts(res2, alt, sw_r, values, th, fl_ids):
+    """One line per flw statement of the paper: which reading of the rest lengths reproduces it."""
+    out = ["\n### The paper's flw statements under the two readings (computed by this run)\n"]
+    big, prev = values[-1], values[-2]
+
+    def at(sw, pid, v):
+        r = sw[("flw", pid, v)]
+        return None if "failed" in r else r["ft"]
+
+    for rest in alt:
+        both = [pid for pid, r in alt[rest].items() if (r["st"]["lam"] > 0).any() and (r["st"]["lam"] < 0).any()]
+        out.append(f"* \"cells with FLW can possess lambda > 0 as well as lambda < 0\" (eps_bb = 1), rest `{rest}`: "
+                   f"{len(both)} of {len(alt[rest])} rattler-free flw packings have both signs "
+                   f"({'reproduced' if both else 'not reproduced'}).")
+    for rest, sw in sw_r.items():
+        fa = [(pid, at(sw, pid, prev), at(sw, pid, big)) for pid in fl_ids]
+        fa = [(pid, a, b) for pid, a, b in fa if a is not None and b is not None]
+        rel = [max(abs(b["ldc"] - a["ldc"]), abs(b["la"] - a["la"])) / max(abs(b["ldc"]), abs(b["la"]), 1e-300)
+               for _, a, b in fa]
+        allneg = [pid for pid, _, b in fa if (b["lam"] < 0).all()]
+        conv = bool(rel) and max(rel) < 0.1
+        out.append(f"* \"lambda converges at large eps_bb\", rest `{rest}`: max relative change of "
+                   f"(lambda_dc, lambda_a) from eps_bb = {prev:g} to {big:g} is "
+                   f"{max(rel) if rel else float('nan'):.2g} over {len(fa)} packings "
+                   f"({'reproduced' if conv else 'not reproduced'}: < 0.1 counts as converged).")
+        out.append(f"* \"lambda < 0 for all theta at large eps_bb for all N = 4 FLW configurations\", rest "
+                   f"`{rest}`: {len(allneg)} of {len(fa)} at eps_bb = {big:g} "
+                   f"({'reproduced' if fa and len(allneg) == len(fa) else 'not reproduced'}).")
+    return out
 
 
 NOTES = r"""

@@ -11,7 +11,11 @@
 
 Writes docs/tessellation_results.md and docs/figures/tess_*.png.
 
-    python studies/lockin.py [--pressures 6] [--sizes 2,4,6,8]
+Every flw quantity is computed under both readings of the rest lengths above onset (docs/model.md,
+protocol 2): `fixed` (L0 kept, fits against the total pressure) and `scaled` (L0 shrinks with the
+compression, fits against the granular pressure); sections 2 and 3 under the first reading given.
+
+    python studies/lockin.py [--pressures 6] [--sizes 2,4,6,8] [--rest fixed|scaled|both]
 """
 from __future__ import annotations
 
@@ -20,6 +24,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+from matplotlib.lines import Line2D
 
 from enumjam import tessellation as T
 from enumjam.mechanics.compression import fit_lambda
@@ -35,48 +40,27 @@ def rms(a, b):
     return float(np.sqrt(np.mean((np.asarray(a) - np.asarray(b)) ** 2)))
 
 
-def main(argv=None):
-    ap = argparse.ArgumentParser()
-    ap.add_argument("--pressures", type=int, default=6)
-    ap.add_argument("--sizes", default="2,4,6,8")
-    ap.add_argument("--theta-steps", type=int, default=16)
-    ap.add_argument("--skip-release", action="store_true")
-    args = ap.parse_args(argv)
-    FIG.mkdir(parents=True, exist_ok=True)
-    t_start = time.perf_counter()
-    cell, seed = T.hypostatic_packing(4, eps_bb=0.1)
-    pressures = T.pressure_grid(1e-7, 1e-2, args.pressures)
-    th = T.theta_grid(args.theta_steps)
-    out = {"seed": seed, "theta": th, "pressures": pressures}
-    md = ["# Tessellated assemblies: lock-in, non-affine motion, released outer vertices\n",
-          f"Written by `studies/lockin.py` ({machine()}). Packing: the first hypostatic, rattler-free "
-          f"N=4 `flw` cell of `enumjam.protocols.jam('flw', 4, seed=s, eps_bb=0.1)` (seed {seed}), "
-          f"eps_pb = 1, eps_bb = 0.1; pressures {', '.join(f'{p:.1e}' for p in pressures)}; "
-          f"theta = j pi/{2 * len(th)}; `linear` method unless said.\n"]
-
-    # ---------------------------------------------------------------- 1. lambda(theta)
+def section1(cell, pressures, th, sizes, rest, md):
+    """Section 1 under one reading of the rest lengths: single cells and assemblies, tables into md."""
     single = {}
     for e in (0.05, 0.1):
-        s = T.single_cell_sweep(cell, pressures, th, eps_bb=e)
+        s = T.single_cell_sweep(cell, pressures, th, eps_bb=e, rest=rest)
         single[e] = s
-        print("single", e, s["lambda"][:3], s["rearrangements"], flush=True)
-    sizes = [int(v) for v in args.sizes.split(",")]
+        print(rest, "single", e, s["lambda"][:3], s["rearrangements"], flush=True)
     asm_res = {}
     for n in sizes:
         t0 = time.perf_counter()
-        r = T.modulus_sweep(T.build(cell, n), pressures, th)
+        r = T.modulus_sweep(T.build(cell, n), pressures, th, rest=rest)
         r["seconds"] = time.perf_counter() - t0
         asm_res[n] = r
-        print("assembly", n, r["lambda"][:3], len(r["rearrangements"]), r["n_used"], round(r["seconds"], 1), flush=True)
+        print(rest, "assembly", n, r["lambda"][:3], len(r["rearrangements"]), r["n_used"], round(r["seconds"], 1),
+              flush=True)
+    md.append(f"### rest lengths `{rest}` (lambda against the {asm_res[sizes[0]]['pressure_kind']} pressure)\n")
     rows = []
     for j, t in enumerate(th):
         row = [f"{t / np.pi:.4f}", f"{single[0.05]['lambda'][j]:+.4f}", f"{single[0.1]['lambda'][j]:+.4f}"]
         row += [f"{asm_res[n]['lambda'][j]:+.4f}" for n in sizes]
         rows.append(row)
-    md.append("## 1. lambda(theta): assemblies against the single cell\n")
-    md.append("lambda = dG/dp from G = G0 + lambda p fitted per angle over the pressures whose contact network "
-              "equals the one at 1e-7 (all cells). Single cells: the same packing, every vertex clamped, "
-              "springs of stiffness eps_bb at the same geometry.\n")
     md.append(table(["theta/pi", "single eps_bb=0.05", "single eps_bb=0.1"] + [f"{n * n} cells" for n in sizes], rows))
     summ = []
     for n in sizes:
@@ -109,10 +93,10 @@ def main(argv=None):
                 common[x["index"]:] = False
     lam_c = {}
     for key, r in [(f"{n * n} cells", asm_res[n]) for n in sizes] + [(f"single {e}", single[e]) for e in (0.05, 0.1)]:
-        lam_c[key] = fit_lambda(pressures, r["G"], common)[1] if common.sum() >= 2 else None
+        lam_c[key] = fit_lambda(r["pressure_fit"], r["G"], common)[1] if common.sum() >= 2 else None
     if common.sum() >= 2:
         md.append(f"\nSame fits restricted to the common pressures without any rearrangement "
-                  f"(p <= {pressures[common].max():.1e}, {int(common.sum())} pressures):\n")
+                  f"(target p <= {pressures[common].max():.1e}, {int(common.sum())} pressures):\n")
         rows_c = []
         for j, t in enumerate(th):
             rows_c.append([f"{t / np.pi:.4f}"] + [f"{lam_c[k][j]:+.4f}" for k in lam_c])
@@ -122,27 +106,98 @@ def main(argv=None):
                                 "rms(single 0.1 - single 0.05)"],
                                 [[k, f"{rms(v, s05):.4f}", f"{rms(v, s1):.4f}", f"{rms(s1, s05):.4f}"]
                                  for k, v in lam_c.items() if "cells" in k]))
-        out["lambda_common"] = lam_c
-    fig, ax = plt.subplots(figsize=(6, 4))
+    md.append("")
+    return asm_res, single
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--pressures", type=int, default=6)
+    ap.add_argument("--sizes", default="2,4,6,8")
+    ap.add_argument("--theta-steps", type=int, default=16)
+    ap.add_argument("--skip-release", action="store_true")
+    ap.add_argument("--rest", choices=("fixed", "scaled", "both"), default="both",
+                    help="flw rest lengths above onset (docs/model.md); sections 2-3 use the first")
+    ap.add_argument("--release-sizes", type=int, default=6, help="n of the n x n assembly of section 3")
+    args = ap.parse_args(argv)
+    rests = ["fixed", "scaled"] if args.rest == "both" else [args.rest]
+    rest0 = rests[0]
+    FIG.mkdir(parents=True, exist_ok=True)
+    t_start = time.perf_counter()
+    cell, seed = T.hypostatic_packing(4, eps_bb=0.1)
+    pressures = T.pressure_grid(1e-7, 1e-2, args.pressures)
+    th = T.theta_grid(args.theta_steps)
+    out = {"seed": seed, "theta": th, "pressures": pressures}
+    md = ["# Tessellated assemblies: lock-in, non-affine motion, released outer vertices\n",
+          f"Written by `studies/lockin.py` ({machine()}). Packing: the first hypostatic, rattler-free "
+          f"N=4 `flw` cell of `enumjam.protocols.jam('flw', 4, seed=s, eps_bb=0.1)` (seed {seed}), "
+          f"eps_pb = 1, eps_bb = 0.1; pressures {', '.join(f'{p:.1e}' for p in pressures)}; "
+          f"theta = j pi/{2 * len(th)}; `linear` method unless said.\n"]
+
+    # ---------------------------------------------------------------- 1. lambda(theta)
+    sizes = [int(v) for v in args.sizes.split(",")]
+    md.append("## 1. lambda(theta): assemblies against the single cell, under both readings\n")
+    md.append("lambda = dG/dp from G = G0 + lambda p fitted per angle over the pressures whose contact network "
+              "equals the one at 1e-7 (all cells), against the pressure the reading names (`fixed`: total "
+              "pp + pb + bb pressure; `scaled`: granular pp + pb). Single cells: the same packing, every vertex "
+              "clamped, springs of stiffness eps_bb at the same geometry.\n")
+    per_rest = {}
+    for rest in rests:
+        res_r = section1(cell, pressures, th, sizes, rest, md)
+        per_rest[rest] = res_r
+    asm_res, single = per_rest[rest0]
+    if len(rests) == 2:
+        md.append("### Both readings side by side\n")
+        md.append("lambda(theta) of the largest assembly and of the single cell (eps_bb = 0.1) under each reading; "
+                  "lambda_dc, lambda_a from the paper's sinusoid fit.\n")
+        nb = sizes[-1]
+        rows = []
+        for j, t in enumerate(th):
+            row = [f"{t / np.pi:.4f}"]
+            for r in rests:
+                row += [f"{per_rest[r][0][nb]['lambda'][j]:+.4f}", f"{per_rest[r][1][0.1]['lambda'][j]:+.4f}"]
+            rows.append(row)
+        md.append(table(["theta/pi"] + sum(([f"{nb * nb} cells, {r}", f"single 0.1, {r}"] for r in rests), []), rows))
+        srows = []
+        for r in rests:
+            a, s1 = per_rest[r][0][nb], per_rest[r][1][0.1]
+            srows.append([r, a["pressure_kind"], f"{a['lambda_dc']:+.4f}", f"{a['lambda_a']:.4f}",
+                          f"{s1['lambda_dc']:+.4f}", f"{s1['lambda_a']:.4f}",
+                          f"{rms(a['lambda'], s1['lambda']):.4f}", f"{np.mean(np.asarray(a['lambda']) > 0):.2f}"])
+        md.append("\n" + table(["rest", "pressure fitted", f"lambda_dc {nb * nb} cells", f"lambda_a {nb * nb} cells",
+                                 "lambda_dc single 0.1", "lambda_a single 0.1", "rms(assembly - single 0.1)",
+                                 "fraction of angles with lambda > 0 (assembly)"], srows))
+        out["both"] = {r: {"lambda_asm": per_rest[r][0][nb]["lambda"], "lambda_single": per_rest[r][1][0.1]["lambda"]}
+                       for r in rests}
+    fig, axs = plt.subplots(1, len(rests), figsize=(6 * len(rests), 4), sharey=True, squeeze=False)
     marks = {2: "o", 4: "x", 6: "^", 8: "s"}
-    for n in sizes:
-        ax.plot(th / np.pi, asm_res[n]["lambda"], marker=marks.get(n, "."), ls="-", label=f"{n * n} cells")
-    ax.plot(th / np.pi, single[0.05]["lambda"], "d--", label="single cell, eps_bb=0.05")
-    ax.plot(th / np.pi, single[0.1]["lambda"], "<--", label="single cell, eps_bb=0.1")
-    ax.axhline(0, color="k", lw=0.5)
-    ax.set_xlabel(r"$\theta/\pi$")
-    ax.set_ylabel(r"$\lambda(\theta)$")
-    ax.legend(fontsize=7)
+    for ax, rest in zip(axs[0], rests):
+        a_r, s_r = per_rest[rest]
+        for n in sizes:
+            ax.plot(th / np.pi, a_r[n]["lambda"], marker=marks.get(n, "."), ls="-", label=f"{n}x{n} = {n * n} cells")
+        ax.plot(th / np.pi, s_r[0.05]["lambda"], "d--", label=r"single cell, $\epsilon_{bb}=0.05$")
+        ax.plot(th / np.pi, s_r[0.1]["lambda"], "<--", label=r"single cell, $\epsilon_{bb}=0.1$")
+        ax.axhline(0, color="k", lw=0.5)
+        ax.set_xlabel(r"$\theta/\pi$")
+        ax.set_ylabel(r"$\lambda(\theta) = dG/dp$ (dimensionless)")
+        ax.set_title(f"rest lengths `{rest}` (fit against {a_r[sizes[0]]['pressure_kind']} pressure), "
+                     r"$\epsilon_{bb}=0.1$", fontsize=9)
+        ax.legend(fontsize=7)
     fig.tight_layout()
     fig.savefig(FIG / "tess_lambda.png", dpi=150)
     plt.close(fig)
-    fig, ax = plt.subplots(figsize=(6, 4))
-    r36 = asm_res.get(6) or asm_res[sizes[-1]]
-    for j in range(len(th)):
-        ax.loglog(pressures, np.abs(r36["G"][:, j]), "o-", color=plt.cm.jet(j / max(1, len(th) - 1)), ms=3)
-    ax.set_xlabel("p")
-    ax.set_ylabel(r"$|G(\theta)|$")
-    ax.set_title(f"{36 if 6 in asm_res else sizes[-1] ** 2} cells, theta from 0 (blue) to pi/2 (red)", fontsize=9)
+    fig, axs = plt.subplots(1, len(rests), figsize=(6.4 * len(rests), 4), squeeze=False)
+    n_g = 6 if 6 in sizes else sizes[-1]
+    sm = plt.cm.ScalarMappable(cmap=plt.cm.coolwarm, norm=plt.Normalize(0, th[-1] / np.pi))
+    for ax, rest in zip(axs[0], rests):
+        r36 = per_rest[rest][0][n_g]
+        pf = np.asarray(r36["pressure_fit"])
+        for j in range(len(th)):
+            ax.semilogx(pf, r36["G"][:, j], "o-", color=plt.cm.coolwarm(th[j] / np.pi / (th[-1] / np.pi)), ms=3)
+        ax.set_xlabel(f"{r36['pressure_kind']} pressure p " + r"($\epsilon_{pp}/\sigma_s^2$)")
+        ax.set_ylabel(r"$G(\theta)$ ($\epsilon_{pp}/\sigma_s^2$)")
+        ax.set_title(f"{n_g * n_g} cells, rest `{rest}`", fontsize=9)
+        fig.colorbar(sm, ax=ax, label=r"$\theta/\pi$")
     fig.tight_layout()
     fig.savefig(FIG / "tess_G_p.png", dpi=150)
     plt.close(fig)
@@ -159,14 +214,14 @@ def main(argv=None):
     fig, ax = plt.subplots(figsize=(6, 4))
     for c in range(a36.cell.n_cells):
         ax.plot(sh["gamma"][1:], sh["nonaffine"][:, c], "-", lw=0.8)
-    ax.set_xlabel(r"$\gamma$")
-    ax.set_ylabel(r"$F_{xy} - \gamma$")
+    ax.set_xlabel(r"shear strain $\gamma$")
+    ax.set_ylabel(r"$F_{xy} - \gamma$ (per cell)")
     ax.set_title(f"{n_na * n_na} cells, p = 1e-7, theta = 0 (shear protocol), one line per cell", fontsize=9)
     fig.tight_layout()
     fig.savefig(FIG / "tess_nonaffine.png", dpi=150)
     plt.close(fig)
     absna = np.abs(sh["nonaffine"][-1])
-    md.append(f"## 2. Non-affine measure at p = 1e-7 ({n_na * n_na} cells, clamped, theta = 0)\n")
+    md.append(f"## 2. Non-affine measure at p = 1e-7 ({n_na * n_na} cells, clamped, theta = 0, rest `{rest0}`)\n")
     md.append(f"Shear protocol, 10 steps of 5e-9 (gamma up to {sh['gamma'][-1]:.1e}); "
               f"G_shear = {sh['G']:.8e}, G_linear = {G_lin:.8e} (relative difference "
               f"{abs(sh['G'] - G_lin) / abs(G_lin):.1e}), 1 - R^2 = {sh['one_minus_r2']:.1e}, "
@@ -182,7 +237,7 @@ def main(argv=None):
 
     # ---------------------------------------------------------------- 3. released outer vertices
     if not args.skip_release:
-        n_r = 6
+        n_r = args.release_sizes
         mids = T.side_midpoints(n_r, n_r)
         cases = {"all fixed": [], "m1": [mids[0]], "m2": [mids[1]], "m3": [mids[2]], "m4": [mids[3]],
                  "m1+m3": [mids[0], mids[2]], "m2+m4": [mids[1], mids[3]], "m1-m4": list(mids)}
@@ -190,14 +245,14 @@ def main(argv=None):
         for name, rel in cases.items():
             t0 = time.perf_counter()
             try:
-                r = T.modulus_sweep(T.build(cell, n_r, release=rel), pressures, [0.0])
+                r = T.modulus_sweep(T.build(cell, n_r, release=rel), pressures, [0.0], rest=rest0)
                 r["seconds"] = time.perf_counter() - t0
                 relres[name] = r
                 print("release", name, r["G"][:, 0], round(r["seconds"], 1), flush=True)
             except Exception as exc:   # report, do not hide
                 relres[name] = {"error": str(exc)}
                 print("release", name, "failed", exc, flush=True)
-        md.append(f"## 3. G(0) against p with released outer vertices ({n_r * n_r} cells)\n")
+        md.append(f"## 3. G(0) against p with released outer vertices ({n_r * n_r} cells, rest `{rest0}`)\n")
         md.append(f"Boundary numbers of the midpoints m1..m4 (bottom, right, top, left): {mids} (counted ccw from "
                   f"the bottom-left corner). G(0) by `linear`; the total stress divides by the current total area.\n")
         hdr = ["released"] + [f"p={p:.0e}" for p in pressures] + ["lambda(0)", "rearranged states", "seconds"]
@@ -215,8 +270,9 @@ def main(argv=None):
             if "error" not in r:
                 ax.plot(pressures, r["G"][:, 0], "o-", ms=3, label=name)
         ax.set_xscale("log")
-        ax.set_xlabel("p")
-        ax.set_ylabel(r"$G(0)$")
+        ax.set_xlabel(r"target granular pressure p ($\epsilon_{pp}/\sigma_s^2$)")
+        ax.set_ylabel(r"$G(\theta=0)$ ($\epsilon_{pp}/\sigma_s^2$)")
+        ax.set_title(f"{n_r * n_r} cells, released outer vertices, rest `{rest0}`", fontsize=9)
         ax.legend(fontsize=7)
         fig.tight_layout()
         fig.savefig(FIG / "tess_release_G.png", dpi=150)
@@ -231,7 +287,11 @@ def main(argv=None):
             draw_cell(ax, st.cell, vertex_colors=np.where(outer, "tab:blue", "tab:red"))
             v = st.cell.verts[st.released_vertices()] if st.release else np.zeros((0, 2))
             ax.scatter(v[:, 0], v[:, 1], marker="x", c="red", s=60, zorder=6)
-            ax.set_title(f"released {name}, p = {pressures[-1]:.0e}", fontsize=9)
+            ax.set_title(f"released {name}, target p = {pressures[-1]:.0e}, rest `{rest0}`", fontsize=9)
+            ax.legend(handles=[Line2D([], [], marker="o", ls="", color="tab:blue", label="outer vertex (clamped)"),
+                               Line2D([], [], marker="o", ls="", color="tab:red", label="inner vertex (free)"),
+                               Line2D([], [], marker="x", ls="", color="red", label="released outer vertex")],
+                      fontsize=7, loc="upper right")
         fig.tight_layout()
         fig.savefig(FIG / "tess_release_config.png", dpi=130)
         plt.close(fig)

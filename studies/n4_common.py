@@ -13,6 +13,7 @@ from enumjam.mechanics.compression import (
     compress_series,
     fit_lambda,
     fit_sinusoid,
+    pressure_kind,
 )
 from enumjam.mechanics.elastic import elastic, mechanics_cell
 
@@ -82,13 +83,19 @@ def rattler_free(cat):
 
 
 # ------------------------------------------------------------------ 2. G(theta, p) and lambda(theta)
-def study(cell, pr, th):
-    states = compress_series(cell, pr)
+def study(cell, pr, th, rest="fixed"):
+    """Protocol 2 to the granular targets ``pr`` under the flw reading ``rest``; G(theta, p) by `linear`.
+
+    Returns (states, G, min eigenvalues, rearranged, total stress, pf): ``pf`` is the pressure the fits
+    use, the one `pressure_kind` names (total pp + pb + bb for flw under ``fixed``, else granular)."""
+    states = compress_series(cell, pr, rest=rest)
     G, Cs = G_map(states, th, "linear")
     me = np.array([min_eig(s) for s in states])
     rearr = np.array([s.rearranged for s in states])
     S = np.array([s.stress_total for s in states])
-    return states, G, me, rearr, S
+    kind = pressure_kind(cell, rest)
+    pf = np.array([s.pressure_total if kind == "total" else s.pressure for s in states])
+    return states, G, me, rearr, S, pf
 
 
 MARK = ["o", "x", "^", "s", "D", "<", ">", "v"]

@@ -23,47 +23,69 @@ from enumjam.report import table
 
 
 # ------------------------------------------------------------------ 4. boundary stiffness
-def sweep_point(cell, kw, pr, th, split_bb=False):
+def sweep_point(cell, kw, pr, th, split_bb=False, rest="fixed"):
     key0 = network_key(cell)
     try:
         c = with_stiffness(cell, **kw)
     except EnumjamError as exc:   # reported, not fatal
         return {"failed": str(exc)}
     preserved = network_key(c)[:2] == key0[:2]
-    states, G, me, rearr, S = study(c, pr, th)
+    states, G, me, rearr, S, pf = study(c, pr, th, rest)
     use = (~rearr) & (me > 0)
-    ft = lam_fits(pr, G, use, th)
+    ft = lam_fits(pf, G, use, th)
     out = {"preserved": preserved, "rearr": int(rearr.sum()), "unstable": int((me <= 0).sum()), "ft": ft,
            "p": P.pressure(c)}
     if split_bb:   # springs act only on the clamped vertices: G = G_gran + eps_bb g_bb exactly
         for s in states:
             s.cell.eps_bb = 0.0
         Gg, _ = G_map(states, th, "linear")
-        out["gran"] = lam_fits(pr, Gg, use, th)
+        out["gran"] = lam_fits(pf, Gg, use, th)
         out["bb_per_eps"] = (ft["lam"] - out["gran"]["lam"]) / c.eps_bb
         out["G0bb_per_eps"] = (ft["G0"] - out["gran"]["G0"]) / c.eps_bb
         phi = np.array([s.phi for s in states])
-        out["dlnphi"] = linear_fit(pr[use], np.log(phi[use]))[1]
+        out["dlnphi"] = linear_fit(pf[use], np.log(phi[use]))[1]
     return out
 
 
-def part4(cats, md, values):
+SPRING_TEXT = {
+    "scaled": "The walls stay at their rest length (L0 scales with the compression), so the spring part of G "
+              "is eps_bb x (affine stretch of the walls)^2 / A and grows as 1/A: lambda_bb ~ g_bb0 d ln phi/dp "
+              "(compare the last two columns).",
+    "fixed": "L0 keeps its onset value, so the clamped walls are compressed with the cell and carry a "
+             "compressive stress ~ eps_bb x strain; lambda is fitted against the total pressure, which then "
+             "grows with eps_bb as well (the last two columns compare d lambda/d eps_bb with g_bb0 d ln phi/dp; "
+             "they need not agree under this reading).",
+}
+
+
+def part4(cats, md, values, rests=("fixed", "scaled")):
+    """The stiffness sweeps: fxw once (no springs), flw under every reading of ``rests``.
+
+    Returns ({rest: {(bc, id, value): record}}, pressures, thetas); the fxw records are shared."""
     pr = pressure_grid(1e-7, 1e-2, 11)
     th = theta_grid(32)
-    sw = {}
-    for bc, name in (("fxw", "eps_pb"), ("flw", "eps_bb")):
-        cat = cats[bc]
-        for e in rattler_free(cat):
-            cell = CAT.entry_cell(cat, e["id"])
+    sw_r = {r: {} for r in rests}
+    for e in rattler_free(cats["fxw"]):
+        cell = CAT.entry_cell(cats["fxw"], e["id"])
+        for v in values:
+            rec = sweep_point(cell, {"eps_pb": v}, pr, th, rest=rests[0])
+            for r in rests:
+                sw_r[r][("fxw", e["id"], v)] = rec
+    for r in rests:
+        for e in rattler_free(cats["flw"]):
+            cell = CAT.entry_cell(cats["flw"], e["id"])
             for v in values:
-                sw[(bc, e["id"], v)] = sweep_point(cell, {name: v}, pr, th, split_bb=(bc == "flw"))
+                sw_r[r][("flw", e["id"], v)] = sweep_point(cell, {"eps_bb": v}, pr, th, split_bb=True, rest=r)
     md.append("## 4. Boundary stiffness (paper Fig. boundarystiffness)\n")
     md.append("`with_stiffness` re-balances the catalog entry at the new stiffness (expand, re-jam to 1e-7 with "
               "the boundary as loaded), then protocol 2 and `linear` G at 32 angles, 11 pressures; lambda fitted "
               "over the stable, non-rearranged states 1e-7..1e-2. fxw: eps_pb/eps_pp varied (eps_bb irrelevant, "
-              "vertices fixed); flw: eps_bb/eps_pp varied at eps_pb = 1. 'net kept': the onset contact network "
-              "survived the re-balancing. 'lam>0': fraction of the 32 angles with lambda > 0.\n")
-    for bc, name in (("fxw", "eps_pb"), ("flw", "eps_bb")):
+              "vertices fixed); flw: eps_bb/eps_pp varied at eps_pb = 1, under each reading of the rest lengths "
+              "(`fixed`: lambda against the total pressure; `scaled`: against the granular one). 'net kept': the "
+              "onset contact network survived the re-balancing. 'lam>0': fraction of the 32 angles with "
+              "lambda > 0.\n")
+    for bc, name, rr in [("fxw", "eps_pb", rests[0])] + [("flw", "eps_bb", r) for r in rests]:
+        sw = sw_r[rr]
         rows = []
         for e in rattler_free(cats[bc]):
             for v in values:
@@ -89,36 +111,63 @@ def part4(cats, md, values):
             hdr += ["granular lambda_dc", "granular lambda_a", "granular max lambda",
                     "min d lambda/d eps_bb", "max d lambda/d eps_bb", "min g_bb0", "lambda_bb/g_bb0 at max",
                     "d ln phi/dp"]
-        md.append(f"### {bc}: {name}/eps_pp\n")
+        md.append(f"### {bc}: {name}/eps_pp" + (f", rest lengths `{rr}`" if bc == "flw" else "") + "\n")
         if bc == "flw":
             md.append("With every vertex clamped the springs see only the affine motion of the vertices, so "
                       "G = G_gran + eps_bb g_bb(theta, p) exactly at fixed geometry; 'granular' = G with the "
-                      "spring energy switched off on the same states, d lambda/d eps_bb = (lambda - "
-                      "lambda_gran)/eps_bb; g_bb0(theta) = the spring part of G0 per unit eps_bb. The spring "
-                      "part of G is eps_bb x (affine stretch of the walls)^2 / A with the walls at their rest "
-                      "length (L0 scales with the compression), so it grows as 1/A: lambda_bb ~ g_bb0 d ln phi/dp "
-                      "(compare the last two columns).\n")
+                      "spring energy switched off on the same states (fitted against the same pressure), "
+                      "d lambda/d eps_bb = (lambda - lambda_gran)/eps_bb; g_bb0(theta) = the spring part of G0 per "
+                      "unit eps_bb. " + SPRING_TEXT[rr] + "\n")
         md.append(table(hdr, rows))
         md.append("")
-        # convergence at large stiffness
-        conv = []
-        for e in rattler_free(cats[bc]):
-            ra, rb = sw[(bc, e["id"], values[-2])], sw[(bc, e["id"], values[-1])]
-            if "failed" in ra or "failed" in rb:
-                conv.append(f"id {e['id']}: re-jam failed")
-                continue
-            a, b = ra["ft"], rb["ft"]
-            conv.append(f"id {e['id']}: lambda_dc {a['ldc']:.4g} -> {b['ldc']:.4g}, lambda_a {a['la']:.4g} -> "
-                        f"{b['la']:.4g}")
-        md.append(f"{name} {values[-2]:g} -> {values[-1]:g}: " + "; ".join(conv) + ".\n")
+        md.append(f"{name} {values[-2]:g} -> {values[-1]:g}: " + "; ".join(convergence(sw, bc, cats, values))
+                  + ".\n")
+    if len(rests) == 2 and "fixed" in rests:
+        rows = []
+        for e in rattler_free(cats["flw"]):
+            for v in values:
+                row = [e["id"], f(v, "g")]
+                for rr in rests:
+                    r = sw_r[rr][("flw", e["id"], v)]
+                    if "failed" in r:
+                        row += ["failed"] + ["-"] * 4
+                        continue
+                    ft = r["ft"]
+                    row += [f(ft["ldc"], ".4g"), f(ft["la"], ".4g"), f(ft["lam"].min(), ".4g"),
+                            f(ft["lam"].max(), ".4g"), f"{(ft['lam'] > 0).mean():.2f}"]
+                rows.append(row)
+        md.append("### flw eps_bb sweep: both readings side by side\n")
+        md.append(table(["id", "eps_bb"] + [f"{c} ({rr})" for rr in rests
+                                            for c in ("lambda_dc", "lambda_a", "min lambda", "max lambda", "lam>0")],
+                        rows))
+        md.append("")
     print("\n".join(md[-12:]))
-    return sw, pr, th
+    return sw_r, pr, th
 
 
-def fig_stiffness(sw, cats, values, path):
-    fig, axs = plt.subplots(2, 3, figsize=(10.5, 6.0))
+def convergence(sw, bc, cats, values):
+    """lambda_dc and lambda_a at the two largest stiffnesses, per packing (text)."""
+    conv = []
+    for e in rattler_free(cats[bc]):
+        ra, rb = sw[(bc, e["id"], values[-2])], sw[(bc, e["id"], values[-1])]
+        if "failed" in ra or "failed" in rb:
+            conv.append(f"id {e['id']}: re-jam failed")
+            continue
+        a, b = ra["ft"], rb["ft"]
+        conv.append(f"id {e['id']}: lambda_dc {a['ldc']:.4g} -> {b['ldc']:.4g}, lambda_a {a['la']:.4g} -> "
+                    f"{b['la']:.4g}")
+    return conv
+
+
+def fig_stiffness(sw_r, cats, values, path):
+    rests = list(sw_r)
+    panels = [("fxw", r"\epsilon_{pb}", rests[0])] + [("flw", r"\epsilon_{bb}", r) for r in rests]
+    fig, axs = plt.subplots(len(panels), 3, figsize=(10.5, 3.0 * len(panels)))
     th = theta_grid(32)
-    for row, (bc, name) in enumerate((("fxw", r"\epsilon_{pb}"), ("flw", r"\epsilon_{bb}"))):
+    letters = "abcdefghijkl"
+    for row, (bc, name, rest) in enumerate(panels):
+        sw = sw_r[rest]
+        tag = "" if bc == "fxw" else f", rest `{rest}`"
         ids = [e["id"] for e in rattler_free(cats[bc])]
         ex = ids[0]
         ax = axs[row, 0]
@@ -128,10 +177,10 @@ def fig_stiffness(sw, cats, values, path):
                 ax.plot(th / np.pi, sw[(bc, ex, v)]["ft"]["lam"], "-o", ms=2, lw=0.8, color=c, label=f"{v:g}")
         ax.axhline(0, ls="--", color="k", lw=0.7)
         ax.set_xlabel(r"$\theta/\pi$")
-        ax.set_ylabel(r"$\lambda_c$")
+        ax.set_ylabel(r"$\lambda_c(\theta)$ (dimensionless)")
         if bc == "flw":
             ax.set_yscale("symlog", linthresh=1.0)
-        ax.set_title(f"({'ad'[row]}) {bc} id {ex}: ${name}/\\epsilon_{{pp}}$", fontsize=8)
+        ax.set_title(f"({letters[3 * row]}) {bc} id {ex}{tag}: legend ${name}/\\epsilon_{{pp}}$", fontsize=8)
         ax.legend(fontsize=6, ncol=2)
         for k, (key, lab) in enumerate((("ldc", r"\lambda_{c,dc}"), ("la", r"\lambda_{c,a}"))):
             ax = axs[row, 1 + k]
@@ -150,7 +199,7 @@ def fig_stiffness(sw, cats, values, path):
                 ax.set_yscale("symlog", linthresh=0.1)
             ax.set_xlabel(f"${name}/\\epsilon_{{pp}}$")
             ax.set_ylabel(f"${lab}$")
-            ax.set_title(f"({'be'[row] if k == 0 else 'cf'[row]}) {bc}" +
+            ax.set_title(f"({letters[3 * row + 1 + k]}) {bc}{tag}" +
                          (" (dashed: granular part only)" if bc == "flw" else ""), fontsize=8)
             ax.legend(fontsize=6)
     fig.tight_layout()

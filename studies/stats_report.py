@@ -122,6 +122,8 @@ def markdown(cats, S, M, meta):
     L += ["", f"Checks: the 5-term Fourier form reproduces lambda on the grid to {rmax:.1e} of max|lambda| "
           f"(worst packing); our refit over the inferred usable pressures reproduces the companion's `lambda` "
           f"to {emax:.1e}.", "", "![posprob](figures/stats_posprob.png)", ""]
+    if meta.get("readings"):
+        L += [meta["readings"]]
     L += ["## 3. The paper's claims", ""] + [f"* {c}" for c in meta["claims"]] + [""]
     L += ["## Timing", "", meta["timing"], ""]
     L += ["## Method notes and library problems", "", NOTES, ""]
@@ -174,7 +176,7 @@ def claims(cats, S, M):
     return out
 
 
-def figures(S, M, fig_dir: Path):
+def figures(S, M, fig_dir: Path, M_alt=None, rest0="fixed"):
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -192,10 +194,12 @@ def figures(S, M, fig_dir: Path):
         ax[3].semilogy(ns, [S[bc, n]["distinct"] for n in ns], marker=m, color=c, label=bc)
     for k, s in enumerate(STABS):
         ax[k].set_title(f"P({s})")
+        ax[k].set_ylabel(f"P({s}) (count-weighted)")
         ax[k].set_ylim(-0.03, 1.03)
     ax[3].set_title("distinct packings")
+    ax[3].set_ylabel("number of distinct packings")
     for a in ax:
-        a.set_xlabel("N")
+        a.set_xlabel("number of disks N")
         a.set_xticks(NS)
     ax[0].legend()
     fig.tight_layout()
@@ -210,31 +214,34 @@ def figures(S, M, fig_dir: Path):
             ax[k].plot(ns, [S[bc, n]["P_excess"].get(d, 0.0) for n in ns], marker="o", label=f"N_c-N_d={d:+d}",
                        color=plt.cm.tab10((d + 2) % 10))
         ax[k].set_title(bc)
-        ax[k].set_xlabel("N")
+        ax[k].set_xlabel("number of disks N")
         ax[k].set_xticks(NS)
         ax[k].legend(fontsize=7)
-    ax[0].set_ylabel("P")
+    ax[0].set_ylabel(r"P($N_c - N_d$) (count-weighted)")
     fig.tight_layout()
     fig.savefig(fig_dir / "stats_contacts.png", dpi=110)
     plt.close(fig)
-    # posprob
-    fig, ax = plt.subplots(figsize=(5, 3.5))
-    for bc in BCS:
-        c, m = mk[bc]
+    # posprob: flw under every reading of the rest lengths
+    series = [(bc, M, bc + (f", rest {rest0}" if bc == "flw" else ""), mk[bc][0], 0.0) for bc in BCS]
+    for k, (r, mm) in enumerate((M_alt or {}).items()):
+        series.append(("flw", {("flw", n): v for n, v in mm.items()}, f"flw, rest {r}", "tab:green", 0.06 * (k + 1)))
+    fig, ax = plt.subplots(figsize=(6.2, 4.0))
+    for bc, MM, name, c, off in series:
+        m = mk[bc][1]
         for d, ls, dx, mfc in (("low", "-", 0.0, c), ("full", ":", 0.12, "none")):
-            ns = [n for n in NS if (bc, n) in M and M[bc, n][d]["n"]]
+            ns = [n for n in NS if (bc, n) in MM and MM[bc, n][d]["n"]]
             if not ns:
                 continue
-            y = np.array([M[bc, n][d]["P"] for n in ns])
-            lo = np.array([M[bc, n][d]["lo"] for n in ns])
-            hi = np.array([M[bc, n][d]["hi"] for n in ns])
-            ax.errorbar(np.array(ns) + dx, y, yerr=[y - lo, hi - y], marker=m, color=c, ls=ls, capsize=3, mfc=mfc,
-                        label=f"{bc} ({'p<=1e-4' if d == 'low' else 'full range'})")
-    ax.set_xlabel("N")
-    ax.set_ylabel("P_+")
+            y = np.array([MM[bc, n][d]["P"] for n in ns])
+            lo = np.array([MM[bc, n][d]["lo"] for n in ns])
+            hi = np.array([MM[bc, n][d]["hi"] for n in ns])
+            ax.errorbar(np.array(ns) + dx + off, y, yerr=[y - lo, hi - y], marker=m, color=c, ls=ls, capsize=3,
+                        mfc=mfc, label=f"{name} ({'p<=1e-4' if d == 'low' else 'full range 1e-7..1e-2'})")
+    ax.set_xlabel("number of disks N")
+    ax.set_ylabel(r"$P_+$ = P($\lambda_c(\theta) > 0$ on some $\theta$ range)")
     ax.set_xticks(NS)
     ax.set_ylim(-0.03, 1.03)
-    ax.legend(fontsize=7)
+    ax.legend(fontsize=6, loc="best")
     fig.tight_layout()
     fig.savefig(fig_dir / "stats_posprob.png", dpi=110)
     plt.close(fig)
