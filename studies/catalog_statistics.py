@@ -263,6 +263,9 @@ def run_all(plans, args, log, deadline):
             return job, None, 0.0
         sub = dict(pl["info"]["cat"])
         sub["packings"] = chunk
+        # a sub-catalog must stay consistent (catalog.check): its samples are the chunk's counts
+        sub["samples"] = sum(e["count"] for e in chunk) + sub.get("rejected", 0) + sub.get("failed", 0) \
+            + sub.get("unverified_samples", 0)
         tag = f"{pl['bc']}_N{pl['n']}_{pl['settings']['rest']}_chunk{ci}"
         sp = tmpd / f"{tag}.json"
         sp.write_text(json.dumps(sub))

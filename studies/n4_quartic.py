@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import numpy as np
+from matplotlib.ticker import MaxNLocator
 from n4_common import BCS, DPI, paper_config
 
 from enumjam import catalog as CAT
@@ -67,10 +68,11 @@ def fig_quartic(fig_rec, path):
     a.semilogy(np.arange(1, nz + 1), np.maximum(zero, 1e-30), "o", color="0.5", label="rigid body (|.|)")
     for i, lam in enumerate(ev):
         a.semilogy(nz + i + 1, lam, "s" if i in qm else "o", color=cols[i], ms=7 if i in qm else 5)
-    a.set_xlabel("$i$")
-    a.set_ylabel(r"$\lambda^M_i$")
+    a.set_xlabel("mode index $i$ (sorted)")
+    a.xaxis.set_major_locator(MaxNLocator(integer=True))
+    a.set_ylabel(r"eigenvalue $\lambda^M_i$ ($\epsilon_{pp}/\sigma_s^2$)")
     a.legend(fontsize=7)
-    a.set_title("(a) sorted eigenvalues of the dynamical matrix", fontsize=8)
+    a.set_title("(a) sorted eigenvalues of the dynamical matrix (square: quartic mode)", fontsize=8)
     d = np.asarray(rec["deltas"])
     for s in rec["scanned"]:
         b.loglog(d, np.abs(s["dU"]), "o-" if s["quartic"] else "-", ms=2.5, lw=0.8, color=cols[s["mode"]])
@@ -79,8 +81,8 @@ def fig_quartic(fig_rec, path):
     b.loglog(d[:20], du[0] * (d[:20] / d[0]) ** 2 * 3, "k--", lw=0.9, label="slope 2")
     b.loglog(d[-14:], du[-1] * (d[-14:] / d[-1]) ** 4 * 3, "k-.", lw=0.9, label="slope 4")
     b.axvline(q["delta_c"], color="r", lw=0.6, ls=":", label=rf"$\delta_c$ = {q['delta_c']:.1e}")
-    b.set_xlabel(r"$\delta$")
-    b.set_ylabel(r"$\Delta U$")
+    b.set_xlabel(r"displacement amplitude $\delta$ along the mode ($\sigma_s$)")
+    b.set_ylabel(r"$\Delta U$ ($\epsilon_{pp}$)")
     b.legend(fontsize=7)
     b.set_title("(b) energy along the eigenvectors (squares/dots: quartic)", fontsize=8)
     fig.suptitle(f"flw N=4 id {pid} (hypostatic), catalog entry at p = 1e-7", fontsize=9)

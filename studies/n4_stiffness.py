@@ -178,7 +178,7 @@ def fig_stiffness(sw_r, cats, values, path):
         ax.axhline(0, ls="--", color="k", lw=0.7)
         ax.set_xlabel(r"$\theta/\pi$")
         ax.set_ylabel(r"$\lambda_c(\theta)$ (dimensionless)")
-        if bc == "flw":
+        if rest == "scaled" and bc == "flw":     # lambda grows ~ eps_bb: spans decades
             ax.set_yscale("symlog", linthresh=1.0)
         ax.set_title(f"({letters[3 * row]}) {bc} id {ex}{tag}: legend ${name}/\\epsilon_{{pp}}$", fontsize=8)
         ax.legend(fontsize=6, ncol=2)
@@ -195,13 +195,44 @@ def fig_stiffness(sw_r, cats, values, path):
                     ax.plot(values, get("gran"), "--", lw=0.8,
                             color=ln.get_color())
             ax.set_xscale("log")
-            if bc == "flw":
+            if rest == "scaled" and bc == "flw":
                 ax.set_yscale("symlog", linthresh=0.1)
             ax.set_xlabel(f"${name}/\\epsilon_{{pp}}$")
-            ax.set_ylabel(f"${lab}$")
+            ax.set_ylabel(f"${lab}$ (dimensionless)")
             ax.set_title(f"({letters[3 * row + 1 + k]}) {bc}{tag}" +
                          (" (dashed: granular part only)" if bc == "flw" else ""), fontsize=8)
             ax.legend(fontsize=6)
     fig.tight_layout()
     fig.savefig(path, dpi=DPI)
     plt.close(fig)
+
+
+def verdicts(res2, alt, sw_r, values, th, fl_ids):
+    """One line per flw statement of the paper: which reading of the rest lengths reproduces it."""
+    out = ["\n### The paper's flw statements under the two readings (computed by this run)\n"]
+    big, prev = values[-1], values[-2]
+
+    def at(sw, pid, v):
+        r = sw[("flw", pid, v)]
+        return None if "failed" in r else r["ft"]
+
+    for rest in alt:
+        both = [pid for pid, r in alt[rest].items() if (r["st"]["lam"] > 0).any() and (r["st"]["lam"] < 0).any()]
+        out.append(f"* \"cells with FLW can possess lambda > 0 as well as lambda < 0\" (eps_bb = 1), rest `{rest}`: "
+                   f"{len(both)} of {len(alt[rest])} rattler-free flw packings have both signs "
+                   f"({'reproduced' if both else 'not reproduced'}).")
+    for rest, sw in sw_r.items():
+        fa = [(pid, at(sw, pid, prev), at(sw, pid, big)) for pid in fl_ids]
+        fa = [(pid, a, b) for pid, a, b in fa if a is not None and b is not None]
+        rel = [max(abs(b["ldc"] - a["ldc"]), abs(b["la"] - a["la"])) / max(abs(b["ldc"]), abs(b["la"]), 1e-300)
+               for _, a, b in fa]
+        allneg = [pid for pid, _, b in fa if (b["lam"] < 0).all()]
+        conv = bool(rel) and max(rel) < 0.1
+        out.append(f"* \"lambda converges at large eps_bb\", rest `{rest}`: max relative change of "
+                   f"(lambda_dc, lambda_a) from eps_bb = {prev:g} to {big:g} is "
+                   f"{max(rel) if rel else float('nan'):.2g} over {len(fa)} packings "
+                   f"({'reproduced' if conv else 'not reproduced'}: < 0.1 counts as converged).")
+        out.append(f"* \"lambda < 0 for all theta at large eps_bb for all N = 4 FLW configurations\", rest "
+                   f"`{rest}`: {len(allneg)} of {len(fa)} at eps_bb = {big:g} "
+                   f"({'reproduced' if fa and len(allneg) == len(fa) else 'not reproduced'}).")
+    return out
