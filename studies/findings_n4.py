@@ -315,7 +315,7 @@ def main(argv=None):
     cats = {bc: CAT.load(paths[bc]) for bc in BCS}
     values = [float(v) for v in args.stiffness.split(",")]
     md = ["# N=4 findings: the paper's single-cell results on every packing\n",
-          f"Written by `studies/findings_n4.py` ({machine()}). Catalogs: "
+          f"Written by `python studies/findings_n4.py --rest {args.rest}` ({machine()}). Catalogs: "
           + ", ".join(f"`{shown(paths[bc])}` ({len(cats[bc]['packings'])} packings, "
                       f"{cats[bc].get('samples', '?')} samples)" for bc in BCS)
           + ". Units eps_pp, sigma_s. 'paper cfg' = the paper's configuration number in Fig. fourparticle_config "

@@ -12,14 +12,13 @@ NOTES = """* Weights: `count` = samples of the generator that landed in the clas
   accepted samples (`samples - rejected - failed`).  Stability and N_c - N_d use N' = N - N_r (docs/model.md,
   `analytic/maxwell.py`), so packings with rattlers do enter section 1 (as in the paper's Fig. hyperhypoprob)
   but not section 2 (as the paper's mechanics).
-* Usable pressures: not rearranged (companion `rearrangements`) and not a saddle.  The companion file of
-  `enumjam analyze` does **not** carry the `unstable` list that `modulus_study` returns (analyze.py copies a
-  fixed set of keys and leaves it out), so the saddle-excluded pressures are recovered here as the subset of
-  the non-rearranged pressures, n_base - n_used of them, whose omission reproduces the companion's `lambda`
-  (column 'saddle-excluded cells'; a packing where no subset matches is listed in the notes).
-  Reproducer: `enumjam analyze --catalog catalog/pbc/N4.json --out /tmp/x.json` gives id 1 `n_used` 10,
-  `rearrangements` [] and no `unstable` key, while `enumjam modulus --catalog catalog/pbc/N4.json --id 1
-  --json` reports `unstable` [{index 10, pressure 0.01, min_eigenvalue -3.9e-3}].
+* Usable pressures: not rearranged (companion `rearrangements`) and not a saddle.  The per-packing cache of
+  this study keeps a fixed set of companion keys without `unstable` (older companions did not carry it), so
+  the saddle-excluded pressures are recovered here as the subset of the non-rearranged pressures,
+  n_base - n_used of them, whose omission reproduces the companion's `lambda` (column 'saddle-excluded
+  cells'; a packing where no subset matches is listed in the notes).  Example: pbc N=4 id 1 has a saddle
+  at p = 1e-2 (`enumjam modulus --catalog catalog/pbc/N4.json --id 1 --json`: `unstable`, min eigenvalue
+  -3.9e-3).
 * `lambda_onset` of the companion is the fit over the usable pressures within a factor 100 of the lowest
   one, i.e. p <= 1e-5 on the default 11-point grid, not p <= 1e-4; the `low` column is therefore our own
   refit from the companion's G(theta, p) over p <= 1e-4 (1e-7 .. 1e-4, 7 points when none is excluded).
