@@ -461,6 +461,11 @@ def main(argv=None):
                           for bc, n, k, a, s, p, b in timing_rows)
               + f"\n\nTotal wall time {total:.0f} s with --jobs {args.jobs} and --time-budget {args.time_budget:g} s "
               "(a cached rerun only analyses new packings).")
+    left = [f"{bc} N={n}: {b} of {k}" for bc, n, k, _, _, _, b in timing_rows if b > 0]
+    if left:
+        timing += ("\n\n**Left out within the time budget** (rattler-free packings without lambda; most frequent "
+                   "analysed first, so P_+ is over the analysed weight, with [lo, hi] bounds): " + "; ".join(left)
+                   + ". Rerun with a larger --time-budget to complete them (the cache keeps what is done).")
     meta = {"when": time.strftime("%Y-%m-%d %H:%M"), "cmd": "`python studies/catalog_statistics.py "
             + " ".join(argv if argv is not None else sys.argv[1:]) + "`", "seconds": total, "settings": settings,
             "claims": claims(cats, S, M), "timing": timing,

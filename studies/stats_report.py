@@ -224,7 +224,7 @@ def figures(S, M, fig_dir: Path, M_alt=None, rest0="fixed"):
     series = [(bc, M, bc + (f", rest {rest0}" if bc == "flw" else ""), mk[bc][0], 0.0) for bc in BCS]
     for k, (r, mm) in enumerate((M_alt or {}).items()):
         series.append(("flw", {("flw", n): v for n, v in mm.items()}, f"flw, rest {r}", "tab:green", 0.06 * (k + 1)))
-    fig, ax = plt.subplots(figsize=(6.2, 4.0))
+    fig, ax = plt.subplots(figsize=(8.6, 4.0))
     for bc, MM, name, c, off in series:
         m = mk[bc][1]
         for d, ls, dx, mfc in (("low", "-", 0.0, c), ("full", ":", 0.12, "none")):
@@ -240,7 +240,7 @@ def figures(S, M, fig_dir: Path, M_alt=None, rest0="fixed"):
     ax.set_ylabel(r"$P_+$ = P($\lambda_c(\theta) > 0$ on some $\theta$ range)")
     ax.set_xticks(NS)
     ax.set_ylim(-0.03, 1.03)
-    ax.legend(fontsize=6, loc="best")
+    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0)
     fig.tight_layout()
     fig.savefig(fig_dir / "stats_posprob.png", dpi=110)
     plt.close(fig)
