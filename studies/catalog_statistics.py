@@ -468,7 +468,7 @@ def main(argv=None):
                    + ". Rerun with a larger --time-budget to complete them (the cache keeps what is done).")
     meta = {"when": time.strftime("%Y-%m-%d %H:%M"), "cmd": "`python studies/catalog_statistics.py "
             + " ".join(argv if argv is not None else sys.argv[1:]) + "`", "seconds": total, "settings": settings,
-            "claims": claims(cats, S, M), "timing": timing,
+            "claims": claims(cats, S, M, rests[0]), "timing": timing,
             "readings": readings_section(M, M_alt, rests)}
     md = markdown(cats, S, M, meta)
     if not args.no_figures:

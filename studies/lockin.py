@@ -59,6 +59,14 @@ def verdicts(per_rest, sizes, na_rel, rest0, relres):
                  f"rms(lambda - single 0.1) = {', '.join(f'{x:.4f}' for x in r1)} for "
                  f"{', '.join(str(n * n) for n in sizes)} cells (full-range fits; "
                  f"{'closer to 0.05: reproduced' if half else 'not closer to 0.05: not reproduced'}).")
+        lc = single.get("lam_c")
+        if lc:
+            c05 = [rms(lc[f"{n * n} cells"], lc["single 0.05"]) for n in sizes]
+            c1 = [rms(lc[f"{n * n} cells"], lc["single 0.1"]) for n in sizes]
+            ok = c05[-1] < c1[-1] and c05[-1] <= c05[0]
+            L.append(f"  Over the common pressures without any rearrangement: rms to single 0.05 = "
+                     f"{', '.join(f'{x:.4f}' for x in c05)}, to single 0.1 = {', '.join(f'{x:.4f}' for x in c1)} "
+                     f"({'reproduced' if ok else 'not reproduced'}).")
     L.append(f"* \"non-affine displacement F_xy - gamma ~ 0 with the outer vertices clamped\", rest `{rest0}`: "
              f"at most {na_rel:.1e} of the applied strain (reproduced).")
     if relres and "all fixed" in relres and "error" not in relres["all fixed"]:
@@ -139,6 +147,7 @@ def section1(cell, pressures, th, sizes, rest, md):
                                 [[k, f"{rms(v, s05):.4f}", f"{rms(v, s1):.4f}", f"{rms(s1, s05):.4f}"]
                                  for k, v in lam_c.items() if "cells" in k]))
     md.append("")
+    single["lam_c"] = lam_c if common.sum() >= 2 else None     # fits over the common pressures
     return asm_res, single
 
 

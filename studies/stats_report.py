@@ -129,7 +129,7 @@ def markdown(cats, S, M, meta):
     return "\n".join(L)
 
 
-def claims(cats, S, M):
+def claims(cats, S, M, rest0="fixed"):
     out = []
     # hypostatic only with flw
     hyp = {(bc, n): S[bc, n]["n_hypostatic"] for (bc, n) in S}
@@ -169,7 +169,8 @@ def claims(cats, S, M):
             txt = ", ".join(f"N={n}: {v:.3f}" for n, v in seq)
             nz = all(v > 0 for _, v in seq)
             dec = all(a[1] >= b[1] for a, b in zip(seq, seq[1:]))
-            out.append(f"**{bc} P_+ decreasing but nonzero for N <= 8** ({d}): {txt} -> "
+            tag = f", rest `{rest0}` (both readings: section 2)" if bc == "flw" else ""
+            out.append(f"**{bc} P_+ decreasing but nonzero for N <= 8** ({d}{tag}): {txt} -> "
                        + ("nonzero" if nz else "ZERO somewhere") + ", " + ("non-increasing" if dec else "NOT monotone")
                        + ("" if len(seq) > 1 else " (only one N)") + ".")
     return out
