@@ -40,7 +40,7 @@ from n4_common import (
     study,
 )
 from n4_quartic import fig_quartic, part3
-from n4_stiffness import fig_stiffness, part4
+from n4_stiffness import fig_stiffness, part4, verdicts
 
 from enumjam import catalog as CAT
 from enumjam.mechanics.compression import (
@@ -57,7 +57,7 @@ from enumjam.report import num as f
 
 
 # ------------------------------------------------------------------ 1. linear vs shear, C(0) rotation
-def part1(cats, md):
+def part1(cats, md, rest="fixed"):
     P3 = [1e-7, 1e-5, 1e-3]
     th16, th8 = theta_grid(16), theta_grid(8)
     rows, crow = [], []
@@ -65,7 +65,7 @@ def part1(cats, md):
     for bc in BCS:
         cat = cats[bc]
         for e in rattler_free(cat):
-            states = compress_series(CAT.entry_cell(cat, e["id"]), P3)
+            states = compress_series(CAT.entry_cell(cat, e["id"]), P3, rest=rest)
             for s in states:
                 mc = mechanics_cell(s.cell)
                 relax(mc)
@@ -129,30 +129,40 @@ def part1(cats, md):
     return worst
 
 
-def part2(cats, md):
+def part2(cats, md, rests=("fixed",)):
+    """G(theta, p) and lambda fits of every rattler-free packing; flw under every reading of ``rests``.
+
+    Returns (res, alt, pr, th): ``res[(bc, id)]`` under the first reading, ``alt[rest][id]`` the flw
+    records under each reading (the first included)."""
     pr = pressure_grid(1e-7, 1e-2, 11)
     th = theta_grid(32)
-    res = {}
+    res, alt = {}, {r: {} for r in rests}
     rows_a, rows_b, rows_c, rows_d = [], [], [], []
-    for bc in BCS:
+    jobs = [(bc, rests[0]) for bc in BCS if bc != "flw"] + [("flw", r) for r in rests]
+    for bc, rest in jobs:
         cat = cats[bc]
         for e in rattler_free(cat):
             cell = CAT.entry_cell(cat, e["id"])
-            states, G, me, rearr, S = study(cell, pr, th)
-            lib = modulus_study(cell, th, pr, "linear")
+            states, G, me, rearr, S, pf = study(cell, pr, th, rest)
+            lib = modulus_study(cell, th, pr, "linear", rest=rest, states=states)
             use_lib = ~rearr
             stable = me > 0
             use_st = use_lib & stable
             use_low = use_st & (pr <= 1e-4 * (1 + 1e-9))
-            fl = lam_fits(pr, G, use_lib, th)
-            fs = lam_fits(pr, G, use_st, th)
-            fw = lam_fits(pr, G, use_low, th)
+            fl = lam_fits(pf, G, use_lib, th)
+            fs = lam_fits(pf, G, use_st, th)
+            fw = lam_fits(pf, G, use_low, th)
             # period-pi part predicted from the stress anisotropy (exact, docs/mechanics.md)
-            _, d1, _ = linear_fit(pr[use_st], 0.5 * (S[use_st, 0, 0] - S[use_st, 1, 1]))
-            _, d2, _ = linear_fit(pr[use_st], S[use_st, 0, 1])
+            _, d1, _ = linear_fit(pf[use_st], 0.5 * (S[use_st, 0, 0] - S[use_st, 1, 1]))
+            _, d2, _ = linear_fit(pf[use_st], S[use_st, 0, 1])
             lam_libpkg = np.array(lib["lambda"])
-            res[(bc, e["id"])] = {"G": G, "me": me, "rearr": rearr, "lib": fl, "st": fs, "low": fw,
-                                  "lib_json": lib, "pi_stress": (d1, d2), "entry": e}
+            rec = {"G": G, "me": me, "rearr": rearr, "lib": fl, "st": fs, "low": fw, "pf": pf,
+                   "lib_json": lib, "pi_stress": (d1, d2), "entry": e, "rest": rest}
+            if bc == "flw":
+                alt[rest][e["id"]] = rec
+                if rest != rests[0]:
+                    continue
+            res[(bc, e["id"])] = rec
             rows_a.append([bc, e["id"], paper_config(bc, e), e["stability"], int(rearr.sum()),
                            int((~stable).sum()), ", ".join(f"{p:.0e}" for p in pr[~stable]) or "-",
                            f(me.min(), ".2e"), f(np.abs(lam_libpkg - fl["lam"]).max(), ".0e")])
@@ -171,7 +181,7 @@ def part2(cats, md):
                            f"{(fw['lam'] > 0).mean():.2f}", positive_ranges(th, fw["lam"]),
                            f(max(abs(c5[1] - d1), abs(c5[2] - d2)), ".0e")])
             if (~stable).any() or rearr.any():
-                res[(bc, e["id"])]["note"] = True
+                rec["note"] = True
     md.append("## 2. G_c(theta) against p, lambda_c(theta)\n")
     md.append(f"Protocol 2 (every vertex clamped, affine compression, disk-only FIRE + Newton) from the catalog "
               f"entry at 1e-7 to the 11 pressures {pr[0]:.0e}..{pr[-1]:.0e} (log-spaced), `linear` G at 32 angles "
@@ -203,42 +213,69 @@ def part2(cats, md):
               "(the prestress prediction, max abs difference).\n")
     md.append(table(["bc", "id", "paper cfg", "min lambda", "max lambda", "frac > 0 (full)", "theta/pi with "
                      "lambda > 0 (full)", "frac > 0 (p<=1e-4)", "theta/pi, p<=1e-4", "period-pi vs stress"], rows_d))
+    if len(rests) > 1:
+        md.append(both_readings_table(cats, alt, th, rests))
     print("\n".join(md[-9:]))
-    return res, pr, th
+    return res, alt, pr, th
+
+
+def both_readings_table(cats, alt, th, rests):
+    """The flw lambda fits of section 2 under each reading of the rest lengths, side by side."""
+    rows = []
+    for e in rattler_free(cats["flw"]):
+        row = [e["id"], paper_config("flw", e), e["stability"]]
+        for r in rests:
+            ft = alt[r][e["id"]]["st"]
+            row += [f(ft["ldc"], ".4g"), f(ft["la"], ".4g"), f(ft["lam"].min(), ".4g"), f(ft["lam"].max(), ".4g"),
+                    positive_ranges(th, ft["lam"])]
+        rows.append(row)
+    hdr = ["id", "paper cfg", "stability"] + [f"{c} ({r})" for r in rests for c in
+                                              ("lambda_dc", "lambda_a", "min lambda", "max lambda",
+                                               "theta/pi with lambda > 0")]
+    return ("\n**flw under both readings of the rest lengths** (eps_bb = 1 as in the catalog, stable states "
+            "1e-7..1e-2; `fixed`: lambda against the total pressure, `scaled`: against the granular one). "
+            "Sections 1 and 3 and the tables above use the first reading, `" + rests[0] + "`.\n\n"
+            + table(hdr, rows))
 
 
 def fig_G_p(res, pr, th, picks, path):
-    fig, axs = plt.subplots(1, 3, figsize=(10.5, 3.2))
+    fig, axs = plt.subplots(1, 3, figsize=(11.5, 3.4), layout="constrained")
     cols = plt.cm.coolwarm(np.linspace(0, 1, len(th)))
     for ax, key in zip(axs, picks):
         r = res[key]
         G = r["G"]
         bad = (r["me"] <= 0) | r["rearr"]
         for j in range(len(th)):
-            ax.semilogx(pr[~bad], G[~bad, j], "-o", color=cols[j], lw=0.8, ms=2)
+            pf = r["pf"]
+            ax.semilogx(pf[~bad], G[~bad, j], "-o", color=cols[j], lw=0.8, ms=2)
             if bad.any():
-                ax.semilogx(pr[bad], G[bad, j], "x", color=cols[j], ms=4)
-        ax.set_xlabel("$p$")
-        ax.set_ylabel(r"$G_c(\theta)$")
+                ax.semilogx(pf[bad], G[bad, j], "x", color=cols[j], ms=4)
+        ax.set_xlabel(("total" if r["lib_json"]["pressure_kind"] == "total" else "granular")
+                      + r" pressure $p$ ($\epsilon_{pp}/\sigma_s^2$)")
+        ax.set_ylabel(r"$G_c(\theta)$ ($\epsilon_{pp}/\sigma_s^2$)")
         e = r["entry"]
         ax.set_title(f"{key[0]} id {key[1]} (paper cfg {paper_config(key[0], e)}), {e['stability']}"
                      + (", x: unstable" if bad.any() else ""), fontsize=8)
         if bad.any():
             lo, hi = G[~bad].min(), G[~bad].max()
             ax.set_ylim(lo - 0.1 * (hi - lo), hi + 0.1 * (hi - lo))
-    fig.suptitle(r"$G_c(\theta)$ vs $p$, $\theta$ from 0 (blue) to $\pi/2$ (red), linear response", fontsize=9)
-    fig.tight_layout()
+    sm = plt.cm.ScalarMappable(cmap=plt.cm.coolwarm, norm=plt.Normalize(0, th[-1] / np.pi))
+    fig.colorbar(sm, ax=list(axs), label=r"$\theta/\pi$", fraction=0.02)
+    fig.suptitle(r"$G_c(\theta)$ vs $p$, linear response (flw: rest `" + res[picks[-1]]["rest"] + "`)", fontsize=9)
     fig.savefig(path, dpi=DPI)
     plt.close(fig)
 
 
-def fig_lambda(res, th, path):
-    fig, axs = plt.subplots(1, 3, figsize=(10.5, 3.2))
+def fig_lambda(res, alt, th, path):
+    panels = [(bc, None) for bc in BCS if bc != "flw"] + [("flw", r) for r in alt]
+    fig, axs = plt.subplots(1, len(panels), figsize=(3.6 * len(panels), 3.4))
     tt = np.linspace(0, 0.5, 200)
-    for ax, bc in zip(axs, BCS):
-        keys = [k for k in res if k[0] == bc]
+    for ax, (bc, rest) in zip(axs, panels):
+        recs = ({k: res[k] for k in res if k[0] == bc} if rest is None
+                else {("flw", pid): r for pid, r in alt[rest].items()})
+        keys = list(recs)
         for i, k in enumerate(keys):
-            ft = res[k]["st"]
+            ft = recs[k]["st"]
             (ln,) = ax.plot(th / np.pi, ft["lam"], MARK[i % len(MARK)], ms=3.5, mfc="none", label=f"id {k[1]}")
             c5 = ft["c5"]
             t = tt * np.pi
@@ -247,8 +284,9 @@ def fig_lambda(res, th, path):
             ax.plot(tt, ft["la"] * np.sin(4 * (t - ft["th0"])) + ft["ldc"], ":", lw=0.7, color=ln.get_color())
         ax.axhline(0, ls="--", color="k", lw=0.7)
         ax.set_xlabel(r"$\theta/\pi$")
-        ax.set_ylabel(r"$\lambda_c(\theta)$")
-        ax.set_title(f"{bc}: stable states 1e-7..1e-2", fontsize=8)
+        ax.set_ylabel(r"$\lambda_c(\theta) = dG_c/dp$ (dimensionless)")
+        ax.set_title(f"{bc}" + (f", rest `{rest}` ({'total' if rest == 'fixed' else 'granular'} p)" if rest else "")
+                     + ": stable states 1e-7..1e-2", fontsize=8)
         if bc == "pbc":
             ax.set_yscale("symlog", linthresh=1.0)
         ax.legend(fontsize=6, ncol=2)
@@ -266,14 +304,18 @@ def main(argv=None):
                         help=f"{bc} N=4 catalog (default catalog/{bc}/N4.json)")
     ap.add_argument("--stiffness", default="0.1,0.3,1,3,10,30,100", help="eps/eps_pp values of section 4")
     ap.add_argument("--skip-cli", action="store_true", help="skip section 5 (subprocess runs)")
+    ap.add_argument("--rest", choices=("fixed", "scaled", "both"), default="both",
+                    help="flw rest lengths above onset (docs/model.md, protocol 2); sections 1, 3, 5 and the "
+                         "main tables use the first of `both` (fixed)")
     args = ap.parse_args(argv)
+    rests = ("fixed", "scaled") if args.rest == "both" else (args.rest,)
     FIG.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
     paths = {bc: Path(getattr(args, bc)) for bc in BCS}
     cats = {bc: CAT.load(paths[bc]) for bc in BCS}
     values = [float(v) for v in args.stiffness.split(",")]
     md = ["# N=4 findings: the paper's single-cell results on every packing\n",
-          f"Written by `studies/findings_n4.py` ({machine()}). Catalogs: "
+          f"Written by `python studies/findings_n4.py --rest {args.rest}` ({machine()}). Catalogs: "
           + ", ".join(f"`{shown(paths[bc])}` ({len(cats[bc]['packings'])} packings, "
                       f"{cats[bc].get('samples', '?')} samples)" for bc in BCS)
           + ". Units eps_pp, sigma_s. 'paper cfg' = the paper's configuration number in Fig. fourparticle_config "
@@ -283,16 +325,16 @@ def main(argv=None):
     md.append("")   # placeholder for the summary
     timings = {}
     t = time.perf_counter()
-    w1 = part1(cats, md)
+    w1 = part1(cats, md, rests[0])
     timings["1"] = time.perf_counter() - t
     t = time.perf_counter()
-    res2, pr, th = part2(cats, md)
+    res2, alt, pr, th = part2(cats, md, rests)
     picks = [("pbc", [e["id"] for e in rattler_free(cats["pbc"]) if e["stability"] == "isostatic"][0])]
     fx = max((k for k in res2 if k[0] == "fxw"), key=lambda k: (res2[k]["st"]["lam"] > 0).mean())
     fl = [k for k in res2 if k[0] == "flw" and res2[k]["entry"]["stability"] == "hypostatic"][0]
     picks += [fx, fl]
     fig_G_p(res2, pr, th, picks, FIG / "n4_G_vs_p.png")
-    fig_lambda(res2, th, FIG / "n4_lambda_theta.png")
+    fig_lambda(res2, alt, th, FIG / "n4_lambda_theta.png")
     md.append(f"Figures: `figures/n4_G_vs_p.png` (G vs p for {', '.join(f'{a} id {b}' for a, b in picks)}), "
               "`figures/n4_lambda_theta.png` (lambda vs theta/pi, every rattler-free packing).\n")
     md.append("![G vs p](figures/n4_G_vs_p.png)\n\n![lambda vs theta](figures/n4_lambda_theta.png)\n")
@@ -304,8 +346,8 @@ def main(argv=None):
               "every non-trivial mode scanned.\n")
     timings["3"] = time.perf_counter() - t
     t = time.perf_counter()
-    sw, _, _ = part4(cats, md, values)
-    fig_stiffness(sw, cats, values, FIG / "n4_stiffness.png")
+    sw_r, _, _ = part4(cats, md, values, rests)
+    fig_stiffness(sw_r, cats, values, FIG / "n4_stiffness.png")
     md.append("![boundary stiffness](figures/n4_stiffness.png)\n")
     timings["4"] = time.perf_counter() - t
     problems = []
@@ -349,11 +391,15 @@ def main(argv=None):
     S.append(f"* Quartic modes: n_quartic = N_d - N_c for every packing of every boundary: {'yes' if ok3 else 'NO'}.")
     fl_ids = [e["id"] for e in rattler_free(cats["flw"])]
     big = values[-1]
-    okb = [pid for pid in fl_ids if "failed" not in sw[("flw", pid, big)]]
-    allneg = [pid for pid in okb if (sw[("flw", pid, big)]["ft"]["lam"] < 0).all()]
-    S.append(f"* flw at eps_bb = {big:g}: lambda < 0 for all theta in ids {allneg or 'none'} of {okb}; "
-             f"lambda_dc = " + ", ".join(f"{sw[('flw', pid, big)]['ft']['ldc']:.3g}" for pid in okb) + ".")
-    fails = [f"{a} id {b} at {v:g}: {r['failed']}" for (a, b, v), r in sw.items() if "failed" in r]
+    for rest, sw in sw_r.items():
+        okb = [pid for pid in fl_ids if "failed" not in sw[("flw", pid, big)]]
+        allneg = [pid for pid in okb if (sw[("flw", pid, big)]["ft"]["lam"] < 0).all()]
+        S.append(f"* flw at eps_bb = {big:g}, rest `{rest}`: lambda < 0 for all theta in ids {allneg or 'none'} "
+                 f"of {okb}; lambda_dc = " + ", ".join(f"{sw[('flw', pid, big)]['ft']['ldc']:.3g}" for pid in okb)
+                 + ".")
+    S += verdicts(res2, alt, sw_r, values, th, fl_ids)
+    fails = sorted({f"{a} id {b} at {v:g}: {r['failed']}" for sw in sw_r.values()
+                    for (a, b, v), r in sw.items() if "failed" in r})
     if fails:
         S.append("* Boundary-stiffness re-balancing failed (`with_stiffness`, see Bugs): " + "; ".join(fails) + ".")
     if problems:
@@ -368,90 +414,74 @@ def main(argv=None):
 
 
 NOTES = r"""
-## Discussion: where the results differ from the paper (written from the run on the N=4 catalogs)
+## Discussion: where the results differ from the paper (written from the run of 2026-12-15, both readings)
 
-The tables above are regenerated by every run; this section was written from the run on the 2000-sample
-N=4 catalogs whose ids the committed catalogs carry. Paper configurations are identified by N_c and N'
-where possible: pbc id 1 = cfg 1 (isostatic, N_c = 7), id 0 = cfg 2 (N_c = 8), id 2 = cfg 3 (N_c = 9);
-fxw ids 0, 2 = cfgs 5, 6 (rattlers); flw id 1 = cfg 6 (hyperstatic, N_c = 13), id 0 = cfg 7 (rattler).
-The four rattler-free fxw and five hypostatic flw packings cannot be matched one-to-one to the paper's
-numbering from the text alone.
+The tables above are regenerated by every run; this section was written from the run on the committed
+10^4-sample N=4 catalogs (`python studies/findings_n4.py`, default `--rest both`, 239-315 s on the
+shared machine). Paper
+configurations are identified by N_c and N' where possible: pbc id 1 = cfg 1 (isostatic, N_c = 7),
+id 0 = cfg 2 (N_c = 8), id 2 = cfg 3 (N_c = 9); fxw ids 0, 2 = cfgs 5, 6 (rattlers); flw id 1 = cfg 6
+(hyperstatic, N_c = 13), id 0 = cfg 7 (rattler). The four rattler-free fxw and five hypostatic flw
+packings cannot be matched one-to-one to the paper's numbering from the text alone. flw rest lengths
+above onset (docs/model.md, protocol 2): `fixed` (default; onset L0 kept, lambda fitted against the total
+pp + pb + bb pressure) and `scaled` (L0 shrinks with the compression, lambda against the granular
+pressure). pbc and fxw have no springs: the two readings coincide there.
 
-1. **linear vs shear** meets the 1e-6 target relative to the cell's G scale (worst 1.5e-7), at every
-   angle, pressure and boundary. Pointwise (|dG|/|G| where |G| > 1 % of the scale) the worst is 4.6e-6
-   (pbc id 1, whose G(theta = 0) is ~ -17 p, i.e. G is close to zero there): the 1e-6 relative target
-   is not met pointwise near the zeros of G(theta), as expected from an absolute float64 error ~1e-9.
-   The paper's one-sided protocol (gamma = 0..10 d gamma) is worse, up to 3.4e-6 of the scale (above the
-   target), because it measures G at gamma ~ 5 d gamma. G from the rotated C(0) equals the direct G to
-   1e-13 **only with the prestress term**; the paper's rule G = C33(theta) misses by exactly
-   max_theta |Sigma'_yy| = 1.0-1.7 p (pbc, fxw, compressed flw). At flw onset the total stress vanishes
-   (free vertices, force balance), so there G = C33 exactly.
-2. **G linear in p?** Not over 1e-7..1e-2. Up to p = 1e-4 G is linear to 1 - R^2 <= 5e-6 (median over
-   angles) and |G - fit| <= 3e-4 of the G scale; over the full range the median 1 - R^2 reaches 1.7e-2
-   (pbc id 2) and G deviates from the straight line by up to 11 % of its scale, so the full-range slope
-   (the paper's definition) and the slope at p <= 1e-4 differ by up to 99 % (pbc id 2: lambda_dc -20.0 vs
-   -10.4; pbc id 1: -13.3 vs -9.2). No contact change occurs in any of the 13 rattler-free packings up
-   to 1e-2, but **pbc id 1 (cfg 1) loses stability between p = 7e-3 and 1e-2**: the state that
-   protocol 2 reaches at 1e-2 has a negative Hessian eigenvalue (-3.9e-3) and G(0) = +1.31 instead of
-   ~ -0.5; counted as usable it would give lambda(theta) in [-1.3, +122] for this cell, against
-   [-25.6, -1.25] with that state excluded (what the library now does: `unstable`) and [-17.3, -1.2] at
-   p <= 1e-4.
-   The worst-angle 1 - R^2 (up to 0.8) is meaningless where lambda(theta) ~ 0.
-3. **lambda sinusoidal with period pi/2?** Only approximately. lambda(theta) holds exactly five Fourier
-   terms: the paper's 1, sin 4theta, cos 4theta, and a period-pi part a2 cos 2theta + b2 sin 2theta that
-   equals d/dp [(Sxx - Syy)/2] and d/dp [Sxy] of the total stress (agreement < 1e-13). Its amplitude is
-   comparable to lambda_a in several cells (fxw id 1: A_pi = 0.56 vs lambda_a = 0.57; flw id 2: 0.50 vs
-   0.34; pbc id 0: 0.90 vs 2.30), and the paper's three-parameter fit has R^2 = 0.62-0.9999 (worst flw
-   id 2, fxw id 1: 0.79). With the two period-pi terms 1 - R^2 < 1e-12 everywhere. The paper's
-   lambda_a ~ |lambda_dc| holds roughly: ratio 0.6-1.8 except fxw id 1 (3.6) and flw id 1 (12,
-   lambda_dc ~ 0); pbc 0.9-1.6.
-4. **pbc lambda < 0?** Yes for cfg 1 (id 1) and cfg 3 (id 2) at every angle (stable states), and cfg 2
-   (id 0) has lambda > 0 for theta/pi = 0.172-0.297 (0.188-0.281 at p <= 1e-4): this agrees with the
-   paper's "except configuration 2 in 0.2 <~ theta/pi <~ 0.3". With the library's full-range fit the
-   unstable 1e-2 state of id 1 would make its lambda positive at most angles (it is excluded).
-5. **fxw and flw with lambda > 0 ranges?** flw: all six rattler-free packings have a range of theta with
-   lambda > 0 (from two grid angles, id 5, to 69 % of the angles, id 2; id 2 even has lambda_dc > 0).
-   fxw: only one of the four (id 1: theta/pi = 0.031-0.109 and 0.406-0.484, 31-38 % of the angles at
-   eps_pb >= 1); ids 3, 4, 5 have lambda < 0 at every angle (max -0.16, -0.42, -0.21). The paper's "large
-   theta ranges where lambda > 0" for fxw holds for one cell only.
-6. **Quartic modes**: as the paper. Every hypostatic flw packing (ids 0, 2-6, including the one with a
-   rattler) has exactly N_d - N_c = 1 quartic mode, eigenvalue 1.4-2.9e-7 (~ 2 p), exponent 2.000 over the
-   first decade, rising to 3.86-3.91 beyond delta_c = 1.7-1.9e-3; the next eigenvalue is >= 0.108.
-   Isostatic and hyperstatic packings (all pbc, all fxw, flw id 1; every mode scanned) show none: every
-   mode has exponent 2.000.
-7. **eps_pb sweep (fxw)**: as the paper. lambda_dc and lambda_a converge for eps_pb/eps_pp >~ 10 (30 -> 100
-   changes < 1.3 %), and id 1 keeps a finite range of lambda > 0 in the stiff limit (the paper says this
-   of its cfg 4, so our id 1 is probably its cfg 4). At eps_pb = 0.1 id 1 has one rearranged pressure.
-8. **eps_bb sweep (flw)**: **opposite to the paper.** lambda does not converge at large eps_bb: lambda_dc
-   and lambda_a grow linearly in eps_bb (eps_bb = 100: lambda_dc = 16-42, lambda > 0 at every angle for
-   every packing that could be re-balanced; already at eps_bb = 10 lambda > 0 at all angles for all six).
-   Reason: with every vertex clamped
-   (docs/model.md, protocols 2, 3) the springs enter only through the affine motion of the vertices, G = G_gran +
-   eps_bb g_bb(theta, p) exactly; the walls stay at their rest length (L0 scales with the compression) so
-   g_bb ~ 1/A grows with p, d lambda/d eps_bb = g_bb0 d ln phi/dp >= 0 at every angle (checked: the two
-   columns agree, e.g. 1.89 vs 1.87 for id 1). The granular part lambda_gran does not depend on eps_bb at
-   all (the re-balanced onset geometry changes by ~1e-6), and is < 0 at all theta only for id 6. The
-   paper's statement ("lambda < 0 for all theta at large eps_bb for all N=4 FLW configurations, like PBC")
-   is not reproduced with the signed spring stress of docs/model.md, nor with the granular stress alone.  It is
-   reproduced exactly with the paper's printed spring stress (every spring term compressive, Eq.
-   stress_bb read literally): at jamming every flw wall is stretched, the printed convention flips the
-   sign of the stretched springs' contribution, G_paper = G - 2 sum_stretched g_s, and lambda_paper < 0
-   at every angle at large eps_bb (`lambda_paper_springs` of `enumjam modulus`; docs/mechanics.md).
-9. **Tessellation from the catalog**: `enumjam tessellate --catalog ... --id K --size 2|3` runs for every
-   hypostatic rattler-free flw packing, with the right counts; with eps_bb = 0.1 the 3x3 assemblies of
-   ids 4 and 5 rearrange at p = 1e-2 (8 and 2 of the 9 cells), reported and left out of the fits; lambda
-   of the assemblies is within rms 0.006-0.013 of the single cell at eps_bb = 0.05 when no pressure is
-   dropped, 0.06-0.08 when the 1e-2 point is dropped (the assembly is then fitted over 1e-7..1e-3 and the
-   single cell over 1e-7..1e-2, and G is curved: item 2).
+1. **linear vs shear** meets the 1e-6 target relative to the cell's G scale (worst 1.4e-7) at every
+   angle, pressure and boundary. Pointwise (where |G| > 1 % of the scale) the worst is 7.9e-6 (pbc id 1,
+   G close to zero at some angles): an absolute float64 error ~1e-9 there. The paper's one-sided protocol
+   reaches 3.4e-6 of the scale. G from the rotated C(0) equals the direct G to 4e-14 **only with the
+   prestress term**; the paper's rule G = C33(theta) misses it.
+2. **G linear in p?** Not over 1e-7..1e-2. Up to p = 1e-4 the median 1 - R^2 over angles is <= 4.6e-6;
+   over the full range it reaches 1.7e-2 (pbc id 2) and G leaves the straight line by up to 11 % of its
+   scale, so the full-range slope and the slope at p <= 1e-4 differ (pbc id 2: lambda_dc -20.0 vs -10.4;
+   pbc id 1: -13.3 vs -9.2). No contact change in any rattler-free packing up to 1e-2; **pbc id 1
+   (cfg 1) loses stability at 1e-2** (min Hessian eigenvalue -3.9e-3): that saddle is left out of the
+   fits (`unstable`), which is why 'lib vs ours' and section 5's 'max abs dlambda' read 1e+02 for that
+   cell (the comparison fit keeps the saddle; the library does not).
+3. **lambda sinusoidal with period pi/2?** Approximately: lambda(theta) holds exactly five Fourier terms,
+   the paper's three and a period-pi part equal to d/dp of the total stress anisotropy (agreement
+   <= 2e-13); its amplitude A_pi is comparable to lambda_a in several cells (fxw id 1: 0.56 vs 0.57;
+   flw id 2 under `fixed`: 0.28 vs 0.28). R^2 of the paper's 3-parameter fit 0.79..1.0000.
+4. **pbc lambda < 0?** Yes for cfg 1 (id 1) and cfg 3 (id 2) at every angle, and cfg 2 (id 0) has
+   lambda > 0 for theta/pi = 0.172-0.297: the paper's "except configuration 2 in 0.2 <~ theta/pi <~ 0.3".
+5. **fxw and flw with lambda > 0 ranges?** fxw: one of four (id 1: theta/pi = 0.031-0.109 and
+   0.406-0.484); ids 3, 4, 5 have lambda < 0 at every angle. flw at eps_bb = 1 depends on the reading:
+   under `fixed` only id 2 has a (narrow) positive range, theta/pi = 0.469-0.484, the other five are
+   negative at every angle; under `scaled` all six have positive ranges (the table "flw under both
+   readings" above). The paper's "FXW and FLW can possess lambda > 0 as well as lambda < 0" holds under
+   both readings, in the paper's sense (some cells, some angles); its "large theta ranges" for flw holds
+   only under `scaled`.
+6. **Quartic modes** (onset, independent of the reading): as the paper. Every hypostatic flw packing
+   (ids 0, 2-6) has exactly N_d - N_c = 1 quartic mode, eigenvalue 1.4-2.9e-7, exponent 2.000 then
+   3.86-3.91 beyond delta_c = 1.7-1.9e-3; isostatic and hyperstatic packings show none.
+7. **eps_pb sweep (fxw)**: as the paper. lambda_dc and lambda_a converge (30 -> 100: changes <= 1.3 %),
+   and id 1 keeps a finite range of lambda > 0 in the stiff limit (the paper's cfg 4, probably).
+8. **eps_bb sweep (flw)**: **the reading decides.** Under `fixed` lambda converges at large eps_bb
+   (30 -> 100: lambda_dc within 5 %, e.g. id 1 -0.704 -> -0.739; lambda_a changes by up to 0.04 in
+   absolute value) and lambda < 0 at every angle for all six rattler-free packings at eps_bb >= 3:
+   the paper's "lambda < 0 for all theta at large eps_bb for all N=4 FLW configurations, like PBC" and
+   its convergence are **reproduced**. Under `scaled` lambda grows in proportion to eps_bb
+   (eps_bb = 100: lambda_dc = 16-42, lambda > 0 at every angle), because the spring stiffness
+   eps_bb / L0^2 grows as L0 shrinks with the compression: **not reproduced**. The granular part of G
+   (springs switched off on the same states) does not depend on eps_bb under `scaled`; under `fixed` it
+   does, since the compressed springs load the walls.
+9. **Tessellation from the catalog** (`enumjam tessellate`, default `fixed`): runs for every hypostatic
+   rattler-free flw packing with the right counts; the 3x3 assemblies of ids 3, 4, 5 rearrange at
+   p = 1e-2 (2, 8 and 2 of the 9 cells), reported and left out of the fits; lambda of the assemblies is
+   within rms 0.006-0.015 of the single cell at eps_bb = 0.05 when no pressure is dropped, 0.06-0.08 when
+   the 1e-2 point is dropped (G is curved: item 2). The lock-in study under both readings is
+   docs/tessellation_results.md.
 
-## Bugs found by this study, and fixed in enumjam
+## Bugs found by this study earlier, and fixed in enumjam
 
 * Unstable compressed states (saddles with the onset contact network) were used silently; now
   `compress_series` tests every state and `modulus` / `analyze` report them under `unstable` and leave
   them out of the fits (tests/test_mechanics.py::test_saddle_states_are_flagged_and_left_out_of_fits).
 * Re-balancing at eps_bb = 100 failed (FIRE time step too large for stiff springs); FIRE time steps are
-  now scaled by the stiffest interaction (`fire.params_for`), and flw id 3 at eps_bb = 100 works.
+  now scaled by the stiffest interaction (`fire.params_for`).
 """
+
 
 if __name__ == "__main__":
     sys.exit(main())

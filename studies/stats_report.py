@@ -12,14 +12,13 @@ NOTES = """* Weights: `count` = samples of the generator that landed in the clas
   accepted samples (`samples - rejected - failed`).  Stability and N_c - N_d use N' = N - N_r (docs/model.md,
   `analytic/maxwell.py`), so packings with rattlers do enter section 1 (as in the paper's Fig. hyperhypoprob)
   but not section 2 (as the paper's mechanics).
-* Usable pressures: not rearranged (companion `rearrangements`) and not a saddle.  The companion file of
-  `enumjam analyze` does **not** carry the `unstable` list that `modulus_study` returns (analyze.py copies a
-  fixed set of keys and leaves it out), so the saddle-excluded pressures are recovered here as the subset of
-  the non-rearranged pressures, n_base - n_used of them, whose omission reproduces the companion's `lambda`
-  (column 'saddle-excluded cells'; a packing where no subset matches is listed in the notes).
-  Reproducer: `enumjam analyze --catalog catalog/pbc/N4.json --out /tmp/x.json` gives id 1 `n_used` 10,
-  `rearrangements` [] and no `unstable` key, while `enumjam modulus --catalog catalog/pbc/N4.json --id 1
-  --json` reports `unstable` [{index 10, pressure 0.01, min_eigenvalue -3.9e-3}].
+* Usable pressures: not rearranged (companion `rearrangements`) and not a saddle.  The per-packing cache of
+  this study keeps a fixed set of companion keys without `unstable` (older companions did not carry it), so
+  the saddle-excluded pressures are recovered here as the subset of the non-rearranged pressures,
+  n_base - n_used of them, whose omission reproduces the companion's `lambda` (column 'saddle-excluded
+  cells'; a packing where no subset matches is listed in the notes).  Example: pbc N=4 id 1 has a saddle
+  at p = 1e-2 (`enumjam modulus --catalog catalog/pbc/N4.json --id 1 --json`: `unstable`, min eigenvalue
+  -3.9e-3).
 * `lambda_onset` of the companion is the fit over the usable pressures within a factor 100 of the lowest
   one, i.e. p <= 1e-5 on the default 11-point grid, not p <= 1e-4; the `low` column is therefore our own
   refit from the companion's G(theta, p) over p <= 1e-4 (1e-7 .. 1e-4, 7 points when none is excluded).
@@ -122,13 +121,15 @@ def markdown(cats, S, M, meta):
     L += ["", f"Checks: the 5-term Fourier form reproduces lambda on the grid to {rmax:.1e} of max|lambda| "
           f"(worst packing); our refit over the inferred usable pressures reproduces the companion's `lambda` "
           f"to {emax:.1e}.", "", "![posprob](figures/stats_posprob.png)", ""]
+    if meta.get("readings"):
+        L += [meta["readings"]]
     L += ["## 3. The paper's claims", ""] + [f"* {c}" for c in meta["claims"]] + [""]
     L += ["## Timing", "", meta["timing"], ""]
     L += ["## Method notes and library problems", "", NOTES, ""]
     return "\n".join(L)
 
 
-def claims(cats, S, M):
+def claims(cats, S, M, rest0="fixed"):
     out = []
     # hypostatic only with flw
     hyp = {(bc, n): S[bc, n]["n_hypostatic"] for (bc, n) in S}
@@ -168,13 +169,14 @@ def claims(cats, S, M):
             txt = ", ".join(f"N={n}: {v:.3f}" for n, v in seq)
             nz = all(v > 0 for _, v in seq)
             dec = all(a[1] >= b[1] for a, b in zip(seq, seq[1:]))
-            out.append(f"**{bc} P_+ decreasing but nonzero for N <= 8** ({d}): {txt} -> "
+            tag = f", rest `{rest0}` (both readings: section 2)" if bc == "flw" else ""
+            out.append(f"**{bc} P_+ decreasing but nonzero for N <= 8** ({d}{tag}): {txt} -> "
                        + ("nonzero" if nz else "ZERO somewhere") + ", " + ("non-increasing" if dec else "NOT monotone")
                        + ("" if len(seq) > 1 else " (only one N)") + ".")
     return out
 
 
-def figures(S, M, fig_dir: Path):
+def figures(S, M, fig_dir: Path, M_alt=None, rest0="fixed"):
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -192,10 +194,12 @@ def figures(S, M, fig_dir: Path):
         ax[3].semilogy(ns, [S[bc, n]["distinct"] for n in ns], marker=m, color=c, label=bc)
     for k, s in enumerate(STABS):
         ax[k].set_title(f"P({s})")
+        ax[k].set_ylabel(f"P({s}) (count-weighted)")
         ax[k].set_ylim(-0.03, 1.03)
     ax[3].set_title("distinct packings")
+    ax[3].set_ylabel("number of distinct packings")
     for a in ax:
-        a.set_xlabel("N")
+        a.set_xlabel("number of disks N")
         a.set_xticks(NS)
     ax[0].legend()
     fig.tight_layout()
@@ -210,31 +214,34 @@ def figures(S, M, fig_dir: Path):
             ax[k].plot(ns, [S[bc, n]["P_excess"].get(d, 0.0) for n in ns], marker="o", label=f"N_c-N_d={d:+d}",
                        color=plt.cm.tab10((d + 2) % 10))
         ax[k].set_title(bc)
-        ax[k].set_xlabel("N")
+        ax[k].set_xlabel("number of disks N")
         ax[k].set_xticks(NS)
         ax[k].legend(fontsize=7)
-    ax[0].set_ylabel("P")
+    ax[0].set_ylabel(r"P($N_c - N_d$) (count-weighted)")
     fig.tight_layout()
     fig.savefig(fig_dir / "stats_contacts.png", dpi=110)
     plt.close(fig)
-    # posprob
-    fig, ax = plt.subplots(figsize=(5, 3.5))
-    for bc in BCS:
-        c, m = mk[bc]
+    # posprob: flw under every reading of the rest lengths
+    series = [(bc, M, bc + (f", rest {rest0}" if bc == "flw" else ""), mk[bc][0], 0.0) for bc in BCS]
+    for k, (r, mm) in enumerate((M_alt or {}).items()):
+        series.append(("flw", {("flw", n): v for n, v in mm.items()}, f"flw, rest {r}", "tab:green", 0.06 * (k + 1)))
+    fig, ax = plt.subplots(figsize=(8.6, 4.0))
+    for bc, MM, name, c, off in series:
+        m = mk[bc][1]
         for d, ls, dx, mfc in (("low", "-", 0.0, c), ("full", ":", 0.12, "none")):
-            ns = [n for n in NS if (bc, n) in M and M[bc, n][d]["n"]]
+            ns = [n for n in NS if (bc, n) in MM and MM[bc, n][d]["n"]]
             if not ns:
                 continue
-            y = np.array([M[bc, n][d]["P"] for n in ns])
-            lo = np.array([M[bc, n][d]["lo"] for n in ns])
-            hi = np.array([M[bc, n][d]["hi"] for n in ns])
-            ax.errorbar(np.array(ns) + dx, y, yerr=[y - lo, hi - y], marker=m, color=c, ls=ls, capsize=3, mfc=mfc,
-                        label=f"{bc} ({'p<=1e-4' if d == 'low' else 'full range'})")
-    ax.set_xlabel("N")
-    ax.set_ylabel("P_+")
+            y = np.array([MM[bc, n][d]["P"] for n in ns])
+            lo = np.array([MM[bc, n][d]["lo"] for n in ns])
+            hi = np.array([MM[bc, n][d]["hi"] for n in ns])
+            ax.errorbar(np.array(ns) + dx + off, y, yerr=[y - lo, hi - y], marker=m, color=c, ls=ls, capsize=3,
+                        mfc=mfc, label=f"{name} ({'p<=1e-4' if d == 'low' else 'full range 1e-7..1e-2'})")
+    ax.set_xlabel("number of disks N")
+    ax.set_ylabel(r"$P_+$ = P($\lambda_c(\theta) > 0$ on some $\theta$ range)")
     ax.set_xticks(NS)
     ax.set_ylim(-0.03, 1.03)
-    ax.legend(fontsize=7)
+    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0)
     fig.tight_layout()
     fig.savefig(fig_dir / "stats_posprob.png", dpi=110)
     plt.close(fig)
