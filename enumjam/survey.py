@@ -11,7 +11,7 @@ the sampling `Runner` (`cell_record`, a pure function of the seed):
 * for a rattler-free stable cell, protocol 2 (`compress_series`) over the pressures, G(theta, p) by
   linear response (`G_map`), rearranged and saddle states left out, G = G0 + lambda p per angle
   (`fit_lambda`) with p the pressure measured at each state (granular pp + pb; the total one for flw
-  under ``fixed`` rest lengths once mechanics supports that reading: `fit_pressure_kind`).
+  under ``fixed`` rest lengths: `fit_pressure_kind`).
   lambda(theta) holds exactly the Fourier terms 1, cos 2t, sin 2t, cos 4t, sin 4t
   (docs/mechanics.md), so the record keeps those five coefficients and the cell counts as positive
   (paper: lambda_c(theta) > 0 "for any nonzero range of theta") when that interpolant exceeds
@@ -26,7 +26,6 @@ graphs) together with the float64 phi_J to a relative 1e-9 (`classify.PHI_RTOL`)
 """
 from __future__ import annotations
 
-import inspect
 import json
 import math
 import os
@@ -56,28 +55,16 @@ def wilson(k: int, n: int, z: float = Z95) -> list:
     return [max(0.0, c - h), min(1.0, c + h)]
 
 
-def rest_supported() -> bool:
-    """Does `compress_series` take the flw rest-length reading (``rest=``)?"""
-    from .mechanics.compression import compress_series
-    return "rest" in inspect.signature(compress_series).parameters
-
-
 def rest_used(bc: str, rest: str) -> str:
-    """The reading actually applied to the cells of a survey: without ``rest=`` support in
-    mechanics, compression scales L0 (the `scaled` reading) whatever was asked."""
-    if bc != "flw":
-        return "none"
-    return rest if rest_supported() else "scaled"
+    """The flw rest-length reading applied to the cells of a survey (``none`` for pbc and fxw)."""
+    return rest if bc == "flw" else "none"
 
 
 def fit_pressure_kind(cell, rest: str) -> str:
-    """The pressure lambda is fitted against: mechanics' own rule once it has one (flw under ``fixed``
-    rest lengths: the total pressure, docs/model.md protocol 2), else the granular pressure (pp + pb)
-    as measured at each state."""
+    """The pressure lambda is fitted against: mechanics' rule (`compression.pressure_kind`: total for
+    flw under ``fixed`` rest lengths, docs/model.md protocol 2; granular otherwise)."""
     from .mechanics import compression as M
-    if hasattr(M, "pressure_kind") and rest_supported():
-        return M.pressure_kind(cell, rest)
-    return "granular"
+    return M.pressure_kind(cell, rest)
 
 
 FOURIER = ("dc", "cos2", "sin2", "cos4", "sin4")
@@ -98,9 +85,8 @@ def mechanics_record(cell, pressures, thetas, rest: str) -> dict:
     """lambda(theta) of one rattler-free onset packing: protocol 2 + linear response + fits."""
     from .mechanics.compression import G_map, compress_series, fit_lambda
 
-    kw = {"rest": rest} if (cell.bc == "flw" and rest_supported()) else {}
     try:
-        states = compress_series(cell, pressures, **kw)
+        states = compress_series(cell, pressures, rest=rest)
     except EnumjamError as exc:
         return {"mech": "failed", "why": str(exc)[:80]}
     use = np.array([s.usable for s in states], dtype=bool)

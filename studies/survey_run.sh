@@ -4,6 +4,8 @@
 # the same script; each `enumjam survey` call continues its records file.
 #   usage: studies/survey_run.sh [CATALOG_DIR] [ROUNDS...]     (default: catalog/survey, 250 1000 2500 5000 10000)
 #   PYTHON, and PYTHONPATH (the enumjam checkout to run), come from the environment.
+#   FLW_REST: the flw rest-length reading (default scaled: the committed flw files were started under
+#   it; a `fixed` survey writes to its own folder, e.g. FLW_REST=fixed studies/survey_run.sh catalog/survey-fixed)
 set -u
 OUT=${1:-catalog/survey}
 shift || true
@@ -13,7 +15,8 @@ for S in $ROUNDS; do
   for N in 10 12 14 16; do
     for BC in pbc fxw flw; do
       echo "=== $(date -u +%H:%M:%S) $BC N=$N samples=$S"
-      "$PY" -m enumjam survey --bc "$BC" --n "$N" --samples "$S" --out "$OUT/$BC/N$N.json" 2>&1 \
+      "$PY" -m enumjam survey --bc "$BC" --n "$N" --samples "$S" --out "$OUT/$BC/N$N.json" \
+        --rest "${FLW_REST:-scaled}" 2>&1 \
         || { rc=$?; echo "stopped (exit $rc)"; [ "$rc" = 130 ] && exit 130; }
     done
   done

@@ -127,29 +127,26 @@ def test_cli_bad_input_is_one_line(tmp_path):
     assert not (tmp_path / "x.json").exists()
 
 
-def test_rest_is_passed_to_mechanics_once_it_takes_it(tmp_path, monkeypatch):
-    """With a `compress_series` that takes ``rest=`` and a `pressure_kind` (as the mechanics of
-    docs/model.md protocol 2 will have), the survey passes the asked reading through, records it as
-    used, and fits against the pressure kind mechanics names."""
+def test_rest_reading_reaches_mechanics_and_files_do_not_mix(tmp_path, monkeypatch):
+    """The survey passes the asked flw reading to `compress_series`, records it as used, and fits
+    against the pressure mechanics names (total under `fixed`); a records file written under one
+    reading refuses to be resumed under the other."""
     import enumjam.mechanics.compression as M
 
     orig, seen = M.compress_series, []
 
-    def compress_series(cell, pressures, p_tol=1e-4, fire=None, rest="fixed"):
-        seen.append(rest)
-        return orig(cell, pressures, p_tol=p_tol, fire=fire)
+    def compress_series(cell, pressures, **kw):
+        seen.append(kw.get("rest"))
+        return orig(cell, pressures, **kw)
 
     monkeypatch.setattr(M, "compress_series", compress_series)
-    monkeypatch.setattr(M, "pressure_kind", lambda cell, rest: "total" if rest == "fixed" else "granular",
-                        raising=False)
     doc = survey("flw", 4, 6, tmp_path / "N4.json", rest="fixed", pressures=FEW_P, theta_steps=8, progress=False)
     assert doc["rest"] == doc["rest_used"] == "fixed"
     assert seen and set(seen) == {"fixed"}
     assert doc["mechanics"]["pressure_kind"] == ["total"]
     monkeypatch.undo()
-    # without that support the reading actually used is recorded as `scaled`, and the two do not mix
-    with pytest.raises(Exception, match="rest_used"):
-        survey("flw", 4, 6, tmp_path / "N4.json", rest="fixed", pressures=FEW_P, theta_steps=8, progress=False)
+    with pytest.raises(Exception, match="rest"):
+        survey("flw", 4, 8, tmp_path / "N4.json", rest="scaled", pressures=FEW_P, theta_steps=8, progress=False)
 
 
 def test_sigterm_writes_the_summary_and_resumes(tmp_path):
