@@ -135,8 +135,9 @@ def records_path(out) -> Path:
     return out.with_name(out.stem + ".cells.jsonl")
 
 
+# what must match to resume a records file: the physics applied (`rest_used`), not the reading asked
 META_KEYS = ("bc", "n", "ratio", "eps_pb", "eps_bb", "protocol", "p_target", "seed", "pressures",
-             "theta_steps", "rest", "rest_used")
+             "theta_steps", "rest_used")
 
 
 def read_records(path: Path, meta: dict) -> dict:
