@@ -85,8 +85,9 @@ def mechanics_record(cell, pressures, thetas, rest: str) -> dict:
     """lambda(theta) of one rattler-free onset packing: protocol 2 + linear response + fits."""
     from .mechanics.compression import G_map, compress_series, fit_lambda
 
+    kw = {"rest": rest} if cell.bc == "flw" else {}          # pbc, fxw: no springs, no reading
     try:
-        states = compress_series(cell, pressures, rest=rest)
+        states = compress_series(cell, pressures, **kw)
     except EnumjamError as exc:
         return {"mech": "failed", "why": str(exc)[:80]}
     use = np.array([s.usable for s in states], dtype=bool)
