@@ -19,7 +19,8 @@ Completeness (species-richness estimators over the sample counts of the S classe
     f1 = classes seen exactly once, f2 = classes seen exactly twice,
     Good-Turing unseen probability  P0 = f1 / n_samples,
     Chao1 total number of classes   S_chao1 = S + f1^2 / (2 f2)   (S + f1 (f1 - 1) / 2 if f2 = 0),
-    complete when P0 < 1e-5 (`COMPLETE_P0`).
+    complete when P0 < 1e-5 (`COMPLETE_P0`) and, with a discovery pass, when discovery reached every
+    class the paper pass found (``paper_classes_not_reached_by_discovery`` is empty).
 """
 from __future__ import annotations
 
@@ -291,13 +292,21 @@ def build(meta: dict, classes: list, samples: dict, n_samples: int, discover: li
                  "discover_samples_requested": n_discover,
                  "discover_rejected": d_rejected, "discover_failed": d_failed,
                  "discover_unverified_samples": d_unverified, "completeness_paper": paper_completeness}
+    if discover:
+        comp = completeness([e["discover_count"] for e in entries], d_ok)
+        # the discovery pass estimates completeness only for the set it reaches: a class the paper pass
+        # found and discovery never did shows that set is smaller, so the catalog is not complete
+        missed = sorted(e["id"] for e in entries if e["count"] > 0 and e["discover_count"] == 0)
+        comp["paper_classes_not_reached_by_discovery"] = missed
+        comp["complete"] = bool(comp["complete"] and not missed)
+    else:
+        comp = paper_completeness
     return {
         "format": FORMAT, "version": __version__, **{k: v for k, v in meta.items() if k != "type"},
         "samples": len(done), "samples_requested": n_samples, "rejected": rejected, "failed": failed,
         "unverified_samples": n_unverified, "unverified": unverified,
         **extra,
-        "completeness": (completeness([e["discover_count"] for e in entries], d_ok) if discover
-                         else paper_completeness),
+        "completeness": comp,
         "by_stability": {s: sum(1 for e in entries if e["stability"] == s)
                          for s in ("isostatic", "hypostatic", "hyperstatic")},
         "packings": entries,
