@@ -203,13 +203,17 @@ class Runner:
         return False
 
 
-def _windowed(runner: Runner, todo, args):
-    """Keep ``runner.window`` samples in flight; yield (i, result) in sample order."""
+def windowed(runner: Runner, todo, args, fn=None):
+    """Keep ``runner.window`` samples in flight; yield (i, result) in sample order.
+
+    ``todo`` holds (i, seed) pairs; each task is ``fn(*args[:3], seed, *args[3:])`` (default
+    `process_sample`; `enumjam.survey` runs its own per-cell record through it)."""
+    fn = process_sample if fn is None else fn
     it = iter(todo)
     futs = collections.deque()
 
     def submit(i, seed):
-        futs.append((i, runner.submit(process_sample, *args[:3], seed, *args[3:])))
+        futs.append((i, runner.submit(fn, *args[:3], seed, *args[3:])))
 
     for i, seed in it:
         submit(i, seed)
@@ -300,7 +304,7 @@ def enumerate_packings(bc: str, n: int, samples: int, out, seed: int = 0, ratio:
     finished = False
     try:
         with Runner(workers, scheduler) as runner:
-            for i, res in _windowed(runner, todo, args):
+            for i, res in windowed(runner, todo, args):
                 if res["status"] == "failed":
                     cls = -2
                 elif res["status"] == "rejected":

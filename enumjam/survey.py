@@ -219,23 +219,6 @@ def summarize(meta: dict, recs: dict, samples: int, records_name: str) -> dict:
     return doc
 
 
-def _windowed(runner, todo, fn, args):
-    """Keep ``runner.window`` cells in flight; yield (i, record) strictly in sample order."""
-    from collections import deque
-    futs = deque()
-    it = iter(todo)
-    for i, seed in it:
-        futs.append((i, runner.submit(fn, *args[:3], seed, *args[3:])))
-        if len(futs) >= runner.window:
-            break
-    while futs:
-        i, f = futs.popleft()
-        yield i, f.result()
-        nxt = next(it, None)
-        if nxt is not None:
-            futs.append((nxt[0], runner.submit(fn, *args[:3], nxt[1], *args[3:])))
-
-
 class Progress:
     """tqdm on a terminal, otherwise one line on stderr every ``step`` of the run."""
 
@@ -313,7 +296,7 @@ def _run(meta, recs, samples, out, rpath, fh, args, runner, progress, write_ever
     """Consume the cells still to do in sample order, appending each record; the summary is rewritten
     every ``write_every`` seconds and, whatever stops the loop (end, Ctrl-C, SIGTERM), at the end."""
     from .catalog import atomic_write_json
-    from .sampling import sample_seed
+    from .sampling import sample_seed, windowed
 
     todo = [(i, sample_seed(meta["seed"], i)) for i in range(samples) if i not in recs]
     bar = Progress(samples, samples - len(todo), f"survey {meta['bc']} N={meta['n']}", progress)
@@ -321,7 +304,7 @@ def _run(meta, recs, samples, out, rpath, fh, args, runner, progress, write_ever
     new = 0
     try:
         with runner:
-            for i, rec in _windowed(runner, todo, cell_record, args):
+            for i, rec in windowed(runner, todo, args, fn=cell_record):
                 rec = {"i": i, **rec}
                 recs[i] = rec
                 fh.write(json.dumps(rec, separators=(",", ":")) + "\n")
