@@ -91,11 +91,20 @@ def lock_path(out) -> Path:
     return out.with_name(out.name + ".lock")
 
 
-def _holder(path: Path) -> str:
-    try:
-        h = json.loads(path.read_text() or "{}")
-    except (OSError, ValueError):
-        h = {}
+def _holder(path: Path, wait: float = 2.0) -> str:
+    """Who holds the lock: the holder writes its identity right after taking the lock, so an empty
+    file is read again for up to ``wait`` seconds before it is reported as a run just starting."""
+    import time
+
+    deadline = time.monotonic() + wait
+    while True:
+        try:
+            h = json.loads(path.read_text() or "{}")
+        except (OSError, ValueError):
+            h = {}
+        if h or time.monotonic() > deadline:
+            break
+        time.sleep(0.02)
     if not h:
         return "another run that is just starting"
     return f"pid {h.get('pid')} on {h.get('host')} since {h.get('since')}"

@@ -116,12 +116,16 @@ def test_extending_a_catalog_by_discovery_keeps_ids_and_counts(tmp_path):
 
 
 def test_completeness_is_computed_on_the_discovery_samples(tmp_path):
-    """With discovery samples the estimates use discover_count; the paper pass's own are kept beside."""
+    """With discovery samples the estimates use discover_count; the paper pass's own are kept beside;
+    a paper class the discovery pass never reached makes the catalog incomplete whatever the estimate."""
     out = tmp_path / "N4.json"
     enumerate_packings("pbc", 4, 20, out, progress=False)
     cat = enumerate_packings("pbc", 4, 40, out, protocol="discover", progress=False)
     d = [e["discover_count"] for e in cat["packings"]]
-    assert cat["completeness"] == C.completeness(d, sum(d))
+    missed = sorted(e["id"] for e in cat["packings"] if e["count"] > 0 and e["discover_count"] == 0)
+    est = C.completeness(d, sum(d))
+    assert cat["completeness"] == {**est, "paper_classes_not_reached_by_discovery": missed,
+                                   "complete": est["complete"] and not missed}
     assert cat["completeness_paper"] == C.completeness([e["count"] for e in cat["packings"]], 20)
     json.dumps(cat)
 

@@ -40,6 +40,7 @@ def test_compile_notice_is_one_line_at_the_first_compilation_only():
     from numba import njit
 
     buf = io.StringIO()
+    PR.remove_compile_notice()           # a CLI call earlier in this process may have installed (and used) it
     PR.compile_notice(file=buf)
     try:
         assert buf.getvalue() == ""
