@@ -16,6 +16,21 @@ from ..validate import (  # noqa: F401  (the argument types the subcommands impo
 )
 
 
+def add_sampling_arguments(p, what: str, n_type=int) -> None:
+    """The options every seeded sampler shares (`enumerate`, `survey`): --bc, --n, --samples (of
+    ``what``), --seed, --workers, --scheduler."""
+    from ..cell import BOUNDARIES
+
+    p.add_argument("--bc", required=True, choices=BOUNDARIES, help="boundary")
+    p.add_argument("--n", type=n_type, required=True, help="number of disks (N <= 256 without --force)")
+    p.add_argument("--samples", type=positive_int, required=True,
+                   help=f"number of {what} S (an existing file is extended, never shrunk)")
+    p.add_argument("--seed", type=nonneg_int, default=0, help="base seed K: sample i uses seed K*1000000 + i")
+    p.add_argument("--workers", type=positive_int, default=1, help="local worker processes")
+    p.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                   help="address of a running dask.distributed scheduler")
+
+
 def emit_json(obj) -> None:
     """Print strict JSON: a NaN or Infinity becomes null and is listed, with its value, under
     ``null_fields`` (a JSON reader rejects bare NaN)."""

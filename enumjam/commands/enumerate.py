@@ -1,8 +1,7 @@
 """`enumjam enumerate`: sample seeded cells, classify the distinct packings, write the catalog."""
 from __future__ import annotations
 
-from ..cell import BOUNDARIES
-from .common import dps_int, nonneg_int, positive_float, positive_int
+from .common import add_sampling_arguments, dps_int, positive_float
 
 
 def register(sub):
@@ -12,14 +11,7 @@ def register(sub):
                        description="Sample S seeded cells, classify distinct packings, write the catalog. "
                                    "Resumable: finished samples are logged in <out>.log.jsonl; one run at a "
                                    "time per catalog (<out>.lock); SIGINT/SIGTERM save every finished sample.")
-    p.add_argument("--bc", required=True, choices=BOUNDARIES, help="boundary")
-    p.add_argument("--n", type=int, required=True, help="number of disks (N <= 256 without --force)")
-    p.add_argument("--samples", type=positive_int, required=True,
-                   help="number of samples S (an existing catalog is extended, never shrunk)")
-    p.add_argument("--seed", type=nonneg_int, default=0, help="base seed K: sample i uses seed K*1000000 + i")
-    p.add_argument("--workers", type=positive_int, default=1, help="local worker processes")
-    p.add_argument("--scheduler", default=None, metavar="ADDRESS",
-                   help="address of a running dask.distributed scheduler")
+    add_sampling_arguments(p, "samples")
     p.add_argument("--out", default=None, metavar="FILE", help="catalog file (default catalog/<bc>/N<n>.json)")
     p.add_argument("--force", action="store_true",
                    help="replace an --out that is not this run's catalog (the old file and log are kept as "

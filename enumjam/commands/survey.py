@@ -3,8 +3,7 @@ from __future__ import annotations
 
 import signal
 
-from ..cell import BOUNDARIES
-from .common import int_at_least, log_range, nonneg_int, positive_float, positive_int
+from .common import add_sampling_arguments, int_at_least, log_range, positive_float
 
 
 def register(sub):
@@ -13,14 +12,7 @@ def register(sub):
                                    "lambda(theta) of every rattler-free cell by linear response, and write "
                                    "catalog/survey/<bc>/N<n>.json with 95 % Wilson intervals. Resumable: one "
                                    "record per cell in <out>.cells.jsonl.")
-    p.add_argument("--bc", required=True, choices=BOUNDARIES, help="boundary")
-    p.add_argument("--n", type=int_at_least(2), required=True, help="number of disks (N <= 256 without --force)")
-    p.add_argument("--samples", type=positive_int, required=True,
-                   help="number of cells S (an existing survey is extended, never shrunk)")
-    p.add_argument("--seed", type=nonneg_int, default=0, help="base seed K: sample i uses seed K*1000000 + i")
-    p.add_argument("--workers", type=positive_int, default=1, help="local worker processes")
-    p.add_argument("--scheduler", default=None, metavar="ADDRESS",
-                   help="address of a running dask.distributed scheduler")
+    add_sampling_arguments(p, "cells", n_type=int_at_least(2))
     p.add_argument("--out", default=None, metavar="FILE", help="summary file (default catalog/survey/<bc>/N<n>.json)")
     p.add_argument("--rest", default="fixed", choices=("fixed", "scaled"),
                    help="flw rest lengths above onset (docs/model.md protocol 2)")
