@@ -195,12 +195,26 @@ class Runner:
             return self._ex.submit(fn, *args)
         return _Done(fn, *args)
 
-    def __exit__(self, *exc):
+    def __exit__(self, exc_type, *exc):
         if self._client is not None:
             self._client.close()
         if self._ex is not None:
+            if exc_type is not None:
+                self._stop_workers()
             self._ex.shutdown(wait=True, cancel_futures=True)
         return False
+
+    def _stop_workers(self):
+        """Kill the pool's workers of an interrupted or broken run (their unfinished tasks are redone
+        on resume).  A worker killed while it waited for a task dies holding the task queue's lock, so
+        the others could never read again; and the workers ignore SIGTERM (`enumjam.guard`: the main
+        process saves first), so the pool's own terminate cannot stop them: waiting would never end."""
+        procs = list((getattr(self._ex, "_processes", None) or {}).values())   # CPython's pid -> Process
+        for p in procs:
+            if p.is_alive():
+                p.kill()
+        for p in procs:
+            p.join(timeout=10)
 
 
 def windowed(runner: Runner, todo, args, fn=None):

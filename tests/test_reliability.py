@@ -298,6 +298,41 @@ def test_worker_killed_mid_task_saves_and_exits_75(reference, tmp_path):
     assert essence(C.load(out)) == essence(reference["cat"])
 
 
+_IDLE_WORKER_KILLED = """
+import os, signal, sys, tempfile, time
+from concurrent.futures.process import BrokenProcessPool
+from enumjam.guard import install_signal_handlers
+from enumjam.sampling import Runner
+
+def nap(path):
+    with open(path, "w") as fh:
+        fh.write(str(os.getpid()))
+    time.sleep(3)
+
+install_signal_handlers()                    # as the command line runs: workers ignore SIGTERM
+mark = os.path.join(tempfile.mkdtemp(), "busy")
+try:
+    with Runner(workers=2) as r:
+        busy = r.submit(nap, mark)
+        while not os.path.exists(mark) or not open(mark).read():
+            time.sleep(0.01)
+        time.sleep(0.3)                      # the other worker waits for a task, holding the queue lock
+        idle = [p.pid for p in r._ex._processes.values() if p.pid != int(open(mark).read())]
+        os.kill(idle[0], signal.SIGKILL)
+        busy.result()
+except BrokenProcessPool:
+    print("broken")
+"""
+
+
+def test_pool_with_a_killed_worker_stops():
+    """A worker killed while it waits for a task dies holding the task queue's lock: the pool must
+    still stop (its survivors ignore SIGTERM), not hang the run forever."""
+    r = subprocess.run([sys.executable, "-c", _IDLE_WORKER_KILLED], capture_output=True, text=True, timeout=60)
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.split() == ["broken"]
+
+
 def test_dask_scheduler_gone_mid_run_saves_and_exits_75(reference, tmp_path):
     pytest.importorskip("distributed")
     port = 8786 + os.getpid() % 1000
