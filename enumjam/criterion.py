@@ -50,13 +50,23 @@ def relative_ftol(ftol: float, p_target: float) -> float:
     return ftol * (p_target / P_REF)
 
 
+PHI_DENSE = 0.95       # above every packing fraction a compression reaches (flw rest lengths at jamming)
+
+
 def stiffest(cell) -> float:
-    """k_max = max(eps_pp/sigma_min^2, eps_pb/R_min^2, eps_bb/L0_min^2) (units eps_pp/sigma_s^2)."""
+    """k_max = max(eps_pp/sigma_min^2, eps_pb/R_min^2, eps_bb/L0_min^2) (units eps_pp/sigma_s^2).
+
+    The rest lengths L0 of the flw ring shrink with the compression (L0 ~ phi^-1/2), so eps_bb/L0^2
+    grows by phi_J / phi0 on the way to jamming (1,600x from the paper's phi0 = 5e-4): the springs are
+    taken at the density PHI_DENSE, L0_min sqrt(phi / PHI_DENSE), so that the time step and the float64
+    floor suit the jammed cell the compression ends at.  Disks and walls do not scale.  At eps_bb <= 10
+    the springs stay below eps_pp/sigma_min^2 = 4 there, so the defaults are unchanged."""
     k = cell.eps_pp / (2 * cell.radii.min()) ** 2
     if cell.nv:
         k = max(k, cell.eps_pb / cell.radii.min() ** 2)
     if len(cell.rest):
-        k = max(k, cell.eps_bb / cell.rest.min() ** 2)
+        shrink = min(1.0, math.sqrt(cell.phi() / PHI_DENSE))
+        k = max(k, cell.eps_bb / (cell.rest.min() * shrink) ** 2)
     return k
 
 

@@ -102,6 +102,42 @@ def test_relative_tolerance_resolves_forces_at_low_pressure(bc, p_t, seed):
     assert _relative_residual(res) < 1e-4
 
 
+@pytest.mark.parametrize("eps_bb", [100.0, 1000.0])
+def test_stiff_springs_converge(eps_bb):
+    """flw rest lengths shrink ~40x on the way from phi0 = 5e-4 to jamming, so eps_bb / L0^2 grows
+    ~1,600x: taken at the start (as before) the time step suited the disks, not the jammed springs,
+    and every eps_bb >= 100 jam ran out of FIRE steps (status 3).  Taken at the jammed density, the jam
+    reaches p_t, the residual is a small fraction of the contact forces, and the state is a stable
+    packing that the float64 Newton refinement keeps."""
+    from enumjam.contacts import analyze
+    from enumjam.refine import refine
+
+    res = jam("flw", 4, seed=0, eps_bb=eps_bb)
+    assert res.status == 0, res.status
+    assert abs(pressure(res.cell) / 1e-7 - 1) < 1e-2
+    assert _relative_residual(res) < 1e-2
+    net = analyze(res.cell)
+    assert net.stable
+    rf = refine(res.cell, 1e-7, net=net)
+    assert rf.converged and rf.network_ok
+
+
+def test_spring_stiffness_is_taken_at_the_jammed_density():
+    """k_max of a dilute flw cell is the one it has at phi = PHI_DENSE: scaling the cell to that
+    density (rest lengths with it) gives the same k_max, computed from the cell as it is there."""
+    from enumjam import criterion as C
+    from enumjam.cell import random_cell
+    from enumjam.protocols import PROTOCOLS
+
+    cell = random_cell("flw", 4, 1.4, 0, PROTOCOLS["paper"], eps_bb=1000.0)
+    k_dilute = C.stiffest(cell)
+    s = (cell.phi() / C.PHI_DENSE) ** 0.5
+    cell.affine(np.eye(2) * s, scale_rest=True)
+    assert cell.phi() == pytest.approx(C.PHI_DENSE, rel=1e-12)
+    assert k_dilute == pytest.approx(1000.0 / cell.rest.min() ** 2, rel=1e-9)
+    assert C.stiffest(cell) == pytest.approx(k_dilute, rel=1e-9)
+
+
 def test_criterion_is_the_old_absolute_tolerance_at_the_defaults():
     """ftol * p_t / P_REF is exactly 1e-13 at p_t = 1e-7, and the float64 floor stays below it for
     the paper protocol's default cells (so nothing is recentred and trajectories are unchanged)."""
