@@ -62,6 +62,8 @@ PHI0 = {"pbc": 0.05, "fxw": 0.05, "flw": 0.05}
 DQ0 = 0.02            # first step in ln phi
 DQ_MAX = 0.04         # largest step while unloaded (0.08: 10 % of N = 8 cells rejected, 0.04: 6 %, bench_jam)
 GROW = 2.0            # step growth while unloaded
+PHI_SLOW = {"pbc": 1.0, "fxw": 1.0, "flw": 1.0}     # above this packing fraction the steps are at most
+DQ_SLOW = {"pbc": DQ_MAX, "fxw": DQ_MAX, "flw": DQ_MAX}   # DQ_SLOW (see Equivalence in docs/discovery.md)
 P_LOAD = 0.05         # a state with p < P_LOAD p_t carries no load (loose-stage residuals reach 1e-9)
 # an overshoot to p > P_OVER p_t from an unloaded state is retaken from below with the step shrunk by
 # SHRINK: decompressing from deep overshoots ends on unstable states (chains, saddles) in 4-10 % of
@@ -97,7 +99,7 @@ def _affine_slope(xb, lb, rb, q, free, fidx, radii, cell_start, cell_verts, spri
 @njit(cache=True, error_model="numpy")
 def discover_loop(x, free, radii, lattice, cell_start, cell_verts, springs, rest, eps, periodic, n, prm,
                   p_target, p_tol, dq0, dq_max, grow, p_load, p_over, shrink, ftol_loose, decide, max_trials,
-                  trace):
+                  trace, q_slow, dq_slow):
     """Growth, bracket and secant to the target pressure (x, lattice, rest modified in place).
 
     Returns (status, pressure, n_trials, n_fire_steps, max_force): status 0 reached the target,
@@ -185,7 +187,8 @@ def discover_loop(x, free, radii, lattice, cell_start, cell_verts, springs, rest
             n_loaded += 1
         if ph < 0.0 and pl < p_load * p_target:
             # growth: nothing loaded yet
-            dq = min(dq * grow, dq_max) if it > 0 else dq
+            cap = dq_max if ql < q_slow else dq_slow
+            dq = min(dq * grow, cap) if it > 0 else min(dq, cap)
             qn = ql + dq
             base = -1
         elif pl >= 0.0 and pl < p_load * p_target and ph > p_over * p_target:
@@ -250,11 +253,15 @@ def discover_cell(cell, p_target: float = 1e-7, p_tol: float = 1e-4, fire: FireP
                   dq0: float = DQ0, dq_max: float = DQ_MAX, grow: float = GROW, p_load: float = P_LOAD,
                   p_over: float | None = None, shrink: float = SHRINK,
                   ftol_loose: float = FTOL_LOOSE, decide: float = DECIDE, max_trials: int = 10_000,
-                  trace: np.ndarray | None = None) -> JamResult:
+                  trace: np.ndarray | None = None, phi_slow: float | None = None,
+                  dq_slow: float | None = None) -> JamResult:
     """Run the discovery protocol on ``cell`` (modified in place); n_compressions counts trials."""
     fire = params_for(cell, fire)
     if p_over is None:
         p_over = P_OVER[cell.bc]
+    phi_slow = PHI_SLOW[cell.bc] if phi_slow is None else phi_slow
+    dq_slow = DQ_SLOW[cell.bc] if dq_slow is None else dq_slow
+    q_slow = math.log(phi_slow / cell.phi())
     t0 = time.perf_counter()
     x = cell.x
     lattice = cell.lattice.copy()
@@ -263,7 +270,7 @@ def discover_cell(cell, p_target: float = 1e-7, p_tol: float = 1e-4, fire: FireP
     status, p, nt, ns, fmax = discover_loop(x, cell.free, radii, lattice, cs, cv, spr, rest, eps, per, n,
                                             fire.array(), p_target, p_tol, dq0, dq_max, grow, p_load,
                                             p_over, shrink, ftol_loose, decide, max_trials,
-                                            np.zeros((0, 4)) if trace is None else trace)
+                                            np.zeros((0, 4)) if trace is None else trace, q_slow, dq_slow)
     cell.set_x(x)
     cell.lattice = lattice
     cell.rest = rest

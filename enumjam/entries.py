@@ -2,7 +2,7 @@
 
 `new_entry` turns the first sample of a new class into its catalog entry: mpmath refinement at the
 target pressure with the sample's contact network held fixed (`enumjam.refine.refine`), rattlers
-relaxed off residual-level overlaps (`relax_rattlers`), phi_J by continuation to p -> 0
+relaxed off residual-level overlaps (`refine.relax_rattlers`), phi_J by continuation to p -> 0
 (`enumjam.onset.jamming_point`), the canonical orientation (`enumjam.classify.canonical_transform`),
 the contact margins (`contact_margins`) and the verification of the stored representative (`verify`).
 `with_margins` brings an entry logged by an earlier version up to date.  Sampling
@@ -20,14 +20,6 @@ from .classify import (
     graph_edges,
     graph_from_edges,
 )
-
-
-def _rattler_fire():
-    from .fire import FireParams
-    return FireParams(ftol=1e-300)     # a rattler's force is exactly zero once it touches nothing
-
-
-RATTLER_FIRE = _rattler_fire()
 
 
 def new_entry(pid: int, res: dict, p_target: float, dps: int) -> dict:
@@ -52,9 +44,8 @@ def _new_entry(pid: int, res: dict, p_target: float, dps: int) -> dict:
     net = res.get("net")              # the sample's network, passed along by `sampling.process_sample`
     if net is None:
         net = analyze(cell, with_hessian=False)
-    rm = refine(cell, p_target, precision="mp", dps=dps, net=net, mixed=True)
-    # rattlers are not part of the refined network: let them move off any residual-level overlap
-    x_mp = relax_rattlers(rm, net.rattlers)
+    rm = refine(cell, p_target, precision="mp", dps=dps, net=net, mixed=True)   # rattlers relaxed there
+    x_mp = list(rm.x)
     # the continuation to p -> 0 starts from the refined state (FIRE leaves quartic modes far out)
     phi_j = jamming_point(rm.cell, dps=dps, net=net)
     tr = canonical_transform(rm.cell)
@@ -88,27 +79,6 @@ def _new_entry(pid: int, res: dict, p_target: float, dps: int) -> dict:
     stored = C.entry_cell({"bc": cell.bc, "eps_pb": cell.eps_pb, "eps_bb": cell.eps_bb, "packings": [entry]}, pid)
     entry["verified"], entry["verify_reason"] = verify(entry, stored)
     return entry
-
-
-def relax_rattlers(rm, rattlers) -> list:
-    """The refined DOFs with every rattler relaxed by FIRE, all other bodies held: a rattler resting on
-    a neighbour at the residual level (~1e-13 overlap) would otherwise push it once the disks have been
-    resized by the refinement.  Rattler coordinates are then float64, the rest keep their precision."""
-    if not rattlers:
-        return list(rm.x)
-    from .fire import minimize
-
-    c = rm.cell.copy()
-    c.free[:] = False
-    for j in rattlers:
-        c.free[2 * j: 2 * j + 2] = True
-    minimize(c, RATTLER_FIRE)           # until the rattlers' forces vanish exactly (no overlap left)
-    x = list(rm.x)
-    xr = c.x
-    for j in rattlers:
-        x[2 * j], x[2 * j + 1] = float(xr[2 * j]), float(xr[2 * j + 1])
-    rm.cell.set_x(np.array([float(v) for v in x]))
-    return x
 
 
 def contact_margins(cell) -> dict:
@@ -147,21 +117,17 @@ def verify(entry: dict, cell) -> tuple:
 
 
 def with_margins(entry: dict, meta: dict) -> dict:
-    """Bring an entry logged by an earlier version up to date: relax its rattlers (`relax_rattlers`)
+    """Bring an entry logged by an earlier version up to date: relax its rattlers (`refine.relax_rattlers`)
     and fill in `contact_margins`.  Deterministic, so resumed and fresh runs agree."""
     if entry.get("rattlers_relaxed") and "min_overlap" in entry and "verified" in entry:
         return entry
-    from .fire import minimize
+    from .refine import relax_rattlers
 
     cell = C.entry_cell({"bc": meta["bc"], "eps_pb": meta["eps_pb"], "eps_bb": meta["eps_bb"],
                          "packings": [entry]}, entry["id"])
     entry = dict(entry)
     if entry["rattlers"] and not entry.get("rattlers_relaxed"):
-        c = cell.copy()
-        c.free[:] = False
-        for j in entry["rattlers"]:
-            c.free[2 * j: 2 * j + 2] = True
-        minimize(c, RATTLER_FIRE)
+        c = relax_rattlers(cell, entry["rattlers"])
         pos = [list(p) for p in entry["positions"]]
         for j in entry["rattlers"]:
             pos[j] = [repr(float(c.pos[j, 0])), repr(float(c.pos[j, 1]))]

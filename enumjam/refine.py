@@ -437,13 +437,38 @@ def refine(cell: Cell, p_target: float = 1e-7, precision: str = "float64", dps: 
         rest = [v / rho for v in np.asarray(cell.rest, dtype=object)]
         out = Refined(_canonical_cell(topo, x, rho), rho, xc, hist, _phi(topo, x, rho, precision),
                       p_target, precision, lat, rest, ok)
+    before = analyze(cell, with_hessian=False) if net is None else net
+    # rattlers are not part of the refined network: let them move off any residual-level overlap
+    # that the refinement (which moves and rescales their neighbours) made into load
+    if before.rattlers:
+        relaxed = relax_rattlers(out.cell, before.rattlers)
+        out.x = list(out.x)
+        for j in before.rattlers:
+            out.x[2 * j], out.x[2 * j + 1] = float(relaxed.x[2 * j]), float(relaxed.x[2 * j + 1])
+        out.cell = relaxed
     # every held contact must still overlap and no other pair may: otherwise the fixed-network
     # solution is not a state of the real (one-sided) potential
-    before = analyze(cell, with_hessian=False) if net is None else net
     after = analyze(out.cell, with_hessian=False)
     out.network_ok = sorted(map(str, after.edges())) == sorted(map(str, before.edges())) and \
         after.rattlers == before.rattlers
     return out
+
+
+def relax_rattlers(cell: Cell, rattlers) -> Cell:
+    """A copy of ``cell`` with every rattler relaxed by FIRE, all other bodies held, until its force
+    vanishes exactly (it then overlaps nothing).  A rattler resting on a neighbour at the residual
+    level (~1e-13 overlap) would otherwise carry load once the refinement has moved and resized the
+    neighbours (`contacts.analyze` would call it a loaded rattler)."""
+    from .fire import FireParams, minimize
+
+    c = cell.copy()
+    if len(rattlers):
+        c.free[:] = False
+        for j in rattlers:
+            c.free[2 * j: 2 * j + 2] = True
+        minimize(c, FireParams(ftol=1e-300))    # a rattler's force is exactly zero once it touches nothing
+        c.free[:] = cell.free
+    return c
 
 
 def phi_j_float(cell: Cell, p_target: float = 1e-7, net: ContactNetwork | None = None) -> float:

@@ -139,3 +139,31 @@ def test_float64_refinement_accepts_the_float64_floor_of_stiff_walls():
     assert pressure(rf.cell) == pytest.approx(1e-7, rel=1e-4)
     _, F = energy_forces(rf.cell)
     assert abs(F[rf.cell.free]).max() < 1e-3 * 1e-7      # far below the contact forces (~p_t)
+
+
+def test_refinement_leaves_no_rattler_loaded():
+    """A rattler rests on a neighbour at the FIRE residual level; the refinement moves and resizes the
+    neighbours, and with stiff walls (contact overlaps ~1e-10, so the loaded-rattler threshold is
+    tiny) that overlap became load: `elastic` refused the refined cell (stability matrix, eps_pb = 1000
+    fxw N = 8 seed 0).  The refined rattlers are relaxed: each overlaps nothing and feels no force,
+    the rest of the network is the sample's, and the modulus of the refined cell is computed."""
+    from enumjam.contacts import analyze
+    from enumjam.mechanics.elastic import elastic
+    from enumjam.potentials import energy_forces
+    from enumjam.protocols import jam
+    from enumjam.refine import refine
+
+    r = jam("fxw", 8, seed=0, eps_pb=1000.0)
+    assert r.ok
+    net = analyze(r.cell)
+    assert net.stable and net.rattlers
+    rf = refine(r.cell, 1e-7, net=net)
+    assert rf.converged and rf.network_ok
+    after = analyze(rf.cell)
+    assert after.rattlers == net.rattlers and not after.loaded_rattlers
+    _, F = energy_forces(rf.cell)
+    for j in net.rattlers:
+        assert np.all(F[2 * j: 2 * j + 2] == 0.0)
+        assert rf.x[2 * j] == rf.cell.x[2 * j] and rf.x[2 * j + 1] == rf.cell.x[2 * j + 1]
+    el = elastic(rf.cell)
+    assert np.isfinite(el.G(0.37)[0]) and el.min_eig > 0
