@@ -226,6 +226,11 @@ class DiscoverLog(_AppendOnly):
             if rec.get(key) != self.meta.get(key):
                 raise EnumjamError(f"discovery log {self.path} was written with {key}={rec.get(key)!r}, "
                                    f"not {self.meta.get(key)!r}: choose another --out or the same options")
+        have, want = rec.get("discover_version", 1), self.meta.get("discover_version", 1)
+        if have != want:
+            raise EnumjamError(f"discovery log {self.path} was written by version {have} of the {self.meta['bc']} "
+                               f"discovery protocol, not {want} (another sampler): move it aside to start a "
+                               f"discovery pass of version {want}")
         try:
             self.classes = [int(ln) for ln in lines[1:]]
         except ValueError:

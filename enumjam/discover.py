@@ -62,8 +62,15 @@ PHI0 = {"pbc": 0.05, "fxw": 0.05, "flw": 0.05}
 DQ0 = 0.02            # first step in ln phi
 DQ_MAX = 0.04         # largest step while unloaded (0.08: 10 % of N = 8 cells rejected, 0.04: 6 %, bench_jam)
 GROW = 2.0            # step growth while unloaded
-PHI_SLOW = {"pbc": 1.0, "fxw": 1.0, "flw": 1.0}     # above this packing fraction the steps are at most
-DQ_SLOW = {"pbc": DQ_MAX, "fxw": DQ_MAX, "flw": DQ_MAX}   # DQ_SLOW (see Equivalence in docs/discovery.md)
+# Above PHI_SLOW the growth steps are at most DQ_SLOW: walled cells select their packing in the last
+# stretch of the compression, and steps of 0.04 there never reached 9 fxw and 8 flw N = 6 classes of
+# the paper protocol in 4 x 10^5 and 10^5 samples (0.005 / 0.002 reach them; docs/discovery.md,
+# Equivalence).  pbc reached every class with 0.04 and keeps it.
+PHI_SLOW = {"pbc": 1.0, "fxw": 0.5, "flw": 0.5}
+DQ_SLOW = {"pbc": DQ_MAX, "fxw": 0.005, "flw": 0.002}
+# the version of each boundary's discovery sampler: bumped whenever a default changes which states it
+# samples, so that a discovery log is never resumed by another sampler (`catalog.DiscoverLog`)
+VERSION = {"pbc": 1, "fxw": 2, "flw": 2}
 P_LOAD = 0.05         # a state with p < P_LOAD p_t carries no load (loose-stage residuals reach 1e-9)
 # an overshoot to p > P_OVER p_t from an unloaded state is retaken from below with the step shrunk by
 # SHRINK: decompressing from deep overshoots ends on unstable states (chains, saddles) in 4-10 % of

@@ -271,7 +271,11 @@ def enumerate_packings(bc: str, n: int, samples: int, out, seed: int = 0, ratio:
     # samples to the compact <out>.discover.log and appends new classes to the main log
     pmeta = {**meta, "protocol": "paper"} if discovering else meta
     log = C.ResumeLog(C.log_path(out), pmeta)
-    dlog = C.DiscoverLog(C.discover_log_path(out), meta) if discovering else None
+    if discovering:
+        from .discover import VERSION
+        dlog = C.DiscoverLog(C.discover_log_path(out), {**meta, "discover_version": VERSION[bc]})
+    else:
+        dlog = None
     log.classes[:] = [with_margins(e, pmeta) for e in log.classes]
     pargs = (bc, n, ratio, eps_pb, eps_bb, "paper" if discovering else protocol, p_target)
     args = (bc, n, ratio, eps_pb, eps_bb, protocol, p_target)

@@ -115,6 +115,24 @@ def test_extending_a_catalog_by_discovery_keeps_ids_and_counts(tmp_path):
     assert cat2["completeness"] == cat["completeness"]
 
 
+def test_a_discovery_log_of_another_sampler_is_not_resumed(tmp_path):
+    """A discovery log records its sampler's version; a pass of another version refuses to extend it
+    (its samples come from a different distribution), before any work, and leaves every file as it was."""
+    from enumjam.discover import VERSION
+
+    out = tmp_path / "N4.json"
+    enumerate_packings("fxw", 4, 10, out, protocol="discover", progress=False)
+    log = C.discover_log_path(out)
+    meta, *body = log.read_text().splitlines()
+    assert json.loads(meta)["discover_version"] == VERSION["fxw"]
+    old = json.dumps({**json.loads(meta), "discover_version": VERSION["fxw"] - 1}, separators=(",", ":"))
+    log.write_text("\n".join([old, *body]) + "\n")
+    before = {f.name: f.read_bytes() for f in tmp_path.iterdir() if f.is_file()}
+    with pytest.raises(C.EnumjamError, match="version"):
+        enumerate_packings("fxw", 4, 20, out, protocol="discover", progress=False)
+    assert {f.name: f.read_bytes() for f in tmp_path.iterdir() if f.is_file() and f.name in before} == before
+
+
 def test_completeness_is_computed_on_the_discovery_samples(tmp_path):
     """With discovery samples the estimates use discover_count; the paper pass's own are kept beside;
     a paper class the discovery pass never reached makes the catalog incomplete whatever the estimate."""
