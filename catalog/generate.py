@@ -132,5 +132,23 @@ def main(argv=None):
     return 0
 
 
+def run(argv=None) -> int:
+    """`main` with the command line's exits: a refused file one line and 2, an interrupt 130 / 143
+    (every finished sample is saved by the pass itself; rerun the same command to resume)."""
+    from enumjam.errors import EnumjamError
+    from enumjam.guard import Terminated, install_signal_handlers
+
+    install_signal_handlers()
+    try:
+        return main(argv)
+    except EnumjamError as exc:
+        print(f"generate.py: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt as exc:
+        print("generate.py: interrupted; finished work is saved (rerun the same command to resume)",
+              file=sys.stderr)
+        return 143 if isinstance(exc, Terminated) else 130
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(run())

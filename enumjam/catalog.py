@@ -229,8 +229,9 @@ class DiscoverLog(_AppendOnly):
         have, want = rec.get("discover_version", 1), self.meta.get("discover_version", 1)
         if have != want:
             raise EnumjamError(f"discovery log {self.path} was written by version {have} of the {self.meta['bc']} "
-                               f"discovery protocol, not {want} (another sampler): move it aside to start a "
-                               f"discovery pass of version {want}")
+                               f"discovery protocol, not {want} (another sampler): rename it "
+                               f"{self.path.name.replace('.discover.log', f'.discover-v{have}.log')} (its packings "
+                               f"stay in the catalog) to start a discovery pass of version {want}")
         try:
             self.classes = [int(ln) for ln in lines[1:]]
         except ValueError:
@@ -255,10 +256,32 @@ def _tally(classes_done, known):
     return counts, rejected, failed
 
 
+def archived_discovery(out) -> dict:
+    """The class per sample of earlier discovery passes kept beside the catalog as
+    ``<stem>.discover-v<k>.log`` (the log of another version of the discovery sampler, moved aside for
+    a pass of the current one): {"v<k>": [class, ...]}.  Their packings stay in the catalog."""
+    out = Path(out)
+    found = {}
+    for p in sorted(out.parent.glob(out.stem + ".discover-v*.log")):
+        label = p.name[len(out.stem) + len(".discover-"):-len(".log")]
+        try:
+            found[label] = [int(ln) for ln in p.read_text().split("\n")[1:] if ln]
+        except ValueError:
+            raise EnumjamError(f"archived discovery log {p} is corrupt (a line is not a class id)") from None
+    return found
+
+
+def _seen(e: dict) -> int:
+    """Samples of a packing in every pass: paper, discovery and archived discovery passes."""
+    return e["count"] + e.get("discover_count", 0) + sum(
+        v for k, v in e.items() if k.startswith("discover_v") and k.endswith("_count"))
+
+
 def build(meta: dict, classes: list, samples: dict, n_samples: int, discover: list | None = None,
-          n_discover: int = 0) -> dict:
+          n_discover: int = 0, archived: dict | None = None) -> dict:
     """The catalog document from the log's classes and the samples 0..n_samples-1 finished so far;
-    ``discover`` (class per discovery sample, in order) adds ``discover_count`` to every entry."""
+    ``discover`` (class per discovery sample, in order) adds ``discover_count`` to every entry, and
+    ``archived`` (`archived_discovery`) a ``discover_v<k>_count`` per earlier discovery pass."""
     counts = {e["id"]: 0 for e in classes}
     # samples of a class whose entry is still being computed are left out until it is there
     done = [samples[i] for i in sorted(samples) if i < n_samples and (samples[i]["class"] < 0
@@ -273,13 +296,16 @@ def build(meta: dict, classes: list, samples: dict, n_samples: int, discover: li
         else:
             counts[c] += 1
     dcounts, d_rejected, d_failed = _tally(discover or [], counts)
+    arch = {k: _tally(v, counts)[0] for k, v in (archived or {}).items()}
     entries, unverified = [], []
     for e in sorted(classes, key=lambda e: e["id"]):
         e = dict(e)
         e["count"] = counts[e["id"]]
         if discover:
             e["discover_count"] = dcounts[e["id"]]
-        if not e["count"] and not e.get("discover_count"):
+        for k, a in arch.items():
+            e[f"discover_{k}_count"] = a[e["id"]]
+        if not _seen(e):
             continue
         if e.get("verified", True):
             entries.append(e)
@@ -297,6 +323,9 @@ def build(meta: dict, classes: list, samples: dict, n_samples: int, discover: li
                  "discover_samples_requested": n_discover,
                  "discover_rejected": d_rejected, "discover_failed": d_failed,
                  "discover_unverified_samples": d_unverified, "completeness_paper": paper_completeness}
+    if archived:
+        extra["discover_archived"] = {k: {"samples": len(v), "log": f"N{meta['n']}.discover-{k}.log"}
+                                      for k, v in archived.items()}
     if discover:
         comp = completeness([e["discover_count"] for e in entries], d_ok)
         # the discovery pass estimates completeness only for the set it reaches: a class the paper pass
@@ -398,8 +427,8 @@ def check(cat, where: str = "catalog") -> None:
     dup = sorted({i for i in ids if ids.count(i) > 1})
     if dup:
         raise EnumjamError(f"{where}: packing ids {dup} occur more than once (edited by hand, or two writers)")
-    if any(e["count"] < 1 and e.get("discover_count", 0) < 1 for e in cat["packings"]):
-        raise EnumjamError(f"{where}: a packing was seen by neither pass (count 0, discover_count 0)")
+    if any(_seen(e) < 1 for e in cat["packings"]):
+        raise EnumjamError(f"{where}: a packing was seen by no pass (count 0, discover_count 0)")
     unv = cat.get("unverified_samples", 0)
     if not _is_int(unv) or any(not _is_int(cat[f]) or cat[f] < 0 for f in ("samples", "rejected", "failed")):
         raise EnumjamError(f"{where}: sample counts are not non-negative integers")

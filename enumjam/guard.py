@@ -219,12 +219,19 @@ def prepare_target(out, meta: dict, samples: int, force: bool = False) -> list:
         else:
             diff = [k for k in RUN_KEYS if cat.get(k) != cmeta.get(k)]
             done = cat.get("discover_samples_requested", 0) if discovering else cat["samples"]
+            dmissing = discovering and done and not C.discover_log_path(out).exists()
+            if dmissing and C.archived_discovery(out):
+                done = 0        # the discovery log was archived for a pass of a new sampler version
+                dmissing = False
             if diff:
                 problems.append("it is the catalog of another run (" + ", ".join(
                     f"{k}={cat.get(k)!r}, not {cmeta.get(k)!r}" for k in diff) + ")")
             elif not log.exists():
                 problems.append(f"its resume log {log.name} is missing, so this run would recompute it from "
                                 f"sample 0 and replace it")
+            elif dmissing:
+                problems.append(f"its discovery log {C.discover_log_path(out).name} is missing, so this run "
+                                f"would recount the discovery pass from sample 0 and replace its counts")
             elif done > samples:
                 problems.append(f"it records {done} {'discovery ' if discovering else ''}samples, more than "
                                 f"--samples {samples} (a catalog is extended, never shrunk)")

@@ -274,6 +274,7 @@ def enumerate_packings(bc: str, n: int, samples: int, out, seed: int = 0, ratio:
     if discovering:
         from .discover import VERSION
         dlog = C.DiscoverLog(C.discover_log_path(out), {**meta, "discover_version": VERSION[bc]})
+        archived = C.archived_discovery(out)      # earlier samplers' passes: their packings are kept
     else:
         dlog = None
     log.classes[:] = [with_margins(e, pmeta) for e in log.classes]
@@ -303,7 +304,7 @@ def enumerate_packings(bc: str, n: int, samples: int, out, seed: int = 0, ratio:
     def document():
         if discovering:
             return C.build(pmeta, log.classes, log.samples, n_paper, discover=dlog.classes[:samples],
-                           n_discover=samples)
+                           n_discover=samples, archived=archived)
         return C.build(meta, log.classes, log.samples, samples)
 
     bar = None

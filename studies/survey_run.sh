@@ -17,7 +17,7 @@ for S in $ROUNDS; do
       echo "=== $(date -u +%H:%M:%S) $BC N=$N samples=$S"
       "$PY" -m enumjam survey --bc "$BC" --n "$N" --samples "$S" --out "$OUT/$BC/N$N.json" \
         --rest "${FLW_REST:-scaled}" 2>&1 \
-        || { rc=$?; echo "stopped (exit $rc)"; [ "$rc" = 130 ] && exit 130; }
+        || { rc=$?; echo "stopped (exit $rc)"; case "$rc" in 130|143) exit "$rc";; esac; }
     done
   done
 done

@@ -35,7 +35,13 @@ def test_entries_are_consistent_stable_packings(path):
     if "discover_samples" in cat:                # the discovery pass adds up the same way
         assert (sum(e["discover_count"] for e in cat["packings"]) + cat["discover_rejected"] + cat["discover_failed"]
                 + cat["discover_unverified_samples"]) == cat["discover_samples"]
-        assert all(e["count"] + e["discover_count"] > 0 for e in cat["packings"])
+        archived = C.archived_discovery(path)    # earlier samplers' passes, kept beside the file
+        for k, classes in archived.items():
+            assert cat["discover_archived"][k]["samples"] == len(classes)
+            assert all(e[f"discover_{k}_count"] == classes.count(e["id"]) for e in cat["packings"])
+        # every listed packing was seen by some pass (paper, discovery or an archived discovery pass)
+        assert all(e["count"] + e["discover_count"] + sum(e[f"discover_{k}_count"] for k in archived) > 0
+                   for e in cat["packings"])
     assert cat["samples"] >= min(cat["samples_requested"], 1)
     for e in cat["packings"]:
         n_prime = cat["n"] - e["n_rattlers"]

@@ -133,6 +133,49 @@ def test_a_discovery_log_of_another_sampler_is_not_resumed(tmp_path):
     assert {f.name: f.read_bytes() for f in tmp_path.iterdir() if f.is_file() and f.name in before} == before
 
 
+def test_a_lost_discovery_log_is_not_recounted_from_zero(tmp_path):
+    """A catalog with discovery counts whose discovery log is gone (and not archived): a new pass would
+    recount from sample 0 and replace those counts, so it is refused and the catalog left as it was."""
+    out = tmp_path / "N4.json"
+    enumerate_packings("pbc", 4, 10, out, protocol="discover", progress=False)
+    C.discover_log_path(out).unlink()
+    before = out.read_bytes()
+    with pytest.raises(C.EnumjamError, match="discovery log"):
+        enumerate_packings("pbc", 4, 20, out, protocol="discover", progress=False)
+    assert out.read_bytes() == before
+
+
+def test_an_archived_discovery_pass_keeps_its_packings(tmp_path):
+    """The log of an earlier sampler, renamed <stem>.discover-v1.log, is read beside the new pass: every
+    packing keeps its samples of that pass (discover_v1_count), a packing only it found stays in the
+    catalog, and completeness is the new pass's own."""
+    from enumjam.discover import VERSION
+
+    out = tmp_path / "N4.json"
+    first = enumerate_packings("fxw", 4, 30, out, protocol="discover", progress=False)
+    log = C.discover_log_path(out)
+    meta, *body = log.read_text().splitlines()
+    old = json.dumps({**json.loads(meta), "discover_version": VERSION["fxw"] - 1}, separators=(",", ":"))
+    (tmp_path / "N4.discover-v1.log").write_text("\n".join([old, *body]) + "\n")
+    log.unlink()
+    cat = enumerate_packings("fxw", 4, 20, out, protocol="discover", progress=False)
+    was = {e["id"]: e["discover_count"] for e in first["packings"]}
+    assert {e["id"]: e["discover_v1_count"] for e in cat["packings"] if e["id"] in was} == was
+    assert cat["discover_samples"] == 20 and cat["discover_archived"]["v1"]["samples"] == 30
+    assert cat["completeness"]["good_turing_unseen"] == C.completeness(
+        [e["discover_count"] for e in cat["packings"]], 20)["good_turing_unseen"]
+    C.check(cat)
+    # a packing that only the archived pass found (build from the logs' pieces)
+    classes = [dict(e) for e in cat["packings"]]
+    lone = max(was)
+    doc = C.build({k: cat[k] for k in ("bc", "n", "ratio", "eps_pb", "eps_bb", "protocol", "p_target", "seed")},
+                  classes, {}, 0, discover=[c for c in range(lone) for _ in range(2)], n_discover=2 * lone,
+                  archived={"v1": [lone]})
+    e = next(e for e in doc["packings"] if e["id"] == lone)
+    assert (e["count"], e["discover_count"], e["discover_v1_count"]) == (0, 0, 1)
+    C.check(doc)
+
+
 def test_completeness_is_computed_on_the_discovery_samples(tmp_path):
     """With discovery samples the estimates use discover_count; the paper pass's own are kept beside;
     a paper class the discovery pass never reached makes the catalog incomplete whatever the estimate."""
