@@ -31,6 +31,7 @@ from .fire import (
     B_OK,
     B_S,
     P_MAXSTEPS,
+    P_VMASS,
     S_FMAX,
     S_STEP,
     S_W,
@@ -45,6 +46,7 @@ from .potentials import polygon_area
 
 PROTOCOLS = {"paper": 5e-4, "fast": 0.3, "discover": 0.05}   # initial packing fraction of each protocol
 # "discover" is not the ladder: growth, bracket and secant (`enumjam.discover`; phi0 per boundary there)
+RETRY_VERTEX_MASS = 3.0   # flw: a compression FIRE could not finish is redone with this vertex mass
 P_RESOLUTION = 10.0   # pressure band >= P_RESOLUTION x the force tolerance (units sigma_s = 1)
 
 
@@ -103,8 +105,10 @@ def jam_loop(x, free, radii, lattice, cell_start, cell_verts, springs, rest, eps
     p_tol p_t = 1e-11 > 10 x 1e-13, unchanged), p > p_t restore the previous state and halve
     dphi, else keep it.  A FIRE run out of steps with max |F| < FLOOR_ACCEPT x the floor estimate
     (good to a factor ~2) is at the float64 floor and counts as converged: that only turns a
-    failure into a success, never changes a converged run.  A FIRE failure
-    (`enumjam.fire.FIRE_STATUS` s = 1, 2, 3) ends the loop with status 2 + s.
+    failure into a success, never changes a converged run.  So does the one retry of a flw
+    compression that FIRE could not finish (max steps or the uphill limit): it is redone from its
+    start with wall vertices of mass RETRY_VERTEX_MASS (`FireParams.vertex_mass`), kept for the rest
+    of the run.  A FIRE failure (`enumjam.fire.FIRE_STATUS` s = 1, 2, 3) ends the loop with status 2 + s.
     """
     nv = (len(x) - 2 * n) // 2
     xs = x.copy()
@@ -116,6 +120,7 @@ def jam_loop(x, free, radii, lattice, cell_start, cell_verts, springs, rest, eps
     fidx = free_index(free)
     nl, nlb = nl_new(radii)
     max_steps = int(prm[P_MAXSTEPS])
+    movable_walls = nv > 0 and free[2 * n:].any()
     dphi = dphi0
     total_steps = 0
     p = 0.0
@@ -136,6 +141,23 @@ def jam_loop(x, free, radii, lattice, cell_start, cell_verts, springs, rest, eps
         total_steps += int(st[S_STEP])
         if status == 1 and st[S_FMAX] < FLOOR_ACCEPT * floor:
             status = 0   # out of steps at the float64 floor: as converged as float64 allows
+        if (status == 1 or status == 2) and movable_walls and prm[P_VMASS] == 1.0:
+            # the flw ring near FIRE's stability limit: redo this compression from its start with
+            # heavier vertices (the same minima, another path), and keep them for the rest of the run
+            prm = prm.copy()
+            prm[P_VMASS] = RETRY_VERTEX_MASS
+            x[:] = xs
+            lattice[:, :] = ls
+            rest[:] = rs
+            _scale(x, lattice, rest, n, nv, s, periodic)
+            nlb[B_OK] = 0.0
+            v[:] = 0.0
+            st = fire_init(prm)
+            status, nl = fire_run(x, v, F, st, fidx, radii, lattice, cell_start, cell_verts, springs,
+                                  rest, eps, periodic, n, prm, ftol, max_steps, nl, nlb)
+            total_steps += int(st[S_STEP])
+            if status == 1 and st[S_FMAX] < FLOOR_ACCEPT * floor:
+                status = 0
         if status != 0:
             return 2 + status, p, it + 1, total_steps, st[S_FMAX]
         p = st[S_W] / (2.0 * _area(x, lattice, cell_verts, n, periodic))

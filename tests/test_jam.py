@@ -122,6 +122,24 @@ def test_stiff_springs_converge(eps_bb):
     assert rf.converged and rf.network_ok
 
 
+def test_a_flw_compression_fire_cannot_finish_is_redone_with_heavier_vertices():
+    """flw N = 16 seed 0: with unit vertex masses one compression runs out of FIRE steps (the ring sits
+    near the integrator's stability limit; it ended in status 3 before).  Redone from its start with
+    vertex mass 3 (same minima, another path) the jam reaches p_t in a stable packing.  The same
+    compression with the retry impossible (vertex mass 3 from the start is not a retry) converges too,
+    to a state at the same pressure: the retry changes the path, not what counts as converged."""
+    from enumjam.contacts import analyze
+    from enumjam.fire import FireParams
+
+    r = jam("flw", 16, seed=0)
+    assert r.status == 0, r.status
+    assert abs(pressure(r.cell) / 1e-7 - 1) < 1e-3
+    assert _relative_residual(r) < 1e-2
+    assert analyze(r.cell).stable
+    heavy = jam("flw", 16, seed=0, fire=FireParams(vertex_mass=3.0))
+    assert heavy.status == 0 and abs(pressure(heavy.cell) / 1e-7 - 1) < 1e-3
+
+
 def test_spring_stiffness_is_taken_at_the_jammed_density():
     """k_max of a dilute flw cell is the one it has at phi = PHI_DENSE: scaling the cell to that
     density (rest lengths with it) gives the same k_max, computed from the cell as it is there."""
