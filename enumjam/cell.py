@@ -126,6 +126,25 @@ class Cell:
     def area(self) -> float:
         return float(np.sum(self.cell_areas()))
 
+    def encloses_disks(self) -> bool:
+        """Every disk centre inside its own cell's wall polygon (even-odd ray casting; pbc: always).
+        A flexible ring can collapse around part of the disks and leave the others outside: such a
+        state is not a packing of the cell, whatever its contact network."""
+        if self.periodic or self.nv == 0:
+            return True
+        for c in range(self.n_cells):
+            P = self.pos[self.cell_start[c]:self.cell_start[c + 1]]
+            V = self.verts[self.cell_verts[c]]
+            inside = np.zeros(len(P), dtype=bool)
+            for i in range(len(V)):
+                a, b = V[i], V[(i + 1) % len(V)]
+                crosses = (a[1] > P[:, 1]) != (b[1] > P[:, 1])
+                dy = np.where(crosses, b[1] - a[1], 1.0)
+                inside ^= crosses & (P[:, 0] < a[0] + (P[:, 1] - a[1]) * (b[0] - a[0]) / dy)
+            if not inside.all():
+                return False
+        return True
+
     def disk_area(self) -> float:
         return float(np.pi * np.sum(self.radii ** 2))
 

@@ -50,7 +50,7 @@ from .fire import (
     nl_new,
     params_for,
 )
-from .protocols import JamResult, _area, _scale
+from .protocols import ESCAPED, JamResult, _area, _scale
 
 # start (random centres).  The start decides which packings discovery can reach: from a moderate start
 # some classes are unreachable.  A walled cell cannot reach a packing of phi_J below its start (fxw N = 4
@@ -110,7 +110,8 @@ def discover_loop(x, free, radii, lattice, cell_start, cell_verts, springs, rest
     """Growth, bracket and secant to the target pressure (x, lattice, rest modified in place).
 
     Returns (status, pressure, n_trials, n_fire_steps, max_force): status 0 reached the target,
-    1 bracket collapsed, 2 too many trials, 3 FIRE did not converge.
+    1 bracket collapsed, 2 too many trials, 3 FIRE did not converge (`discover_cell` adds 6,
+    `protocols.ESCAPED`: a disk outside the walls).
     """
     nv = (len(x) - 2 * n) // 2
     m = len(x)
@@ -281,6 +282,8 @@ def discover_cell(cell, p_target: float = 1e-7, p_tol: float = 1e-4, fire: FireP
     cell.set_x(x)
     cell.lattice = lattice
     cell.rest = rest
+    if status == 0 and not cell.encloses_disks():
+        status = ESCAPED            # the ring closed around part of the disks: not a packing
     return JamResult(cell, int(status), float(p), int(nt), int(ns), float(fmax), time.perf_counter() - t0)
 
 

@@ -111,6 +111,8 @@ def verify(entry: dict, cell) -> tuple:
                        f"{entry['n_contacts']} and {entry['rattlers']} (the refinement changed the network)")
     elif not net.stable:
         reasons.append("refined state is not mechanically stable")
+    if not cell.encloses_disks():
+        reasons.append("a disk lies outside the walls (the ring closed around part of the disks)")
     if not mp.mpf(entry["phi_J"]) < mp.mpf(entry["phi_at_target"]):
         reasons.append("phi_J >= phi at the target pressure (the p -> 0 continuation left the family)")
     return (not reasons), "; ".join(reasons)

@@ -192,7 +192,9 @@ class JamResult:
 
 STATUS = {0: "reached target", 1: "bisection exhausted (dphi < 1e-15)", 2: "too many compressions",
           3: "FIRE: max steps", 4: "FIRE: too many uphill steps in a row",
-          5: "FIRE: non-finite energy (coincident bodies)"}
+          5: "FIRE: non-finite energy (coincident bodies)",
+          6: "a disk outside the walls (the flexible ring closed around part of the disks)"}
+ESCAPED = 6
 FAILED_FIRE = (3, 4, 5)   # the statuses that are a FIRE failure (before the split: all were 3)
 
 
@@ -217,6 +219,8 @@ def jam_cell(cell: Cell, p_target: float = 1e-7, p_tol: float = 1e-4, dphi: floa
     cell.set_x(x)
     cell.lattice = lattice
     cell.rest = rest
+    if status == 0 and not cell.encloses_disks():
+        status = ESCAPED
     return JamResult(cell, int(status), float(p), int(nc), int(ns), float(fmax),
                      time.perf_counter() - t0)
 

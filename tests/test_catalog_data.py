@@ -52,6 +52,7 @@ def test_entries_are_consistent_stable_packings(path):
         net = analyze(cell)
         # the stored representative is the packing: same contacts, stable, in force balance at p_t
         assert net.stable and net.n_contacts == e["n_contacts"] and sorted(net.rattlers) == e["rattlers"]
+        assert cell.encloses_disks()
         assert pressure(cell) == pytest.approx(cat["p_target"], rel=1e-9)
         _, F = energy_forces(cell)
         keep = cell.free.copy()

@@ -115,6 +115,23 @@ def test_extending_a_catalog_by_discovery_keeps_ids_and_counts(tmp_path):
     assert cat2["completeness"] == cat["completeness"]
 
 
+def test_a_ring_closed_around_part_of_the_disks_is_not_a_packing():
+    """flw N = 6 seed 12362 (discovery): the ring shrank around one disk and left five outside (phi of
+    the polygon 6.97, a "stable isostatic" network of one disk).  Such a state fails (status 6) and is
+    never classified; geometrically, moving a disk of a good packing out of its ring is detected."""
+    from enumjam.protocols import ESCAPED
+    from enumjam.sampling import process_sample
+
+    r = jam("flw", 6, seed=12362, protocol="discover")
+    assert r.status == ESCAPED and r.cell.phi() > 1
+    assert process_sample("flw", 6, 1.4, 12362, 1.0, 1.0, "discover", 1e-7)["status"] == "failed"
+    good = jam("flw", 6, seed=0)
+    assert good.ok and good.cell.encloses_disks()
+    out = good.cell.copy()
+    out.pos[2] = out.verts.max(axis=0) + 1.0
+    assert not out.encloses_disks()
+
+
 def test_a_discovery_log_of_another_sampler_is_not_resumed(tmp_path):
     """A discovery log records its sampler's version; a pass of another version refuses to extend it
     (its samples come from a different distribution), before any work, and leaves every file as it was."""

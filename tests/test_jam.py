@@ -193,7 +193,11 @@ def test_every_failure_has_its_own_status():
     c = cell()
     c.pos[1] = c.pos[0]                                 # coincident disks: 0/0 in the force
     got["non-finite"] = jam_cell(c).status
+    ring = random_cell("flw", 4, 1.4, 0, 0.5)
+    ring.pos[3] = ring.verts.max(axis=0) + 2.0          # a disk outside the flexible ring
+    got["escaped"] = jam_cell(ring).status
     assert got == {"max steps": 3, "uphill": 4, "too many compressions": 2, "bisection": 1,
-                   "non-finite": 5}
+                   "non-finite": 5, "escaped": 6}
     assert len(set(STATUS.values())) == len(STATUS) and set(got.values()) | {0} == set(STATUS)
     assert "uphill" in STATUS[4] and "max steps" in STATUS[3] and "non-finite" in STATUS[5]
+    assert "outside the walls" in STATUS[6]
