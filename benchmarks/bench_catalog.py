@@ -117,6 +117,38 @@ def main_overhead(args):
     write_section("bench_catalog_overhead", md)
 
 
+def main_phi_j(args):
+    """Per-class work of hypostatic classes with each phi_J method, same classes, one run: the
+    extrapolation of phi(p) to p = 0 (`onset._extrapolated`, the default) and the continuation to
+    p = 1e-40 (the method before it, forced by refusing the extrapolation)."""
+    from enumjam import onset
+
+    ex = onset._extrapolated
+    rows = []
+    for bc, n in (("flw", 6), ("flw", 8)):
+        res = {}
+        for label, fn in (("extrapolation", ex), ("continuation", lambda *a, **k: None)):
+            onset._extrapolated = fn
+            res[label] = [t for s, t in per_class(bc, n, args.classes) if s == "hypostatic"]
+        onset._extrapolated = ex
+        a, b = res["extrapolation"], res["continuation"]
+        rows.append([bc, n, len(a), f"{np.median(a):.2f}", f"{max(a):.2f}", f"{np.median(b):.2f}",
+                     f"{max(b):.2f}", f"{np.median(b) / np.median(a):.1f}x"])
+        print(*rows[-1], flush=True)
+    md = "\n".join([
+        "## bench_catalog: per-class work of hypostatic classes, by phi_J method",
+        (f"`python benchmarks/bench_catalog.py --phi-j --classes {args.classes}` on {machine()}: "
+         "`entries.new_entry` (50-digit refinement, phi_J to 40 digits, canonical form, verification) of the "
+         "hypostatic classes among the first committed classes of each file, from their seeds; phi_J by the "
+         "extrapolation of phi(p) from eight pressures (default) or by the continuation to p = 1e-40."),
+        "",
+        table(["bc", "N", "hypostatic classes", "extrapolation median s", "max s", "continuation median s",
+               "max s", "ratio"], rows),
+    ])
+    print(md)
+    write_section("bench_catalog_phi_j", md)
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser()
     ap.add_argument("--samples", type=int, default=60)
@@ -124,7 +156,10 @@ def main(argv=None):
     ap.add_argument("--overhead", action="store_true", help="per-sample stages and per-class work instead")
     ap.add_argument("--n", type=int, default=8)
     ap.add_argument("--classes", type=int, default=6)
+    ap.add_argument("--phi-j", action="store_true", help="hypostatic per-class work by phi_J method")
     args = ap.parse_args(argv)
+    if args.phi_j:
+        return main_phi_j(args)
     if args.overhead:
         return main_overhead(args)
     ns = (2, 4) if args.quick else (2, 4, 6, 8)

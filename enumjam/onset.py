@@ -2,9 +2,10 @@
 
 Isostatic and hyperstatic packings: the contact equations |d_c| = rho sigma_c (every contact exactly
 touching, plus the gauge rows) determine the jamming point directly (`jamming_point_contacts`).
-Hypostatic packings: their quartic modes leave those equations underdetermined, so the force-balance
-solution of `enumjam.refine` is continued from the cell's own pressure down to p_J = 10^-(dps - 10),
-phi(p) = phi_J + O(p) (`jamming_point`).  Both solve by iterative refinement where the system is well
+Hypostatic packings: their quartic modes leave those equations underdetermined, so phi_J is the limit
+p -> 0 of the force-balance solution of `enumjam.refine`: polynomial extrapolation of phi(p) from eight
+pressures p_t 10^-k (`_extrapolated`, phi(p) = phi_J + a_1 p + ...), and where that is not accepted the
+continuation from the cell's own pressure down to p_J = 10^-(dps - 10) (`jamming_point`).  Both solve by iterative refinement where the system is well
 conditioned (residual in mpmath, Jacobian in float64, `refine._newton_mixed`) and with the mpmath
 Jacobian otherwise.
 """
@@ -40,6 +41,9 @@ def jamming_point(cell: Cell, dps: int = 50, net: ContactNetwork | None = None,
         from .potentials import pressure
         p_start = pressure(cell)
     topo = topology(cell, net)
+    phi = _extrapolated(topo, p_start, dps, work)
+    if phi is not None:
+        return phi
     with mp.workdps(work):
         p_final = mp.mpf(10) ** (-(dps - 10))
         p = mp.mpf(p_start)
@@ -68,6 +72,43 @@ def jamming_point(cell: Cell, dps: int = 50, net: ContactNetwork | None = None,
         phi = _phi(topo, x, rho, "mp")
     with mp.workdps(dps):
         return +phi
+
+
+EXTRAP_POINTS = 8        # pressures p_start 10^-k, k = 0..7, for the extrapolation to p = 0
+
+
+def _extrapolated(topo: Topology, p_start: float, dps: int, work: int):
+    """phi_J of a hypostatic packing by polynomial extrapolation of phi(p) to p = 0, or None.
+
+    phi(p) = phi_J + a_1 p + a_2 p^2 + ... along the force-balance family (checked: phi - phi_J is
+    proportional to p to every digit over six decades), so the Neville polynomial through
+    phi(p_start 10^-k), k = 0..7, evaluated at p = 0 has an error ~ a_8 prod p_k ~ 10^-70.  Each phi(p_k)
+    is the mixed-precision Newton solution (`refine._newton_mixed`: residual in mpmath, Jacobian in
+    float64) started from the previous one, usable while cond J ~ 1/p stays below 1/eps_64 (p >~ 1e-14).
+    Accepted when at least 5 pressures converged and the last two orders agree to 1e-2 x 10^-(dps-10);
+    otherwise the continuation to p -> 0 (`jamming_point`) is used."""
+    with mp.workdps(work):
+        ps, ys = [], []
+        x, rho = None, 1.0
+        for k in range(EXTRAP_POINTS):
+            p = mp.mpf(p_start) * mp.mpf(10) ** (-k)
+            xt, rt, _, ok = newton(topo, p, "mp", work, x_start=x, rho_start=rho, mixed=True)
+            if not ok:
+                break
+            x, rho = xt, rt
+            ps.append(p)
+            ys.append(_phi(topo, x, rho, "mp"))
+        if len(ps) < 5:
+            return None
+        col = list(ys)                       # Neville's table at p = 0, one order per pass
+        prev = best = col[-1]
+        for m in range(1, len(ps)):
+            col = [(ps[i + m] * col[i] - ps[i] * col[i + 1]) / (ps[i + m] - ps[i]) for i in range(len(col) - 1)]
+            prev, best = best, col[-1]
+        if not abs(best - prev) < mp.mpf(10) ** (-(dps - 10)) / 100:
+            return None
+    with mp.workdps(dps):
+        return +best
 
 
 def _contact_residual(topo: Topology, X, rho, sqrt):

@@ -89,6 +89,26 @@ def test_hypostatic_contact_equations_are_refused():
     assert math.isfinite(float(jamming_point(res.cell, net=net)))
 
 
+def test_extrapolated_and_continued_jamming_points_agree(monkeypatch):
+    """Hypostatic phi_J two ways from the same refined state: the polynomial extrapolation of phi(p)
+    from eight pressures p_t 10^-k (the default) and the continuation of force balance to p = 1e-40
+    (forced by refusing the extrapolation) agree to the continuation's own accuracy at 50 digits."""
+    from enumjam import onset
+    from enumjam.potentials import pressure
+    from enumjam.refine import topology
+
+    cell = jam("flw", 4, seed=0).cell
+    net = analyze(cell)
+    assert net.stability == "hypostatic"
+    ext = onset._extrapolated(topology(cell, net), pressure(cell), 50, 90)
+    assert ext is not None
+    assert jamming_point(cell, dps=50, net=net) == ext
+    monkeypatch.setattr(onset, "_extrapolated", lambda *a, **k: None)
+    cont = jamming_point(cell, dps=50, net=net)
+    assert abs(ext - cont) < mp.mpf(10) ** -38
+    assert ext < refine(cell, 1e-7, net=net).phi
+
+
 def test_phi_j_does_not_depend_on_the_pressure_it_is_continued_from():
     """The jamming point is a property of the packing: a hypostatic flw cell refined from p = 1e-7 to
     1e-9 (same contact network) gives the same phi_J as continuing from 1e-7."""
