@@ -100,149 +100,6 @@ def atomic_write_json(path, obj) -> None:
         raise
 
 
-def log_path(out) -> Path:
-    out = Path(out)
-    return out.with_name(out.stem + ".log.jsonl")
-
-
-class _AppendOnly:
-    """An append-only log file ``self.fh``, kept open for a run: flushed and fsynced on `sync`."""
-
-    def sync(self):
-        self.fh.flush()
-        os.fsync(self.fh.fileno())
-
-    def close(self):
-        self.sync()
-        self.fh.close()
-
-
-class ResumeLog(_AppendOnly):
-    """Append-only JSON-lines log of finished samples and new classes (flushed line by line)."""
-
-    def __init__(self, path, meta: dict):
-        self.path = Path(path)
-        self.samples: dict = {}
-        self.classes: list = []
-        self.meta = meta
-        if self.path.exists():
-            self._read()
-        self.path.parent.mkdir(parents=True, exist_ok=True)
-        new = not self.path.exists() or self.path.stat().st_size == 0
-        self.fh = open(self.path, "a")  # noqa: SIM115 - open for the whole run, closed by close()
-        if new:
-            self._append({"type": "meta", **meta})
-
-    def _read(self):
-        try:
-            lines = self.path.read_text().splitlines()
-        except (OSError, UnicodeDecodeError) as exc:
-            raise EnumjamError(f"resume log {self.path} is unreadable ({exc})") from None
-        seen_meta = False
-        for ln_no, line in enumerate(lines):
-            if not line.strip():
-                continue
-            try:
-                rec = json.loads(line)
-            except json.JSONDecodeError:
-                if ln_no == len(lines) - 1:      # a line cut by an interrupt: drop it, it is redone
-                    self._truncate_last(lines[:-1])
-                    break
-                raise EnumjamError(f"resume log {self.path} is corrupt at line {ln_no + 1}") from None
-            kind = rec.get("type") if isinstance(rec, dict) else None
-            if kind == "meta" and not seen_meta:
-                seen_meta = True
-                for key in ("bc", "n", "ratio", "eps_pb", "eps_bb", "protocol", "p_target", "seed"):
-                    if rec.get(key) != self.meta.get(key):
-                        raise EnumjamError(f"resume log {self.path} was written with {key}={rec.get(key)!r}, "
-                                           f"not {self.meta.get(key)!r}: choose another --out or the same options")
-            elif kind == "class" and seen_meta and isinstance(rec.get("entry"), dict):
-                e = rec["entry"]
-                problem = _entry_problem(e)
-                if problem:
-                    raise EnumjamError(f"resume log {self.path} line {ln_no + 1}: {problem}")
-                if any(c["id"] == e["id"] for c in self.classes):
-                    raise EnumjamError(f"resume log {self.path} line {ln_no + 1}: class {e['id']} logged twice")
-                self.classes.append(e)
-            elif kind == "sample" and seen_meta and _is_int(rec.get("i")) and _is_int(rec.get("class")) \
-                    and _is_int(rec.get("seed")) \
-                    and rec["i"] >= 0 and rec["class"] >= -2:
-                i = rec["i"]
-                if i in self.samples and self.samples[i]["class"] != rec["class"]:
-                    raise EnumjamError(f"resume log {self.path} line {ln_no + 1}: sample {i} logged twice "
-                                       f"with different classes (two writers?)")
-                self.samples[i] = rec
-            else:
-                raise EnumjamError(f"resume log {self.path} line {ln_no + 1} is not an enumjam log line "
-                                   f"(a foreign or hand-edited line): {line[:60]!r}")
-
-    def _truncate_last(self, keep):
-        self.path.write_text("".join(line + "\n" for line in keep))
-
-    def _append(self, rec):
-        self.fh.write(json.dumps(rec, separators=(",", ":")) + "\n")
-        self.fh.flush()
-
-    def add_class(self, entry: dict):
-        self.classes.append(entry)
-        self._append({"type": "class", "entry": entry})
-
-    def add_sample(self, i: int, seed: int, cls: int):
-        rec = {"type": "sample", "i": i, "seed": seed, "class": cls}
-        self.samples[i] = rec
-        self._append(rec)
-
-
-
-def discover_log_path(out) -> Path:
-    out = Path(out)
-    return out.with_name(out.stem + ".discover.log")
-
-
-class DiscoverLog(_AppendOnly):
-    """The compact resume log of a discovery pass: a JSON meta line, then the class of sample i
-    (-1 rejected, -2 failed) alone on line i + 2.  Samples are finished strictly in order, so the line
-    number is the sample index; a line cut by an interrupt is dropped and redone."""
-
-    def __init__(self, path, meta: dict):
-        self.path = Path(path)
-        self.meta = meta
-        self.classes: list = []
-        if self.path.exists() and self.path.stat().st_size:
-            self._read()
-        else:
-            self.path.parent.mkdir(parents=True, exist_ok=True)
-            self.path.write_text(json.dumps({"type": "meta", **meta}, separators=(",", ":")) + "\n")
-        self.fh = open(self.path, "a")  # noqa: SIM115 - kept open for the run, closed by close()
-
-    def _read(self):
-        text = self.path.read_text()
-        lines = text.split("\n")
-        if not text.endswith("\n"):                  # cut by an interrupt: drop it
-            self.path.write_text("".join(ln + "\n" for ln in lines[:-1]))
-        lines = [ln for ln in lines[:-1] if ln]
-        rec = json.loads(lines[0])
-        for key in ("bc", "n", "ratio", "eps_pb", "eps_bb", "protocol", "p_target", "seed"):
-            if rec.get(key) != self.meta.get(key):
-                raise EnumjamError(f"discovery log {self.path} was written with {key}={rec.get(key)!r}, "
-                                   f"not {self.meta.get(key)!r}: choose another --out or the same options")
-        have, want = rec.get("discover_version", 1), self.meta.get("discover_version", 1)
-        if have != want:
-            raise EnumjamError(f"discovery log {self.path} was written by version {have} of the {self.meta['bc']} "
-                               f"discovery protocol, not {want} (another sampler): rename it "
-                               f"{self.path.name.replace('.discover.log', f'.discover-v{have}.log')} (its packings "
-                               f"stay in the catalog) to start a discovery pass of version {want}")
-        try:
-            self.classes = [int(ln) for ln in lines[1:]]
-        except ValueError:
-            raise EnumjamError(f"discovery log {self.path} is corrupt (a line is not a class id)") from None
-
-    def add_sample(self, cls: int):
-        self.classes.append(int(cls))
-        self.fh.write(f"{int(cls)}\n")
-
-
-
 def _tally(classes_done, known):
     counts = dict.fromkeys(known, 0)
     rejected = failed = 0
@@ -254,21 +111,6 @@ def _tally(classes_done, known):
         elif c in counts:
             counts[c] += 1
     return counts, rejected, failed
-
-
-def archived_discovery(out) -> dict:
-    """The class per sample of earlier discovery passes kept beside the catalog as
-    ``<stem>.discover-v<k>.log`` (the log of another version of the discovery sampler, moved aside for
-    a pass of the current one): {"v<k>": [class, ...]}.  Their packings stay in the catalog."""
-    out = Path(out)
-    found = {}
-    for p in sorted(out.parent.glob(out.stem + ".discover-v*.log")):
-        label = p.name[len(out.stem) + len(".discover-"):-len(".log")]
-        try:
-            found[label] = [int(ln) for ln in p.read_text().split("\n")[1:] if ln]
-        except ValueError:
-            raise EnumjamError(f"archived discovery log {p} is corrupt (a line is not a class id)") from None
-    return found
 
 
 def _seen(e: dict) -> int:
@@ -516,3 +358,17 @@ def decimal(v, digits: int = 40) -> str:
     if isinstance(v, (float, np.floating, int)):
         return repr(float(v))
     return mp.nstr(v, digits, strip_zeros=False, min_fixed=-mp.inf, max_fixed=mp.inf)
+
+
+# the resume logs live in `enumjam.logs`; their names are part of this module's API
+from .logs import (  # noqa: E402
+    DiscoverLog,
+    ResumeLog,
+    archived_discovery,
+    discover_log_path,
+    log_path,
+)
+
+__all__ = ["DiscoverLog", "ResumeLog", "archived_discovery", "atomic_write_json", "build", "check",
+           "compare_passes", "completeness", "decimal", "discover_log_path", "entry", "entry_cell", "load",
+           "log_path", "table"]

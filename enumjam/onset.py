@@ -5,9 +5,9 @@ touching, plus the gauge rows) determine the jamming point directly (`jamming_po
 Hypostatic packings: their quartic modes leave those equations underdetermined, so phi_J is the limit
 p -> 0 of the force-balance solution of `enumjam.refine`: polynomial extrapolation of phi(p) from eight
 pressures p_t 10^-k (`_extrapolated`, phi(p) = phi_J + a_1 p + ...), and where that is not accepted the
-continuation from the cell's own pressure down to p_J = 10^-(dps - 10) (`jamming_point`).  Both solve by iterative refinement where the system is well
-conditioned (residual in mpmath, Jacobian in float64, `refine._newton_mixed`) and with the mpmath
-Jacobian otherwise.
+continuation from the cell's own pressure down to p_J = 10^-(dps - 10) (`jamming_point`).  All of them
+solve by iterative refinement where the system is well conditioned (residual in mpmath, Jacobian in
+float64, `refine._newton_mixed`) and with the mpmath Jacobian otherwise.
 """
 from __future__ import annotations
 
