@@ -37,7 +37,10 @@ from numba import njit
 
 from .cell import random_cell, validate
 from .fire import (
+    B_D,
+    B_NBUILD,
     B_OK,
+    B_S,
     P_FTOL,
     P_MAXSTEPS,
     S_FMAX,
@@ -137,6 +140,10 @@ def discover_loop(x, free, radii, lattice, cell_start, cell_verts, springs, rest
     loose = ftol_loose
     el = True          # the lo / hi ends were minimized to the full tolerance
     eh = True
+    # the candidate list's bookkeeping at each bracket end (displacement and scale since the list was
+    # built, and which build): restoring an end the list has not been rebuilt since keeps the list
+    dl = sl = dh = sh = 0.0
+    bl = bh = -1.0
     xw = x.copy()      # work arrays of the affine slope
     lw = lattice.copy()
     rw = rest.copy()
@@ -173,6 +180,7 @@ def discover_loop(x, free, radii, lattice, cell_start, cell_verts, springs, rest
         if converged and abs(p - p_target) < band:
             return 0, p, it + 1, total, fmax
         # ---- update the bracket
+        built = nlb[B_NBUILD] if nlb[B_OK] > 0.0 else -1.0
         if p > p_target:
             xh[:] = x
             lh[:, :] = lattice
@@ -180,6 +188,7 @@ def discover_loop(x, free, radii, lattice, cell_start, cell_verts, springs, rest
             qh = q
             ph = p
             eh = converged
+            dh, sh, bh = nlb[B_D], nlb[B_S], built
         else:
             xl[:] = x
             ll[:, :] = lattice
@@ -187,6 +196,7 @@ def discover_loop(x, free, radii, lattice, cell_start, cell_verts, springs, rest
             ql = q
             pl = p
             el = converged
+            dl, sl, bl = nlb[B_D], nlb[B_S], built
         # ---- next q
         loaded = p > p_load * p_target
         if loaded:                      # remember the two latest loaded points for the secant
@@ -246,13 +256,21 @@ def discover_loop(x, free, radii, lattice, cell_start, cell_verts, springs, rest
             lattice[:, :] = lh
             rest[:] = rh
             qb = qh
+            d0, s0, b0 = dh, sh, bh
         else:
             x[:] = xl
             lattice[:, :] = ll
             rest[:] = rl
             qb = ql
-        _scale(x, lattice, rest, n, nv, math.exp(-0.5 * (qn - qb)), periodic)
-        nlb[B_OK] = 0.0                 # rebuild the candidate list
+            d0, s0, b0 = dl, sl, bl
+        f = math.exp(-0.5 * (qn - qb))
+        _scale(x, lattice, rest, n, nv, f, periodic)
+        if b0 >= 0.0 and b0 == nlb[B_NBUILD]:
+            nlb[B_OK] = 1.0             # the list holds for the restored end, scaled by f
+            nlb[B_D] = d0
+            nlb[B_S] = s0 * f
+        else:
+            nlb[B_OK] = 0.0             # rebuilt since: rebuild the candidate list
         q = qn
     return 2, p, max_trials, total, fmax
 

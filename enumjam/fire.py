@@ -48,6 +48,7 @@ from .verlet import (  # noqa: F401
     _fast,
     _nl_valid,
     nl_build,
+    nl_margin,
     nl_new,
 )
 
@@ -168,7 +169,7 @@ def _fire_steps(x, v, F, st, fidx, radii, lattice, inv, springs, rest, eps, peri
     W = st[S_W]
     Wb = st[S_WB]
     D = nlb[B_D]
-    lim = 0.999 * (nlb[B_S] * skin - (1.0 - nlb[B_S]) * nlb[B_SIGMAX])
+    lim = nl_margin(nlb, skin)
     sq2 = math.sqrt(2.0)
     fmax = st[S_FMAX]
     status = 1

@@ -90,10 +90,21 @@ def nl_build(x, radii, lattice, cell_start, cell_verts, n, periodic, skin):
 
 
 @njit(inline="always", **_fast)
+def nl_margin(nlb, skin):
+    """How far (0.999 x) pairs may have moved towards each other, 2 D, before one left out of the list
+    can touch: S skin - (1 - S) sigma_max after an affine compression by S <= 1 (a pair left out was
+    farther than sigma + skin apart, and is now farther than S (sigma + skin)); after an expansion
+    (S > 1) the conservative S skin (the (S - 1) sigma it gains is at least 0)."""
+    S = nlb[B_S]
+    if S > 1.0:
+        return 0.999 * S * skin
+    return 0.999 * (S * skin - (1.0 - S) * nlb[B_SIGMAX])
+
+
+@njit(inline="always", **_fast)
 def _nl_valid(nlb, skin):
     """True while no pair left out of the list can have come into contact (see module doc)."""
-    S = nlb[B_S]
-    return nlb[B_OK] > 0.0 and 2.0 * nlb[B_D] < 0.999 * (S * skin - (1.0 - S) * nlb[B_SIGMAX])
+    return nlb[B_OK] > 0.0 and 2.0 * nlb[B_D] < nl_margin(nlb, skin)
 
 
 @njit(**_fast)

@@ -115,6 +115,20 @@ def test_extending_a_catalog_by_discovery_keeps_ids_and_counts(tmp_path):
     assert cat2["completeness"] == cat["completeness"]
 
 
+@pytest.mark.parametrize("bc", BCS)
+def test_the_candidate_list_kept_across_trials_changes_nothing(bc):
+    """Discovery keeps the candidate list when it restores a bracket end the list was not rebuilt
+    since (scaled, expansions included); the skin only sets how often the list is rebuilt, so a tiny
+    skin (a rebuild almost every step) must give bitwise the same trajectory."""
+    from enumjam.discover import discover
+
+    for seed in range(3):
+        a = discover(bc, 8, seed=seed, fire=FireParams())
+        b = discover(bc, 8, seed=seed, fire=FireParams(skin=1e-3))
+        assert (a.status, a.n_fire_steps, a.n_compressions) == (b.status, b.n_fire_steps, b.n_compressions)
+        assert np.array_equal(a.cell.x, b.cell.x) and a.pressure == b.pressure
+
+
 def test_a_ring_closed_around_part_of_the_disks_is_not_a_packing():
     """flw N = 6 seed 12362 (discovery): the ring shrank around one disk and left five outside (phi of
     the polygon 6.97, a "stable isostatic" network of one disk).  Such a state fails (status 6) and is
