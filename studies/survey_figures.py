@@ -9,6 +9,9 @@ survey's pressures, linear response, rearranged and saddle states left out, 5-te
 interpolant positive somewhere in [0, pi/2)).  N = 10..16 from catalog/survey/<bc>/N<n>.json.
 Every point carries its 95 % Wilson interval (binomial in the number of sampled cells).
 
+flw P_+ is drawn under both rest readings (docs/model.md, protocol 2): `scaled` (the catalog points and
+catalog/survey) and `fixed` (the catalog points again, and catalog/survey-fixed where it exists).
+
 Writes docs/figures/survey_hyperhypo.png, docs/figures/survey_posprob.png and the table between the
 markers of docs/survey.md.  Per-packing mechanics of the catalogs are cached in --cache (keyed by
 boundary, N, id and phi_J), so a rerun only analyses new packings.
@@ -30,13 +33,16 @@ ROOT = Path(__file__).resolve().parent.parent
 BCS = ("pbc", "fxw", "flw")
 CAT_NS = (2, 4, 6, 8)
 SURVEY_NS = (10, 12, 14, 16)
-STYLE = {"pbc": ("tab:blue", "o", "PBC"), "fxw": ("tab:red", "x", "FXW"), "flw": ("m", "^", "FLW")}
+STYLE = {"pbc": ("tab:blue", "o", "PBC"), "fxw": ("tab:red", "x", "FXW"), "flw": ("m", "^", "FLW (rest scaled)"),
+         "flw-fixed": ("tab:green", "v", "FLW (rest fixed)")}
+FIXED = "flw-fixed"    # flw P_+ under the rest reading `fixed` (catalog N <= 8, catalog/survey-fixed N >= 10)
 BEGIN, END = "<!-- survey-table: begin (studies/survey_figures.py) -->", "<!-- survey-table: end -->"
 
 
-def catalog_point(cat: dict, cache: dict, pressures, theta_steps: int) -> dict:
+def catalog_point(cat: dict, cache: dict, pressures, theta_steps: int, rest: str = "scaled") -> dict:
     """Counts of the catalog ensemble: iso / hyper / hypo / rattler over accepted samples, P_+ over
-    the rattler-free ones with a lambda fit (each packing analysed once, weighted by its count)."""
+    the rattler-free ones with a lambda fit (each packing analysed once, weighted by its count) under
+    the flw rest reading ``rest`` (it changes nothing for pbc and fxw)."""
     from enumjam.mechanics.compression import theta_grid
 
     P = cat["packings"]
@@ -50,10 +56,10 @@ def catalog_point(cat: dict, cache: dict, pressures, theta_steps: int) -> dict:
         if e["n_rattlers"] > 0:
             k["p_rattler"] += w
             continue
-        key = f"{cat['bc']}/{cat['n']}/{e['id']}/{e['phi_J'][:20]}"
+        key = f"{cat['bc']}/{cat['n']}/{e['id']}/{e['phi_J'][:20]}" + ("" if rest == "scaled" else f"/{rest}")
         if key not in cache:
             try:
-                cache[key] = mechanics_record(C.entry_cell(cat, e["id"]), pressures, thetas, "scaled")
+                cache[key] = mechanics_record(C.entry_cell(cat, e["id"]), pressures, thetas, rest)
             except EnumjamError as exc:
                 cache[key] = {"mech": "failed", "why": str(exc)[:80]}
         m = cache[key]
@@ -84,15 +90,13 @@ def value(pt, name):
 
 def errorbars(ax, data, bc, name, label=True):
     c, m, lab = STYLE[bc]
-    rests = sorted({pt.get("rest_used") for (b, _), pt in data.items()
-                    if b == bc and pt.get("rest_used") not in (None, "none")})
-    if rests:
-        lab += f" (N >= 10: flw rest {'/'.join(rests)})"
+    if name != "p_plus":            # onset statistics do not depend on the flw rest reading
+        lab = lab.split(" (")[0]
     ns = sorted(n for (b, n) in data if b == bc and data[b, n][name + "_counts"][1] > 0)
     if not ns:
         return
     v = np.array([value(data[bc, n], name) for n in ns])
-    dx = {"pbc": -0.15, "fxw": 0.0, "flw": 0.15}[bc]
+    dx = {"pbc": -0.15, "fxw": 0.0, "flw": 0.15, FIXED: 0.3}[bc]
     ax.errorbar(np.array(ns) + dx, v[:, 0], yerr=[v[:, 0] - v[:, 1], v[:, 2] - v[:, 0]], color=c, marker=m,
                 mfc="none" if m != "x" else c, ms=6, capsize=3, lw=1, label=lab if label else None)
 
@@ -122,7 +126,7 @@ def figures(data, fig_dir: Path):
     plt.close(fig)
 
     fig, ax = plt.subplots(figsize=(5.2, 3.8))
-    for bc in BCS:
+    for bc in BCS + (FIXED,):
         errorbars(ax, data, bc, "p_plus")
     ax.axvline(9, color="0.6", ls=":", lw=1)
     ax.text(8.8, 1.0, "catalog", ha="right", va="bottom", fontsize=8, color="0.4")
@@ -145,13 +149,16 @@ def table(data) -> str:
         v, lo, hi = value(pt, name)
         return "-" if np.isnan(v) else f"{v:.3f} [{lo:.3f}, {hi:.3f}]"
 
-    for bc in BCS:
+    for bc in BCS + (FIXED,):
         for n in CAT_NS + SURVEY_NS:
             if (bc, n) not in data:
                 continue
             pt = data[bc, n]
             src = pt["source"] + (f", rest {pt['rest_used']}" if pt.get("rest_used") not in (None, "none") else "")
-            rows.append(f"| {bc} | {n} | {src} | {pt['samples']} ({pt['accepted']}) | {pt['classes']} | "
+            if bc == FIXED and pt["source"] == "catalog":
+                src += ", rest fixed (P_+ only)"
+            name = "flw" if bc == FIXED else bc
+            rows.append(f"| {name} | {n} | {src} | {pt['samples']} ({pt['accepted']}) | {pt['classes']} | "
                         f"{f(pt, 'p_iso')} | {f(pt, 'p_hyper')} | {f(pt, 'p_hypo')} | {f(pt, 'p_rattler')} | "
                         f"{f(pt, 'p_plus')} ({pt['p_plus_counts'][1]}) |")
     return "\n".join(rows)
@@ -186,6 +193,16 @@ def main(argv=None):
             f = args.catalog_dir / "survey" / bc / f"N{n}.json"
             if f.exists():
                 data[bc, n] = survey_point(json.loads(f.read_text()))
+    for n in CAT_NS:                        # flw P_+ under the other rest reading
+        f = args.catalog_dir / "flw" / f"N{n}.json"
+        if f.exists():
+            data[FIXED, n] = catalog_point(C.load(f), cache, pressures, args.theta_steps, rest="fixed")
+            args.cache.write_text(json.dumps(cache))
+            print(f"flw N={n}: catalog, rest fixed, {time.time() - t0:.0f} s", flush=True)
+    for n in SURVEY_NS:
+        f = args.catalog_dir / "survey-fixed" / "flw" / f"N{n}.json"
+        if f.exists():
+            data[FIXED, n] = survey_point(json.loads(f.read_text()))
     figures(data, args.fig_dir)
     tab = table(data)
     print(tab)
