@@ -71,6 +71,7 @@ GROW = 2.0            # step growth while unloaded
 # Equivalence).  pbc reached every class with 0.04 and keeps it.
 PHI_SLOW = {"pbc": 1.0, "fxw": 0.5, "flw": 0.5}
 DQ_SLOW = {"pbc": DQ_MAX, "fxw": 0.005, "flw": 0.002}
+PHI_RUNAWAY = 1.0     # an unloaded state cannot be denser than this with its disks inside the cell
 # the version of each boundary's discovery sampler: bumped whenever a default changes which states it
 # samples, so that a discovery log is never resumed by another sampler (`catalog.DiscoverLog`)
 VERSION = {"pbc": 1, "fxw": 2, "flw": 2}
@@ -109,7 +110,7 @@ def _affine_slope(xb, lb, rb, q, free, fidx, radii, cell_start, cell_verts, spri
 @njit(cache=True, error_model="numpy")
 def discover_loop(x, free, radii, lattice, cell_start, cell_verts, springs, rest, eps, periodic, n, prm,
                   p_target, p_tol, dq0, dq_max, grow, p_load, p_over, shrink, ftol_loose, decide, max_trials,
-                  trace, q_slow, dq_slow):
+                  trace, q_slow, dq_slow, q_max):
     """Growth, bracket and secant to the target pressure (x, lattice, rest modified in place).
 
     Returns (status, pressure, n_trials, n_fire_steps, max_force): status 0 reached the target,
@@ -209,6 +210,10 @@ def discover_loop(x, free, radii, lattice, cell_start, cell_verts, springs, rest
             dq = min(dq * grow, cap) if it > 0 else min(dq, cap)
             qn = ql + dq
             base = -1
+            if qn > q_max:
+                # unloaded beyond phi = PHI_RUNAWAY: disks that fill more than the cell and do not touch
+                # have left it (a flexible ring closing around nothing); stop before it collapses
+                return 2, p, it + 1, total, fmax
         elif pl >= 0.0 and pl < p_load * p_target and ph > p_over * p_target:
             # overshoot far above the target from an unloaded state: shrink the step, from below
             dq = (qh - ql) * shrink
@@ -287,7 +292,7 @@ def discover_cell(cell, p_target: float = 1e-7, p_tol: float = 1e-4, fire: FireP
         p_over = P_OVER[cell.bc]
     phi_slow = PHI_SLOW[cell.bc] if phi_slow is None else phi_slow
     dq_slow = DQ_SLOW[cell.bc] if dq_slow is None else dq_slow
-    q_slow = math.log(phi_slow / cell.phi())
+    q_slow = math.log(phi_slow / cell.phi())   # (q is ln(phi / phi at the start))
     t0 = time.perf_counter()
     x = cell.x
     lattice = cell.lattice.copy()
@@ -296,7 +301,8 @@ def discover_cell(cell, p_target: float = 1e-7, p_tol: float = 1e-4, fire: FireP
     status, p, nt, ns, fmax = discover_loop(x, cell.free, radii, lattice, cs, cv, spr, rest, eps, per, n,
                                             fire.array(), p_target, p_tol, dq0, dq_max, grow, p_load,
                                             p_over, shrink, ftol_loose, decide, max_trials,
-                                            np.zeros((0, 4)) if trace is None else trace, q_slow, dq_slow)
+                                            np.zeros((0, 4)) if trace is None else trace, q_slow, dq_slow,
+                                            math.log(PHI_RUNAWAY / cell.phi()))
     cell.set_x(x)
     cell.lattice = lattice
     cell.rest = rest

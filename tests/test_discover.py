@@ -146,6 +146,18 @@ def test_a_ring_closed_around_part_of_the_disks_is_not_a_packing():
     assert not out.encloses_disks()
 
 
+def test_a_ring_closing_around_nothing_stops_instead_of_collapsing():
+    """flw N = 6 seed 155131 (discovery): the disks leave the ring and the growth steps go on while
+    nothing is loaded; before, ring and disks shrank to one point (rest lengths 4e-292, area 0) and the
+    restart divided by zero, which ended a catalog pass.  Unloaded beyond phi = PHI_RUNAWAY the search
+    stops: the sample fails, the cell stays finite."""
+    from enumjam.sampling import process_sample
+
+    r = jam("flw", 6, seed=155131, protocol="discover")
+    assert not r.ok and r.cell.area() > 0 and r.cell.rest.min() > 0.01
+    assert process_sample("flw", 6, 1.4, 155131, 1.0, 1.0, "discover", 1e-7)["status"] == "failed"
+
+
 def test_a_discovery_log_of_another_sampler_is_not_resumed(tmp_path):
     """A discovery log records its sampler's version; a pass of another version refuses to extend it
     (its samples come from a different distribution), before any work, and leaves every file as it was."""
