@@ -7,9 +7,10 @@ Two passes per (boundary, N):
 * paper: the paper protocol to --samples (10^4) samples: the frequencies (`count`) the paper's
   statistics use.  Resumes from catalog/<bc>/N<n>.log.jsonl.
 * discover: the discovery protocol (`enumjam.discover`), extended by --chunk samples at a time until
-  the Good-Turing unseen probability of its samples is below 1e-5 (`complete`) and at least the
-  minimum for that N (`DISCOVER_MIN`: 10^5 at N <= 4, 5 x 10^5 at N = 6, 10^6 at N >= 8) is reached,
-  or --max-discover.  Adds `discover_count`, new classes (count 0) and the completeness estimates.
+  the catalog is `complete` (Good-Turing unseen probability of its samples below 1e-5, every paper
+  class reached, and at least `enumjam.catalog.COMPLETE_MIN_DISCOVER` samples: 10^5 at N <= 4,
+  5 x 10^5 at N = 6, 10^6 at N >= 8), or --max-discover.  Adds `discover_count`, new classes (count 0)
+  and the completeness estimates.
   Resumes from catalog/<bc>/N<n>.discover.log.
 
 The order is small N first (`ORDER`).  An interrupted generation loses nothing: rerun the same command
@@ -29,7 +30,6 @@ HERE = Path(__file__).resolve().parent
 ORDER = [(bc, n) for n in (2, 4, 6, 8) for bc in ("pbc", "fxw", "flw")]
 DISCOVER_ORDER = ORDER + [("pbc", 10)]
 PAPER_N = (2, 4, 6, 8)                       # the paper pass covers these N
-DISCOVER_MIN = {2: 100_000, 4: 100_000, 6: 500_000, 8: 1_000_000, 10: 1_000_000}
 
 
 def summary_table() -> str:
@@ -103,7 +103,7 @@ def discover_pass(bc, n, chunk, max_samples, workers):
     while True:
         cat = enumerate_packings(bc, n, target, out, workers=workers, protocol="discover")
         write_readme()
-        if (cat["completeness"]["complete"] and target >= DISCOVER_MIN[n]) or target >= max_samples:
+        if cat["completeness"]["complete"] or target >= max_samples:
             return cat
         target = min(target + chunk, max_samples)
 

@@ -20,7 +20,8 @@ Completeness (species-richness estimators over the sample counts of the S classe
     Good-Turing unseen probability  P0 = f1 / n_samples,
     Chao1 total number of classes   S_chao1 = S + f1^2 / (2 f2)   (S + f1 (f1 - 1) / 2 if f2 = 0),
     complete when P0 < 1e-5 (`COMPLETE_P0`) and, with a discovery pass, when discovery reached every
-    class the paper pass found (``paper_classes_not_reached_by_discovery`` is empty).
+    class the paper pass found (``paper_classes_not_reached_by_discovery`` is empty) on at least
+    ``min_discover_samples`` samples (`COMPLETE_MIN_DISCOVER`: 10^5 at N <= 4, 5 x 10^5 at N = 6, 10^6 above).
 """
 from __future__ import annotations
 
@@ -35,6 +36,13 @@ from .errors import EnumjamError
 
 FORMAT = "enumjam-catalog/1"
 COMPLETE_P0 = 1e-5          # a catalog is complete when its Good-Turing unseen probability is below this
+# ... and, with a discovery pass, at least this many discovery samples (classes of probability 1e-5..1e-6
+# need them: a short pass can show no singleton and still miss them)
+COMPLETE_MIN_DISCOVER = {2: 100_000, 4: 100_000, 6: 500_000}   # 10^6 at every larger N
+
+
+def complete_min_discover(n: int) -> int:
+    return COMPLETE_MIN_DISCOVER.get(n, 1_000_000)
 ENTRY_FIELDS = ("id", "phi_J", "phi_at_target", "n_contacts", "n_rattlers", "rattlers", "n_dof", "stability",
                 "count", "graph", "labels", "radii", "positions", "vertices", "lattice", "rest", "seed")
 
@@ -174,7 +182,8 @@ def build(meta: dict, classes: list, samples: dict, n_samples: int, discover: li
         # found and discovery never did shows that set is smaller, so the catalog is not complete
         missed = sorted(e["id"] for e in entries if e["count"] > 0 and e["discover_count"] == 0)
         comp["paper_classes_not_reached_by_discovery"] = missed
-        comp["complete"] = bool(comp["complete"] and not missed)
+        comp["min_discover_samples"] = complete_min_discover(meta["n"])
+        comp["complete"] = bool(comp["complete"] and not missed and d_ok >= comp["min_discover_samples"])
     else:
         comp = paper_completeness
     return {

@@ -229,7 +229,9 @@ def test_completeness_is_computed_on_the_discovery_samples(tmp_path):
     missed = sorted(e["id"] for e in cat["packings"] if e["count"] > 0 and e["discover_count"] == 0)
     est = C.completeness(d, sum(d))
     assert cat["completeness"] == {**est, "paper_classes_not_reached_by_discovery": missed,
-                                   "complete": est["complete"] and not missed}
+                                   "min_discover_samples": 100_000,
+                                   "complete": est["complete"] and not missed and sum(d) >= 100_000}
+    assert not cat["completeness"]["complete"]          # 40 samples are never enough
     assert cat["completeness_paper"] == C.completeness([e["count"] for e in cat["packings"]], 20)
     json.dumps(cat)
 
