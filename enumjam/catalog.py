@@ -43,6 +43,8 @@ COMPLETE_MIN_DISCOVER = {2: 100_000, 4: 100_000, 6: 500_000}   # 10^6 at every l
 
 def complete_min_discover(n: int) -> int:
     return COMPLETE_MIN_DISCOVER.get(n, 1_000_000)
+
+
 ENTRY_FIELDS = ("id", "phi_J", "phi_at_target", "n_contacts", "n_rattlers", "rattlers", "n_dof", "stability",
                 "count", "graph", "labels", "radii", "positions", "vertices", "lattice", "rest", "seed")
 
@@ -374,10 +376,11 @@ from .logs import (  # noqa: E402
     DiscoverLog,
     ResumeLog,
     archived_discovery,
+    archived_discovery_paths,
     discover_log_path,
     log_path,
 )
 
-__all__ = ["DiscoverLog", "ResumeLog", "archived_discovery", "atomic_write_json", "build", "check",
-           "compare_passes", "completeness", "decimal", "discover_log_path", "entry", "entry_cell", "load",
-           "log_path", "table"]
+__all__ = ["DiscoverLog", "ResumeLog", "archived_discovery", "archived_discovery_paths", "atomic_write_json",
+           "build", "check", "compare_passes", "completeness", "decimal", "discover_log_path", "entry",
+           "entry_cell", "load", "log_path", "table"]

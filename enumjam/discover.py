@@ -53,7 +53,7 @@ from .fire import (
     nl_new,
     params_for,
 )
-from .protocols import ESCAPED, JamResult, _area, _scale
+from .protocols import JamResult, _area, _scale, contained
 
 # start (random centres).  The start decides which packings discovery can reach: from a moderate start
 # some classes are unreachable.  A walled cell cannot reach a packing of phi_J below its start (fxw N = 4
@@ -115,7 +115,7 @@ def discover_loop(x, free, radii, lattice, cell_start, cell_verts, springs, rest
 
     Returns (status, pressure, n_trials, n_fire_steps, max_force): status 0 reached the target,
     1 bracket collapsed, 2 too many trials, 3 FIRE did not converge (`discover_cell` adds 6,
-    `protocols.ESCAPED`: a disk outside the walls).
+    `protocols.ESCAPED`: a disk outside the walls, `protocols.contained`).
     """
     nv = (len(x) - 2 * n) // 2
     m = len(x)
@@ -292,7 +292,7 @@ def discover_cell(cell, p_target: float = 1e-7, p_tol: float = 1e-4, fire: FireP
         p_over = P_OVER[cell.bc]
     phi_slow = PHI_SLOW[cell.bc] if phi_slow is None else phi_slow
     dq_slow = DQ_SLOW[cell.bc] if dq_slow is None else dq_slow
-    q_slow = math.log(phi_slow / cell.phi())   # (q is ln(phi / phi at the start))
+    phi_start = cell.phi()                     # q is ln(phi / phi_start)
     t0 = time.perf_counter()
     x = cell.x
     lattice = cell.lattice.copy()
@@ -301,14 +301,14 @@ def discover_cell(cell, p_target: float = 1e-7, p_tol: float = 1e-4, fire: FireP
     status, p, nt, ns, fmax = discover_loop(x, cell.free, radii, lattice, cs, cv, spr, rest, eps, per, n,
                                             fire.array(), p_target, p_tol, dq0, dq_max, grow, p_load,
                                             p_over, shrink, ftol_loose, decide, max_trials,
-                                            np.zeros((0, 4)) if trace is None else trace, q_slow, dq_slow,
-                                            math.log(PHI_RUNAWAY / cell.phi()))
+                                            np.zeros((0, 4)) if trace is None else trace,
+                                            math.log(phi_slow / phi_start), dq_slow,
+                                            math.log(PHI_RUNAWAY / phi_start))
     cell.set_x(x)
     cell.lattice = lattice
     cell.rest = rest
-    if status == 0 and not cell.encloses_disks():
-        status = ESCAPED            # the ring closed around part of the disks: not a packing
-    return JamResult(cell, int(status), float(p), int(nt), int(ns), float(fmax), time.perf_counter() - t0)
+    return JamResult(cell, contained(cell, status), float(p), int(nt), int(ns), float(fmax),
+                     time.perf_counter() - t0)
 
 
 def discover(bc: str, n: int, ratio: float = 1.4, seed: int = 0, p_target: float = 1e-7, eps_pb: float = 1.0,

@@ -220,7 +220,7 @@ def prepare_target(out, meta: dict, samples: int, force: bool = False) -> list:
             diff = [k for k in RUN_KEYS if cat.get(k) != cmeta.get(k)]
             done = cat.get("discover_samples_requested", 0) if discovering else cat["samples"]
             dmissing = discovering and done and not C.discover_log_path(out).exists()
-            if dmissing and C.archived_discovery(out):
+            if dmissing and C.archived_discovery_paths(out):
                 done = 0        # the discovery log was archived for a pass of a new sampler version
                 dmissing = False
             if diff:

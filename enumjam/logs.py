@@ -18,15 +18,6 @@ from pathlib import Path
 from .errors import EnumjamError
 
 
-def _entry_problem(e):
-    from .catalog import _entry_problem as problem
-    return problem(e)
-
-
-def _is_int(v) -> bool:
-    return isinstance(v, int) and not isinstance(v, bool)
-
-
 def log_path(out) -> Path:
     out = Path(out)
     return out.with_name(out.stem + ".log.jsonl")
@@ -61,6 +52,8 @@ class ResumeLog(_AppendOnly):
             self._append({"type": "meta", **meta})
 
     def _read(self):
+        from .catalog import _entry_problem, _is_int  # the entry schema (catalog imports this module)
+
         try:
             lines = self.path.read_text().splitlines()
         except (OSError, UnicodeDecodeError) as exc:
@@ -159,27 +152,32 @@ class DiscoverLog(_AppendOnly):
                                f"discovery protocol, not {want} (another sampler): rename it "
                                f"{self.path.name.replace('.discover.log', f'.discover-v{have}.log')} (its packings "
                                f"stay in the catalog) to start a discovery pass of version {want}")
-        try:
-            self.classes = [int(ln) for ln in lines[1:]]
-        except ValueError:
-            raise EnumjamError(f"discovery log {self.path} is corrupt (a line is not a class id)") from None
+        self.classes = _class_lines(lines[1:], f"discovery log {self.path}")
 
     def add_sample(self, cls: int):
         self.classes.append(int(cls))
         self.fh.write(f"{int(cls)}\n")
 
 
+def _class_lines(lines, what: str) -> list:
+    """The class ids of a discovery log's sample lines (one integer a line)."""
+    try:
+        return [int(ln) for ln in lines if ln]
+    except ValueError:
+        raise EnumjamError(f"{what} is corrupt (a line is not a class id)") from None
+
+
+def archived_discovery_paths(out) -> list:
+    """The logs of earlier discovery passes kept beside the catalog, ``<stem>.discover-v<k>.log``."""
+    out = Path(out)
+    return sorted(out.parent.glob(out.stem + ".discover-v*.log"))
+
 
 def archived_discovery(out) -> dict:
-    """The class per sample of earlier discovery passes kept beside the catalog as
-    ``<stem>.discover-v<k>.log`` (the log of another version of the discovery sampler, moved aside for
-    a pass of the current one): {"v<k>": [class, ...]}.  Their packings stay in the catalog."""
-    out = Path(out)
-    found = {}
-    for p in sorted(out.parent.glob(out.stem + ".discover-v*.log")):
-        label = p.name[len(out.stem) + len(".discover-"):-len(".log")]
-        try:
-            found[label] = [int(ln) for ln in p.read_text().split("\n")[1:] if ln]
-        except ValueError:
-            raise EnumjamError(f"archived discovery log {p} is corrupt (a line is not a class id)") from None
-    return found
+    """The class per sample of earlier discovery passes (`archived_discovery_paths`: the log of another
+    version of the discovery sampler, moved aside for a pass of the current one): {"v<k>": [class, ...]}.
+    Their packings stay in the catalog."""
+    stem = Path(out).stem
+    return {p.name[len(stem) + len(".discover-"):-len(".log")]:
+            _class_lines(p.read_text().split("\n")[1:], f"archived discovery log {p}")
+            for p in archived_discovery_paths(out)}

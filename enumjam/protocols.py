@@ -132,16 +132,18 @@ def jam_loop(x, free, radii, lattice, cell_start, cell_verts, springs, rest, eps
         s = 1.0 / math.sqrt(1.0 + dphi)
         _scale(x, lattice, rest, n, nv, s, periodic)
         nlb[B_S] *= s
-        v[:] = 0.0
-        st = fire_init(prm)
         floor = kfloor * _extent(x, lattice, periodic)
         ftol = max(ftol_rel, floor)
-        status, nl = fire_run(x, v, F, st, fidx, radii, lattice, cell_start, cell_verts, springs,
-                              rest, eps, periodic, n, prm, ftol, max_steps, nl, nlb)
-        total_steps += int(st[S_STEP])
-        if status == 1 and st[S_FMAX] < FLOOR_ACCEPT * floor:
-            status = 0   # out of steps at the float64 floor: as converged as float64 allows
-        if (status == 1 or status == 2) and movable_walls and prm[P_VMASS] == 1.0:
+        while True:
+            v[:] = 0.0
+            st = fire_init(prm)
+            status, nl = fire_run(x, v, F, st, fidx, radii, lattice, cell_start, cell_verts, springs,
+                                  rest, eps, periodic, n, prm, ftol, max_steps, nl, nlb)
+            total_steps += int(st[S_STEP])
+            if status == 1 and st[S_FMAX] < FLOOR_ACCEPT * floor:
+                status = 0   # out of steps at the float64 floor: as converged as float64 allows
+            if not ((status == 1 or status == 2) and movable_walls and prm[P_VMASS] == 1.0):
+                break
             # the flw ring near FIRE's stability limit: redo this compression from its start with
             # heavier vertices (the same minima, another path), and keep them for the rest of the run
             prm = prm.copy()
@@ -151,13 +153,6 @@ def jam_loop(x, free, radii, lattice, cell_start, cell_verts, springs, rest, eps
             rest[:] = rs
             _scale(x, lattice, rest, n, nv, s, periodic)
             nlb[B_OK] = 0.0
-            v[:] = 0.0
-            st = fire_init(prm)
-            status, nl = fire_run(x, v, F, st, fidx, radii, lattice, cell_start, cell_verts, springs,
-                                  rest, eps, periodic, n, prm, ftol, max_steps, nl, nlb)
-            total_steps += int(st[S_STEP])
-            if status == 1 and st[S_FMAX] < FLOOR_ACCEPT * floor:
-                status = 0
         if status != 0:
             return 2 + status, p, it + 1, total_steps, st[S_FMAX]
         p = st[S_W] / (2.0 * _area(x, lattice, cell_verts, n, periodic))
@@ -195,6 +190,12 @@ STATUS = {0: "reached target", 1: "bisection exhausted (dphi < 1e-15)", 2: "too 
           5: "FIRE: non-finite energy (coincident bodies)",
           6: "a disk outside the walls (the flexible ring closed around part of the disks)"}
 ESCAPED = 6
+
+
+def contained(cell: Cell, status: int) -> int:
+    """The status of a jam that reached the target with a disk outside the walls is `ESCAPED`: a
+    flexible ring that closed around part of the disks is not a packing (`Cell.encloses_disks`)."""
+    return ESCAPED if status == 0 and not cell.encloses_disks() else int(status)
 FAILED_FIRE = (3, 4, 5)   # the statuses that are a FIRE failure (before the split: all were 3)
 
 
@@ -219,9 +220,7 @@ def jam_cell(cell: Cell, p_target: float = 1e-7, p_tol: float = 1e-4, dphi: floa
     cell.set_x(x)
     cell.lattice = lattice
     cell.rest = rest
-    if status == 0 and not cell.encloses_disks():
-        status = ESCAPED
-    return JamResult(cell, int(status), float(p), int(nc), int(ns), float(fmax),
+    return JamResult(cell, contained(cell, status), float(p), int(nc), int(ns), float(fmax),
                      time.perf_counter() - t0)
 
 
