@@ -12,8 +12,14 @@
   Hessian over the free DOFs has smallest eigenvalue > ``eig_tol``, and no rattler overlaps anything
   (a disk whose contacts do not span the plane but carry force is a load-bearing chain, e.g. two disks
   in a row between opposite walls: it reaches the target pressure but buckles, so it is rejected).
-  "Carry force" means an overlap above 1e-3 of the median contact overlap: a genuine rattler can rest
-  on a neighbour with an overlap at the FIRE residual level (~1e-13 against ~1e-8 at p = 1e-7).
+  "Carry force" means a contact force f = eps delta / s (`potentials.law`) above 1e-3 of the median
+  force of the non-rattler contacts: a genuine rattler can rest on a neighbour with a force at the FIRE
+  residual level (~1e-13 against ~1e-8 at p = 1e-7).  Forces, not overlaps, are compared: with stiff
+  walls (eps_pb = 100) a wall contact carries the same force as a disk contact at a 100x smaller
+  overlap, and a median of overlaps would call a residual touch of a rattler a load.  A force at most
+  10x the largest net force left on any disk is residual too (a touch the minimizer has not resolved),
+  up to 0.1 of the median force (a state that far from balance is not relaxed): a chain carries forces
+  far above the net forces that balance it.
 """
 from __future__ import annotations
 
@@ -22,10 +28,13 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import potentials as P
+from .potentials import law
 from .analytic.maxwell import n_dof as maxwell_n_dof
 from .analytic.maxwell import stability as maxwell_stability
 
-LOADED_FRACTION = 1e-3   # a rattler overlap above this fraction of the median contact overlap is load
+LOADED_FRACTION = 1e-3   # a rattler contact force above this fraction of the median contact force is load
+RESIDUAL_FACTOR = 10.0   # ... and above this multiple of the largest net force on a disk (the residual),
+RESIDUAL_CAP = 0.1       # ... the residual bound itself capped at this fraction of the median force
 
 
 @dataclass
@@ -138,18 +147,27 @@ def analyze(cell, margin: float = 0.05, eig_tol: float = 1e-12, with_hessian: bo
     else:
         nd, stab = -1, "assembly"
     overl = [o for *_, o in pp] + [o for *_, o in pb]
+    f_pp = -law.dudr(cell.eps_pp, ov_pp, it.pp_geo[:, 2]) if len(r_pp) else np.zeros(0)   # contact forces
+    f_pb = -law.dudr(cell.eps_pb, ov_pb, it.pb_geo[:, 2]) if len(r_pb) else np.zeros(0)
     alive_pp = np.array([j not in rset and k not in rset for j, k in it.pp_ij], dtype=bool).reshape(-1)
     alive_pb = np.array([j not in rset for j in it.pb_jab[:, 0]], dtype=bool).reshape(-1)
     gaps = np.concatenate([-ov_pp[~cpp & alive_pp], -ov_pb[~cpb & alive_pb]])
     net = ContactNetwork(pp, pb, rat, nc, nd, stab, float(min(overl)) if overl else 0.0,
                          float(gaps.min()) if len(gaps) else float("inf"))
     # a "rattler" that overlaps something carries load (a chain between walls): not a packing
-    # ... but a rattler resting on a neighbour with an overlap at the FIRE residual level (~1e-13,
-    # six orders below the contact overlaps at p_t) carries no load: only overlaps above
-    # LOADED_FRACTION x the median contact overlap make a rattler load-bearing
-    floor = LOADED_FRACTION * float(np.median(overl)) if overl else 0.0
-    lp = cpp & (ov_pp > floor)
-    lb = cpb & (ov_pb > floor)
+    # ... but a rattler resting on a neighbour with a force at the FIRE residual level (~1e-13, six
+    # orders below the contact forces at p_t) carries no load: only forces above LOADED_FRACTION x
+    # the median force of the non-rattler contacts make a rattler load-bearing
+    # ... and nothing at or below the force residual the minimizer left (a few times the largest net
+    # force on a disk: with stiff walls FIRE's state-scaled tolerance is ~1e-3 of the contact forces)
+    alive_f = np.concatenate([f_pp[cpp & alive_pp], f_pb[cpb & alive_pb]])
+    floor = LOADED_FRACTION * float(np.median(alive_f)) if len(alive_f) else 0.0
+    if rat:
+        F = P.energy_forces(cell)[1][: 2 * cell.n].reshape(-1, 2)
+        residual = RESIDUAL_FACTOR * float(np.hypot(F[:, 0], F[:, 1]).max())
+        floor = max(floor, min(residual, RESIDUAL_CAP * floor / LOADED_FRACTION))
+    lp = cpp & (f_pp > floor)
+    lb = cpb & (f_pb > floor)
     net.loaded_rattlers = sorted({int(j) for (j, k) in it.pp_ij[lp] for j in (j, k) if j in rset}
                                  | {int(j) for j in it.pb_jab[lb, 0] if j in rset})
     if with_hessian:

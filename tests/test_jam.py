@@ -47,6 +47,43 @@ def test_jam_is_reproducible_and_reaches_target(bc):
     assert abs(pressure(a.cell) - a.pressure) < 1e-4 * 1e-7
 
 
+@pytest.mark.parametrize("n, seed, eps_pb", [(4, 3, 100.0), (4, 9, 1000.0)])
+def test_a_rattler_touching_at_the_residual_of_a_stiff_wall_cell_is_not_a_load(n, seed, eps_pb):
+    """Stiff walls: a wall contact carries the disks' force at an overlap eps_pb times smaller, and
+    FIRE's state-scaled tolerance leaves net forces ~1e-3 of the contact forces.  A rattler touching
+    a neighbour at that residual carries no load: the reduced Hessian is positive definite, and the
+    rattler's contact forces are below the residual bound, far below the network's forces."""
+    from enumjam import potentials as P
+    from enumjam.potentials import law
+
+    cell = jam("fxw", n, seed=seed, eps_pb=eps_pb).cell
+    net = analyze(cell)
+    assert net.rattlers and net.loaded_rattlers == [] and net.stable
+    it = P.interactions(cell, 0.0)
+    d = law.overlap(np.hypot(it.pp_geo[:, 0], it.pp_geo[:, 1]), it.pp_geo[:, 2])
+    f = -law.dudr(cell.eps_pp, d, it.pp_geo[:, 2])
+    rat = set(net.rattlers)
+    touch = [fk for (j, k), fk in zip(it.pp_ij, f) if fk > 0 and (j in rat or k in rat)]
+    net_forces = [fk for (j, k), fk in zip(it.pp_ij, f) if fk > 0 and j not in rat and k not in rat]
+    F = P.energy_forces(cell)[1][: 2 * cell.n].reshape(-1, 2)
+    assert touch and max(touch) < 10 * np.hypot(F[:, 0], F[:, 1]).max() < 1e-2 * np.median(net_forces)
+
+
+def test_a_loaded_rattler_of_a_stiff_wall_cell_buckles():
+    """fxw N = 16 seed 6 at eps_pb = 100 ends at p_t with disk 8 held between a disk and a wall by
+    contact forces of the network's size: a load-bearing chain.  It is rejected, and rightly: the
+    Hessian with the chain included has a negative eigenvalue (the chain buckles sideways)."""
+    from enumjam import potentials as P
+    from enumjam.contacts import complement, rigid_modes
+
+    cell = jam("fxw", 16, seed=6, eps_pb=100.0).cell
+    net = analyze(cell)
+    assert net.loaded_rattlers and not net.stable
+    H = P.hessian(cell)
+    B = complement(rigid_modes(cell, cell.free.copy()), len(H))
+    assert np.linalg.eigvalsh(B.T @ H @ B)[0] < -1e-3 * cell.eps_pb * P.pressure(cell)
+
+
 def test_a_rattler_resting_at_the_residual_level_is_not_a_load_bearing_chain():
     """pbc N=8 seed 19: disk 1 is a rattler touching two neighbours with overlaps ~5e-14 (the FIRE
     residual), six orders below the contact overlaps; the full Hessian, rattler included, is positive
