@@ -319,7 +319,9 @@ def newton(topo: Topology, p_target, precision="float64", dps=50, x_start=None, 
     linear, so the floor test applies only below the converged tolerance.  Iteration stops at ``tol``,
     at the floor of the working precision, or after three steps without progress.  ``converged`` means
     the final residual is below max(tol, 1e-6 p, `float64_floor`) in float64 and max(tol, 10^(-dps/2) p)
-    in mpmath.
+    in mpmath.  When the damped iteration ends without converging, undamped (full) Newton steps are
+    tried from the same start and the better of the two kept: backtracking can crawl along a curved
+    valley that full steps leave for one step before converging quadratically.
     mpmath work runs at ``dps`` digits inside ``mp.workdps``: the global precision is left as it was.
     """
     with mp.workdps(dps) if precision != "float64" else nullcontext():
@@ -355,14 +357,30 @@ def _newton(topo, p_target, precision, dps, x_start, rho_start, max_iter, tol, m
         tol = 5e-14 if tol is None else tol
         ok_tol = max(tol, 1e-6 * p_target, float64_floor(topo.cell))
     u = [x0[i] for i in topo.unknown] + [rho]
-    hist = []
     if mixed and precision != "float64":
         return _newton_mixed(topo, x0, u, p_target, tol, ok_tol, max_iter)
+    out = _newton_loop(topo, x0, u, p_target, precision, max_iter, tol, ok_tol, True)
+    if out[3]:
+        return out
+    # Backtracking that demands a smaller residual at every step can crawl along a curved valley
+    # (hypostatic flw cells at stiff walls: 5e-10 -> 4e-10 in 200 steps) where full Newton steps
+    # leave it for one step and then converge quadratically: retry undamped, keep the better
+    undamped = _newton_loop(topo, x0, list(u), p_target, precision, max_iter, tol, ok_tol, False)
+    return undamped if undamped[2][-1] < out[2][-1] else out
+
+
+def _newton_loop(topo, x0, u, p_target, precision, max_iter, tol, ok_tol, damped):
+    """The Gauss-Newton iteration of `newton`; ``damped``: halve a step (up to 12 times) until the
+    residual norm decreases; undamped: full steps, and the best iterate is returned."""
+    hist = []
+    best = (float("inf"), u)
     for _ in range(max_iter):
         r, J = _system(topo, x0, u, p_target, precision)
         nres = len(r) - len(topo.gauge)
         hist.append(max(abs(v) for v in r[:nres]))
-        norm = _residual_norm(topo, x0, u, p_target, precision)
+        if not damped and hist[-1] < best[0]:
+            best = (hist[-1], u)
+        norm = _residual_norm(topo, x0, u, p_target, precision) if damped else None
         if hist[-1] < tol:
             break
         if len(hist) > 2 and hist[-1] >= 0.5 * hist[-2] and hist[-1] < ok_tol:
@@ -378,10 +396,13 @@ def _newton(topo, p_target, precision, dps, x_start, rho_start, max_iter, tol, m
         step = 1.0 if precision == "float64" else mp.mpf(1)
         for _ in range(12):
             trial = [a + step * b for a, b in zip(u, du)]
-            if _residual_norm(topo, x0, trial, p_target, precision) < norm:
+            if not damped or _residual_norm(topo, x0, trial, p_target, precision) < norm:
                 break
             step = step / 2
         u = trial
+    if not damped and best[0] < hist[-1]:
+        u = best[1]
+        hist.append(best[0])
     x = list(x0)
     for m, idx in enumerate(topo.unknown):
         x[idx] = u[m]

@@ -161,6 +161,33 @@ def test_float64_refinement_accepts_the_float64_floor_of_stiff_walls():
     assert abs(F[rf.cell.free]).max() < 1e-3 * 1e-7      # far below the contact forces (~p_t)
 
 
+@pytest.mark.parametrize("n, seed", [(4, 0), (8, 7)])
+def test_hypostatic_flw_refinement_at_stiff_walls_leaves_the_backtracking_crawl(n, seed):
+    """eps_pb = 1000, hypostatic flw: backtracking Newton (each step must lower the residual) crawls
+    along a curved valley (5e-10 -> 4e-10 in 200 steps); full steps leave the valley for one step and
+    then converge.  The refinement converges, and independently of Newton's own residual the state is
+    a force-balanced packing at p_t with the sample's contact network."""
+    from enumjam import refine as R
+    from enumjam.refine import float64_floor, topology
+
+    r = jam("flw", n, seed=seed, eps_pb=1000.0)
+    net = analyze(r.cell)
+    assert r.ok and net.stability == "hypostatic" and net.stable
+    topo = topology(r.cell, net)
+    x0 = list(r.cell.x)
+    u0 = [x0[i] for i in topo.unknown] + [1.0]
+    ok_tol = max(1e-13, float64_floor(r.cell))
+    assert not R._newton_loop(topo, x0, u0, 1e-7, "float64", 200, 5e-14, ok_tol, True)[3]  # the crawl
+    rf = refine(r.cell, 1e-7, net=net)
+    assert rf.converged and rf.network_ok
+    _, F = energy_forces(rf.cell)
+    keep = rf.cell.free.copy()
+    for j in net.rattlers:
+        keep[2 * j: 2 * j + 2] = False
+    assert np.abs(F[keep]).max() < float64_floor(r.cell) < 1e-2 * 1e-7
+    assert abs(pressure(rf.cell) - 1e-7) < float64_floor(r.cell)     # p_t, to the float64 floor
+
+
 def test_refinement_leaves_no_rattler_loaded():
     """A rattler rests on a neighbour at the FIRE residual level; the refinement moves and resizes the
     neighbours, and with stiff walls (contact overlaps ~1e-10, so the loaded-rattler threshold is
