@@ -28,9 +28,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import potentials as P
-from .potentials import law
 from .analytic.maxwell import n_dof as maxwell_n_dof
 from .analytic.maxwell import stability as maxwell_stability
+from .potentials import law
 
 LOADED_FRACTION = 1e-3   # a rattler contact force above this fraction of the median contact force is load
 RESIDUAL_FACTOR = 10.0   # ... and above this multiple of the largest net force on a disk (the residual),
