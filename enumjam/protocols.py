@@ -46,7 +46,9 @@ from .potentials import polygon_area
 
 PROTOCOLS = {"paper": 5e-4, "fast": 0.3, "discover": 0.05}   # initial packing fraction of each protocol
 # "discover" is not the ladder: growth, bracket and secant (`enumjam.discover`; phi0 per boundary there)
-RETRY_VERTEX_MASS = 3.0   # flw: a compression FIRE could not finish is redone with this vertex mass
+RETRY_VERTEX_MASS = 3.0   # flw: a compression FIRE could not finish is redone with this vertex mass,
+RETRY_VERTEX_MASS_2 = 10.0   # ... and once more with this one if that fails too (stiff walls),
+RETRY_STEPS_2 = 4            # with this many times FIRE's step budget
 P_RESOLUTION = 10.0   # pressure band >= P_RESOLUTION x the force tolerance (units sigma_s = 1)
 
 
@@ -108,7 +110,9 @@ def jam_loop(x, free, radii, lattice, cell_start, cell_verts, springs, rest, eps
     failure into a success, never changes a converged run.  So does the one retry of a flw
     compression that FIRE could not finish (max steps or the uphill limit): it is redone from its
     start with wall vertices of mass RETRY_VERTEX_MASS (`FireParams.vertex_mass`), kept for the rest
-    of the run.  A FIRE failure (`enumjam.fire.FIRE_STATUS` s = 1, 2, 3) ends the loop with status 2 + s.
+    of the run, and if that fails too, once more with RETRY_VERTEX_MASS_2 and RETRY_STEPS_2 times the
+    step budget (stiff walls, eps_pb >= 100: a vertex carries the lever-rule share of every stiff
+    wall contact on its two walls).  A FIRE failure (`enumjam.fire.FIRE_STATUS` s = 1, 2, 3) ends the loop with status 2 + s.
     """
     nv = (len(x) - 2 * n) // 2
     xs = x.copy()
@@ -142,12 +146,15 @@ def jam_loop(x, free, radii, lattice, cell_start, cell_verts, springs, rest, eps
             total_steps += int(st[S_STEP])
             if status == 1 and st[S_FMAX] < FLOOR_ACCEPT * floor:
                 status = 0   # out of steps at the float64 floor: as converged as float64 allows
-            if not ((status == 1 or status == 2) and movable_walls and prm[P_VMASS] == 1.0):
+            if not ((status == 1 or status == 2) and movable_walls
+                    and (prm[P_VMASS] == 1.0 or prm[P_VMASS] == RETRY_VERTEX_MASS)):
                 break
             # the flw ring near FIRE's stability limit: redo this compression from its start with
             # heavier vertices (the same minima, another path), and keep them for the rest of the run
             prm = prm.copy()
-            prm[P_VMASS] = RETRY_VERTEX_MASS
+            if prm[P_VMASS] == RETRY_VERTEX_MASS:
+                max_steps *= RETRY_STEPS_2
+            prm[P_VMASS] = RETRY_VERTEX_MASS if prm[P_VMASS] == 1.0 else RETRY_VERTEX_MASS_2
             x[:] = xs
             lattice[:, :] = ls
             rest[:] = rs

@@ -177,6 +177,24 @@ def test_a_flw_compression_fire_cannot_finish_is_redone_with_heavier_vertices():
     assert heavy.status == 0 and abs(pressure(heavy.cell) / 1e-7 - 1) < 1e-3
 
 
+def test_a_stiff_wall_flw_compression_gets_a_second_heavier_retry():
+    """flw N = 8 seed 1 at eps_pb = 1000: a compression fails with unit vertex masses and again with
+    mass 3 (every stiff wall contact on a vertex's two walls loads it by the lever rule); redone with
+    mass 10 and four times the step budget it converges, and the jam ends at p_t in a force-balanced,
+    stable packing, refined at p_t with its network."""
+    from enumjam.contacts import analyze
+    from enumjam.refine import refine
+
+    r = jam("flw", 8, seed=1, eps_pb=1000.0)
+    assert r.status == 0, r.status
+    assert abs(pressure(r.cell) / 1e-7 - 1) < 1e-2
+    assert _relative_residual(r) < 1e-2
+    net = analyze(r.cell)
+    assert net.stable
+    rf = refine(r.cell, 1e-7, net=net)
+    assert rf.converged and rf.network_ok
+
+
 def test_spring_stiffness_is_taken_at_the_jammed_density():
     """k_max of a dilute flw cell is the one it has at phi = PHI_DENSE: scaling the cell to that
     density (rest lengths with it) gives the same k_max, computed from the cell as it is there."""
