@@ -112,7 +112,8 @@ def jam_loop(x, free, radii, lattice, cell_start, cell_verts, springs, rest, eps
     start with wall vertices of mass RETRY_VERTEX_MASS (`FireParams.vertex_mass`), kept for the rest
     of the run, and if that fails too, once more with RETRY_VERTEX_MASS_2 and RETRY_STEPS_2 times the
     step budget (stiff walls, eps_pb >= 100: a vertex carries the lever-rule share of every stiff
-    wall contact on its two walls).  A FIRE failure (`enumjam.fire.FIRE_STATUS` s = 1, 2, 3) ends the loop with status 2 + s.
+    wall contact on its two walls).  A FIRE failure (`enumjam.fire.FIRE_STATUS` s = 1, 2, 3) ends
+    the loop with status 2 + s.
     """
     nv = (len(x) - 2 * n) // 2
     xs = x.copy()
