@@ -187,6 +187,7 @@ class JamResult:
     n_fire_steps: int
     max_force: float
     seconds: float
+    escapes: int = 0     # saddles left by `escape_saddles` (0: the paper protocol's own end state)
 
     @property
     def ok(self) -> bool:
@@ -234,17 +235,69 @@ def jam_cell(cell: Cell, p_target: float = 1e-7, p_tol: float = 1e-4, dphi: floa
 
 def jam(bc: str, n: int, ratio: float = 1.4, seed: int = 0, p_target: float = 1e-7,
         eps_pb: float = 1.0, eps_bb: float = 1.0, protocol: str = "paper", p_tol: float = 1e-4,
-        fire: FireParams | None = None) -> JamResult:
-    """A seeded, reproducible jammed cell: random start (protocol's phi0) then `jam_cell`."""
+        fire: FireParams | None = None, escape: int = 0) -> JamResult:
+    """A seeded, reproducible jammed cell: random start (protocol's phi0) then `jam_cell`;
+    ``escape`` > 0: leave an unstable end state that many times at most (`escape_saddles`)."""
     validate(bc, n, ratio, eps_pb, eps_bb, p_target)
     if protocol not in PROTOCOLS:
         raise EnumjamError(f"unknown protocol {protocol!r}: choose one of {', '.join(PROTOCOLS)}")
+    if not (isinstance(escape, int) and escape >= 0):
+        raise EnumjamError(f"escape must be a non-negative integer, got {escape!r}")
     if protocol == "discover":
         from .discover import PHI0, discover_cell
         cell = random_cell(bc, n, ratio, seed, PHI0[bc], eps_pb=eps_pb, eps_bb=eps_bb)
-        return discover_cell(cell, p_target=p_target, p_tol=p_tol, fire=fire)
-    cell = random_cell(bc, n, ratio, seed, PROTOCOLS[protocol], eps_pb=eps_pb, eps_bb=eps_bb)
-    return jam_cell(cell, p_target=p_target, p_tol=p_tol, fire=fire)
+        res = discover_cell(cell, p_target=p_target, p_tol=p_tol, fire=fire)
+    else:
+        cell = random_cell(bc, n, ratio, seed, PROTOCOLS[protocol], eps_pb=eps_pb, eps_bb=eps_bb)
+        res = jam_cell(cell, p_target=p_target, p_tol=p_tol, fire=fire)
+    return escape_saddles(res, p_target, p_tol, fire, escape) if escape else res
+
+
+ESCAPE_STEP = 1e-2   # displacement (sigma_s, largest DOF) along the softest mode that leaves a saddle
+
+
+def softest_mode(cell: Cell) -> tuple[float, np.ndarray]:
+    """(lambda_min, v): the lowest eigenpair of the Hessian over every free DOF, rattlers included and
+    the rigid-body modes projected out (`enumjam.contacts.rigid_modes`); v over all DOFs, zero on the
+    clamped ones.  lambda_min < 0 is a saddle: the energy falls along +-v."""
+    from .contacts import complement, rigid_modes
+    from .potentials import hessian
+
+    H = hessian(cell)
+    B = complement(rigid_modes(cell, cell.free.copy()), len(H))
+    w, V = np.linalg.eigh(B.T @ H @ B)
+    v = np.zeros(len(cell.x))
+    v[cell.free] = B @ V[:, 0]
+    return float(w[0]), v
+
+
+def escape_saddles(res: JamResult, p_target: float = 1e-7, p_tol: float = 1e-4,
+                   fire: FireParams | None = None, tries: int = 3) -> JamResult:
+    """Leave an unstable end state of a jam: while `enumjam.contacts.analyze` finds it not mechanically
+    stable, displace it by ESCAPE_STEP along its softest mode (`softest_mode`: a negative eigenvalue
+    at a saddle, e.g. a chain of disks between walls that buckles sideways) and run protocol 1 again
+    from there (`jam_cell`: compress, minimize, restore and halve to p_t), at most ``tries`` times.
+    Not part of the paper protocol, which rejects such states (docs/model.md); `jam(escape=K)` and
+    ``enumjam jam --escape K`` opt in.  Returns the last result with ``escapes`` set and the work of
+    every attempt summed."""
+    from .contacts import analyze
+
+    out = res
+    for k in range(tries):
+        if out.status != 0 or analyze(out.cell).stable:
+            break
+        cell = out.cell.copy()
+        _, v = softest_mode(cell)
+        x = cell.x.copy()
+        x += ESCAPE_STEP * v / max(float(np.abs(v).max()), 1e-300)
+        cell.set_x(x)
+        nxt = jam_cell(cell, p_target=p_target, p_tol=p_tol, fire=fire)
+        nxt.n_compressions += out.n_compressions
+        nxt.n_fire_steps += out.n_fire_steps
+        nxt.seconds += out.seconds
+        nxt.escapes = k + 1
+        out = nxt
+    return out
 
 
 def compress_to(cell: Cell, p_target: float, p_tol: float = 1e-4, fire: FireParams | None = None,

@@ -17,7 +17,10 @@ status 0 (target pressure reached), `analyze(...).stable` (no negative or extra 
 loaded rattler), float64 Newton refinement at p_t (`enumjam.refine.refine`: converged and the contact
 network unchanged), and a modulus: linear-response G(theta = 0.37) of the refined state
 (`enumjam.mechanics.elastic.elastic`), finite, with a positive smallest reduced eigenvalue.
-A jam that passes all of them is *verified*.  On seeds 0 and 1 of N <= 8 the float64 phi_J
+A jam that passes all of them is *verified*.  A jam that reaches p_t in a state that is not
+mechanically stable is rejected (the paper protocol's rule); it is then also left along its softest
+mode and jammed again (`enumjam.protocols.escape_saddles`, as `enumjam jam --escape 3`) and that end
+state checked the same way: the report gives both rates.  On seeds 0 and 1 of N <= 8 the float64 phi_J
 (Richardson, `phi_j_float`) is compared with a 100-digit reference (`jamming_point(dps=100)`).
 A setting that `jam` refuses up front (EnumjamError, one line) is reported as refused, with the reason.
 
@@ -53,6 +56,7 @@ NS = (2, 4, 8, 16)
 THETA = 0.37
 BASE = {"ratio": 1.4, "eps_pb": 1.0, "eps_bb": 1.0, "p": 1e-7}
 DECADES = (1e-2, 1e-1, 1e1, 1e2, 1e3)
+ESCAPE_TRIES = 3     # saddles left at most, for the escape measurement of rejected jams
 
 
 def settings() -> dict:
@@ -92,10 +96,8 @@ def run_one(name, prm, bc, n, seed, reference: bool) -> dict:
     import mpmath as mp
 
     from enumjam import refine as R
-    from enumjam.contacts import analyze
     from enumjam.errors import EnumjamError
-    from enumjam.mechanics import elastic as E
-    from enumjam.protocols import jam
+    from enumjam.protocols import escape_saddles, jam
 
     rec = dict(setting=name, bc=bc, n=n, seed=seed, **prm)
     t0 = time.perf_counter()
@@ -106,7 +108,39 @@ def run_one(name, prm, bc, n, seed, reference: bool) -> dict:
         return rec
     rec.update(status=r.status, steps=r.n_fire_steps, fire_force=r.max_force, p_stop=r.pressure,
                jam_sec=r.seconds)
-    stage = "jam"
+    net = checks(r, prm, rec)
+    rec["verified"] = verified(rec)
+    if r.status == 0 and rec.get("stable") is False:
+        # the paper protocol rejects an unstable end state; measured beside it: does leaving the
+        # saddle (`escape_saddles`, jam --escape) reach a verified packing?
+        esc = {}
+        try:
+            r2 = escape_saddles(r, prm["p"], tries=ESCAPE_TRIES)
+            esc.update(status=r2.status, escapes=r2.escapes)
+            checks(r2, prm, esc)
+        except Exception as ex:  # noqa: BLE001
+            esc["error"] = f"escape: {type(ex).__name__}: {str(ex)[:120]}"
+        rec["escape"] = esc
+        rec["escape_verified"] = verified(esc)
+    if reference and rec["verified"]:       # phi_J is measured, not part of the verification
+        try:
+            pj = R.jamming_point(r.cell, dps=100, net=net)
+            pf = R.phi_j_float(r.cell, prm["p"], net=net)
+            rec["phiJ_err"] = float(abs(mp.mpf(pf) - pj))
+        except Exception as ex:  # noqa: BLE001
+            rec["phiJ_error"] = f"{type(ex).__name__}: {str(ex)[:120]}"
+    rec["sec"] = time.perf_counter() - t0
+    return rec
+
+
+def checks(r, prm, rec):
+    """analyze, refine, modulus of a jam's end state, each outcome a field of ``rec``; returns the
+    contact network (None if the jam failed or analyze raised)."""
+    from enumjam import refine as R
+    from enumjam.contacts import analyze
+    from enumjam.mechanics import elastic as E
+
+    stage, net = "jam", None
     try:
         if r.status == 0:
             stage = "analyze"
@@ -123,16 +157,7 @@ def run_one(name, prm, bc, n, seed, reference: bool) -> dict:
                 rec.update(G=G, min_eig=float(el.min_eig))
     except Exception as ex:  # noqa: BLE001 - a failure of the engine is the measurement
         rec["error"] = f"{stage}: {type(ex).__name__}: {str(ex)[:120]}"
-    rec["verified"] = verified(rec)
-    if reference and rec["verified"]:       # phi_J is measured, not part of the verification
-        try:
-            pj = R.jamming_point(r.cell, dps=100, net=net)
-            pf = R.phi_j_float(r.cell, prm["p"], net=net)
-            rec["phiJ_err"] = float(abs(mp.mpf(pf) - pj))
-        except Exception as ex:  # noqa: BLE001
-            rec["phiJ_error"] = f"{type(ex).__name__}: {str(ex)[:120]}"
-    rec["sec"] = time.perf_counter() - t0
-    return rec
+    return net
 
 
 def verified(rec) -> bool:
@@ -209,6 +234,7 @@ def report(done: dict, seeds_wanted: int) -> str:
         if not rs:
             continue
         ok = sum(r["verified"] for r in rs)
+        ok_esc = sum(r["verified"] or bool(r.get("escape_verified")) for r in rs)
         refused = [r for r in rs if "refused" in r]
         modes = defaultdict(int)
         for r in rs:
@@ -222,6 +248,7 @@ def report(done: dict, seeds_wanted: int) -> str:
         rate = ok / len(rs)
         rows.append([name, ", ".join(bcs), f"{len(seeds)}", len(rs), ok, f"{100 * rate:.1f}",
                      "yes" if rate >= 0.99 else ("refused" if len(refused) == len(rs) else "**no**"),
+                     f"{100 * ok_esc / len(rs):.1f}",
                      "; ".join(f"{k}: {v}" for k, v in sorted(modes.items())) or "-",
                      fmt(max(fres)) if fres else "-", fmt(max(rres)) if rres else "-",
                      (f"{fmt(max(perr))} ({len(perr)})" if perr else "-")
@@ -231,13 +258,19 @@ def report(done: dict, seeds_wanted: int) -> str:
                 fails.append(r)
     n_all = len(done)
     n_ok = sum(r["verified"] for r in done.values())
+    n_esc = sum(r["verified"] or bool(r.get("escape_verified")) for r in done.values())
     miss = [r[0] for r in rows if r[6] == "**no**"]
-    hdr = ["setting", "boundaries", "seeds", "jams", "verified", "%", ">= 99 %", "failures by first failed check",
+    miss_esc = [r[0] for r in rows if float(r[7]) < 99.0]
+    hdr = ["setting", "boundaries", "seeds", "jams", "verified", "%", ">= 99 %",
+           "% with saddles left (--escape 3)", "failures by first failed check",
            "max FIRE |F| (status 0)", "max refine residual", "max |phi_J(f64) - phi_J(100 digits)| (cells)"]
     md = [(f"{n_ok} of {n_all} jams verified ({100 * n_ok / max(n_all, 1):.1f} %), {len(rows)} settings, "
           f"seeds 0..{seeds_wanted - 1} wanted per (setting, boundary, N), N in {{2, 4, 8, 16}}; "
           f"{sum(r['sec'] for r in done.values()) / 60:.1f} min of jams and checks. Settings below 99 %: "
-          f"{', '.join(miss) if miss else 'none'}."), "",
+          f"{', '.join(miss) if miss else 'none'}.  With the rejected (unstable) end states left along "
+          f"their softest mode (`escape_saddles`, `enumjam jam --escape 3`): {n_esc} of {n_all} "
+          f"({100 * n_esc / max(n_all, 1):.1f} %), settings below 99 %: "
+          f"{', '.join(miss_esc) if miss_esc else 'none'}."), "",
           "| " + " | ".join(hdr) + " |", "|" + "---|" * len(hdr)]
     md += ["| " + " | ".join(str(c) for c in r) + " |" for r in rows]
     md += ["", f"Failures ({len(fails)}), each with its reproducer (run from the repository root):", ""]
@@ -249,6 +282,11 @@ def report(done: dict, seeds_wanted: int) -> str:
                 f"stability {r.get('stability')}" if r.get("status") == 0 else "")
             if "refine_res" in r and not (r.get("refine_ok") and r.get("network_ok")):
                 detail = f"refine residual {r['refine_res']:.1e}, network_ok {r.get('network_ok')}"
+            if "escape" in r:
+                e = r["escape"]
+                detail += (f"; escape: verified packing after {e.get('escapes')} saddle(s)"
+                           if r.get("escape_verified")
+                           else f"; escape: not verified ({why(e) if 'status' in e else e.get('error')})")
             md.append(f"| {r['setting']} | {r['bc']} | {r['n']} | {r['seed']} | {why(r)} | "
                       f"{fmt(r.get('fire_force'))} / {fmt(r.get('p_stop'))} | {detail} | "
                       f"`python studies/stability_matrix.py --case \"{r['setting']}\" {r['bc']} {r['n']} {r['seed']}`"
@@ -292,7 +330,10 @@ def head_text(seeds: int, journal: Path, title: str, done: dict) -> str:
             f"(jams run at commit {', '.join(revs)}, '?' = not recorded; journal {jr}). A jam is *verified* when it "
             f"reaches p_t (status 0), is mechanically stable (`analyze`), refines in float64 at p_t "
             f"(converged, contact network unchanged) and has a finite linear-response G(0.37) with a "
-            f"positive smallest eigenvalue. Target: >= 99 % verified in every setting.")
+            f"positive smallest eigenvalue. Target: >= 99 % verified in every setting. A jam whose end "
+            f"state is not mechanically stable is rejected, as the paper protocol rejects it; beside it, "
+            f"the same end state is left along its softest mode and jammed again (`escape_saddles`, at "
+            f"most {ESCAPE_TRIES} times) and checked the same way.")
 
 
 def main(argv=None):

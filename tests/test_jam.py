@@ -1,4 +1,6 @@
 """The jamming-onset protocol against geometry it must reproduce."""
+import json
+
 import numpy as np
 import pytest
 
@@ -35,6 +37,41 @@ def test_two_monodisperse_disks_jam_on_the_diagonal():
         assert net.n_contacts == 5 and net.stability == "isostatic"
         assert pressure(cell) == pytest.approx(1e-7, rel=1e-4)
     assert n_stable >= 3
+
+
+def test_escape_leaves_the_buckling_chain_for_the_diagonal_packing():
+    """The monodisperse fxw N = 2 chain (phi = pi/8) is a saddle: its Hessian has a negative eigenvalue
+    (the disks slide sideways past each other).  `escape` displaces it along that mode and jams again:
+    the end state is the diagonal packing, phi_J = 2 pi / (2 + sqrt 2)^2, stable and isostatic.  The
+    default (escape = 0) is the paper protocol's own end state, unchanged."""
+    from enumjam.protocols import softest_mode
+
+    phi_diag = 2 * np.pi / (2.0 + np.sqrt(2.0)) ** 2
+    chains = [s for s in range(6) if not analyze(jam("fxw", 2, ratio=1.0, seed=s).cell).stable]
+    assert chains
+    for seed in chains:
+        plain = jam("fxw", 2, ratio=1.0, seed=seed)
+        lam, v = softest_mode(plain.cell)
+        assert lam < 0 and plain.escapes == 0 and plain.cell.phi() == pytest.approx(np.pi / 8, rel=1e-5)
+        res = jam("fxw", 2, ratio=1.0, seed=seed, escape=3)
+        net = analyze(res.cell)
+        assert res.ok and res.escapes >= 1 and net.stable and net.stability == "isostatic"
+        assert res.cell.phi() == pytest.approx(phi_diag, rel=1e-5) and res.cell.phi() > phi_diag
+        assert pressure(res.cell) == pytest.approx(1e-7, rel=1e-4)
+        assert res.n_fire_steps > plain.n_fire_steps          # the work of both attempts is counted
+
+
+def test_cli_jam_escape(capsys):
+    from enumjam.cli import main
+
+    seed = next(s for s in range(6) if not analyze(jam("fxw", 2, ratio=1.0, seed=s).cell).stable)
+    assert main(["jam", "--bc", "fxw", "--n", "2", "--ratio", "1", "--seed", str(seed), "--escape", "2",
+                 "--json"]) == 0
+    rec = json.loads(capsys.readouterr().out)
+    assert rec["stable"] and rec["escapes"] == 1
+    assert main(["jam", "--bc", "fxw", "--n", "2", "--escape", "-1"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "--escape" in err and "\n" not in err
 
 
 @pytest.mark.parametrize("bc", ["pbc", "fxw", "flw"])

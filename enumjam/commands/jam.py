@@ -25,6 +25,9 @@ def register(sub):
                    help="paper (start at phi=5e-4), fast (phi=0.3) or discover (phi=0.05, growing steps "
                         "and a secant to p_t; docs/discovery.md)")
     p.add_argument("--ftol", type=positive_float, default=None, help="FIRE force tolerance (default: FIRE's own)")
+    p.add_argument("--escape", type=nonneg_int, default=0, metavar="K",
+                   help="leave an unstable end state (a saddle) along its softest mode and jam again, at most "
+                        "K times (default 0: the paper protocol, which rejects such states)")
     p.add_argument("--force", action="store_true", help="allow N beyond the size limit")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--plot", metavar="FILE.png", help="draw the jammed cell (any format matplotlib writes)")
@@ -53,7 +56,7 @@ def jam_report(res, ratio, seed) -> dict:
         "min_overlap": net.min_overlap, "min_gap": net.min_gap if np.isfinite(net.min_gap) else None,
         "ambiguous": net.ambiguous,
         "contacts": net.edges(), "status": res.status, "n_compressions": res.n_compressions,
-        "n_fire_steps": res.n_fire_steps, "seconds": res.seconds,
+        "n_fire_steps": res.n_fire_steps, "seconds": res.seconds, "escapes": res.escapes,
     }
     rec.update(cell_to_dict(cell))
     return rec, net
@@ -73,7 +76,7 @@ def run(args):
     # walls, the step budget of low target pressures), as `enumjam.protocols.jam` chooses them
     fire = None if args.ftol is None else FireParams(ftol=args.ftol)
     res = jam(args.bc, args.n, args.ratio, args.seed, args.p_target, args.eps_pb, args.eps_bb,
-              args.protocol, p_tol=args.p_tol, fire=fire)
+              args.protocol, p_tol=args.p_tol, fire=fire, escape=args.escape)
     rec, net = jam_report(res, args.ratio, args.seed)
     if args.plot:
         from ..plot import save_cell_plot
@@ -85,7 +88,8 @@ def run(args):
               f"({res.n_compressions} compressions, {res.n_fire_steps} FIRE steps)")
         print(f"  phi = {rec['phi']:.10f}   p = {rec['pressure']:.6e}   max |F| = {rec['max_force']:.2e}")
         print(f"  N_c = {net.n_contacts}  N_d = {net.n_dof}  rattlers = {net.n_rattlers}  "
-              f"{net.stability}, {'mechanically stable' if net.stable else 'NOT mechanically stable'}")
+              f"{net.stability}, {'mechanically stable' if net.stable else 'NOT mechanically stable'}"
+              + (f"  ({res.escapes} saddle(s) left)" if res.escapes else ""))
     if res.status != 0:
         raise EnumjamError(f"jamming failed: {STATUS[res.status]}")
     return 0
