@@ -149,9 +149,30 @@ def build(meta: dict, classes: list, samples: dict, n_samples: int, discover: li
             counts[c] += 1
     dcounts, d_rejected, d_failed = _tally(discover or [], counts)
     arch = {k: _tally(v, counts)[0] for k, v in (archived or {}).items()}
-    entries, unverified = [], []
+    # a class repaired into another (a verdict, `enumjam.entries.reverify`): its samples count there
+    into = {e["id"]: e["repaired_into"] for e in classes if "repaired_into" in e}
+    moved = {}
+    for k, j in into.items():
+        moved[k] = (counts[k], dcounts[k] if discover else 0, {a: v[k] for a, v in arch.items()})
+        counts[j] += counts[k]
+        counts[k] = 0
+        if discover:
+            dcounts[j] += dcounts[k]
+            dcounts[k] = 0
+        for v in arch.values():
+            v[j] += v[k]
+            v[k] = 0
+    entries, unverified, repaired = [], [], []
     for e in sorted(classes, key=lambda e: e["id"]):
         e = dict(e)
+        if e["id"] in into:
+            c, dc, ac = moved[e["id"]]
+            if c or dc or any(ac.values()):
+                repaired.append({"id": e["id"], "into": into[e["id"]], "seed": e["seed"], "count": c,
+                                 **({"discover_count": dc} if discover else {}),
+                                 **{f"discover_{k}_count": v for k, v in ac.items()},
+                                 "reason": e["verify_reason"]})
+            continue
         e["count"] = counts[e["id"]]
         if discover:
             e["discover_count"] = dcounts[e["id"]]
@@ -192,6 +213,7 @@ def build(meta: dict, classes: list, samples: dict, n_samples: int, discover: li
         "format": FORMAT, "version": __version__, **{k: v for k, v in meta.items() if k != "type"},
         "samples": len(done), "samples_requested": n_samples, "rejected": rejected, "failed": failed,
         "unverified_samples": n_unverified, "unverified": unverified,
+        **({"repaired": repaired} if repaired else {}),
         **extra,
         "completeness": comp,
         "by_stability": {s: sum(1 for e in entries if e["stability"] == s)

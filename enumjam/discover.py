@@ -53,7 +53,7 @@ from .fire import (
     nl_new,
     params_for,
 )
-from .protocols import JamResult, _area, _scale, contained
+from .protocols import JamResult, _area, _scale, contained, degenerate
 
 # start (random centres).  The start decides which packings discovery can reach: from a moderate start
 # some classes are unreachable.  A walled cell cannot reach a packing of phi_J below its start (fxw N = 4
@@ -332,7 +332,7 @@ def retry_unstable(res: JamResult, seed: int, p_target: float = 1e-7, p_tol: flo
 
     net = analyze(res.cell) if res.ok else None
     attempt = 0
-    while attempt < retries and (net is None or not net.stable):
+    while attempt < retries and (net is None or not net.stable) and not degenerate(res.cell):
         attempt += 1
         cell = res.cell
         rng = np.random.default_rng([seed, attempt])

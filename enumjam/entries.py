@@ -77,7 +77,7 @@ def _new_entry(pid: int, res: dict, p_target: float, dps: int) -> dict:
         **contact_margins(rm.cell),
     }
     stored = C.entry_cell({"bc": cell.bc, "eps_pb": cell.eps_pb, "eps_bb": cell.eps_bb, "packings": [entry]}, pid)
-    entry["verified"], entry["verify_reason"] = verify(entry, stored)
+    entry["verified"], entry["verify_reason"] = verify(entry, stored, p_target)
     return entry
 
 
@@ -98,15 +98,22 @@ def contact_margins(cell) -> dict:
             "max_force": float(abs(F[keep]).max()) if keep.any() else 0.0}
 
 
-def verify(entry: dict, cell) -> tuple:
+FAMILY_RTOL = 1e-3   # falling flw family: phi_J within this fraction of phi(p_t) - phi_J of the linear one
+
+
+def verify(entry: dict, cell, p_target: float | None = None) -> tuple:
     """Is the stored representative the packing the samples were classified as?  Its contact network
-    (after rattler removal) must be the entry's, it must be stable, and phi_J < phi_at_target."""
+    (after rattler removal) must be the entry's, it must be stable, and phi_J < phi_at_target -- or,
+    for flw (the ring is free, so the polygon area is not set by the compression), phi may fall with
+    p along the packing's family: then phi_J must be where that family's line points (`falling_family`).
+    Returns (ok, reason); an ok entry on a falling family says so in its reason."""
     import mpmath as mp
 
     from .contacts import analyze
     net = analyze(cell)
-    reasons = []
-    if net.n_contacts != entry["n_contacts"] or sorted(net.rattlers) != sorted(entry["rattlers"]):
+    reasons, notes = [], []
+    same_net = net.n_contacts == entry["n_contacts"] and sorted(net.rattlers) == sorted(entry["rattlers"])
+    if not same_net:
         reasons.append(f"refined state has {net.n_contacts} contacts and rattlers {net.rattlers}, the samples "
                        f"{entry['n_contacts']} and {entry['rattlers']} (the refinement changed the network)")
     elif not net.stable:
@@ -114,8 +121,72 @@ def verify(entry: dict, cell) -> tuple:
     if not cell.encloses_disks():
         reasons.append("a disk lies outside the walls (the ring closed around part of the disks)")
     if not mp.mpf(entry["phi_J"]) < mp.mpf(entry["phi_at_target"]):
-        reasons.append("phi_J >= phi at the target pressure (the p -> 0 continuation left the family)")
-    return (not reasons), "; ".join(reasons)
+        fam = falling_family(entry, cell, p_target, net) if (cell.bc == "flw" and same_net and p_target) else None
+        if fam is None:
+            reasons.append("phi_J >= phi at the target pressure (the p -> 0 continuation left the family)")
+        else:
+            notes.append(fam)
+    return (not reasons), "; ".join(reasons or notes)
+
+
+def falling_family(entry: dict, cell, p_target: float, net=None) -> str | None:
+    """flw: does phi fall with p along this packing's family, with phi_J where the family's line points?
+
+    phi(p) = phi_J + (dphi/dp) p + O(p^2) along a fixed contact network.  Refined in float64 at p_t and
+    2 p_t with the network held (`enumjam.refine.refine`), the slope s = (phi(2 p_t) - phi(p_t)) / p_t
+    and phi(p_t) - s p_t must give phi_J to FAMILY_RTOL of phi(p_t) - phi_J, with s < 0.  A continuation
+    that left the family would land elsewhere.  Returns a description, or None if the test fails."""
+    import mpmath as mp
+
+    from .refine import refine
+    r1 = refine(cell, p_target, net=net)
+    r2 = refine(cell, 2 * p_target, net=net)
+    if not (r1.converged and r2.converged and r1.network_ok and r2.network_ok):
+        return None
+    slope = (float(r2.phi) - float(r1.phi)) / p_target
+    gap = float(mp.mpf(entry["phi_J"]) - mp.mpf(entry["phi_at_target"]))
+    predicted = -slope * p_target          # phi_J - phi(p_t) on the family's line
+    if not (slope < 0 and abs(gap - predicted) <= FAMILY_RTOL * abs(gap) + 1e-13):
+        return None
+    return (f"phi falls with p along this flw family (dphi/dp = {slope:.4g}): phi_J lies {gap:.3e} above "
+            f"phi(p_t), where the family's line points ({predicted:.3e})")
+
+
+def reverify(entry: dict, meta: dict, verified_entries: list) -> dict | None:
+    """A verdict on a logged entry that failed `verify` (`enumjam.logs.ResumeLog.add_verdict`), or None.
+
+    * Verified under the current rule (e.g. a flw family along which phi falls with p).
+    * Repaired: the stored representative is the refinement of the sample with its network held; when
+      that network did not survive (the sample held a cluster of disks by contacts at the FIRE residual,
+      ~1e-13, which open under refinement), the representative is analysed as it is, refined with its own
+      network, and classified against the verified classes (`enumjam.sampling.Classifier`): a match J
+      means the sample was a packing of class J all along, with those disks as rattlers."""
+    from .contacts import analyze
+    from .io import cell_to_dict
+    from .sampling import Classifier, describe
+
+    cell = C.entry_cell({"bc": meta["bc"], "eps_pb": meta["eps_pb"], "eps_bb": meta["eps_bb"],
+                         "packings": [entry]}, entry["id"])
+    ok, reason = verify(entry, cell, meta["p_target"])
+    if ok:
+        return {"id": entry["id"], "verified": True,
+                "reason": f"verified under the current rule{': ' + reason if reason else ''}"}
+    net = analyze(cell)
+    if net.n_contacts == entry["n_contacts"] and sorted(net.rattlers) == sorted(entry["rattlers"]):
+        return None
+    if not net.stable:
+        return None
+    res = {"seed": entry["seed"], "status": "ok", "n_contacts": net.n_contacts, "n_rattlers": net.n_rattlers,
+           "rattlers": net.rattlers, "n_dof": net.n_dof, "stability": net.stability,
+           "cell": cell_to_dict(cell), "net": net}
+    describe(res, meta["p_target"], cell)
+    j = Classifier(verified_entries).match(res)
+    if j is None:
+        return None
+    return {"id": entry["id"], "into": int(j),
+            "reason": f"the sample held disks {net.rattlers} by contacts at the FIRE residual that open under "
+                      f"refinement; with them rattlers ({net.n_contacts} contacts, {net.stability}) it is "
+                      f"class {j}"}
 
 
 def with_margins(entry: dict, meta: dict) -> dict:
@@ -137,7 +208,7 @@ def with_margins(entry: dict, meta: dict) -> dict:
         cell = c
     entry["rattlers_relaxed"] = True
     if "verified" not in entry:
-        entry["verified"], entry["verify_reason"] = verify(entry, cell)
+        entry["verified"], entry["verify_reason"] = verify(entry, cell, meta["p_target"])
     return {**entry, **contact_margins(cell)}
 
 

@@ -2,7 +2,9 @@
 
 - ``N<n>.log.jsonl`` (`ResumeLog`): a meta line, then one line per finished sample ``{"i", "seed",
   "class"}`` (class -1 rejected, -2 failed) and one per new class with its full entry; the catalog is
-  rebuilt from it (`enumjam.catalog.build`).
+  rebuilt from it (`enumjam.catalog.build`).  A class whose entry failed verification can get a later
+  ``verdict`` line (`enumjam.entries.reverify`): verified after all, or repaired ``into`` another class
+  (its samples count there); the entry line itself is never rewritten.
 - ``N<n>.discover.log`` (`DiscoverLog`): a discovery pass, a JSON meta line (with the sampler's
   ``discover_version``) and then only the class of sample i on line i + 2.
 - ``N<n>.discover-v<k>.log`` (`archived_discovery`): an earlier sampler version's discovery log, kept
@@ -42,6 +44,7 @@ class ResumeLog(_AppendOnly):
         self.path = Path(path)
         self.samples: dict = {}
         self.classes: list = []
+        self.verdicts: dict = {}
         self.meta = meta
         if self.path.exists():
             self._read()
@@ -84,6 +87,13 @@ class ResumeLog(_AppendOnly):
                 if any(c["id"] == e["id"] for c in self.classes):
                     raise EnumjamError(f"resume log {self.path} line {ln_no + 1}: class {e['id']} logged twice")
                 self.classes.append(e)
+            elif kind == "verdict" and seen_meta and _is_int(rec.get("id")) and isinstance(rec.get("reason"), str):
+                e = next((c for c in self.classes if c["id"] == rec["id"]), None)
+                if e is None or (rec.get("into") is not None and not _is_int(rec["into"])):
+                    raise EnumjamError(f"resume log {self.path} line {ln_no + 1}: a verdict on class "
+                                       f"{rec['id']}, which is not logged before it")
+                self.verdicts[rec["id"]] = rec
+                apply_verdict(e, rec)
             elif kind == "sample" and seen_meta and _is_int(rec.get("i")) and _is_int(rec.get("class")) \
                     and _is_int(rec.get("seed")) \
                     and rec["i"] >= 0 and rec["class"] >= -2:
@@ -107,11 +117,31 @@ class ResumeLog(_AppendOnly):
         self.classes.append(entry)
         self._append({"type": "class", "entry": entry})
 
+    def add_verdict(self, rec: dict):
+        """Append a verdict on a logged class (`enumjam.entries.reverify`) and apply it."""
+        rec = {"type": "verdict", **{k: v for k, v in rec.items() if k != "type"}}
+        e = next(c for c in self.classes if c["id"] == rec["id"])
+        self.verdicts[rec["id"]] = rec
+        apply_verdict(e, rec)
+        self._append(rec)
+
     def add_sample(self, i: int, seed: int, cls: int):
         rec = {"type": "sample", "i": i, "seed": seed, "class": cls}
         self.samples[i] = rec
         self._append(rec)
 
+
+
+def apply_verdict(entry: dict, rec: dict) -> None:
+    """A verdict line on a class entry: ``into`` J (repaired: a sample of another class, J) or
+    ``verified`` (true or false), with its ``reason``; the entry keeps its original fields."""
+    entry["verdict"] = rec["reason"]
+    if rec.get("into") is not None:
+        entry["repaired_into"] = int(rec["into"])
+        entry["verified"] = False
+    else:
+        entry["verified"] = bool(rec.get("verified"))
+    entry["verify_reason"] = rec["reason"]
 
 
 def discover_log_path(out) -> Path:

@@ -205,6 +205,15 @@ def contained(cell: Cell, status: int) -> int:
     """The status of a jam that reached the target with a disk outside the walls is `ESCAPED`: a
     flexible ring that closed around part of the disks is not a packing (`Cell.encloses_disks`)."""
     return ESCAPED if status == 0 and not cell.encloses_disks() else int(status)
+def degenerate(cell: Cell) -> bool:
+    """An end state nothing can be computed on: non-finite coordinates, or a flexible ring collapsed
+    to nothing (rest lengths or polygon area zero: a failed search in which ring and disks shrank
+    apart).  Only a failed jam can end so; its state is not analysed, reported or restarted from."""
+    if not np.isfinite(cell.x).all():
+        return True
+    return bool(cell.nv and (not len(cell.rest) or float(cell.rest.min()) <= 0.0 or not cell.area() > 0.0))
+
+
 FAILED_FIRE = (3, 4, 5)   # the statuses that are a FIRE failure (before the split: all were 3)
 
 

@@ -26,7 +26,7 @@ from .classify import (
     graph_hash,
     same_graph,
 )
-from .entries import new_entry, with_margins
+from .entries import new_entry, reverify, with_margins
 from .errors import EnumjamError
 from .guard import guarded
 
@@ -112,6 +112,22 @@ def quick_key(cell, net) -> tuple:
                for u in sig}
     phi = cell.phi()
     return (tuple(sorted(map(repr, sig.values()))), round(math.log(phi) / KEY_RTOL))
+
+
+def reverify_classes(log, meta) -> int:
+    """Give every logged class that failed verification and has no verdict yet its verdict
+    (`enumjam.entries.reverify`: verified under the current rule, or repaired into the class it is),
+    appended to the log.  Deterministic, so resumed and fresh runs agree.  Returns how many."""
+    added = 0
+    for e in list(log.classes):
+        if e.get("verified", True) or e["id"] in log.verdicts:
+            continue
+        good = [c for c in log.classes if c.get("verified", True) and "repaired_into" not in c]
+        v = reverify(e, meta, good)
+        if v is not None:
+            log.add_verdict(v)
+            added += 1
+    return added
 
 
 class Classifier:
@@ -278,6 +294,7 @@ def enumerate_packings(bc: str, n: int, samples: int, out, seed: int = 0, ratio:
     else:
         dlog = None
     log.classes[:] = [with_margins(e, pmeta) for e in log.classes]
+    reverify_classes(log, pmeta)
     pargs = (bc, n, ratio, eps_pb, eps_bb, "paper" if discovering else protocol, p_target)
     args = (bc, n, ratio, eps_pb, eps_bb, protocol, p_target)
     # classes whose per-class work an interrupt cut short: redo them from their first sample's seed
@@ -353,6 +370,7 @@ def enumerate_packings(bc: str, n: int, samples: int, out, seed: int = 0, ratio:
                     C.atomic_write_json(out, document())
                     last = time.monotonic()
             harvest(block=True)
+            reverify_classes(log, pmeta)
             finished = True
     finally:
         if bar is not None:

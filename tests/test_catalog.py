@@ -132,3 +132,32 @@ def test_class_entry_lost_in_an_interrupt_is_recomputed(serial, tmp_path):
     assert len(C.load(out)["packings"]) == len(serial["packings"])     # the old file is intact
     resumed = enumerate_packings(out=out, **ARGS)
     assert essence(resumed) == essence(serial)
+
+
+def test_a_verdict_is_appended_once_and_rebuilt_the_same(tmp_path):
+    """The committed flw N = 8 log carries a verdict (a class repaired into another).  Without it, a
+    resumed run derives the same verdict again (deterministic) and the same catalog; a verdict on a
+    class the log does not have is refused in one line."""
+    import shutil
+    from pathlib import Path
+
+    from enumjam.errors import EnumjamError
+
+    src = Path(__file__).resolve().parent.parent / "catalog" / "flw"
+    out = tmp_path / "N8.json"
+    shutil.copy(src / "N8.json", out)
+    lines = (src / "N8.log.jsonl").read_text().splitlines()
+    verdicts = [ln for ln in lines if '"type":"verdict"' in ln]
+    assert verdicts
+    (tmp_path / "N8.log.jsonl").write_text("\n".join(ln for ln in lines if ln not in verdicts) + "\n")
+    cat = enumerate_packings(bc="flw", n=8, samples=10_000, out=out, progress=False)
+    again = [ln for ln in (tmp_path / "N8.log.jsonl").read_text().splitlines() if '"type":"verdict"' in ln]
+    assert again == verdicts
+    committed = C.load(src / "N8.json")
+    assert essence(cat) == essence(committed) and cat["repaired"] == committed["repaired"]
+    bad = json.loads(verdicts[0])
+    bad["id"] = 10 ** 6
+    with open(tmp_path / "N8.log.jsonl", "a") as f:
+        f.write(json.dumps(bad) + "\n")
+    with pytest.raises(EnumjamError, match="verdict on class"):
+        enumerate_packings(bc="flw", n=8, samples=10_000, out=out, progress=False)

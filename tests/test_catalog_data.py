@@ -13,7 +13,7 @@ from enumjam import catalog as C
 from enumjam.contacts import analyze
 from enumjam.potentials import energy_forces, pressure
 from enumjam.protocols import jam
-from enumjam.refine import phi_j_float
+from enumjam.refine import phi_j_float, refine
 
 ROOT = Path(__file__).resolve().parent.parent / "catalog"
 FILES = sorted(p for p in ROOT.glob("*/N*.json"))
@@ -32,6 +32,9 @@ def test_entries_are_consistent_stable_packings(path):
     assert sum(e["count"] for e in cat["packings"]) + cat["rejected"] + cat["failed"] + unverified == cat["samples"]
     for u in cat.get("unverified", []):          # listed apart, each with its seed and the reason
         assert u["reason"] and isinstance(u["seed"], int) and u["count"] + u.get("discover_count", 0) >= 1
+    ids = {e["id"] for e in cat["packings"]}
+    for r in cat.get("repaired", []):            # repaired into a listed packing, its samples counted there
+        assert r["reason"] and r["into"] in ids and r["id"] not in ids and isinstance(r["seed"], int)
     if "discover_samples" in cat:                # the discovery pass adds up the same way
         assert (sum(e["discover_count"] for e in cat["packings"]) + cat["discover_rejected"] + cat["discover_failed"]
                 + cat["discover_unverified_samples"]) == cat["discover_samples"]
@@ -47,9 +50,16 @@ def test_entries_are_consistent_stable_packings(path):
         n_prime = cat["n"] - e["n_rattlers"]
         assert e["n_dof"] == n_dof(cat["bc"], n_prime)
         assert e["stability"] == stability(cat["bc"], n_prime, e["n_contacts"])
-        assert mp.mpf(e["phi_J"]) < mp.mpf(e["phi_at_target"])
         cell = C.entry_cell(cat, e["id"])
         net = analyze(cell)
+        if not mp.mpf(e["phi_J"]) < mp.mpf(e["phi_at_target"]):
+            # only a flw ring (free, so its polygon area is not set by the compression) can have phi
+            # falling with p along a packing's family: then phi_J lies where that family's line points
+            assert cat["bc"] == "flw"
+            a, b = refine(cell, cat["p_target"], net=net), refine(cell, 2 * cat["p_target"], net=net)
+            assert a.network_ok and b.network_ok and b.phi < a.phi
+            gap = float(mp.mpf(e["phi_J"]) - mp.mpf(e["phi_at_target"]))
+            assert gap == pytest.approx(a.phi - b.phi, rel=1e-3)
         # the stored representative is the packing: same contacts, stable, in force balance at p_t
         assert net.stable and net.n_contacts == e["n_contacts"] and sorted(net.rattlers) == e["rattlers"]
         assert cell.encloses_disks()
@@ -111,3 +121,32 @@ def test_n4_packings_match_the_paper(bc):
     cat = C.load(ROOT / bc / "N4.json")
     found = sorted((cat["n"] - e["n_rattlers"], e["n_contacts"]) for e in cat["packings"])
     assert found == sorted(PAPER_N4[bc])
+
+
+def test_a_sample_held_by_residual_contacts_is_repaired_into_its_packing():
+    """flw N = 8 seed 3527: FIRE ends with disks 0-3 touching each other and the walls by overlaps at
+    its residual (~1e-13, the load-bearing contacts ~1e-7), so they pass the spanning test and the
+    sample's network has 17 contacts and no rattler; refined with that network held, those contacts
+    pull.  The catalog lists the class as repaired into the packing it is; independently, the jammed
+    state refined with its own network relaxed (the weak contacts opened) is that packing: same graph,
+    same phi_J."""
+    from enumjam.classify import graph_from_edges, same_graph
+    from enumjam.sampling import contact_graph
+
+    cat = C.load(ROOT / "flw" / "N8.json")
+    rep = {r["seed"]: r for r in cat.get("repaired", [])}
+    assert 3527 in rep
+    target = next(e for e in cat["packings"] if e["id"] == rep[3527]["into"])
+    cell = jam("flw", 8, seed=3527).cell
+    net = analyze(cell)
+    assert net.stable and not net.rattlers and net.n_contacts == 17
+    first = refine(cell, cat["p_target"], net=net)
+    assert not first.network_ok                  # the held network does not survive refinement
+    relaxed = analyze(first.cell)
+    second = refine(first.cell, cat["p_target"], net=relaxed)
+    assert second.converged and second.network_ok and analyze(second.cell).stable
+    assert sorted(relaxed.rattlers) == [0, 1, 2, 3] and relaxed.n_contacts == target["n_contacts"]
+    G = contact_graph(second.cell, relaxed)
+    H = graph_from_edges(cat["n"], target["labels"], target["graph"], True)
+    assert same_graph(G, H)
+    assert phi_j_float(second.cell, cat["p_target"], net=relaxed) == pytest.approx(float(target["phi_J"]), rel=1e-6)

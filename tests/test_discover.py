@@ -247,3 +247,19 @@ def test_discovery_through_a_dask_local_cluster_equals_serial(tmp_path):
         dk = enumerate_packings(out=tmp_path / "d" / "N6.json", scheduler=cluster.scheduler_address, **kw)
     keep = ("id", "count", "discover_count", "phi_J", "seed")
     assert [{k: e[k] for k in keep} for e in dk["packings"]] == [{k: e[k] for k in keep} for e in serial["packings"]]
+
+
+def test_a_collapsed_ring_fails_the_sample_and_is_not_restarted(capsys):
+    """flw N = 6 discovery seed 354695: FIRE runs out of steps while ring and disks shrink apart, down
+    to rest lengths and polygon area 0.  The sample fails (its restart used to divide by zero and end
+    the pass with a traceback); `enumjam jam` says so in one line and exits 2."""
+    from enumjam.cli import main
+    from enumjam.protocols import degenerate, jam
+    from enumjam.sampling import process_sample
+
+    r = jam("flw", 6, seed=354695, protocol="discover")
+    assert r.status != 0 and degenerate(r.cell) and float(r.cell.rest.min()) == 0.0
+    assert process_sample("flw", 6, 1.4, 354695, 1.0, 1.0, "discover", 1e-7)["status"] == "failed"
+    assert main(["jam", "--bc", "flw", "--n", "6", "--seed", "354695", "--protocol", "discover"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "collapsed" in err and "\n" not in err

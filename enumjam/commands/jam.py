@@ -65,7 +65,7 @@ def jam_report(res, ratio, seed) -> dict:
 def run(args):
     from ..cell import validate
     from ..fire import FireParams
-    from ..protocols import STATUS, jam
+    from ..protocols import STATUS, degenerate, jam
     from ..validate import check_disks
 
     validate(args.bc, args.n, args.ratio, args.eps_pb, args.eps_bb, args.p_target)
@@ -77,6 +77,8 @@ def run(args):
     fire = None if args.ftol is None else FireParams(ftol=args.ftol)
     res = jam(args.bc, args.n, args.ratio, args.seed, args.p_target, args.eps_pb, args.eps_bb,
               args.protocol, p_tol=args.p_tol, fire=fire, escape=args.escape)
+    if res.status != 0 and degenerate(res.cell):
+        raise EnumjamError(f"jamming failed: {STATUS[res.status]} (the flexible ring collapsed: no state to report)")
     rec, net = jam_report(res, args.ratio, args.seed)
     if args.plot:
         from ..plot import save_cell_plot
