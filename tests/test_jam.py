@@ -145,6 +145,20 @@ def _relative_residual(res):
     return float(np.abs(F[res.cell.free]).max()) / res_p(res)
 
 
+def _assert_verified_packing(res):
+    """At p_t (1 %), forces balanced to 1 % of the contact-force scale, stable, and refined at p_t
+    with its network."""
+    from enumjam.refine import refine
+
+    assert res.status == 0, res.status
+    assert abs(pressure(res.cell) / 1e-7 - 1) < 1e-2
+    assert _relative_residual(res) < 1e-2
+    net = analyze(res.cell)
+    assert net.stable
+    rf = refine(res.cell, 1e-7, net=net)
+    assert rf.converged and rf.network_ok
+
+
 def res_p(res):
     return res.pressure
 
@@ -183,17 +197,7 @@ def test_stiff_springs_converge(eps_bb):
     and every eps_bb >= 100 jam ran out of FIRE steps (status 3).  Taken at the jammed density, the jam
     reaches p_t, the residual is a small fraction of the contact forces, and the state is a stable
     packing that the float64 Newton refinement keeps."""
-    from enumjam.contacts import analyze
-    from enumjam.refine import refine
-
-    res = jam("flw", 4, seed=0, eps_bb=eps_bb)
-    assert res.status == 0, res.status
-    assert abs(pressure(res.cell) / 1e-7 - 1) < 1e-2
-    assert _relative_residual(res) < 1e-2
-    net = analyze(res.cell)
-    assert net.stable
-    rf = refine(res.cell, 1e-7, net=net)
-    assert rf.converged and rf.network_ok
+    _assert_verified_packing(jam("flw", 4, seed=0, eps_bb=eps_bb))
 
 
 def test_a_flw_compression_fire_cannot_finish_is_redone_with_heavier_vertices():
@@ -219,17 +223,7 @@ def test_a_stiff_wall_flw_compression_gets_a_second_heavier_retry():
     mass 3 (every stiff wall contact on a vertex's two walls loads it by the lever rule); redone with
     mass 10 and four times the step budget it converges, and the jam ends at p_t in a force-balanced,
     stable packing, refined at p_t with its network."""
-    from enumjam.contacts import analyze
-    from enumjam.refine import refine
-
-    r = jam("flw", 8, seed=1, eps_pb=1000.0)
-    assert r.status == 0, r.status
-    assert abs(pressure(r.cell) / 1e-7 - 1) < 1e-2
-    assert _relative_residual(r) < 1e-2
-    net = analyze(r.cell)
-    assert net.stable
-    rf = refine(r.cell, 1e-7, net=net)
-    assert rf.converged and rf.network_ok
+    _assert_verified_packing(jam("flw", 8, seed=1, eps_pb=1000.0))
 
 
 def test_spring_stiffness_is_taken_at_the_jammed_density():
