@@ -266,6 +266,9 @@ def run_all(plans, args, log, deadline):
         # a sub-catalog must stay consistent (catalog.check): its samples are the chunk's counts
         sub["samples"] = sum(e["count"] for e in chunk) + sub.get("rejected", 0) + sub.get("failed", 0) \
             + sub.get("unverified_samples", 0)
+        if "discover_samples" in sub:           # ... and so are its discovery samples
+            sub["discover_samples"] = sum(e.get("discover_count", 0) for e in chunk) + sum(
+                sub.get(f, 0) for f in ("discover_rejected", "discover_failed", "discover_unverified_samples"))
         tag = f"{pl['bc']}_N{pl['n']}_{pl['settings']['rest']}_chunk{ci}"
         sp = tmpd / f"{tag}.json"
         sp.write_text(json.dumps(sub))
