@@ -280,15 +280,23 @@ def survey(bc: str, n: int, samples: int, out, seed: int = 0, ratio: float = 1.4
             "pressures": [float(p) for p in pressures], "theta_steps": int(theta_steps),
             "rest": rest if bc == "flw" else "none", "rest_used": rest_used(bc, rest),
             "refinement": "float64"}
-    recs = read_records(rpath, meta)
-    rpath.parent.mkdir(parents=True, exist_ok=True)
-    with open(rpath, "a") as fh:
-        if rpath.stat().st_size == 0:
-            fh.write(json.dumps({"type": "meta", **meta}, separators=(",", ":")) + "\n")
-            fh.flush()
-        doc = _run(meta, recs, samples, out, rpath, fh, (bc, n, ratio, eps_pb, eps_bb, protocol, p_target,
-                                                          pressures, thetas, meta["rest_used"]),
-                   Runner(workers, scheduler), progress, write_every, stop_after)
+    from .guard import CatalogLock
+
+    # one writer per summary: a second run onto the same --out is refused before any work (two runs
+    # would append the same cells twice and replace each other's summary)
+    with CatalogLock(out):
+        recs = read_records(rpath, meta)
+        # records are consumed in sample order, so they are cells 0..k-1: a smaller --samples than a
+        # finished run's summarizes them all instead of replacing the summary by a shorter one
+        samples = max(samples, len(recs))
+        rpath.parent.mkdir(parents=True, exist_ok=True)
+        with open(rpath, "a") as fh:
+            if rpath.stat().st_size == 0:
+                fh.write(json.dumps({"type": "meta", **meta}, separators=(",", ":")) + "\n")
+                fh.flush()
+            doc = _run(meta, recs, samples, out, rpath, fh, (bc, n, ratio, eps_pb, eps_bb, protocol, p_target,
+                                                              pressures, thetas, meta["rest_used"]),
+                       Runner(workers, scheduler), progress, write_every, stop_after)
     return doc
 
 

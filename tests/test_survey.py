@@ -170,3 +170,25 @@ def test_sigterm_writes_the_summary_and_resumes(tmp_path):
     r = subprocess.run(cmd[:9] + [str(done + 3)] + cmd[10:], check=False, capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stderr
     assert json.loads(out.read_text())["samples"] == done + 3 == len(_records(out)) - 1
+
+
+def test_one_writer_per_summary_and_a_smaller_request_keeps_the_cells(tmp_path):
+    """A second run onto a summary another run is writing is refused before any work (one line from
+    the CLI, exit 2; the records untouched); a finished run asked again for fewer cells summarizes every
+    cell it has instead of replacing the summary by a shorter one."""
+    from enumjam.errors import EnumjamError
+    from enumjam.guard import CatalogLock
+
+    kw = {"pressures": FEW_P, "theta_steps": 8, "progress": False}
+    out = tmp_path / "N4.json"
+    full = survey("fxw", 4, 6, out, **kw)
+    before = records_path(out).read_text()
+    with CatalogLock(out):
+        with pytest.raises(EnumjamError, match="being written"):
+            survey("fxw", 4, 8, out, **kw)
+        r = subprocess.run([sys.executable, "-m", "enumjam", "survey", "--bc", "fxw", "--n", "4", "--samples", "8",
+                            "--out", str(out)], check=False, capture_output=True, text=True, timeout=120)
+        assert r.returncode == 2 and "Traceback" not in r.stderr and len(r.stderr.strip().splitlines()) == 1
+    assert records_path(out).read_text() == before
+    again = survey("fxw", 4, 3, out, **kw)
+    assert again["samples"] == full["samples"] == 6 and _strip(again) == _strip(full)
