@@ -101,16 +101,17 @@ def contact_margins(cell) -> dict:
 FAMILY_RTOL = 1e-3   # falling flw family: phi_J within this fraction of phi(p_t) - phi_J of the linear one
 
 
-def verify(entry: dict, cell, p_target: float | None = None) -> tuple:
+def verify(entry: dict, cell, p_target: float | None = None, net=None) -> tuple:
     """Is the stored representative the packing the samples were classified as?  Its contact network
     (after rattler removal) must be the entry's, it must be stable, and phi_J < phi_at_target -- or,
     for flw (the ring is free, so the polygon area is not set by the compression), phi may fall with
     p along the packing's family: then phi_J must be where that family's line points (`falling_family`).
-    Returns (ok, reason); an ok entry on a falling family says so in its reason."""
+    Returns (ok, reason); an ok entry on a falling family says so in its reason.  ``net``: the
+    representative's contact network, if the caller has it (`enumjam.contacts.analyze`)."""
     import mpmath as mp
 
     from .contacts import analyze
-    net = analyze(cell)
+    net = analyze(cell) if net is None else net
     reasons, notes = [], []
     same_net = net.n_contacts == entry["n_contacts"] and sorted(net.rattlers) == sorted(entry["rattlers"])
     if not same_net:
@@ -167,11 +168,11 @@ def reverify(entry: dict, meta: dict, verified_entries: list) -> dict | None:
 
     cell = C.entry_cell({"bc": meta["bc"], "eps_pb": meta["eps_pb"], "eps_bb": meta["eps_bb"],
                          "packings": [entry]}, entry["id"])
-    ok, reason = verify(entry, cell, meta["p_target"])
+    net = analyze(cell)
+    ok, reason = verify(entry, cell, meta["p_target"], net)
     if ok:
         return {"id": entry["id"], "verified": True,
                 "reason": f"verified under the current rule{': ' + reason if reason else ''}"}
-    net = analyze(cell)
     if net.n_contacts == entry["n_contacts"] and sorted(net.rattlers) == sorted(entry["rattlers"]):
         return None
     if not net.stable:

@@ -44,7 +44,6 @@ class ResumeLog(_AppendOnly):
         self.path = Path(path)
         self.samples: dict = {}
         self.classes: list = []
-        self.verdicts: dict = {}
         self.meta = meta
         if self.path.exists():
             self._read()
@@ -92,7 +91,6 @@ class ResumeLog(_AppendOnly):
                 if e is None or (rec.get("into") is not None and not _is_int(rec["into"])):
                     raise EnumjamError(f"resume log {self.path} line {ln_no + 1}: a verdict on class "
                                        f"{rec['id']}, which is not logged before it")
-                self.verdicts[rec["id"]] = rec
                 apply_verdict(e, rec)
             elif kind == "sample" and seen_meta and _is_int(rec.get("i")) and _is_int(rec.get("class")) \
                     and _is_int(rec.get("seed")) \
@@ -121,7 +119,6 @@ class ResumeLog(_AppendOnly):
         """Append a verdict on a logged class (`enumjam.entries.reverify`) and apply it."""
         rec = {"type": "verdict", **{k: v for k, v in rec.items() if k != "type"}}
         e = next(c for c in self.classes if c["id"] == rec["id"])
-        self.verdicts[rec["id"]] = rec
         apply_verdict(e, rec)
         self._append(rec)
 
@@ -134,7 +131,8 @@ class ResumeLog(_AppendOnly):
 
 def apply_verdict(entry: dict, rec: dict) -> None:
     """A verdict line on a class entry: ``into`` J (repaired: a sample of another class, J) or
-    ``verified`` (true or false), with its ``reason``; the entry keeps its original fields."""
+    ``verified`` (true or false), with its ``reason`` (kept as ``verdict``: a class has one); the entry
+    keeps its original fields."""
     entry["verdict"] = rec["reason"]
     if rec.get("into") is not None:
         entry["repaired_into"] = int(rec["into"])

@@ -205,6 +205,8 @@ def contained(cell: Cell, status: int) -> int:
     """The status of a jam that reached the target with a disk outside the walls is `ESCAPED`: a
     flexible ring that closed around part of the disks is not a packing (`Cell.encloses_disks`)."""
     return ESCAPED if status == 0 and not cell.encloses_disks() else int(status)
+
+
 def degenerate(cell: Cell) -> bool:
     """An end state nothing can be computed on: non-finite coordinates, or a flexible ring collapsed
     to nothing (rest lengths or polygon area zero: a failed search in which ring and disks shrank

@@ -120,7 +120,7 @@ def reverify_classes(log, meta) -> int:
     appended to the log.  Deterministic, so resumed and fresh runs agree.  Returns how many."""
     added = 0
     for e in list(log.classes):
-        if e.get("verified", True) or e["id"] in log.verdicts:
+        if e.get("verified", True) or "verdict" in e:
             continue
         good = [c for c in log.classes if c.get("verified", True) and "repaired_into" not in c]
         v = reverify(e, meta, good)

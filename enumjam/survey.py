@@ -257,6 +257,7 @@ def survey(bc: str, n: int, samples: int, out, seed: int = 0, ratio: float = 1.4
 
     ``stop_after``: stop after that many new cells (tests of the resume)."""
     from .cell import validate
+    from .guard import CatalogLock
     from .mechanics.compression import pressure_grid, theta_grid
     from .protocols import PROTOCOLS
     from .sampling import Runner
@@ -280,8 +281,6 @@ def survey(bc: str, n: int, samples: int, out, seed: int = 0, ratio: float = 1.4
             "pressures": [float(p) for p in pressures], "theta_steps": int(theta_steps),
             "rest": rest if bc == "flw" else "none", "rest_used": rest_used(bc, rest),
             "refinement": "float64"}
-    from .guard import CatalogLock
-
     # one writer per summary: a second run onto the same --out is refused before any work (two runs
     # would append the same cells twice and replace each other's summary)
     with CatalogLock(out):
