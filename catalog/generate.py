@@ -11,7 +11,9 @@ Two passes per (boundary, N):
   class reached, and at least `enumjam.catalog.COMPLETE_MIN_DISCOVER` samples: 10^5 at N <= 4,
   5 x 10^5 at N = 6, 10^6 at N >= 8), or --max-discover.  Adds `discover_count`, new classes (count 0)
   and the completeness estimates.
-  Resumes from catalog/<bc>/N<n>.discover.log.
+  Resumes from catalog/<bc>/N<n>.discover.log.  Every part of it (a chunk, or the part an interrupt
+  ended) appends a line to catalog/<bc>/N<n>.discover.runs.jsonl: samples and classes before and
+  after, wall and CPU seconds, sampler version (`record_part`); `studies/discovery_rates.py` reads them.
 
 The order is small N first (`ORDER`).  An interrupted generation loses nothing: rerun the same command
 (progress bars show each pass).  catalog/README.md's table is rewritten after every chunk.
@@ -20,6 +22,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+import time
 from pathlib import Path
 
 from enumjam import catalog as C
@@ -95,13 +98,60 @@ def paper_pass(bc, n, samples, workers):
     write_readme()
 
 
+def runs_path(out: Path) -> Path:
+    """The run record of a discovery pass: one JSON line per part of it (`record_part`)."""
+    return out.with_name(out.stem + ".discover.runs.jsonl")
+
+
+def _logged(log: Path) -> int:
+    return max(0, log.read_text().count("\n") - 1) if log.exists() else 0     # samples already logged
+
+
+def _n_classes(out: Path) -> int:
+    return len(C.load(out)["packings"]) if out.exists() else 0
+
+
+def record_part(out: Path, bc: str, n: int, workers: int, since: dict) -> dict:
+    """Append what one part of a discovery pass did to `runs_path`: the samples it added
+    ([from, to)), the classes before and after, wall and CPU seconds (this process and its finished
+    workers), the sampler version and the machine's cores; written after every chunk and on an
+    interrupt, so rates (samples per second, new classes per CPU minute) can be read off the data."""
+    import json
+    import os
+    import platform
+    import resource
+
+    from enumjam.discover import VERSION
+
+    cpu = time.process_time() + resource.getrusage(resource.RUSAGE_CHILDREN).ru_utime
+    rec = {"bc": bc, "n": n, "samples": [since["samples"], _logged(C.discover_log_path(out))],
+           "classes": [since["classes"], _n_classes(out)], "wall_s": round(time.time() - since["wall"], 3),
+           "cpu_s": round(cpu - since["cpu"], 3), "workers": workers, "discover_version": VERSION[bc],
+           "cores": os.cpu_count(), "machine": platform.machine(),
+           "ended": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())}
+    if rec["samples"][1] > rec["samples"][0]:
+        with open(runs_path(out), "a") as fh:
+            fh.write(json.dumps(rec) + "\n")
+    return rec
+
+
+def _mark(out: Path) -> dict:
+    import resource
+
+    return {"samples": _logged(C.discover_log_path(out)), "classes": _n_classes(out), "wall": time.time(),
+            "cpu": time.process_time() + resource.getrusage(resource.RUSAGE_CHILDREN).ru_utime}
+
+
 def discover_pass(bc, n, chunk, max_samples, workers):
     out = HERE / bc / f"N{n}.json"
-    log = C.discover_log_path(out)
-    done = max(0, log.read_text().count("\n") - 1) if log.exists() else 0      # samples already logged
+    done = _logged(C.discover_log_path(out))
     target = max(chunk, -(-done // chunk) * chunk)
     while True:
-        cat = enumerate_packings(bc, n, target, out, workers=workers, protocol="discover")
+        since = _mark(out)
+        try:
+            cat = enumerate_packings(bc, n, target, out, workers=workers, protocol="discover")
+        finally:                       # an interrupted part is recorded too (its samples are saved)
+            record_part(out, bc, n, workers, since)
         write_readme()
         if cat["completeness"]["complete"] or target >= max_samples:
             return cat

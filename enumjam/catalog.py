@@ -365,14 +365,28 @@ def entry_cell(cat: dict, pid: int):
     return cell_from_dict(d)
 
 
+def provenance(cat: dict) -> str:
+    """Where a catalog's packings come from: the paper pass's samples and, when there is one, the
+    discovery pass's ("10000 paper samples (2 rejected, 0 failed) and 1000000 discovery samples (...)")."""
+    text = f"{cat['samples']} paper samples ({cat['rejected']} rejected, {cat['failed']} failed)"
+    if "discover_samples" in cat:
+        text += (f" and {cat['discover_samples']} discovery samples ({cat['discover_rejected']} rejected, "
+                 f"{cat['discover_failed']} failed)")
+    return text
+
+
 def table(cat: dict) -> str:
-    """A text table of a catalog: one row per packing."""
-    head = f"{'id':>4} {'phi_J':>22} {'N_c':>4} {'N_d':>4} {'N_r':>4} {'stability':>12} {'count':>7} {'seed':>10}"
+    """A text table of a catalog: one row per packing (``discover`` counts the discovery samples of a
+    packing when the catalog has a discovery pass)."""
+    disc = "discover_samples" in cat
+    head = (f"{'id':>4} {'phi_J':>22} {'N_c':>4} {'N_d':>4} {'N_r':>4} {'stability':>12} {'count':>7} "
+            + (f"{'discover':>9} " if disc else "") + f"{'seed':>10}")
     rows = [f"# {cat['bc']} N={cat['n']} ratio={cat['ratio']}: {len(cat['packings'])} packings from "
-            f"{cat['samples']} samples ({cat['rejected']} rejected, {cat['failed']} failed)", head]
+            f"{provenance(cat)}", head]
     for e in sorted(cat["packings"], key=lambda e: e["id"]):
         rows.append(f"{e['id']:>4} {e['phi_J'][:22]:>22} {e['n_contacts']:>4} {e['n_dof']:>4} {e['n_rattlers']:>4} "
-                    f"{e['stability']:>12} {e['count']:>7} {e['seed']:>10}")
+                    f"{e['stability']:>12} {e['count']:>7} " + (f"{e['discover_count']:>9} " if disc else "")
+                    + f"{e['seed']:>10}")
     c = cat["completeness"]
     ov = [e["min_overlap"] for e in cat["packings"] if "min_overlap" in e]
     gp = [e["min_gap"] for e in cat["packings"] if e.get("min_gap") is not None]
@@ -400,9 +414,10 @@ from .logs import (  # noqa: E402
     archived_discovery,
     archived_discovery_paths,
     discover_log_path,
+    discovery_classes,
     log_path,
 )
 
 __all__ = ["DiscoverLog", "ResumeLog", "archived_discovery", "archived_discovery_paths", "atomic_write_json",
-           "build", "check", "compare_passes", "completeness", "decimal", "discover_log_path", "entry",
-           "entry_cell", "load", "log_path", "table"]
+           "build", "check", "compare_passes", "completeness", "decimal", "discover_log_path", "discovery_classes",
+           "entry", "entry_cell", "load", "log_path", "provenance", "table"]

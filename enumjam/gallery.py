@@ -164,7 +164,7 @@ def legend(bc: str) -> str:
 
 def catalog_page(cat: dict, mech_doc: dict | None, other: dict | None = None) -> str:
     """The HTML page of one catalog."""
-    from .catalog import entry_cell
+    from .catalog import entry_cell, provenance
     from .contacts import analyze
 
     bc, n = cat["bc"], cat["n"]
@@ -196,8 +196,8 @@ def catalog_page(cat: dict, mech_doc: dict | None, other: dict | None = None) ->
     b = cat["by_stability"]
     body = f"""<header><a href="index.html">&larr; all catalogs</a>
 <h1>{BC_NAMES.get(bc, bc)}, N = {n}</h1>
-<p>{len(entries)} distinct packings from {cat['samples']} samples ({cat['rejected']} rejected,
-{cat['failed']} failed); iso/hypo/hyperstatic {b['isostatic']}/{b['hypostatic']}/{b['hyperstatic']};
+<p>{len(entries)} distinct packings from {provenance(cat)};
+iso/hypo/hyperstatic {b['isostatic']}/{b['hypostatic']}/{b['hyperstatic']};
 singletons {c['singletons']}, Good-Turing unseen {c['good_turing_unseen']:.1e}, Chao1 {c['chao1']:.1f}.
 Pressure of the drawings p<sub>t</sub> = {cat['p_target']:g}; units &sigma;<sub>s</sub>,
 &epsilon;<sub>pp</sub>/&sigma;<sub>s</sub><sup>2</sup>.</p>

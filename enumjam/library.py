@@ -128,7 +128,9 @@ class Catalog(Sequence):
         raise AttributeError(name)
 
     def __repr__(self):
-        return f"Catalog({self.doc['bc']} N={self.doc['n']}: {len(self)} packings from {self.doc['samples']} samples)"
+        from .catalog import provenance
+
+        return f"Catalog({self.doc['bc']} N={self.doc['n']}: {len(self)} packings from {provenance(self.doc)})"
 
     def by_id(self, pid: int) -> Packing:
         for p in self.packings:

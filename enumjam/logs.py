@@ -187,6 +187,17 @@ class DiscoverLog(_AppendOnly):
         self.fh.write(f"{int(cls)}\n")
 
 
+def discovery_classes(path) -> list | None:
+    """The class per sample of the discovery log at ``path``, read only (a line cut by an interrupt is
+    left out here and dropped by the next pass that resumes it); None when there is no log.  A paper
+    pass over a catalog with a discovery pass keeps that pass's counts with it."""
+    path = Path(path)
+    if not path.exists() or not path.stat().st_size:
+        return None
+    lines = path.read_text().split("\n")
+    return _class_lines([ln for ln in lines[1:-1] if ln], f"discovery log {path}")
+
+
 def _class_lines(lines, what: str) -> list:
     """The class ids of a discovery log's sample lines (one integer a line)."""
     try:

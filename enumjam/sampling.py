@@ -257,6 +257,16 @@ def windowed(runner: Runner, todo, args, fn=None):
             submit(*nxt)
 
 
+def _requested_discovery(out: Path, prior: list | None) -> int:
+    """How many discovery samples the last discovery pass on ``out`` asked for (as its file says)."""
+    if not prior:
+        return 0
+    try:
+        return max(len(prior), int(C.load(out).get("discover_samples_requested", 0)))
+    except (EnumjamError, OSError, ValueError):
+        return len(prior)
+
+
 @guarded     # lock, validated arguments, no file replaced by accident (enumjam.guard)
 def enumerate_packings(bc: str, n: int, samples: int, out, seed: int = 0, ratio: float = 1.4,
                        eps_pb: float = 1.0, eps_bb: float = 1.0, protocol: str = "paper",
@@ -292,7 +302,11 @@ def enumerate_packings(bc: str, n: int, samples: int, out, seed: int = 0, ratio:
         dlog = C.DiscoverLog(C.discover_log_path(out), {**meta, "discover_version": VERSION[bc]})
         archived = C.archived_discovery(out)      # earlier samplers' passes: their packings are kept
     else:
+        # a discovery pass already run on ``out`` keeps its counts and its packings in the rewritten file
         dlog = None
+        prior = C.discovery_classes(C.discover_log_path(out))
+        archived = C.archived_discovery(out)
+        prior_requested = _requested_discovery(out, prior)
     log.classes[:] = [with_margins(e, pmeta) for e in log.classes]
     reverify_classes(log, pmeta)
     pargs = (bc, n, ratio, eps_pb, eps_bb, "paper" if discovering else protocol, p_target)
@@ -322,7 +336,8 @@ def enumerate_packings(bc: str, n: int, samples: int, out, seed: int = 0, ratio:
         if discovering:
             return C.build(pmeta, log.classes, log.samples, n_paper, discover=dlog.classes[:samples],
                            n_discover=samples, archived=archived)
-        return C.build(meta, log.classes, log.samples, samples)
+        return C.build(meta, log.classes, log.samples, samples, discover=prior, n_discover=prior_requested,
+                       archived=archived)
 
     bar = None
     if progress:

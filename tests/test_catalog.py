@@ -4,6 +4,7 @@ import signal
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import pytest
 
@@ -146,6 +147,8 @@ def test_a_verdict_is_appended_once_and_rebuilt_the_same(tmp_path):
     src = Path(__file__).resolve().parent.parent / "catalog" / "flw"
     out = tmp_path / "N8.json"
     shutil.copy(src / "N8.json", out)
+    for extra in src.glob("N8.discover*.log"):       # a discovery pass on it, kept through the rebuild
+        shutil.copy(extra, tmp_path / extra.name)
     lines = (src / "N8.log.jsonl").read_text().splitlines()
     verdicts = [ln for ln in lines if '"type":"verdict"' in ln]
     assert verdicts
@@ -161,3 +164,40 @@ def test_a_verdict_is_appended_once_and_rebuilt_the_same(tmp_path):
         f.write(json.dumps(bad) + "\n")
     with pytest.raises(EnumjamError, match="verdict on class"):
         enumerate_packings(bc="flw", n=8, samples=10_000, out=out, progress=False)
+
+
+def test_the_table_of_a_discovered_catalog_counts_both_passes():
+    """`enumjam catalog` on a catalog with a discovery pass: the header names both passes' samples and
+    the discover column of its rows adds up, with the rejected and failed ones, to the discovery samples."""
+    path = Path(__file__).resolve().parent.parent / "catalog" / "pbc" / "N6.json"
+    cat = C.load(path)
+    r = subprocess.run([sys.executable, "-m", "enumjam", "catalog", str(path)], capture_output=True, text=True)
+    assert r.returncode == 0
+    head, cols, *rows = r.stdout.splitlines()
+    assert f"{cat['discover_samples']} discovery samples" in head and f"{cat['samples']} paper samples" in head
+    i = cols.split().index("discover")
+    body = [line.split() for line in rows if not line.startswith("#")]
+    assert len(body) == len(cat["packings"])
+    assert (sum(int(b[i]) for b in body) + cat["discover_rejected"] + cat["discover_failed"]
+            + cat.get("discover_unverified_samples", 0)) == cat["discover_samples"]
+    assert sum(int(b[cols.split().index("count")]) for b in body) + cat["rejected"] + cat["failed"] == cat["samples"]
+
+
+def test_a_paper_pass_over_a_discovered_catalog_keeps_the_discovery_pass(tmp_path):
+    """Rerunning the paper pass on a catalog that a discovery pass extended rewrites the file from both
+    logs: every packing (those only discovery found included), every count and discover_count stay."""
+    import shutil
+
+    src = Path(__file__).resolve().parent.parent / "catalog" / "flw"
+    for f in src.glob("N6.*"):
+        shutil.copy(f, tmp_path / f.name)
+    committed = C.load(src / "N6.json")
+    assert any(e["count"] == 0 for e in committed["packings"])     # packings only discovery found
+    cat = enumerate_packings(bc="flw", n=6, samples=committed["samples"], out=tmp_path / "N6.json",
+                             progress=False)
+    assert [(e["id"], e["count"], e["discover_count"]) for e in cat["packings"]] == [
+        (e["id"], e["count"], e["discover_count"]) for e in committed["packings"]]
+    for key in ("discover_samples", "discover_rejected", "discover_failed", "discover_samples_requested"):
+        assert cat[key] == committed[key]
+    assert cat["completeness"]["complete"] == committed["completeness"]["complete"]
+

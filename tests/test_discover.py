@@ -263,3 +263,23 @@ def test_a_collapsed_ring_fails_the_sample_and_is_not_restarted(capsys):
     assert main(["jam", "--bc", "flw", "--n", "6", "--seed", "354695", "--protocol", "discover"]) == 2
     err = capsys.readouterr().err.strip()
     assert "collapsed" in err and "\n" not in err
+
+
+def test_the_generator_records_every_part_of_a_discovery_pass(tmp_path, monkeypatch):
+    """catalog/generate.py: a paper pass, then a discovery pass in two chunks; each chunk appends one line
+    to N<n>.discover.runs.jsonl whose sample ranges tile the discovery log, whose class counts chain to
+    the catalog's, and whose seconds are positive, so rates can be read off the committed data."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("generate", CATALOG / "generate.py")
+    gen = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(gen)
+    monkeypatch.setattr(gen, "HERE", tmp_path)
+    gen.paper_pass("pbc", 4, 20, 1)
+    paper_classes = len(C.load(tmp_path / "pbc" / "N4.json")["packings"])
+    cat = gen.discover_pass("pbc", 4, 30, 60, 1)
+    runs = [json.loads(line) for line in (tmp_path / "pbc" / "N4.discover.runs.jsonl").read_text().splitlines()]
+    assert [r["samples"] for r in runs] == [[0, 30], [30, 60]] and cat["discover_samples"] == 60
+    assert [r["classes"] for r in runs] == [[paper_classes, runs[0]["classes"][1]],
+                                            [runs[0]["classes"][1], len(cat["packings"])]]
+    assert all(r["wall_s"] > 0 and r["cpu_s"] > 0 and r["discover_version"] >= 1 for r in runs)

@@ -1,0 +1,97 @@
+"""Rates and completeness of the committed discovery passes, read off the data.
+
+    python studies/discovery_rates.py [--write]
+
+For every committed catalog with a discovery pass: samples, the run record of the pass
+(catalog/<bc>/N<n>.discover.runs.jsonl, one line per part that `catalog/generate.py` ran: samples and
+classes before and after, wall and CPU seconds) summed into samples per CPU second and new classes per
+CPU minute, the new classes of the last 10^5 samples (how fast discovery still finds packings), and
+completeness before (the paper pass's 10^4 samples: `completeness_paper`) and after (the discovery
+samples: `completeness`).  Passes run before the record existed have no rates ("-").  --write replaces
+the block between <!-- rates --> and <!-- /rates --> of docs/discovery.md; otherwise prints it.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+from enumjam import catalog as C
+
+ROOT = Path(__file__).resolve().parents[1]
+BCS = ("pbc", "fxw", "flw")
+
+
+def runs(path: Path) -> list:
+    f = path.with_name(path.stem + ".discover.runs.jsonl")
+    return [json.loads(line) for line in f.read_text().splitlines() if line.strip()] if f.exists() else []
+
+
+def last_new(cat: dict, window: int = 100_000):
+    """Classes whose first discovery sample lies in the last ``window`` samples of the discovery log
+    (None when the pass is shorter than two windows)."""
+    log = C.discover_log_path(Path(cat["_path"]))
+    classes = [int(x) for x in log.read_text().splitlines()[1:]]
+    if len(classes) < 2 * window:
+        return None
+    first = {}
+    for i, c in enumerate(classes):
+        if c >= 0 and c not in first:
+            first[c] = i
+    return sum(1 for i in first.values() if i >= len(classes) - window)
+
+
+def row(path: Path) -> str | None:
+    cat = C.load(path)
+    if not cat.get("discover_samples"):
+        return None
+    cat["_path"] = str(path)
+    rs = runs(path)
+    cpu = sum(r["cpu_s"] for r in rs)
+    done = sum(r["samples"][1] - r["samples"][0] for r in rs)
+    new = sum(r["classes"][1] - r["classes"][0] for r in rs)
+    rate = f"{done / cpu:.0f}" if cpu > 0 else "-"
+    per_min = f"{new / (cpu / 60):.2f} ({new} in {cpu / 3600:.2f} CPU h)" if cpu > 0 else "-"
+    tail = last_new(cat)
+    b, a = cat["completeness_paper"], cat["completeness"]
+
+    def comp(c):
+        return f"{c['singletons']} / {c['good_turing_unseen']:.1e} / {c['chao1']:.1f}"
+
+    return (f"| {cat['bc']} | {cat['n']} | {cat['discover_samples']:,} | {len(cat['packings'])} | {rate} | {per_min} | "
+            f"{'-' if tail is None else tail} | {comp(b)} | {comp(a)} | {'yes' if a['complete'] else 'no'} |")
+
+
+def table() -> str:
+    head = ["| bc | N | discovery samples | packings | samples / CPU s | new classes / CPU min | new in the last "
+            "10^5 samples | before: singletons / Good-Turing / Chao1 (paper pass) | after (discovery) | complete |",
+            "|" + "---|" * 10]
+    rows = []
+    for bc in BCS:
+        for path in sorted((ROOT / "catalog" / bc).glob("N*.json"), key=lambda p: int(p.stem[1:])):
+            r = row(path)
+            if r:
+                rows.append(r)
+    return "\n".join(head + rows)
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--write", action="store_true", help="rewrite the rates block of docs/discovery.md")
+    args = ap.parse_args(argv)
+    body = table()
+    if not args.write:
+        print(body)
+        return 0
+    doc = ROOT / "docs" / "discovery.md"
+    text = doc.read_text()
+    start, end = "<!-- rates -->", "<!-- /rates -->"
+    block = f"{start}\n{body}\n{end}"
+    text = (text[:text.index(start)] + block + text[text.index(end) + len(end):] if start in text
+            else text.rstrip() + "\n\n" + block + "\n")
+    doc.write_text(text)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
