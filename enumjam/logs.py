@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import json
 import os
+import sys
 from pathlib import Path
 
 from .errors import EnumjamError
@@ -25,12 +26,57 @@ def log_path(out) -> Path:
     return out.with_name(out.stem + ".log.jsonl")
 
 
+def _write_synced(path: Path, text: str, replace: Path | None = None):
+    """Write ``text`` to ``path`` and fsync it; then rename it over ``replace`` if given (atomic)."""
+    with open(path, "w") as fh:
+        fh.write(text)
+        fh.flush()
+        os.fsync(fh.fileno())
+    if replace is not None:
+        os.replace(path, replace)
+
+
 class _AppendOnly:
-    """An append-only log file ``self.fh``, kept open for a run: flushed and fsynced on `sync`."""
+    """An append-only log file ``self.fh``, kept open for a run: flushed and fsynced on `sync`.
+
+    A run appends through its open file; if the file at ``path`` is replaced meanwhile (a version-control
+    checkout or stash of a committed log, a copy over it, a deletion), the appends would go to a file no
+    longer reachable by name.  `sync` notices (the path no longer names the open file) and puts this
+    run's log back when the file found there is an older state of it (a prefix); anything else is left
+    untouched, this run's log is kept beside it as ``<name>.<pid>.kept`` and the run stops (one line)."""
+
+    def _open(self):
+        self.fh = open(self.path, "a+")  # noqa: SIM115 - open for the whole run, closed by close()
 
     def sync(self):
         self.fh.flush()
         os.fsync(self.fh.fileno())
+        self._check_replaced()
+
+    def _check_replaced(self):
+        mine = os.fstat(self.fh.fileno())
+        try:
+            there = os.stat(self.path)
+            if (there.st_ino, there.st_dev) == (mine.st_ino, mine.st_dev):
+                return
+            theirs = self.path.read_text()
+        except FileNotFoundError:
+            theirs = ""
+        self.fh.seek(0)
+        ours = self.fh.read()
+        self.fh.close()
+        if ours.startswith(theirs):          # an older state of this very log: put this run's back
+            _write_synced(self.path.with_name(self.path.name + f".{os.getpid()}.tmp"), ours, replace=self.path)
+            self._open()
+            print(f"enumjam: {self.path} was replaced by an older copy of itself while this run appended to "
+                  f"it; this run's log is restored ({ours.count(chr(10))} lines)", file=sys.stderr)
+            return
+        path, kept = self.path, self.path.with_name(self.path.name + f".{os.getpid()}.kept")
+        _write_synced(kept, ours)
+        self.path = kept                     # later syncs and the close act on the kept copy
+        self._open()
+        raise EnumjamError(f"{path} was replaced by another file while this run appended to it: left as "
+                           f"found; this run's log is kept as {kept}")
 
     def close(self):
         self.sync()
@@ -49,7 +95,7 @@ class ResumeLog(_AppendOnly):
             self._read()
         self.path.parent.mkdir(parents=True, exist_ok=True)
         new = not self.path.exists() or self.path.stat().st_size == 0
-        self.fh = open(self.path, "a")  # noqa: SIM115 - open for the whole run, closed by close()
+        self._open()
         if new:
             self._append({"type": "meta", **meta})
 
@@ -161,7 +207,7 @@ class DiscoverLog(_AppendOnly):
         else:
             self.path.parent.mkdir(parents=True, exist_ok=True)
             self.path.write_text(json.dumps({"type": "meta", **meta}, separators=(",", ":")) + "\n")
-        self.fh = open(self.path, "a")  # noqa: SIM115 - kept open for the run, closed by close()
+        self._open()
 
     def _read(self):
         text = self.path.read_text()

@@ -425,3 +425,48 @@ def test_catalog_folder_lists_its_catalogs(reference):
     r = cli("catalog", reference["out"].parent)
     assert r.returncode == 0, r.stderr
     assert reference["out"].name in r.stdout and str(len(reference["cat"]["packings"])) in r.stdout
+
+
+# ------------------------------------------------------------------ a log replaced under a running pass
+def test_a_log_replaced_by_an_older_copy_while_a_run_appends_is_restored(reference, tmp_path):
+    """A checkout or stash of a committed log replaces the file a running pass appends to by an older
+    copy (a new file at the path): the pass puts its own, longer log back and its catalog is the
+    uninterrupted run's, every sample logged once."""
+    out = tmp_path / f"N{N}.json"
+    proc = popen(*ENUM, "--samples", SAMPLES, "--out", out)
+    wait_for_samples(out, 5, proc)
+    log = C.log_path(out)
+    older = log.read_text()
+    older = older[:older.rindex("\n") + 1]
+    (tmp_path / "older").write_text(older)
+    os.replace(tmp_path / "older", log)              # what git writes: a new file with the old content
+    _, err = proc.communicate(timeout=300)
+    assert proc.returncode == 0, err
+    assert "restored" in err and "Traceback" not in err
+    assert essence(C.load(out)) == essence(reference["cat"])
+    samples = [json.loads(x) for x in log.read_text().splitlines() if '"type":"sample"' in x]
+    assert sorted(s["i"] for s in samples) == list(range(SAMPLES))
+
+
+def test_a_log_replaced_by_a_foreign_file_is_left_and_the_runs_log_kept(tmp_path):
+    """A file that is not an older state of the run's log (another run's, an edit) is left as found; the
+    run's own log is kept beside it and the run stops with one line."""
+    path = tmp_path / "N4.log.jsonl"
+    meta = {"bc": BC, "n": N, "ratio": 1.4, "eps_pb": 1.0, "eps_bb": 1.0, "protocol": "paper", "p_target": 1e-7,
+            "seed": SEED}
+    log = C.ResumeLog(path, meta)
+    for i in range(3):
+        log.add_sample(i, i, 0)
+    log.sync()
+    foreign = '{"type":"meta","bc":"pbc"}\n'
+    (tmp_path / "other").write_text(foreign)
+    os.replace(tmp_path / "other", path)
+    log.add_sample(3, 3, 1)
+    with pytest.raises(EnumjamError, match="replaced by another file") as exc:
+        log.sync()
+    assert len(str(exc.value).splitlines()) == 1
+    log.add_sample(4, 4, 1)
+    log.close()
+    assert path.read_text() == foreign
+    kept = [json.loads(x) for x in log.path.read_text().splitlines()]
+    assert log.path.name.endswith(".kept") and [r["i"] for r in kept[1:]] == [0, 1, 2, 3, 4]
