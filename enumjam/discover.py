@@ -68,19 +68,24 @@ GROW = 2.0            # step growth while unloaded
 # Above PHI_SLOW the growth steps are at most DQ_SLOW: walled cells select their packing in the last
 # stretch of the compression, and steps of 0.04 there never reached 9 fxw and 8 flw N = 6 classes of
 # the paper protocol in 4 x 10^5 and 10^5 samples (0.005 / 0.002 reach them; docs/discovery.md,
-# Equivalence).  pbc reached every class with 0.04 and keeps it.
-PHI_SLOW = {"pbc": 1.0, "fxw": 0.5, "flw": 0.5}
-DQ_SLOW = {"pbc": DQ_MAX, "fxw": 0.005, "flw": 0.002}
+# Equivalence).  pbc reached every class with 0.04 and keeps it.  fxw (version 3): 0.002 from phi = 0.3:
+# fxw N = 6 class 36 (phi_J 0.507) is selected between phi = 0.3 and 0.5, and only by steps as small as
+# the paper's (version 2, 0.005 above 0.5, never reached it in 509,395 samples).
+PHI_SLOW = {"pbc": 1.0, "fxw": 0.3, "flw": 0.5}
+DQ_SLOW = {"pbc": DQ_MAX, "fxw": 0.002, "flw": 0.002}
 PHI_RUNAWAY = 1.0     # an unloaded state cannot be denser than this with its disks inside the cell
 # the version of each boundary's discovery sampler: bumped whenever a default changes which states it
 # samples, so that a discovery log is never resumed by another sampler (`catalog.DiscoverLog`)
-VERSION = {"pbc": 1, "fxw": 2, "flw": 2}
+VERSION = {"pbc": 1, "fxw": 3, "flw": 2}
 P_LOAD = 0.05         # a state with p < P_LOAD p_t carries no load (loose-stage residuals reach 1e-9)
 # an overshoot to p > P_OVER p_t from an unloaded state is retaken from below with the step shrunk by
 # SHRINK: decompressing from deep overshoots ends on unstable states (chains, saddles) in 4-10 % of
 # pbc and fxw N = 8 cells, none with P_OVER = 1e4 (100 seeds); flw keeps the decompression (its
-# compressions from below cost 2-4x more; its rare unstable ends are restarted by `retry_unstable`)
-P_OVER = {"pbc": 1e4, "fxw": 1e4, "flw": math.inf}
+# compressions from below cost 2-4x more; its rare unstable ends are restarted by `retry_unstable`).
+# fxw (version 3) retakes every overshoot from an unloaded state from below, as the paper's ladder does:
+# decompressed from above, the paper seeds of fxw N = 6 class 59 (phi_J 0.6099) all end in a neighbouring
+# packing (phi_J 0.6103) with the paper's own start and steps; approached from below they reach 59.
+P_OVER = {"pbc": 1e4, "fxw": 0.0, "flw": math.inf}
 SHRINK = 0.5
 FTOL_LOOSE = 1e-9     # first-stage FIRE tolerance of a trial
 RETRIES = 3           # restarts of a discovery that ends on an unstable state (`retry_unstable`)
