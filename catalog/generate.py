@@ -15,6 +15,7 @@ Two passes per (boundary, N):
   ended) appends a line to catalog/<bc>/N<n>.discover.runs.jsonl: samples and classes before and
   after, wall and CPU seconds, sampler version (`record_part`); `studies/discovery_rates.py` reads them.
 
+``--rebuild`` rewrites every catalog file from its logs with the current code and samples nothing.
 The order is small N first (`ORDER`).  An interrupted generation loses nothing: rerun the same command
 (progress bars show each pass).  catalog/README.md's table is rewritten after every chunk.
 """
@@ -26,6 +27,7 @@ import time
 from pathlib import Path
 
 from enumjam import catalog as C
+from enumjam.errors import EnumjamError
 from enumjam.sampling import enumerate_packings
 
 HERE = Path(__file__).resolve().parent
@@ -114,16 +116,16 @@ def _n_classes(out: Path) -> int:
 def record_part(out: Path, bc: str, n: int, workers: int, since: dict) -> dict:
     """Append what one part of a discovery pass did to `runs_path`: the samples it added
     ([from, to)), the classes before and after, wall and CPU seconds (this process and its finished
-    workers), the sampler version and the machine's cores; written after every chunk and on an
-    interrupt, so rates (samples per second, new classes per CPU minute) can be read off the data."""
+    workers: user + system, counted when the pool has shut down), the sampler version and the machine's
+    cores; written after every chunk and on an interrupt (not for a run refused before any work, nor after
+    a kill -9), so rates (samples per second, new classes per CPU minute) can be read off the data."""
     import json
     import os
     import platform
-    import resource
 
     from enumjam.discover import VERSION
 
-    cpu = time.process_time() + resource.getrusage(resource.RUSAGE_CHILDREN).ru_utime
+    cpu = time.process_time() + _children_cpu()
     rec = {"bc": bc, "n": n, "samples": [since["samples"], _logged(C.discover_log_path(out))],
            "classes": [since["classes"], _n_classes(out)], "wall_s": round(time.time() - since["wall"], 3),
            "cpu_s": round(cpu - since["cpu"], 3), "workers": workers, "discover_version": VERSION[bc],
@@ -135,11 +137,17 @@ def record_part(out: Path, bc: str, n: int, workers: int, since: dict) -> dict:
     return rec
 
 
-def _mark(out: Path) -> dict:
+def _children_cpu() -> float:
+    """User + system CPU seconds of this process's finished children (the pool workers of a pass)."""
     import resource
 
+    ru = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return ru.ru_utime + ru.ru_stime
+
+
+def _mark(out: Path) -> dict:
     return {"samples": _logged(C.discover_log_path(out)), "classes": _n_classes(out), "wall": time.time(),
-            "cpu": time.process_time() + resource.getrusage(resource.RUSAGE_CHILDREN).ru_utime}
+            "cpu": time.process_time() + _children_cpu()}
 
 
 def discover_pass(bc, n, chunk, max_samples, workers):
@@ -148,14 +156,35 @@ def discover_pass(bc, n, chunk, max_samples, workers):
     target = max(chunk, -(-done // chunk) * chunk)
     while True:
         since = _mark(out)
+        refused = False
         try:
             cat = enumerate_packings(bc, n, target, out, workers=workers, protocol="discover")
+        except EnumjamError:           # refused before any work (or stopped by a replaced log): not a part
+            refused = True
+            raise
         finally:                       # an interrupted part is recorded too (its samples are saved)
-            record_part(out, bc, n, workers, since)
+            if not refused:
+                try:
+                    record_part(out, bc, n, workers, since)
+                except (OSError, EnumjamError, ValueError) as exc:
+                    print(f"generate.py: the run record of this part was not written ({exc})", file=sys.stderr)
         write_readme()
         if cat["completeness"]["complete"] or target >= max_samples:
             return cat
         target = min(target + chunk, max_samples)
+
+
+def rebuild(bc, n):
+    """Rewrite catalog/<bc>/N<n>.json from its logs with the current code, sampling nothing (both passes'
+    counts, archived passes, the entry fields the code derives, e.g. ``seed_version``)."""
+    out = HERE / bc / f"N{n}.json"
+    if not out.exists():
+        return None
+    cat = C.load(out)
+    if cat["samples"] > 0:
+        return enumerate_packings(bc, n, cat["samples"], out, seed=cat["seed"], progress=False)
+    logged = _logged(C.discover_log_path(out))
+    return enumerate_packings(bc, n, logged, out, seed=cat["seed"], protocol="discover", progress=False)
 
 
 def main(argv=None):
@@ -167,8 +196,14 @@ def main(argv=None):
     ap.add_argument("--workers", type=int, default=1)
     ap.add_argument("--only", nargs="*", default=None, help="e.g. flw:8 pbc:10")
     ap.add_argument("--table-only", action="store_true")
+    ap.add_argument("--rebuild", action="store_true", help="rewrite every catalog file from its logs (no sampling)")
     args = ap.parse_args(argv)
     if args.table_only:
+        write_readme()
+        return 0
+    if args.rebuild:
+        for bc, n in args.only and [(s.split(":")[0], int(s.split(":")[1])) for s in args.only] or DISCOVER_ORDER:
+            rebuild(bc, n)
         write_readme()
         return 0
     only = None if not args.only else [(s.split(":")[0], int(s.split(":")[1])) for s in args.only]

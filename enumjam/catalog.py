@@ -129,8 +129,29 @@ def _seen(e: dict) -> int:
         v for k, v in e.items() if k.startswith("discover_v") and k.endswith("_count"))
 
 
+def seed_versions(entries: list, meta: dict, discover: list | None, discover_version: int | None,
+                  archived: dict | None) -> None:
+    """Name the sampler version that found each discovery-found entry (``seed_version``) where its entry
+    line predates the field: its seed is sample i = seed - base x stride of some discovery pass, and the
+    pass whose log holds its class at line i found it (archived passes ran before the current one, so the
+    oldest such pass; a newer pass could only have found a class no older pass had seen)."""
+    from .sampling import SEED_STRIDE
+
+    passes = sorted(((int(k[1:]), v) for k, v in (archived or {}).items()), key=lambda kv: kv[0])
+    if discover and discover_version is not None:
+        passes.append((discover_version, discover))
+    for e in entries:
+        if e.get("seed_protocol") != "discover" or "seed_version" in e:
+            continue
+        i = e["seed"] - meta["seed"] * SEED_STRIDE
+        for version, classes in passes:
+            if 0 <= i < len(classes) and classes[i] == e["id"]:
+                e["seed_version"] = version
+                break
+
+
 def build(meta: dict, classes: list, samples: dict, n_samples: int, discover: list | None = None,
-          n_discover: int = 0, archived: dict | None = None) -> dict:
+          n_discover: int = 0, archived: dict | None = None, discover_version: int | None = None) -> dict:
     """The catalog document from the log's classes and the samples 0..n_samples-1 finished so far;
     ``discover`` (class per discovery sample, in order) adds ``discover_count`` to every entry, and
     ``archived`` (`archived_discovery`) a ``discover_v<k>_count`` per earlier discovery pass."""
@@ -185,6 +206,7 @@ def build(meta: dict, classes: list, samples: dict, n_samples: int, discover: li
         else:       # not a catalog packing until its representative is repaired: listed, with its seed
             unverified.append({"id": e["id"], "seed": e["seed"], "count": e["count"], "reason": e["verify_reason"],
                                **({"discover_count": e["discover_count"]} if discover else {})})
+    seed_versions(entries, meta, discover, discover_version, archived)
     n_unverified = sum(u["count"] for u in unverified)
     ok = len(done) - rejected - failed - n_unverified
     paper_completeness = completeness([e["count"] for e in entries], ok)
@@ -420,4 +442,4 @@ from .logs import (  # noqa: E402
 
 __all__ = ["DiscoverLog", "ResumeLog", "archived_discovery", "archived_discovery_paths", "atomic_write_json",
            "build", "check", "compare_passes", "completeness", "decimal", "discover_log_path", "discovery_classes",
-           "entry", "entry_cell", "load", "log_path", "provenance", "table"]
+           "entry", "entry_cell", "load", "log_path", "provenance", "seed_versions", "table"]

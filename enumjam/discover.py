@@ -65,27 +65,37 @@ PHI0 = {"pbc": 0.05, "fxw": 0.05, "flw": 0.05}
 DQ0 = 0.02            # first step in ln phi
 DQ_MAX = 0.04         # largest step while unloaded (0.08: 10 % of N = 8 cells rejected, 0.04: 6 %, bench_jam)
 GROW = 2.0            # step growth while unloaded
-# Above PHI_SLOW the growth steps are at most DQ_SLOW: walled cells select their packing in the last
-# stretch of the compression, and steps of 0.04 there never reached 9 fxw and 8 flw N = 6 classes of
-# the paper protocol in 4 x 10^5 and 10^5 samples (0.005 / 0.002 reach them; docs/discovery.md,
-# Equivalence).  pbc reached every class with 0.04 and keeps it.  fxw (version 3): 0.002 from phi = 0.3:
-# fxw N = 6 class 36 (phi_J 0.507) is selected between phi = 0.3 and 0.5, and only by steps as small as
-# the paper's (version 2, 0.005 above 0.5, never reached it in 509,395 samples).
-PHI_SLOW = {"pbc": 1.0, "fxw": 0.3, "flw": 0.5}
-DQ_SLOW = {"pbc": DQ_MAX, "fxw": 0.002, "flw": 0.002}
 PHI_RUNAWAY = 1.0     # an unloaded state cannot be denser than this with its disks inside the cell
-# the version of each boundary's discovery sampler: bumped whenever a default changes which states it
-# samples, so that a discovery log is never resumed by another sampler (`catalog.DiscoverLog`)
-VERSION = {"pbc": 1, "fxw": 3, "flw": 2}
 P_LOAD = 0.05         # a state with p < P_LOAD p_t carries no load (loose-stage residuals reach 1e-9)
-# an overshoot to p > P_OVER p_t from an unloaded state is retaken from below with the step shrunk by
-# SHRINK: decompressing from deep overshoots ends on unstable states (chains, saddles) in 4-10 % of
-# pbc and fxw N = 8 cells, none with P_OVER = 1e4 (100 seeds); flw keeps the decompression (its
-# compressions from below cost 2-4x more; its rare unstable ends are restarted by `retry_unstable`).
-# fxw (version 3) retakes every overshoot from an unloaded state from below, as the paper's ladder does:
-# decompressed from above, the paper seeds of fxw N = 6 class 59 (phi_J 0.6099) all end in a neighbouring
-# packing (phi_J 0.6103) with the paper's own start and steps; approached from below they reach 59.
-P_OVER = {"pbc": 1e4, "fxw": 0.0, "flw": math.inf}
+# Every version of each boundary's discovery sampler, by the defaults that decide which states it samples
+# (a version is bumped whenever one changes, so that a discovery log is never resumed by another sampler,
+# `catalog.DiscoverLog`, and every catalog seed stays reproducible with the version that found it,
+# ``seed_version``):
+# * phi_slow, dq_slow: above phi_slow the growth steps are at most dq_slow.  Walled cells select their
+#   packing in the last stretch of the compression: steps of 0.04 there (version 1) never reached 9 fxw
+#   and 8 flw N = 6 classes of the paper protocol in 4 x 10^5 and 10^5 samples; 0.005 / 0.002 above 0.5
+#   (version 2) reach them but fxw N = 6 class 36 (phi_J 0.507), which is selected between phi = 0.3 and
+#   0.5 and only by steps as small as the paper's: fxw version 3 takes 0.002 from 0.3 (docs/discovery.md,
+#   Equivalence).  pbc reached every class with 0.04 and keeps it.
+# * p_over: an overshoot to p > p_over p_t from an unloaded state is retaken from below with the step
+#   shrunk by SHRINK.  Decompressing from deep overshoots ends on unstable states (chains, saddles) in
+#   4-10 % of pbc and fxw N = 8 cells, none with 1e4 (100 seeds); flw keeps the decompression (its
+#   compressions from below cost 2-4x more; its rare unstable ends are restarted by `retry_unstable`).
+#   fxw version 3 retakes every overshoot from below, as the paper's ladder does: decompressed from above,
+#   the paper seeds of fxw N = 6 class 59 (phi_J 0.6099) all end in a neighbouring packing (phi_J 0.6103)
+#   even with the paper's own start and steps; approached from below they reach 59.
+SAMPLERS = {
+    "pbc": {1: {"phi_slow": 1.0, "dq_slow": DQ_MAX, "p_over": 1e4}},
+    "fxw": {1: {"phi_slow": 1.0, "dq_slow": DQ_MAX, "p_over": 1e4},
+            2: {"phi_slow": 0.5, "dq_slow": 0.005, "p_over": 1e4},
+            3: {"phi_slow": 0.3, "dq_slow": 0.002, "p_over": 0.0}},
+    "flw": {1: {"phi_slow": 1.0, "dq_slow": DQ_MAX, "p_over": math.inf},
+            2: {"phi_slow": 0.5, "dq_slow": 0.002, "p_over": math.inf}},
+}
+VERSION = {bc: max(v) for bc, v in SAMPLERS.items()}        # the current sampler of each boundary
+PHI_SLOW = {bc: SAMPLERS[bc][VERSION[bc]]["phi_slow"] for bc in SAMPLERS}
+DQ_SLOW = {bc: SAMPLERS[bc][VERSION[bc]]["dq_slow"] for bc in SAMPLERS}
+P_OVER = {bc: SAMPLERS[bc][VERSION[bc]]["p_over"] for bc in SAMPLERS}
 SHRINK = 0.5
 FTOL_LOOSE = 1e-9     # first-stage FIRE tolerance of a trial
 RETRIES = 3           # restarts of a discovery that ends on an unstable state (`retry_unstable`)
@@ -285,18 +295,31 @@ def discover_loop(x, free, radii, lattice, cell_start, cell_verts, springs, rest
     return 2, p, max_trials, total, fmax
 
 
+def sampler(bc: str, version: int | None = None) -> dict:
+    """The defaults of version ``version`` of the ``bc`` discovery sampler (`SAMPLERS`; None: current)."""
+    versions = SAMPLERS[bc]
+    v = VERSION[bc] if version is None else version
+    if v not in versions:
+        from .errors import EnumjamError
+        raise EnumjamError(f"no version {version!r} of the {bc} discovery sampler: choose one of "
+                           f"{', '.join(map(str, versions))}")
+    return versions[v]
+
+
 def discover_cell(cell, p_target: float = 1e-7, p_tol: float = 1e-4, fire: FireParams | None = None,
                   dq0: float = DQ0, dq_max: float = DQ_MAX, grow: float = GROW, p_load: float = P_LOAD,
                   p_over: float | None = None, shrink: float = SHRINK,
                   ftol_loose: float = FTOL_LOOSE, decide: float = DECIDE, max_trials: int = 10_000,
                   trace: np.ndarray | None = None, phi_slow: float | None = None,
-                  dq_slow: float | None = None) -> JamResult:
-    """Run the discovery protocol on ``cell`` (modified in place); n_compressions counts trials."""
+                  dq_slow: float | None = None, version: int | None = None) -> JamResult:
+    """Run the discovery protocol on ``cell`` (modified in place); n_compressions counts trials.
+    ``version``: the sampler (`SAMPLERS`) whose phi_slow, dq_slow and p_over are the defaults (the current
+    one, `VERSION`, when None)."""
+    d = sampler(cell.bc, version)
     fire = params_for(cell, fire)
-    if p_over is None:
-        p_over = P_OVER[cell.bc]
-    phi_slow = PHI_SLOW[cell.bc] if phi_slow is None else phi_slow
-    dq_slow = DQ_SLOW[cell.bc] if dq_slow is None else dq_slow
+    p_over = d["p_over"] if p_over is None else p_over
+    phi_slow = d["phi_slow"] if phi_slow is None else phi_slow
+    dq_slow = d["dq_slow"] if dq_slow is None else dq_slow
     phi_start = cell.phi()                     # q is ln(phi / phi_start)
     t0 = time.perf_counter()
     x = cell.x
@@ -326,7 +349,7 @@ def discover(bc: str, n: int, ratio: float = 1.4, seed: int = 0, p_target: float
 
 
 def retry_unstable(res: JamResult, seed: int, p_target: float = 1e-7, p_tol: float = 1e-4,
-                   fire: FireParams | None = None, retries: int = RETRIES):
+                   fire: FireParams | None = None, retries: int = RETRIES, version: int | None = None):
     """Test a discovery result as every sample is tested (`enumjam.contacts.analyze`) and, while it is
     not a mechanically stable packing, restart the search from it: decompress by ``RETRY_DQ`` in ln phi,
     displace the free DOFs by N(0, ``RETRY_NOISE``) (seeded by (seed, attempt)) and run `discover_cell`
@@ -343,7 +366,7 @@ def retry_unstable(res: JamResult, seed: int, p_target: float = 1e-7, p_tol: flo
         rng = np.random.default_rng([seed, attempt])
         cell.affine(np.eye(2) * math.exp(0.5 * RETRY_DQ), scale_rest=True)
         cell.set_x(cell.x + rng.normal(0.0, RETRY_NOISE, cell.x.shape) * cell.free)
-        nxt = discover_cell(cell, p_target=p_target, p_tol=p_tol, fire=fire)
+        nxt = discover_cell(cell, p_target=p_target, p_tol=p_tol, fire=fire, version=version)
         nxt.seconds += res.seconds
         nxt.n_fire_steps += res.n_fire_steps
         nxt.n_compressions += res.n_compressions
@@ -352,4 +375,13 @@ def retry_unstable(res: JamResult, seed: int, p_target: float = 1e-7, p_tol: flo
     return res, net, attempt
 
 
-__all__ = ["discover", "discover_cell", "discover_loop", "retry_unstable"]
+def sample(bc: str, n: int, ratio: float = 1.4, seed: int = 0, p_target: float = 1e-7, eps_pb: float = 1.0,
+           eps_bb: float = 1.0, p_tol: float = 1e-4, fire: FireParams | None = None, version: int | None = None):
+    """One discovery sample, as a discovery pass takes it: `discover` from the seeded start, then
+    `retry_unstable`.  Returns (result, network, restarts); ``enumjam jam --protocol discover`` is this."""
+    res = discover(bc, n, ratio, seed, p_target, eps_pb, eps_bb, p_tol, fire, version=version)
+    return retry_unstable(res, seed, p_target, p_tol, fire, version=version)
+
+
+__all__ = ["SAMPLERS", "VERSION", "discover", "discover_cell", "discover_loop", "retry_unstable", "sample",
+           "sampler"]

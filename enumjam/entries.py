@@ -72,7 +72,8 @@ def _new_entry(pid: int, res: dict, p_target: float, dps: int) -> dict:
         "vertices": [[decimal(a, digits), decimal(b, digits)] for a, b in verts],
         "lattice": [decimal(v, digits) for v in rm.lattice],
         "rest": [decimal(v, digits) for v in rest],
-        "seed": res["seed"], "seed_protocol": res.get("protocol", "paper"), "phi_J_float": res["phi_J"],
+        "seed": res["seed"], "seed_protocol": res.get("protocol", "paper"),
+        **({"seed_version": res["discover_version"]} if "discover_version" in res else {}), "phi_J_float": res["phi_J"],
         "refine_residuals": [float(h) for h in rm.residuals], "rattlers_relaxed": True,
         **contact_margins(rm.cell),
     }

@@ -235,6 +235,12 @@ def prepare_target(out, meta: dict, samples: int, force: bool = False) -> list:
             elif done > samples:
                 problems.append(f"it records {done} {'discovery ' if discovering else ''}samples, more than "
                                 f"--samples {samples} (a catalog is extended, never shrunk)")
+    # discovery logs and run records beside it belong to its resume log's classes (they name class ids)
+    beside = [C.discover_log_path(out), *C.archived_discovery_paths(out),
+              out.with_name(out.stem + ".discover.runs.jsonl")]
+    strays = [p.name for p in beside if p.exists()]
+    if strays and not log.exists() and not problems:
+        problems.append(f"{strays[0]} lies beside it without the resume log {log.name} whose class ids it counts")
     if log.exists() and not problems:
         lmeta, top, bad = _log_state(log)
         if discovering:
@@ -253,7 +259,8 @@ def prepare_target(out, meta: dict, samples: int, force: bool = False) -> list:
         if not force:
             raise EnumjamError(f"refusing to write {out}: {problems[0]}; choose another --out, or use --force "
                                f"to start afresh (the old files are kept as backups)")
-        for p in (out, log):
+        # the catalog with every log and record beside it: a fresh run must not inherit another's passes
+        for p in (out, log, *beside):
             if p.exists():
                 backups.append(_backup(p))
     tmp = out.with_name(out.name + ".tmp")
@@ -315,7 +322,8 @@ def finish_pending_classes(out, samples: int, budget: float = 20.0) -> int:
         if added:
             log.sync()
             if not C.discover_log_path(out).exists():   # a discovery pass: its next run rebuilds the file
-                C.atomic_write_json(out, C.build(meta, log.classes, log.samples, samples))
+                C.atomic_write_json(out, C.build(meta, log.classes, log.samples, samples,
+                                                 archived=C.archived_discovery(out)))
     finally:
         log.close()
     return added

@@ -16,6 +16,7 @@ from __future__ import annotations
 import json
 import os
 import sys
+import tempfile
 from pathlib import Path
 
 from .errors import EnumjamError
@@ -39,48 +40,80 @@ def _write_synced(path: Path, text: str, replace: Path | None = None):
 class _AppendOnly:
     """An append-only log file ``self.fh``, kept open for a run: flushed and fsynced on `sync`.
 
-    A run appends through its open file; if the file at ``path`` is replaced meanwhile (a version-control
-    checkout or stash of a committed log, a copy over it, a deletion), the appends would go to a file no
-    longer reachable by name.  `sync` notices (the path no longer names the open file) and puts this
-    run's log back when the file found there is an older state of it (a prefix); anything else is left
-    untouched, this run's log is kept beside it as ``<name>.<pid>.kept`` and the run stops (one line)."""
+    A run appends through its open file, and keeps what the file holds in memory too.  If the file at
+    ``path`` is replaced meanwhile (a version-control checkout or stash of a committed log, a deletion)
+    the appends would go to a file no longer reachable by name; if it is rewritten in place (a copy over
+    it) they would land after foreign text.  `sync` notices either (the path no longer names the open
+    file, or the file's size is not what this run wrote) and, when a replacing file is an older state of
+    this log (a prefix of it), puts this run's log back; anything else is left as found, this run's log
+    is written beside it as ``<name>.<pid>.kept`` (or in the temporary folder when that fails) and the run
+    stops (one line)."""
 
     def _open(self):
-        self.fh = open(self.path, "a+")  # noqa: SIM115 - open for the whole run, closed by close()
+        self.fh = open(self.path, "a")  # noqa: SIM115 - open for the whole run, closed by close()
+        text = self.path.read_text()
+        self._mirror, self._written = [text], len(text.encode())
+
+    def _write(self, text: str):
+        self.fh.write(text)
+        self._mirror.append(text)
+        self._written += len(text.encode())
 
     def sync(self):
         self.fh.flush()
         os.fsync(self.fh.fileno())
+        self._mirror = ["".join(self._mirror)]
         self._check_replaced()
 
     def _check_replaced(self):
         mine = os.fstat(self.fh.fileno())
         try:
             there = os.stat(self.path)
-            if (there.st_ino, there.st_dev) == (mine.st_ino, mine.st_dev):
-                return
-            theirs = self.path.read_text()
-        except FileNotFoundError:
-            theirs = ""
-        self.fh.seek(0)
-        ours = self.fh.read()
-        self.fh.close()
-        if ours.startswith(theirs):          # an older state of this very log: put this run's back
-            _write_synced(self.path.with_name(self.path.name + f".{os.getpid()}.tmp"), ours, replace=self.path)
-            self._open()
-            print(f"enumjam: {self.path} was replaced by an older copy of itself while this run appended to "
-                  f"it; this run's log is restored ({ours.count(chr(10))} lines)", file=sys.stderr)
+            same = (there.st_ino, there.st_dev) == (mine.st_ino, mine.st_dev)
+        except OSError:
+            there, same = None, False
+        if same and mine.st_size == self._written:
             return
-        path, kept = self.path, self.path.with_name(self.path.name + f".{os.getpid()}.kept")
-        _write_synced(kept, ours)
-        self.path = kept                     # later syncs and the close act on the kept copy
+        ours = self._mirror[0]
+        theirs = None
+        if not same:                     # replaced by another file (or removed): is it an older copy of ours?
+            try:
+                theirs = self.path.read_text() if there is not None else ""
+            except (OSError, UnicodeDecodeError):
+                theirs = None
+        if theirs is not None and ours.startswith(theirs):
+            try:
+                _write_synced(self.path.with_name(self.path.name + f".{os.getpid()}.tmp"), ours, replace=self.path)
+            except OSError:
+                pass                     # the folder is gone or read-only: keep it elsewhere, below
+            else:
+                self.fh.close()
+                self._open()
+                print(f"enumjam: {self.path} was replaced by an older copy of itself while this run appended "
+                      f"to it; this run's log is restored ({ours.count(chr(10))} lines)", file=sys.stderr)
+                return
+        path = self.path
+        for kept in (path.with_name(path.name + f".{os.getpid()}.kept"),
+                     Path(tempfile.gettempdir()) / f"{path.name}.{os.getpid()}.kept"):
+            try:
+                _write_synced(kept, ours)
+                break
+            except OSError:
+                continue
+        else:
+            raise EnumjamError(f"{path} was replaced while this run appended to it, and its log could not be "
+                               f"written anywhere else: the run stops with its log open")
+        self.fh.close()
+        self.path = kept                 # later syncs and the close act on the kept copy
         self._open()
-        raise EnumjamError(f"{path} was replaced by another file while this run appended to it: left as "
-                           f"found; this run's log is kept as {kept}")
+        raise EnumjamError(f"{path} was {'rewritten' if same else 'replaced'} by another file while this run "
+                           f"appended to it: left as found; this run's log is kept as {kept}")
 
     def close(self):
-        self.sync()
-        self.fh.close()
+        try:
+            self.sync()
+        finally:
+            self.fh.close()
 
 
 class ResumeLog(_AppendOnly):
@@ -154,7 +187,7 @@ class ResumeLog(_AppendOnly):
         self.path.write_text("".join(line + "\n" for line in keep))
 
     def _append(self, rec):
-        self.fh.write(json.dumps(rec, separators=(",", ":")) + "\n")
+        self._write(json.dumps(rec, separators=(",", ":")) + "\n")
         self.fh.flush()
 
     def add_class(self, entry: dict):
@@ -230,18 +263,27 @@ class DiscoverLog(_AppendOnly):
 
     def add_sample(self, cls: int):
         self.classes.append(int(cls))
-        self.fh.write(f"{int(cls)}\n")
+        self._write(f"{int(cls)}\n")
 
 
-def discovery_classes(path) -> list | None:
-    """The class per sample of the discovery log at ``path``, read only (a line cut by an interrupt is
-    left out here and dropped by the next pass that resumes it); None when there is no log.  A paper
+def discovery_classes(path, meta: dict) -> tuple:
+    """(class per sample, sampler version) of the discovery log at ``path``, read only (a line cut by an
+    interrupt is left out here and dropped by the next pass that resumes it); (None, None) when there is
+    no log.  A log written for other run options (another catalog's) is refused in one line.  A paper
     pass over a catalog with a discovery pass keeps that pass's counts with it."""
     path = Path(path)
     if not path.exists() or not path.stat().st_size:
-        return None
+        return None, None
     lines = path.read_text().split("\n")
-    return _class_lines([ln for ln in lines[1:-1] if ln], f"discovery log {path}")
+    try:
+        rec = json.loads(lines[0])
+    except json.JSONDecodeError:
+        raise EnumjamError(f"discovery log {path} is corrupt (its first line is not its meta line)") from None
+    for key in ("bc", "n", "ratio", "eps_pb", "eps_bb", "p_target", "seed"):
+        if rec.get(key) != meta.get(key):
+            raise EnumjamError(f"discovery log {path} was written with {key}={rec.get(key)!r}, not "
+                               f"{meta.get(key)!r}: it is another catalog's; move it away or choose another --out")
+    return _class_lines([ln for ln in lines[1:-1] if ln], f"discovery log {path}"), rec.get("discover_version", 1)
 
 
 def _class_lines(lines, what: str) -> list:

@@ -246,18 +246,24 @@ def jam_cell(cell: Cell, p_target: float = 1e-7, p_tol: float = 1e-4, dphi: floa
 
 def jam(bc: str, n: int, ratio: float = 1.4, seed: int = 0, p_target: float = 1e-7,
         eps_pb: float = 1.0, eps_bb: float = 1.0, protocol: str = "paper", p_tol: float = 1e-4,
-        fire: FireParams | None = None, escape: int = 0) -> JamResult:
+        fire: FireParams | None = None, escape: int = 0, version: int | None = None) -> JamResult:
     """A seeded, reproducible jammed cell: random start (protocol's phi0) then `jam_cell`;
-    ``escape`` > 0: leave an unstable end state that many times at most (`escape_saddles`)."""
+    ``escape`` > 0: leave an unstable end state that many times at most (`escape_saddles`).
+    ``protocol="discover"`` is one discovery sample (`enumjam.discover.sample`: its restarts of unstable
+    end states included) of sampler ``version`` (None: the current one)."""
     validate(bc, n, ratio, eps_pb, eps_bb, p_target)
     if protocol not in PROTOCOLS:
         raise EnumjamError(f"unknown protocol {protocol!r}: choose one of {', '.join(PROTOCOLS)}")
     if not (isinstance(escape, int) and escape >= 0):
         raise EnumjamError(f"escape must be a non-negative integer, got {escape!r}")
+    if version is not None and protocol != "discover":
+        raise EnumjamError("a sampler version is a choice of the discover protocol only")
     if protocol == "discover":
-        from .discover import PHI0, discover_cell
-        cell = random_cell(bc, n, ratio, seed, PHI0[bc], eps_pb=eps_pb, eps_bb=eps_bb)
-        res = discover_cell(cell, p_target=p_target, p_tol=p_tol, fire=fire)
+        from .discover import sampler
+        sampler(bc, version)                    # an unknown version is refused before any work
+    if protocol == "discover":
+        from .discover import sample
+        res = sample(bc, n, ratio, seed, p_target, eps_pb, eps_bb, p_tol, fire, version)[0]
     else:
         cell = random_cell(bc, n, ratio, seed, PROTOCOLS[protocol], eps_pb=eps_pb, eps_bb=eps_bb)
         res = jam_cell(cell, p_target=p_target, p_tol=p_tol, fire=fire)

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import collections
 import multiprocessing
+import sys
 import time
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
@@ -41,8 +42,9 @@ KEY_RTOL = 1e-8      # bucket of phi(p_t) in the exact-key cache of a discovery 
 HYPO_RTOL = 1e-6     # phi_J tolerance between hypostatic samples (their float64 phi_J is good to ~1e-7)
 
 
-def process_sample(bc, n, ratio, seed, eps_pb, eps_bb, protocol, p_target) -> dict:
-    """Jam one seeded cell and describe it (cheap, per sample; runs on workers).
+def process_sample(bc, n, ratio, seed, eps_pb, eps_bb, protocol, p_target, version=None) -> dict:
+    """Jam one seeded cell and describe it (cheap, per sample; runs on workers); ``version``: the
+    discovery sampler's (None: the current one).
 
     A discovery sample is described lazily: jam, contact analysis and the exact key (`quick_key`) only;
     the float64 refinement and phi_J (`describe`) run only when the key is not known yet."""
@@ -50,17 +52,19 @@ def process_sample(bc, n, ratio, seed, eps_pb, eps_bb, protocol, p_target) -> di
     from .io import cell_to_dict
     from .protocols import jam
 
-    res = jam(bc, n, ratio, seed, p_target, eps_pb, eps_bb, protocol)
     if protocol == "discover":          # discovery restarts from an unstable end state (see its doc)
-        from .discover import retry_unstable
-        res, net, _ = retry_unstable(res, seed, p_target)
-    elif res.ok:
-        net = analyze(res.cell)
+        from .discover import VERSION, sample
+        res, net, _ = sample(bc, n, ratio, seed, p_target, eps_pb, eps_bb, version=version)
+    else:
+        res = jam(bc, n, ratio, seed, p_target, eps_pb, eps_bb, protocol)
+        net = analyze(res.cell) if res.ok else None
     if not res.ok:
         return {"seed": seed, "status": "failed", "reason": res.status}
     if not net.stable:
         return {"seed": seed, "status": "rejected"}
-    out = {"seed": seed, "protocol": protocol, "status": "ok", "n_contacts": net.n_contacts,
+    dv = {"discover_version": VERSION[bc] if version is None else version} if protocol == "discover" else {}
+    out = {"seed": seed, "protocol": protocol, **dv,
+           "status": "ok", "n_contacts": net.n_contacts,
            "n_rattlers": net.n_rattlers, "rattlers": net.rattlers, "n_dof": net.n_dof,
            "stability": net.stability, "cell": cell_to_dict(res.cell), "net": net}
     if protocol == "discover":
@@ -263,7 +267,7 @@ def _requested_discovery(out: Path, prior: list | None) -> int:
         return 0
     try:
         return max(len(prior), int(C.load(out).get("discover_samples_requested", 0)))
-    except (EnumjamError, OSError, ValueError):
+    except (EnumjamError, OSError, ValueError, TypeError):
         return len(prior)
 
 
@@ -297,32 +301,35 @@ def enumerate_packings(bc: str, n: int, samples: int, out, seed: int = 0, ratio:
     # samples to the compact <out>.discover.log and appends new classes to the main log
     pmeta = {**meta, "protocol": "paper"} if discovering else meta
     log = C.ResumeLog(C.log_path(out), pmeta)
+    from .discover import VERSION
+    archived = C.archived_discovery(out)          # earlier samplers' passes: their packings are kept
     if discovering:
-        from .discover import VERSION
         dlog = C.DiscoverLog(C.discover_log_path(out), {**meta, "discover_version": VERSION[bc]})
-        archived = C.archived_discovery(out)      # earlier samplers' passes: their packings are kept
+        prior, prior_version = dlog.classes, VERSION[bc]
     else:
         # a discovery pass already run on ``out`` keeps its counts and its packings in the rewritten file
         dlog = None
-        prior = C.discovery_classes(C.discover_log_path(out))
-        archived = C.archived_discovery(out)
+        prior, prior_version = C.discovery_classes(C.discover_log_path(out), meta)
         prior_requested = _requested_discovery(out, prior)
     log.classes[:] = [with_margins(e, pmeta) for e in log.classes]
     reverify_classes(log, pmeta)
     pargs = (bc, n, ratio, eps_pb, eps_bb, "paper" if discovering else protocol, p_target)
     args = (bc, n, ratio, eps_pb, eps_bb, protocol, p_target)
-    # classes whose per-class work an interrupt cut short: redo them from their first sample's seed
+    # classes whose per-class work an interrupt cut short: redo them from their first sample's seed, with
+    # the protocol (and the discovery sampler version) of the pass that sampled it
     known = {e["id"] for e in log.classes}
     first = {}
     for i in sorted(log.samples):
         c = log.samples[i]["class"]
         if c >= 0 and c not in known:
-            first.setdefault(c, (log.samples[i]["seed"], pargs))
-    for i, c in enumerate(dlog.classes if discovering else []):
-        if c >= 0 and c not in known:
-            first.setdefault(c, (sample_seed(seed, i), args))
-    for pid, (sd, a) in sorted(first.items()):
-        res = process_sample(*a[:3], sd, *a[3:])
+            first.setdefault(c, (log.samples[i]["seed"], pargs, None))
+    passes = sorted((int(k[1:]), v) for k, v in archived.items()) + [(prior_version, prior or [])]
+    for version, classes in passes:
+        for i, c in enumerate(classes):
+            if c >= 0 and c not in known:
+                first.setdefault(c, (sample_seed(seed, i), (*args[:5], "discover", p_target), version))
+    for pid, (sd, a, version) in sorted(first.items()):
+        res = process_sample(*a[:3], sd, *a[3:], version=version)
         log.add_class(new_entry(pid, res if "phi_J" in res else describe(res, p_target), p_target, dps))
     clf = Classifier(log.classes)
     if discovering:
@@ -335,9 +342,9 @@ def enumerate_packings(bc: str, n: int, samples: int, out, seed: int = 0, ratio:
     def document():
         if discovering:
             return C.build(pmeta, log.classes, log.samples, n_paper, discover=dlog.classes[:samples],
-                           n_discover=samples, archived=archived)
+                           n_discover=samples, archived=archived, discover_version=prior_version)
         return C.build(meta, log.classes, log.samples, samples, discover=prior, n_discover=prior_requested,
-                       archived=archived)
+                       archived=archived, discover_version=prior_version)
 
     bar = None
     if progress:
@@ -395,10 +402,24 @@ def enumerate_packings(bc: str, n: int, samples: int, out, seed: int = 0, ratio:
                 harvest(block=False)
             except Exception:  # noqa: BLE001 - an interrupted worker: its class is redone on resume
                 pass
-        log.sync()
+        # save everything, even when a log found its file replaced (`logs._AppendOnly`): that error is
+        # raised once the rest is saved, and never over an interrupt or error already on its way out
+        problems = []
+
+        def attempt(fn):
+            try:
+                fn()
+            except EnumjamError as exc:
+                problems.append(exc)
+
+        attempt(log.sync)
         if discovering:
-            dlog.close()
+            attempt(dlog.close)
         cat = document()
         C.atomic_write_json(out, cat)
-        log.close()
+        attempt(log.close)
+        if problems and finished:
+            raise problems[0]
+        for exc in problems:
+            print(f"enumjam: {exc}", file=sys.stderr)
     return cat

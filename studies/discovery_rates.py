@@ -5,7 +5,8 @@
 For every committed catalog with a discovery pass: samples, the run record of the pass
 (catalog/<bc>/N<n>.discover.runs.jsonl, one line per part that `catalog/generate.py` ran: samples and
 classes before and after, wall and CPU seconds) summed into samples per CPU second and new classes per
-CPU minute, the new classes of the last 10^5 samples (how fast discovery still finds packings), and
+CPU minute, the packings new to the catalog among the last 10^5 samples (how fast discovery still
+finds packings), and
 completeness before (the paper pass's 10^4 samples: `completeness_paper`) and after (the discovery
 samples: `completeness`).  Passes run before the record existed have no rates ("-").  --write replaces
 the block between <!-- rates --> and <!-- /rates --> of docs/discovery.md; otherwise prints it.
@@ -27,18 +28,25 @@ def runs(path: Path) -> list:
     return [json.loads(line) for line in f.read_text().splitlines() if line.strip()] if f.exists() else []
 
 
-def last_new(cat: dict, window: int = 100_000):
-    """Classes whose first discovery sample lies in the last ``window`` samples of the discovery log
-    (None when the pass is shorter than two windows)."""
-    log = C.discover_log_path(Path(cat["_path"]))
-    classes = [int(x) for x in log.read_text().splitlines()[1:]]
+def pass_log(cat: dict) -> tuple:
+    """(class per sample, sampler version) of the current discovery pass (a cut last line left out)."""
+    meta = {k: cat[k] for k in ("bc", "n", "ratio", "eps_pb", "eps_bb", "p_target", "seed")}
+    return C.discovery_classes(C.discover_log_path(Path(cat["_path"])), meta)
+
+
+def last_new(cat: dict, classes: list, window: int = 100_000):
+    """Packings new to the catalog (found by neither the paper pass nor an archived discovery pass) whose
+    first sample of this pass lies in its last ``window`` samples (None when the pass is shorter than
+    two windows): how fast the pass still finds packings at its end."""
     if len(classes) < 2 * window:
         return None
+    earlier = {e["id"] for e in cat["packings"] if e["count"] > 0
+               or any(e.get(f"discover_{k}_count", 0) > 0 for k in cat.get("discover_archived", {}))}
     first = {}
     for i, c in enumerate(classes):
         if c >= 0 and c not in first:
             first[c] = i
-    return sum(1 for i in first.values() if i >= len(classes) - window)
+    return sum(1 for c, i in first.items() if i >= len(classes) - window and c not in earlier)
 
 
 def row(path: Path) -> str | None:
@@ -46,13 +54,14 @@ def row(path: Path) -> str | None:
     if not cat.get("discover_samples"):
         return None
     cat["_path"] = str(path)
-    rs = runs(path)
+    classes, version = pass_log(cat)
+    rs = [r for r in runs(path) if r.get("discover_version", 1) == version]     # this pass's parts only
     cpu = sum(r["cpu_s"] for r in rs)
     done = sum(r["samples"][1] - r["samples"][0] for r in rs)
     new = sum(r["classes"][1] - r["classes"][0] for r in rs)
     rate = f"{done / cpu:.0f}" if cpu > 0 else "-"
     per_min = f"{new / (cpu / 60):.2f} ({new} in {cpu / 3600:.2f} CPU h)" if cpu > 0 else "-"
-    tail = last_new(cat)
+    tail = last_new(cat, classes)
     b, a = cat["completeness_paper"], cat["completeness"]
 
     def comp(c):

@@ -200,4 +200,34 @@ def test_a_paper_pass_over_a_discovered_catalog_keeps_the_discovery_pass(tmp_pat
     for key in ("discover_samples", "discover_rejected", "discover_failed", "discover_samples_requested"):
         assert cat[key] == committed[key]
     assert cat["completeness"]["complete"] == committed["completeness"]["complete"]
+    # the archived pass is counted too, and every packing discovery found first names its sampler
+    archived = C.archived_discovery(tmp_path / "N6.json")
+    assert archived and all(cat["discover_archived"][k]["samples"] == len(v) for k, v in archived.items())
+    assert all(e[f"discover_{k}_count"] == v.count(e["id"]) for k, v in archived.items() for e in cat["packings"])
+    assert all(isinstance(e.get("seed_version"), int) for e in cat["packings"] if e.get("seed_protocol") == "discover")
+
+
+def test_a_stray_or_foreign_discovery_log_is_refused_in_one_line(tmp_path):
+    """A discovery log beside a catalog counts that catalog's class ids: without its resume log (the
+    catalog deleted by hand), or written with other options, a run onto the catalog is refused, one
+    line, nothing changed; --force moves it aside with the catalog."""
+    import shutil
+
+    src = Path(__file__).resolve().parent.parent / "catalog" / "pbc"
+    shutil.copy(src / "N2.discover.log", tmp_path / "N2.discover.log")
+    cmd = [sys.executable, "-m", "enumjam", "enumerate", "--bc", "pbc", "--n", "2", "--samples", "20",
+           "--out", str(tmp_path / "N2.json"), "--no-progress"]
+    r = subprocess.run(cmd, capture_output=True, text=True)
+    assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1 and "N2.discover.log" in r.stderr
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["N2.discover.log"]
+    r = subprocess.run(cmd + ["--seed", "1", "--force"], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    assert not (tmp_path / "N2.discover.log").exists()
+    assert [p.name for p in tmp_path.iterdir() if p.name.startswith("N2.discover.log.bak-")]   # kept aside
+    assert "discover_samples" not in C.load(tmp_path / "N2.json")
+    # a discovery log of other options beside a catalog with its resume log: refused by the paper pass too
+    meta, *rest = (src / "N2.discover.log").read_text().splitlines(keepends=True)
+    (tmp_path / "N2.discover.log").write_text(meta + "".join(rest[:5]))
+    r = subprocess.run(cmd + ["--seed", "1", "--samples", "30"], capture_output=True, text=True)
+    assert r.returncode == 2 and "seed=0, not 1" in r.stderr and len(r.stderr.strip().splitlines()) == 1
 

@@ -94,6 +94,29 @@ def test_entries_reproduce_from_their_seed(bc):
                                                                                  rel=1e-11)
 
 
+@pytest.mark.parametrize("path", FILES, ids=[f"{p.parent.name}-{p.stem}" for p in FILES])
+def test_packings_only_discovery_found_reproduce_with_the_sampler_that_found_them(path):
+    """A packing first found by a discovery pass names the sampler version that found it (``seed_version``:
+    samplers change between versions, so the current one need not reach it from that seed); one discovery
+    sample of that version from its seed is that packing (same contact count, stable, phi_J to the
+    classifier's tolerance)."""
+    from enumjam.classify import PHI_RTOL
+    from enumjam.sampling import HYPO_RTOL
+
+    cat = C.load(path)
+    found = [e for e in cat["packings"] if e.get("seed_protocol") == "discover"][:3]
+    if not found:
+        pytest.skip("no packing of this catalog was first found by discovery")
+    for e in found:
+        assert isinstance(e.get("seed_version"), int), e["id"]
+        res = jam(cat["bc"], cat["n"], cat["ratio"], e["seed"], cat["p_target"], cat["eps_pb"], cat["eps_bb"],
+                  "discover", version=e["seed_version"])
+        net = analyze(res.cell)
+        assert res.ok and net.stable and net.n_contacts == e["n_contacts"], e["id"]
+        tol = HYPO_RTOL if e["stability"] == "hypostatic" else PHI_RTOL
+        assert phi_j_float(res.cell, cat["p_target"], net=net) == pytest.approx(float(mp.mpf(e["phi_J"])), rel=tol)
+
+
 DISCOVERED = [p for p in FILES if int(p.stem[1:]) <= 4 and C.load(p).get("discover_samples", 0) >= 100_000]
 
 

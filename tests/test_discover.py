@@ -133,10 +133,11 @@ def test_a_ring_closed_around_part_of_the_disks_is_not_a_packing():
     """flw N = 6 seed 12362 (discovery): the ring shrank around one disk and left five outside (phi of
     the polygon 6.97, a "stable isostatic" network of one disk).  Such a state fails (status 6) and is
     never classified; geometrically, moving a disk of a good packing out of its ring is detected."""
+    from enumjam.discover import discover
     from enumjam.protocols import ESCAPED
     from enumjam.sampling import process_sample
 
-    r = jam("flw", 6, seed=12362, protocol="discover")
+    r = discover("flw", 6, seed=12362)          # the search itself, before any restart
     assert r.status == ESCAPED and r.cell.phi() > 1
     assert process_sample("flw", 6, 1.4, 12362, 1.0, 1.0, "discover", 1e-7)["status"] == "failed"
     good = jam("flw", 6, seed=0)

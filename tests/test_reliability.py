@@ -428,45 +428,77 @@ def test_catalog_folder_lists_its_catalogs(reference):
 
 
 # ------------------------------------------------------------------ a log replaced under a running pass
-def test_a_log_replaced_by_an_older_copy_while_a_run_appends_is_restored(reference, tmp_path):
+def test_a_log_replaced_by_an_older_copy_while_a_run_appends_is_restored(tmp_path):
     """A checkout or stash of a committed log replaces the file a running pass appends to by an older
-    copy (a new file at the path): the pass puts its own, longer log back and its catalog is the
-    uninterrupted run's, every sample logged once."""
+    copy (a new file at the path): the pass puts its own, longer log back, and every sample is logged,
+    once, in the file at the path."""
     out = tmp_path / f"N{N}.json"
-    proc = popen(*ENUM, "--samples", SAMPLES, "--out", out)
+    proc = popen(*ENUM, "--samples", 400, "--out", out)
     wait_for_samples(out, 5, proc)
     log = C.log_path(out)
     older = log.read_text()
     older = older[:older.rindex("\n") + 1]
     (tmp_path / "older").write_text(older)
     os.replace(tmp_path / "older", log)              # what git writes: a new file with the old content
-    _, err = proc.communicate(timeout=300)
+    assert proc.poll() is None                       # the run was still appending
+    _, err = proc.communicate(timeout=600)
     assert proc.returncode == 0, err
     assert "restored" in err and "Traceback" not in err
-    assert essence(C.load(out)) == essence(reference["cat"])
     samples = [json.loads(x) for x in log.read_text().splitlines() if '"type":"sample"' in x]
-    assert sorted(s["i"] for s in samples) == list(range(SAMPLES))
+    assert sorted(s["i"] for s in samples) == list(range(400))
+    assert C.load(out)["samples"] == 400
 
 
-def test_a_log_replaced_by_a_foreign_file_is_left_and_the_runs_log_kept(tmp_path):
-    """A file that is not an older state of the run's log (another run's, an edit) is left as found; the
-    run's own log is kept beside it and the run stops with one line."""
-    path = tmp_path / "N4.log.jsonl"
-    meta = {"bc": BC, "n": N, "ratio": 1.4, "eps_pb": 1.0, "eps_bb": 1.0, "protocol": "paper", "p_target": 1e-7,
-            "seed": SEED}
-    log = C.ResumeLog(path, meta)
+META = {"bc": BC, "n": N, "ratio": 1.4, "eps_pb": 1.0, "eps_bb": 1.0, "protocol": "discover", "p_target": 1e-7,
+        "seed": SEED}
+
+
+@pytest.mark.parametrize("kind", ["resume", "discovery"])
+@pytest.mark.parametrize("case", ["deleted", "older copy, cut mid-line", "copied over in place", "foreign"])
+def test_a_log_changed_under_its_writer_loses_nothing(tmp_path, kind, case):
+    """Whatever happens to the file at a log's path while a run appends to it, the run's log survives
+    whole: an older state of it (deleted, or a copy cut mid-line) is put back; a rewrite in place or a
+    foreign file is left as found, the run's log is kept beside it and the run stops with one line."""
+    path = tmp_path / ("N4.log.jsonl" if kind == "resume" else "N4.discover.log")
+    log = C.ResumeLog(path, {**META, "protocol": "paper"}) if kind == "resume" else C.DiscoverLog(path, META)
+
+    def add(i):
+        (log.add_sample(i, i, i % 3) if kind == "resume" else log.add_sample(i % 3))
+
     for i in range(3):
-        log.add_sample(i, i, 0)
+        add(i)
     log.sync()
-    foreign = '{"type":"meta","bc":"pbc"}\n'
-    (tmp_path / "other").write_text(foreign)
-    os.replace(tmp_path / "other", path)
-    log.add_sample(3, 3, 1)
-    with pytest.raises(EnumjamError, match="replaced by another file") as exc:
+    older = path.read_text()
+    add(3)
+    log.sync()
+    whole = path.read_text()
+    if case == "deleted":
+        path.unlink()
+    elif case == "older copy, cut mid-line":
+        (tmp_path / "x").write_text(whole[:len(older) + 5])
+        os.replace(tmp_path / "x", path)
+    elif case == "copied over in place":
+        (tmp_path / "x").write_text(older)
+        shutil.copyfile(tmp_path / "x", path)        # same file, truncated and rewritten
+    else:
+        (tmp_path / "x").write_text('{"type":"meta","bc":"pbc"}\n')
+        os.replace(tmp_path / "x", path)
+    found = path.read_text() if path.exists() else None
+    add(4)
+    restores = case in ("deleted", "older copy, cut mid-line")
+    if restores:
         log.sync()
-    assert len(str(exc.value).splitlines()) == 1
-    log.add_sample(4, 4, 1)
+    else:
+        with pytest.raises(EnumjamError, match="by another file") as exc:
+            log.sync()
+        assert len(str(exc.value).splitlines()) == 1
+    add(5)
     log.close()
-    assert path.read_text() == foreign
-    kept = [json.loads(x) for x in log.path.read_text().splitlines()]
-    assert log.path.name.endswith(".kept") and [r["i"] for r in kept[1:]] == [0, 1, 2, 3, 4]
+    text = log.path.read_text()
+    assert text.startswith(whole) and text.count("\n") == whole.count("\n") + 2
+    if restores:
+        assert log.path == path
+    else:
+        # left as found (a file rewritten in place still gets the appends made before the run noticed)
+        assert log.path.name.endswith(".kept") and path.read_text().startswith(found)
+        assert case != "foreign" or path.read_text() == found

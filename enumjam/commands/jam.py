@@ -5,7 +5,7 @@ import numpy as np
 
 from ..cell import BOUNDARIES
 from ..errors import EnumjamError
-from .common import check_plot, emit_json, nonneg_int, positive_float
+from .common import check_plot, emit_json, nonneg_int, positive_float, positive_int
 
 
 def register(sub):
@@ -24,6 +24,9 @@ def register(sub):
     p.add_argument("--protocol", default="paper", choices=tuple(PROTOCOLS),
                    help="paper (start at phi=5e-4), fast (phi=0.3) or discover (phi=0.05, growing steps "
                         "and a secant to p_t; docs/discovery.md)")
+    p.add_argument("--discover-version", type=positive_int, default=None, metavar="K",
+                   help="with --protocol discover: version K of its sampler (default: the current one; a "
+                        "catalog entry's seed_version names the one that found it)")
     p.add_argument("--ftol", type=positive_float, default=None, help="FIRE force tolerance (default: FIRE's own)")
     p.add_argument("--escape", type=nonneg_int, default=0, metavar="K",
                    help="leave an unstable end state (a saddle) along its softest mode and jam again, at most "
@@ -76,7 +79,7 @@ def run(args):
     # walls, the step budget of low target pressures), as `enumjam.protocols.jam` chooses them
     fire = None if args.ftol is None else FireParams(ftol=args.ftol)
     res = jam(args.bc, args.n, args.ratio, args.seed, args.p_target, args.eps_pb, args.eps_bb,
-              args.protocol, p_tol=args.p_tol, fire=fire, escape=args.escape)
+              args.protocol, p_tol=args.p_tol, fire=fire, escape=args.escape, version=args.discover_version)
     if res.status != 0 and degenerate(res.cell):
         raise EnumjamError(f"jamming failed: {STATUS[res.status]} (the flexible ring collapsed: no state to report)")
     rec, net = jam_report(res, args.ratio, args.seed)
