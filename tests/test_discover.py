@@ -284,3 +284,23 @@ def test_the_generator_records_every_part_of_a_discovery_pass(tmp_path, monkeypa
     assert [r["classes"] for r in runs] == [[paper_classes, runs[0]["classes"][1]],
                                             [runs[0]["classes"][1], len(cat["packings"])]]
     assert all(r["wall_s"] > 0 and r["cpu_s"] > 0 and r["discover_version"] >= 1 for r in runs)
+
+
+def test_a_packing_reached_from_below_and_missed_from_above():
+    """fxw N = 6, paper seed 596, from the paper's own start (phi0 = 5e-4) with the paper's step (0.002):
+    retaking every overshoot from below, as the paper's ladder does (version 3 of the fxw sampler), ends
+    in the paper protocol's packing; decompressing from the overshoot (version 2's rule) ends in another
+    packing with as many contacts.  Which route the last stretch takes selects the packing."""
+    from enumjam.discover import discover
+
+    def phi_j(r):
+        net = analyze(r.cell)
+        assert r.ok and net.stable
+        return net.n_contacts, phi_j_float(r.cell, 1e-7, net=net)
+
+    steps = {"phi0": 5e-4, "dq0": 0.002, "dq_max": 0.002, "dq_slow": 0.002}
+    paper = phi_j(jam("fxw", 6, seed=596))
+    below = phi_j(discover("fxw", 6, seed=596, p_over=0.0, **steps))
+    above = phi_j(discover("fxw", 6, seed=596, p_over=1e4, **steps))
+    assert below[0] == paper[0] and below[1] == pytest.approx(paper[1], rel=1e-10)
+    assert above[0] == paper[0] and abs(above[1] - paper[1]) > 1e-4
