@@ -41,7 +41,6 @@ import numpy as np
 from _results import machine, table, write_section
 
 from enumjam.contacts import analyze
-from enumjam.discover import retry_unstable
 from enumjam.fire import FireParams, fire_minimize, reference_fire_minimize
 from enumjam.potentials import energy_forces
 from enumjam.protocols import jam
@@ -271,10 +270,11 @@ def main(argv=None):
                     ts.append(1e3 * r.seconds)
                     steps.append(r.n_fire_steps)
                     bad += r.status != 0
-                    rej += r.status == 0 and not analyze(r.cell).stable     # outside the timing
-                    if proto == "discover":         # what sampling keeps: after the restarts, untimed
-                        r2, net, _ = retry_unstable(r, s)
-                        lost += not (r2.ok and net.stable)
+                    unstable = r.status == 0 and not analyze(r.cell).stable     # outside the timing
+                    rej += unstable
+                    # jam(protocol="discover") is one discovery sample, its restarts of unstable end states
+                    # included (`discover.sample`; their searches are timed, their analyses are not)
+                    lost += proto == "discover" and (r.status != 0 or unstable)
                 rec[proto] = (q(ts), float(np.median(steps)), bad, rej)
                 if proto == "discover":
                     rec["lost"] = lost
@@ -330,8 +330,9 @@ def main(argv=None):
         "",
         ("ms per jammed cell, median ± IQR over seeds 0..S-1 (same seeds for every protocol); steps = median "
         "FIRE steps per cell; fail/rej = cells that did not reach the target (status != 0) / reached it "
-        "but are not mechanically stable (contacts.analyze, not timed); lost after restarts = discovery cells "
-        "that are still no packing after `discover.retry_unstable` (what a catalog run keeps; untimed); "
+        "but are not mechanically stable (contacts.analyze, not timed); a discovery cell is one discovery "
+        "sample (`discover.sample`: its restarts of unstable end states timed in, as a catalog run takes "
+        "it), so its fail/rej are what is lost after restarts; "
         "paper/discover = ratio of the median times."),
         "",
         table(["bc", "N", "S", "paper ms", "paper steps", "fail/rej", "fast ms", "fast steps", "fail/rej",
