@@ -76,7 +76,9 @@ P_LOAD = 0.05         # a state with p < P_LOAD p_t carries no load (loose-stage
 #   and 8 flw N = 6 classes of the paper protocol in 4 x 10^5 and 10^5 samples; 0.005 / 0.002 above 0.5
 #   (version 2) reach them but fxw N = 6 class 36 (phi_J 0.507), which is selected between phi = 0.3 and
 #   0.5 and only by steps as small as the paper's: fxw version 3 takes 0.002 from 0.3 (docs/discovery.md,
-#   Equivalence).  pbc reached every class with 0.04 and keeps it.
+#   Equivalence).  pbc reached every N <= 6 class with 0.04 (version 1) but, in 10^6 samples, not 24
+#   N = 8 paper classes (66 of 10^4 paper samples, loose packings of phi_J 0.69-0.74): 0.005 above 0.5
+#   (pbc version 2) reaches them at about the paper's rate.
 # * p_over: an overshoot to p > p_over p_t from an unloaded state is retaken from below with the step
 #   shrunk by SHRINK.  Decompressing from deep overshoots ends on unstable states (chains, saddles) in
 #   4-10 % of pbc and fxw N = 8 cells, none with 1e4 (100 seeds); flw keeps the decompression (its
@@ -85,7 +87,8 @@ P_LOAD = 0.05         # a state with p < P_LOAD p_t carries no load (loose-stage
 #   the paper seeds of fxw N = 6 class 59 (phi_J 0.6099) all end in a neighbouring packing (phi_J 0.6103)
 #   even with the paper's own start and steps; approached from below they reach 59.
 SAMPLERS = {
-    "pbc": {1: {"phi_slow": 1.0, "dq_slow": DQ_MAX, "p_over": 1e4}},
+    "pbc": {1: {"phi_slow": 1.0, "dq_slow": DQ_MAX, "p_over": 1e4},
+            2: {"phi_slow": 0.5, "dq_slow": 0.005, "p_over": 1e4}},
     "fxw": {1: {"phi_slow": 1.0, "dq_slow": DQ_MAX, "p_over": 1e4},
             2: {"phi_slow": 0.5, "dq_slow": 0.005, "p_over": 1e4},
             3: {"phi_slow": 0.3, "dq_slow": 0.002, "p_over": 0.0}},
