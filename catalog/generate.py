@@ -28,6 +28,7 @@ from pathlib import Path
 
 from enumjam import catalog as C
 from enumjam.errors import EnumjamError
+from enumjam.report import write_section
 from enumjam.sampling import enumerate_packings
 
 HERE = Path(__file__).resolve().parent
@@ -78,31 +79,16 @@ def equivalence_table() -> str:
     return "\n".join(rows)
 
 
-def _replace_block(text, tag, body):
-    start, end = f"<!-- {tag} -->", f"<!-- /{tag} -->"
-    block = f"{start}\n{body}\n{end}"
-    if start in text:
-        return text[:text.index(start)] + block + text[text.index(end) + len(end):]
-    return text.rstrip() + "\n\n" + block + "\n"
-
-
 def write_readme():
     readme = HERE / "README.md"
-    text = readme.read_text() if readme.exists() else "# Catalog\n"
-    text = _replace_block(text, "table", summary_table())
-    text = _replace_block(text, "equivalence", equivalence_table())
-    readme.write_text(text)
+    write_section(readme, "table", summary_table(), header="# Catalog\n")
+    write_section(readme, "equivalence", equivalence_table(), header="# Catalog\n")
 
 
 def paper_pass(bc, n, samples, workers):
     out = HERE / bc / f"N{n}.json"
     enumerate_packings(bc, n, samples, out, workers=workers)
     write_readme()
-
-
-def runs_path(out: Path) -> Path:
-    """The run record of a discovery pass: one JSON line per part of it (`record_part`)."""
-    return out.with_name(out.stem + ".discover.runs.jsonl")
 
 
 def _logged(log: Path) -> int:
@@ -114,40 +100,41 @@ def _n_classes(out: Path) -> int:
 
 
 def record_part(out: Path, bc: str, n: int, workers: int, since: dict) -> dict:
-    """Append what one part of a discovery pass did to `runs_path`: the samples it added
-    ([from, to)), the classes before and after, wall and CPU seconds (this process and its finished
-    workers: user + system, counted when the pool has shut down), the sampler version and the machine's
-    cores; written after every chunk and on an interrupt (not for a run refused before any work, nor after
-    a kill -9), so rates (samples per second, new classes per CPU minute) can be read off the data."""
+    """Append what one part of a discovery pass did to its run record (`catalog.discover_runs_path`):
+    the samples it added ([from, to)), the classes before and after, wall and CPU seconds (`_cpu_seconds`),
+    the sampler version and the machine's cores; written after every chunk and on an interrupt (not for a
+    run refused before any work, nor after a kill -9), so rates (samples per second, new classes per CPU
+    minute) can be read off the data."""
     import json
     import os
     import platform
 
     from enumjam.discover import VERSION
 
-    cpu = time.process_time() + _children_cpu()
+    cpu = _cpu_seconds()
     rec = {"bc": bc, "n": n, "samples": [since["samples"], _logged(C.discover_log_path(out))],
            "classes": [since["classes"], _n_classes(out)], "wall_s": round(time.time() - since["wall"], 3),
            "cpu_s": round(cpu - since["cpu"], 3), "workers": workers, "discover_version": VERSION[bc],
            "cores": os.cpu_count(), "machine": platform.machine(),
            "ended": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())}
     if rec["samples"][1] > rec["samples"][0]:
-        with open(runs_path(out), "a") as fh:
+        with open(C.discover_runs_path(out), "a") as fh:
             fh.write(json.dumps(rec) + "\n")
     return rec
 
 
-def _children_cpu() -> float:
-    """User + system CPU seconds of this process's finished children (the pool workers of a pass)."""
+def _cpu_seconds() -> float:
+    """User + system CPU seconds of this process and of its finished children (the pool workers of a
+    pass, counted once the pool has shut down)."""
     import resource
 
     ru = resource.getrusage(resource.RUSAGE_CHILDREN)
-    return ru.ru_utime + ru.ru_stime
+    return time.process_time() + ru.ru_utime + ru.ru_stime
 
 
 def _mark(out: Path) -> dict:
     return {"samples": _logged(C.discover_log_path(out)), "classes": _n_classes(out), "wall": time.time(),
-            "cpu": time.process_time() + _children_cpu()}
+            "cpu": _cpu_seconds()}
 
 
 def discover_pass(bc, n, chunk, max_samples, workers):
@@ -201,12 +188,12 @@ def main(argv=None):
     if args.table_only:
         write_readme()
         return 0
+    only = None if not args.only else [(s.split(":")[0], int(s.split(":")[1])) for s in args.only]
     if args.rebuild:
-        for bc, n in args.only and [(s.split(":")[0], int(s.split(":")[1])) for s in args.only] or DISCOVER_ORDER:
+        for bc, n in only or DISCOVER_ORDER:
             rebuild(bc, n)
         write_readme()
         return 0
-    only = None if not args.only else [(s.split(":")[0], int(s.split(":")[1])) for s in args.only]
     if args.which in ("paper", "both"):
         for bc, n in only or ORDER:
             if n in PAPER_N:

@@ -129,6 +129,15 @@ def _seen(e: dict) -> int:
         v for k, v in e.items() if k.startswith("discover_v") and k.endswith("_count"))
 
 
+def discovery_passes(archived: dict | None, discover: list | None, discover_version: int | None) -> list:
+    """[(sampler version, class per sample)] of every discovery pass on a catalog, in the order they ran:
+    the archived ones (``{"v<k>": classes}``, `archived_discovery`) oldest first, then the current one."""
+    passes = sorted((int(k[1:]), v) for k, v in (archived or {}).items())
+    if discover and discover_version is not None:
+        passes.append((discover_version, discover))
+    return passes
+
+
 def seed_versions(entries: list, meta: dict, discover: list | None, discover_version: int | None,
                   archived: dict | None) -> None:
     """Name the sampler version that found each discovery-found entry (``seed_version``) where its entry
@@ -137,9 +146,7 @@ def seed_versions(entries: list, meta: dict, discover: list | None, discover_ver
     oldest such pass; a newer pass could only have found a class no older pass had seen)."""
     from .sampling import SEED_STRIDE
 
-    passes = sorted(((int(k[1:]), v) for k, v in (archived or {}).items()), key=lambda kv: kv[0])
-    if discover and discover_version is not None:
-        passes.append((discover_version, discover))
+    passes = discovery_passes(archived, discover, discover_version)
     for e in entries:
         if e.get("seed_protocol") != "discover" or "seed_version" in e:
             continue
@@ -436,10 +443,12 @@ from .logs import (  # noqa: E402
     archived_discovery,
     archived_discovery_paths,
     discover_log_path,
+    discover_runs_path,
     discovery_classes,
     log_path,
 )
 
 __all__ = ["DiscoverLog", "ResumeLog", "archived_discovery", "archived_discovery_paths", "atomic_write_json",
-           "build", "check", "compare_passes", "completeness", "decimal", "discover_log_path", "discovery_classes",
-           "entry", "entry_cell", "load", "log_path", "provenance", "seed_versions", "table"]
+           "build", "check", "compare_passes", "completeness", "decimal", "discover_log_path", "discover_runs_path",
+           "discovery_classes",
+           "discovery_passes", "entry", "entry_cell", "load", "log_path", "provenance", "seed_versions", "table"]

@@ -96,9 +96,6 @@ SAMPLERS = {
             2: {"phi_slow": 0.5, "dq_slow": 0.002, "p_over": math.inf}},
 }
 VERSION = {bc: max(v) for bc, v in SAMPLERS.items()}        # the current sampler of each boundary
-PHI_SLOW = {bc: SAMPLERS[bc][VERSION[bc]]["phi_slow"] for bc in SAMPLERS}
-DQ_SLOW = {bc: SAMPLERS[bc][VERSION[bc]]["dq_slow"] for bc in SAMPLERS}
-P_OVER = {bc: SAMPLERS[bc][VERSION[bc]]["p_over"] for bc in SAMPLERS}
 SHRINK = 0.5
 FTOL_LOOSE = 1e-9     # first-stage FIRE tolerance of a trial
 RETRIES = 3           # restarts of a discovery that ends on an unstable state (`retry_unstable`)

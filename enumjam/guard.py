@@ -31,9 +31,9 @@ import socket
 from pathlib import Path
 
 from .errors import EnumjamError
+from .logs import RUN_OPTIONS as RUN_KEYS  # the options a catalog's files must share
 
 # the parameters that make two runs the same run (a resume must agree on every one)
-RUN_KEYS = ("bc", "n", "ratio", "eps_pb", "eps_bb", "protocol", "p_target", "seed")
 EXIT_LOST_WORKERS = 75          # EX_TEMPFAIL: try again (the run resumes)
 
 
@@ -236,8 +236,7 @@ def prepare_target(out, meta: dict, samples: int, force: bool = False) -> list:
                 problems.append(f"it records {done} {'discovery ' if discovering else ''}samples, more than "
                                 f"--samples {samples} (a catalog is extended, never shrunk)")
     # discovery logs and run records beside it belong to its resume log's classes (they name class ids)
-    beside = [C.discover_log_path(out), *C.archived_discovery_paths(out),
-              out.with_name(out.stem + ".discover.runs.jsonl")]
+    beside = [C.discover_log_path(out), *C.archived_discovery_paths(out), C.discover_runs_path(out)]
     strays = [p.name for p in beside if p.exists()]
     if strays and not log.exists() and not problems:
         problems.append(f"{strays[0]} lies beside it without the resume log {log.name} whose class ids it counts")

@@ -27,6 +27,24 @@ def log_path(out) -> Path:
     return out.with_name(out.stem + ".log.jsonl")
 
 
+def discover_runs_path(out) -> Path:
+    """The run record of a discovery pass beside catalog ``out``: one JSON line per part of it
+    (`catalog/generate.py`)."""
+    out = Path(out)
+    return out.with_name(out.stem + ".discover.runs.jsonl")
+
+
+RUN_OPTIONS = ("bc", "n", "ratio", "eps_pb", "eps_bb", "protocol", "p_target", "seed")
+
+
+def check_meta(rec: dict, meta: dict, what: str, keys=RUN_OPTIONS,
+               hint: str = "choose another --out or the same options") -> None:
+    """Refuse (one line) a log whose meta line ``rec`` was written with other run options than ``meta``."""
+    for key in keys:
+        if rec.get(key) != meta.get(key):
+            raise EnumjamError(f"{what} was written with {key}={rec.get(key)!r}, not {meta.get(key)!r}: {hint}")
+
+
 def _write_synced(path: Path, text: str, replace: Path | None = None):
     """Write ``text`` to ``path`` and fsync it; then rename it over ``replace`` if given (atomic)."""
     with open(path, "w") as fh:
@@ -153,10 +171,7 @@ class ResumeLog(_AppendOnly):
             kind = rec.get("type") if isinstance(rec, dict) else None
             if kind == "meta" and not seen_meta:
                 seen_meta = True
-                for key in ("bc", "n", "ratio", "eps_pb", "eps_bb", "protocol", "p_target", "seed"):
-                    if rec.get(key) != self.meta.get(key):
-                        raise EnumjamError(f"resume log {self.path} was written with {key}={rec.get(key)!r}, "
-                                           f"not {self.meta.get(key)!r}: choose another --out or the same options")
+                check_meta(rec, self.meta, f"resume log {self.path}")
             elif kind == "class" and seen_meta and isinstance(rec.get("entry"), dict):
                 e = rec["entry"]
                 problem = _entry_problem(e)
@@ -249,10 +264,7 @@ class DiscoverLog(_AppendOnly):
             self.path.write_text("".join(ln + "\n" for ln in lines[:-1]))
         lines = [ln for ln in lines[:-1] if ln]
         rec = json.loads(lines[0])
-        for key in ("bc", "n", "ratio", "eps_pb", "eps_bb", "protocol", "p_target", "seed"):
-            if rec.get(key) != self.meta.get(key):
-                raise EnumjamError(f"discovery log {self.path} was written with {key}={rec.get(key)!r}, "
-                                   f"not {self.meta.get(key)!r}: choose another --out or the same options")
+        check_meta(rec, self.meta, f"discovery log {self.path}")
         have, want = rec.get("discover_version", 1), self.meta.get("discover_version", 1)
         if have != want:
             raise EnumjamError(f"discovery log {self.path} was written by version {have} of the {self.meta['bc']} "
@@ -279,10 +291,9 @@ def discovery_classes(path, meta: dict) -> tuple:
         rec = json.loads(lines[0])
     except json.JSONDecodeError:
         raise EnumjamError(f"discovery log {path} is corrupt (its first line is not its meta line)") from None
-    for key in ("bc", "n", "ratio", "eps_pb", "eps_bb", "p_target", "seed"):
-        if rec.get(key) != meta.get(key):
-            raise EnumjamError(f"discovery log {path} was written with {key}={rec.get(key)!r}, not "
-                               f"{meta.get(key)!r}: it is another catalog's; move it away or choose another --out")
+    # its protocol is "discover" whichever pass reads it
+    check_meta(rec, meta, f"discovery log {path}", [k for k in RUN_OPTIONS if k != "protocol"],
+               "it is another catalog's; move it away or choose another --out")
     return _class_lines([ln for ln in lines[1:-1] if ln], f"discovery log {path}"), rec.get("discover_version", 1)
 
 

@@ -259,10 +259,8 @@ def jam(bc: str, n: int, ratio: float = 1.4, seed: int = 0, p_target: float = 1e
     if version is not None and protocol != "discover":
         raise EnumjamError("a sampler version is a choice of the discover protocol only")
     if protocol == "discover":
-        from .discover import sampler
+        from .discover import sample, sampler
         sampler(bc, version)                    # an unknown version is refused before any work
-    if protocol == "discover":
-        from .discover import sample
         res = sample(bc, n, ratio, seed, p_target, eps_pb, eps_bb, p_tol, fire, version)[0]
     else:
         cell = random_cell(bc, n, ratio, seed, PROTOCOLS[protocol], eps_pb=eps_pb, eps_bb=eps_bb)

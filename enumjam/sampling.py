@@ -323,8 +323,7 @@ def enumerate_packings(bc: str, n: int, samples: int, out, seed: int = 0, ratio:
         c = log.samples[i]["class"]
         if c >= 0 and c not in known:
             first.setdefault(c, (log.samples[i]["seed"], pargs, None))
-    passes = sorted((int(k[1:]), v) for k, v in archived.items()) + [(prior_version, prior or [])]
-    for version, classes in passes:
+    for version, classes in C.discovery_passes(archived, prior, prior_version):
         for i, c in enumerate(classes):
             if c >= 0 and c not in known:
                 first.setdefault(c, (sample_seed(seed, i), (*args[:5], "discover", p_target), version))

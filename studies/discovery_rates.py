@@ -18,19 +18,22 @@ import json
 from pathlib import Path
 
 from enumjam import catalog as C
+from enumjam.logs import RUN_OPTIONS
+from enumjam.report import table as md_table
+from enumjam.report import write_section
 
 ROOT = Path(__file__).resolve().parents[1]
 BCS = ("pbc", "fxw", "flw")
 
 
 def runs(path: Path) -> list:
-    f = path.with_name(path.stem + ".discover.runs.jsonl")
+    f = C.discover_runs_path(path)
     return [json.loads(line) for line in f.read_text().splitlines() if line.strip()] if f.exists() else []
 
 
 def pass_log(cat: dict) -> tuple:
     """(class per sample, sampler version) of the current discovery pass (a cut last line left out)."""
-    meta = {k: cat[k] for k in ("bc", "n", "ratio", "eps_pb", "eps_bb", "p_target", "seed")}
+    meta = {k: cat[k] for k in RUN_OPTIONS}
     return C.discovery_classes(C.discover_log_path(Path(cat["_path"])), meta)
 
 
@@ -49,7 +52,7 @@ def last_new(cat: dict, classes: list, window: int = 100_000):
     return sum(1 for c, i in first.items() if i >= len(classes) - window and c not in earlier)
 
 
-def row(path: Path) -> str | None:
+def row(path: Path) -> list | None:
     cat = C.load(path)
     if not cat.get("discover_samples"):
         return None
@@ -67,38 +70,33 @@ def row(path: Path) -> str | None:
     def comp(c):
         return f"{c['singletons']} / {c['good_turing_unseen']:.1e} / {c['chao1']:.1f}"
 
-    return (f"| {cat['bc']} | {cat['n']} | {cat['discover_samples']:,} | {len(cat['packings'])} | {rate} | {per_min} | "
-            f"{'-' if tail is None else tail} | {comp(b)} | {comp(a)} | {'yes' if a['complete'] else 'no'} |")
+    return [cat["bc"], cat["n"], f"{cat['discover_samples']:,}", len(cat["packings"]), rate, per_min,
+            "-" if tail is None else tail, comp(b), comp(a), "yes" if a["complete"] else "no"]
+
+
+HEADER = ["bc", "N", "discovery samples", "packings", "samples / CPU s", "new classes / CPU min",
+          "new in the last 10^5 samples", "before: singletons / Good-Turing / Chao1 (paper pass)",
+          "after (discovery)", "complete"]
 
 
 def table() -> str:
-    head = ["| bc | N | discovery samples | packings | samples / CPU s | new classes / CPU min | new in the last "
-            "10^5 samples | before: singletons / Good-Turing / Chao1 (paper pass) | after (discovery) | complete |",
-            "|" + "---|" * 10]
     rows = []
     for bc in BCS:
         for path in sorted((ROOT / "catalog" / bc).glob("N*.json"), key=lambda p: int(p.stem[1:])):
             r = row(path)
             if r:
                 rows.append(r)
-    return "\n".join(head + rows)
+    return md_table(HEADER, rows)
 
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--write", action="store_true", help="rewrite the rates block of docs/discovery.md")
     args = ap.parse_args(argv)
-    body = table()
-    if not args.write:
-        print(body)
-        return 0
-    doc = ROOT / "docs" / "discovery.md"
-    text = doc.read_text()
-    start, end = "<!-- rates -->", "<!-- /rates -->"
-    block = f"{start}\n{body}\n{end}"
-    text = (text[:text.index(start)] + block + text[text.index(end) + len(end):] if start in text
-            else text.rstrip() + "\n\n" + block + "\n")
-    doc.write_text(text)
+    if args.write:
+        write_section(ROOT / "docs" / "discovery.md", "rates", table())
+    else:
+        print(table())
     return 0
 
 
