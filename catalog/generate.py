@@ -170,8 +170,14 @@ def rebuild(bc, n):
     cat = C.load(out)
     if cat["samples"] > 0:
         return enumerate_packings(bc, n, cat["samples"], out, seed=cat["seed"], progress=False)
-    logged = _logged(C.discover_log_path(out))
-    return enumerate_packings(bc, n, logged, out, seed=cat["seed"], protocol="discover", progress=False)
+    import json
+
+    log = C.discover_log_path(out)
+    logged = _logged(log)
+    # the log's own sampler version: a rebuild never upgrades a log (that retakes samples)
+    version = json.loads(log.read_text().split("\n", 1)[0]).get("discover_version", 1)
+    return enumerate_packings(bc, n, logged, out, seed=cat["seed"], protocol="discover", progress=False,
+                              discover_version=version)
 
 
 def main(argv=None):

@@ -225,6 +225,8 @@ def build(meta: dict, classes: list, samples: dict, n_samples: int, discover: li
                  "discover_samples_requested": n_discover,
                  "discover_rejected": d_rejected, "discover_failed": d_failed,
                  "discover_unverified_samples": d_unverified, "completeness_paper": paper_completeness}
+        if discover_version is not None:
+            extra["discover_version"] = discover_version
     if archived:
         extra["discover_archived"] = {k: {"samples": len(v), "log": f"N{meta['n']}.discover-{k}.log"}
                                       for k, v in archived.items()}
@@ -399,8 +401,9 @@ def provenance(cat: dict) -> str:
     discovery pass's ("10000 paper samples (2 rejected, 0 failed) and 1000000 discovery samples (...)")."""
     text = f"{cat['samples']} paper samples ({cat['rejected']} rejected, {cat['failed']} failed)"
     if "discover_samples" in cat:
+        version = f", sampler version {cat['discover_version']}" if "discover_version" in cat else ""
         text += (f" and {cat['discover_samples']} discovery samples ({cat['discover_rejected']} rejected, "
-                 f"{cat['discover_failed']} failed)")
+                 f"{cat['discover_failed']} failed{version})")
     return text
 
 

@@ -86,14 +86,29 @@ P_LOAD = 0.05         # a state with p < P_LOAD p_t carries no load (loose-stage
 #   fxw version 3 retakes every overshoot from below, as the paper's ladder does: decompressed from above,
 #   the paper seeds of fxw N = 6 class 59 (phi_J 0.6099) all end in a neighbouring packing (phi_J 0.6103)
 #   even with the paper's own start and steps; approached from below they reach 59.
+# * restarts: how many times a search that ends on an unstable state (or fails) is restarted from it
+#   (`retry_unstable`).  The fxw searches of versions 1-3 (and the base search of 4) restart nothing: the
+#   test for a collapsed flexible ring took every fixed-wall cell for one (vertices and no springs), so
+#   they were never restarted; the versions keep what their logs sampled.
+# * extends: a version that keeps every sample its base version accepts and retakes the samples the base
+#   version loses (failed, or ended unstable after its restarts) by the fallback search: the same
+#   search from the same seeded start with no loose stage (every trial minimized to the full ftol), then
+#   up to RETRIES restarts.  The base's loose stage can end a search on a state minimized only to 1e-9:
+#   on a jump of p(q) across the band the bracket then shrinks onto that state forever (fxw N = 8: every
+#   one of 30 failed samples looked at), or accepts a saddle; the fallback reached a stable packing from
+#   all 30 and from 16 of 20 rejected ones.  Because accepted samples are the base's, a base log becomes
+#   a log of the extending version by retaking only its lost lines (`upgrade`).
 SAMPLERS = {
-    "pbc": {1: {"phi_slow": 1.0, "dq_slow": DQ_MAX, "p_over": 1e4},
-            2: {"phi_slow": 0.5, "dq_slow": 0.005, "p_over": 1e4}},
-    "fxw": {1: {"phi_slow": 1.0, "dq_slow": DQ_MAX, "p_over": 1e4},
-            2: {"phi_slow": 0.5, "dq_slow": 0.005, "p_over": 1e4},
-            3: {"phi_slow": 0.3, "dq_slow": 0.002, "p_over": 0.0}},
-    "flw": {1: {"phi_slow": 1.0, "dq_slow": DQ_MAX, "p_over": math.inf},
-            2: {"phi_slow": 0.5, "dq_slow": 0.002, "p_over": math.inf}},
+    "pbc": {1: {"phi_slow": 1.0, "dq_slow": DQ_MAX, "p_over": 1e4, "restarts": 3},
+            2: {"phi_slow": 0.5, "dq_slow": 0.005, "p_over": 1e4, "restarts": 3},
+            3: {"phi_slow": 0.5, "dq_slow": 0.005, "p_over": 1e4, "restarts": 3, "extends": 2}},
+    "fxw": {1: {"phi_slow": 1.0, "dq_slow": DQ_MAX, "p_over": 1e4, "restarts": 0},
+            2: {"phi_slow": 0.5, "dq_slow": 0.005, "p_over": 1e4, "restarts": 0},
+            3: {"phi_slow": 0.3, "dq_slow": 0.002, "p_over": 0.0, "restarts": 0},
+            4: {"phi_slow": 0.3, "dq_slow": 0.002, "p_over": 0.0, "restarts": 0, "extends": 3}},
+    "flw": {1: {"phi_slow": 1.0, "dq_slow": DQ_MAX, "p_over": math.inf, "restarts": 3},
+            2: {"phi_slow": 0.5, "dq_slow": 0.002, "p_over": math.inf, "restarts": 3},
+            3: {"phi_slow": 0.5, "dq_slow": 0.002, "p_over": math.inf, "restarts": 3, "extends": 2}},
 }
 VERSION = {bc: max(v) for bc, v in SAMPLERS.items()}        # the current sampler of each boundary
 SHRINK = 0.5
@@ -349,7 +364,8 @@ def discover(bc: str, n: int, ratio: float = 1.4, seed: int = 0, p_target: float
 
 
 def retry_unstable(res: JamResult, seed: int, p_target: float = 1e-7, p_tol: float = 1e-4,
-                   fire: FireParams | None = None, retries: int = RETRIES, version: int | None = None):
+                   fire: FireParams | None = None, retries: int = RETRIES, version: int | None = None,
+                   ftol_loose: float = FTOL_LOOSE):
     """Test a discovery result as every sample is tested (`enumjam.contacts.analyze`) and, while it is
     not a mechanically stable packing, restart the search from it: decompress by ``RETRY_DQ`` in ln phi,
     displace the free DOFs by N(0, ``RETRY_NOISE``) (seeded by (seed, attempt)) and run `discover_cell`
@@ -366,7 +382,8 @@ def retry_unstable(res: JamResult, seed: int, p_target: float = 1e-7, p_tol: flo
         rng = np.random.default_rng([seed, attempt])
         cell.affine(np.eye(2) * math.exp(0.5 * RETRY_DQ), scale_rest=True)
         cell.set_x(cell.x + rng.normal(0.0, RETRY_NOISE, cell.x.shape) * cell.free)
-        nxt = discover_cell(cell, p_target=p_target, p_tol=p_tol, fire=fire, version=version)
+        nxt = discover_cell(cell, p_target=p_target, p_tol=p_tol, fire=fire, version=version,
+                            ftol_loose=ftol_loose)
         nxt.seconds += res.seconds
         nxt.n_fire_steps += res.n_fire_steps
         nxt.n_compressions += res.n_compressions
@@ -375,13 +392,41 @@ def retry_unstable(res: JamResult, seed: int, p_target: float = 1e-7, p_tol: flo
     return res, net, attempt
 
 
+def fallback(bc: str, n: int, ratio: float = 1.4, seed: int = 0, p_target: float = 1e-7, eps_pb: float = 1.0,
+             eps_bb: float = 1.0, p_tol: float = 1e-4, fire: FireParams | None = None,
+             version: int | None = None):
+    """The fallback search of a sampler that ``extends`` another (`SAMPLERS`): `discover` from the seeded
+    start with no loose stage (every trial minimized to the full ftol), then up to ``RETRIES`` restarts,
+    also without it.  Returns (result, network, restarts)."""
+    res = discover(bc, n, ratio, seed, p_target, eps_pb, eps_bb, p_tol, fire, version=version, ftol_loose=0.0)
+    return retry_unstable(res, seed, p_target, p_tol, fire, RETRIES, version, ftol_loose=0.0)
+
+
 def sample(bc: str, n: int, ratio: float = 1.4, seed: int = 0, p_target: float = 1e-7, eps_pb: float = 1.0,
-           eps_bb: float = 1.0, p_tol: float = 1e-4, fire: FireParams | None = None, version: int | None = None):
-    """One discovery sample, as a discovery pass takes it: `discover` from the seeded start, then
-    `retry_unstable`.  Returns (result, network, restarts); ``enumjam jam --protocol discover`` is this."""
-    res = discover(bc, n, ratio, seed, p_target, eps_pb, eps_bb, p_tol, fire, version=version)
-    return retry_unstable(res, seed, p_target, p_tol, fire, version=version)
+           eps_bb: float = 1.0, p_tol: float = 1e-4, fire: FireParams | None = None, version: int | None = None,
+           lost: bool = False):
+    """One discovery sample, as a discovery pass takes it: `discover` from the seeded start, then the
+    version's ``restarts`` (`retry_unstable`); a version that ``extends`` another retakes a sample so lost
+    (failed, or unstable after the restarts) by its `fallback`.  ``lost``: the base search is known to lose
+    this seed (the line of a base-version log, `upgrade`): only the fallback is run.  Returns (result,
+    network, restarts); ``enumjam jam --protocol discover`` is this."""
+    d = sampler(bc, version)
+    if not lost:
+        res = discover(bc, n, ratio, seed, p_target, eps_pb, eps_bb, p_tol, fire, version=version)
+        res, net, k = retry_unstable(res, seed, p_target, p_tol, fire, d["restarts"], version)
+        if "extends" not in d or (net is not None and net.stable):
+            return res, net, k
+    elif "extends" not in d:
+        raise ValueError(f"version {version} of the {bc} sampler has no fallback")
+    first = None if lost else res
+    res, net, k2 = fallback(bc, n, ratio, seed, p_target, eps_pb, eps_bb, p_tol, fire, version)
+    if first is not None:
+        res.seconds += first.seconds
+        res.n_fire_steps += first.n_fire_steps
+        res.n_compressions += first.n_compressions
+        k2 += k
+    return res, net, k2
 
 
-__all__ = ["SAMPLERS", "VERSION", "discover", "discover_cell", "discover_loop", "retry_unstable", "sample",
+__all__ = ["SAMPLERS", "VERSION", "discover", "discover_cell", "discover_loop", "fallback", "retry_unstable", "sample",
            "sampler"]

@@ -161,14 +161,18 @@ class CatalogLock:
         return False
 
 
-def _backup(path: Path) -> Path:
+def _backup(path: Path, move: bool = True) -> Path:
+    """Move (or copy) ``path`` to ``<name>.bak-<UTC time>``; returns the backup's path."""
     stamp = datetime.datetime.now(datetime.timezone.utc).strftime("%Y%m%dT%H%M%S")
     dest = path.with_name(f"{path.name}.bak-{stamp}")
     k = 1
     while dest.exists():
         dest = path.with_name(f"{path.name}.bak-{stamp}-{k}")
         k += 1
-    shutil.move(str(path), str(dest))
+    if move:
+        shutil.move(str(path), str(dest))
+    else:
+        shutil.copy2(path, dest)
     return dest
 
 

@@ -250,6 +250,8 @@ class DiscoverLog(_AppendOnly):
         self.path = Path(path)
         self.meta = meta
         self.classes: list = []
+        self.version = meta.get("discover_version", 1)
+        self.upgrade_from = None     # the base version of a log this pass upgrades (`upgrade`)
         if self.path.exists() and self.path.stat().st_size:
             self._read()
         else:
@@ -266,7 +268,10 @@ class DiscoverLog(_AppendOnly):
         rec = json.loads(lines[0])
         check_meta(rec, self.meta, f"discovery log {self.path}")
         have, want = rec.get("discover_version", 1), self.meta.get("discover_version", 1)
-        if have != want:
+        from .discover import SAMPLERS
+        if have != want and SAMPLERS.get(self.meta["bc"], {}).get(want, {}).get("extends") == have:
+            self.upgrade_from = self.version = have       # accepted lines kept, lost ones retaken
+        elif have != want:
             raise EnumjamError(f"discovery log {self.path} was written by version {have} of the {self.meta['bc']} "
                                f"discovery protocol, not {want} (another sampler): rename it "
                                f"{self.path.name.replace('.discover.log', f'.discover-v{have}.log')} (its packings "
@@ -274,8 +279,37 @@ class DiscoverLog(_AppendOnly):
         self.classes = _class_lines(lines[1:], f"discovery log {self.path}")
 
     def add_sample(self, cls: int):
+        if self.upgrade_from is not None:
+            raise RuntimeError("a log being upgraded gets no new samples before `upgrade`")
         self.classes.append(int(cls))
         self._write(f"{int(cls)}\n")
+
+    def lost(self) -> list:
+        """The sample indices whose line is lost (-1 rejected, -2 failed)."""
+        return [i for i, c in enumerate(self.classes) if c < 0]
+
+    def upgrade(self, retaken: dict, backup) -> Path:
+        """Make a log of the base version ``upgrade_from`` a log of this pass's version: every accepted
+        line is kept, the lost line of sample i becomes ``retaken[i]`` (the extending version's fallback,
+        `enumjam.discover.sample`); the meta line records ``upgraded_from`` and how many lines were
+        retaken.  The old log is first moved aside by ``backup`` (a path -> path function, the caller's
+        backup rule), then the new one written and swapped in atomically.  Returns the backup's path."""
+        if sorted(retaken) != self.lost():
+            raise ValueError("an upgrade retakes every lost line and only those")
+        self.sync()
+        classes = [retaken.get(i, c) for i, c in enumerate(self.classes)]
+        head = json.loads(self.path.read_text().split("\n", 1)[0])
+        head.update(discover_version=self.meta.get("discover_version", 1), upgraded_from=self.upgrade_from,
+                    retaken=len(retaken))
+        text = json.dumps(head, separators=(",", ":")) + "\n" + "".join(f"{c}\n" for c in classes)
+        self.fh.close()
+        saved = backup(self.path)
+        _write_synced(self.path.with_name(self.path.name + f".{os.getpid()}.tmp"), text, replace=self.path)
+        self.classes = classes
+        self.version = head["discover_version"]
+        self.upgrade_from = None
+        self._open()
+        return saved
 
 
 def discovery_classes(path, meta: dict) -> tuple:

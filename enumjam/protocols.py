@@ -213,7 +213,8 @@ def degenerate(cell: Cell) -> bool:
     apart).  Only a failed jam can end so; its state is not analysed, reported or restarted from."""
     if not np.isfinite(cell.x).all():
         return True
-    return bool(cell.nv and (not len(cell.rest) or float(cell.rest.min()) <= 0.0 or not cell.area() > 0.0))
+    # a ring is a cell with wall springs (flw); fixed walls have vertices and no springs and cannot collapse
+    return bool(len(cell.springs) and (float(cell.rest.min()) <= 0.0 or not cell.area() > 0.0))
 
 
 FAILED_FIRE = (3, 4, 5)   # the statuses that are a FIRE failure (before the split: all were 3)

@@ -42,9 +42,9 @@ KEY_RTOL = 1e-8      # bucket of phi(p_t) in the exact-key cache of a discovery 
 HYPO_RTOL = 1e-6     # phi_J tolerance between hypostatic samples (their float64 phi_J is good to ~1e-7)
 
 
-def process_sample(bc, n, ratio, seed, eps_pb, eps_bb, protocol, p_target, version=None) -> dict:
+def process_sample(bc, n, ratio, seed, eps_pb, eps_bb, protocol, p_target, version=None, lost=False) -> dict:
     """Jam one seeded cell and describe it (cheap, per sample; runs on workers); ``version``: the
-    discovery sampler's (None: the current one).
+    discovery sampler's (None: the current one); ``lost``: only its fallback (`enumjam.discover.sample`).
 
     A discovery sample is described lazily: jam, contact analysis and the exact key (`quick_key`) only;
     the float64 refinement and phi_J (`describe`) run only when the key is not known yet."""
@@ -54,7 +54,7 @@ def process_sample(bc, n, ratio, seed, eps_pb, eps_bb, protocol, p_target, versi
 
     if protocol == "discover":          # discovery restarts from an unstable end state (see its doc)
         from .discover import VERSION, sample
-        res, net, _ = sample(bc, n, ratio, seed, p_target, eps_pb, eps_bb, version=version)
+        res, net, _ = sample(bc, n, ratio, seed, p_target, eps_pb, eps_bb, version=version, lost=lost)
     else:
         res = jam(bc, n, ratio, seed, p_target, eps_pb, eps_bb, protocol)
         net = analyze(res.cell) if res.ok else None
@@ -71,6 +71,12 @@ def process_sample(bc, n, ratio, seed, eps_pb, eps_bb, protocol, p_target, versi
         out["key"] = quick_key(res.cell, net)
         return out
     return describe(out, p_target, res.cell)
+
+
+def process_lost_sample(bc, n, ratio, seed, eps_pb, eps_bb, protocol, p_target, version=None) -> dict:
+    """`process_sample` of a discovery seed its sampler's base version lost: the fallback only (the
+    retaken lines of an upgraded discovery log, `enumjam.logs.DiscoverLog.upgrade`)."""
+    return process_sample(bc, n, ratio, seed, eps_pb, eps_bb, protocol, p_target, version, lost=True)
 
 
 def describe(res: dict, p_target: float, cell=None) -> dict:
@@ -275,12 +281,15 @@ def _requested_discovery(out: Path, prior: list | None) -> int:
 def enumerate_packings(bc: str, n: int, samples: int, out, seed: int = 0, ratio: float = 1.4,
                        eps_pb: float = 1.0, eps_bb: float = 1.0, protocol: str = "paper",
                        p_target: float = 1e-7, workers: int = 1, scheduler: str | None = None,
-                       dps: int = 50, progress: bool = True, write_every: float = 30.0) -> dict:
+                       dps: int = 50, progress: bool = True, write_every: float = 30.0,
+                       discover_version: int | None = None) -> dict:
     """Sample, classify and write the catalog ``out`` (resumable through ``<out>.log.jsonl``).
 
     ``protocol="discover"`` runs a discovery pass on top of the paper pass of ``out`` (if any): its
     ``samples`` discovery samples are logged in ``<out>.discover.log``, every id and count of the paper
-    pass is kept, new classes get the next ids, and entries gain ``discover_count``.
+    pass is kept, new classes get the next ids, and entries gain ``discover_count``.  Its sampler is
+    ``discover_version`` (None: the current one, `enumjam.discover.VERSION`); a pass of a version that
+    extends the version of the log it resumes first upgrades the log (`enumjam.logs.DiscoverLog.upgrade`).
     """
     from .cell import validate
     from .protocols import PROTOCOLS
@@ -301,11 +310,14 @@ def enumerate_packings(bc: str, n: int, samples: int, out, seed: int = 0, ratio:
     # samples to the compact <out>.discover.log and appends new classes to the main log
     pmeta = {**meta, "protocol": "paper"} if discovering else meta
     log = C.ResumeLog(C.log_path(out), pmeta)
-    from .discover import VERSION
+    from .discover import VERSION, sampler
+    if discovering:
+        sampler(bc, discover_version)           # an unknown version is refused before any work
+    pass_version = VERSION[bc] if discover_version is None else discover_version
     archived = C.archived_discovery(out)          # earlier samplers' passes: their packings are kept
     if discovering:
-        dlog = C.DiscoverLog(C.discover_log_path(out), {**meta, "discover_version": VERSION[bc]})
-        prior, prior_version = dlog.classes, VERSION[bc]
+        dlog = C.DiscoverLog(C.discover_log_path(out), {**meta, "discover_version": pass_version})
+        prior, prior_version = dlog.classes, dlog.version
     else:
         # a discovery pass already run on ``out`` keeps its counts and its packings in the rewritten file
         dlog = None
@@ -314,7 +326,7 @@ def enumerate_packings(bc: str, n: int, samples: int, out, seed: int = 0, ratio:
     log.classes[:] = [with_margins(e, pmeta) for e in log.classes]
     reverify_classes(log, pmeta)
     pargs = (bc, n, ratio, eps_pb, eps_bb, "paper" if discovering else protocol, p_target)
-    args = (bc, n, ratio, eps_pb, eps_bb, protocol, p_target)
+    args = (bc, n, ratio, eps_pb, eps_bb, protocol, p_target, pass_version if discovering else None)
     # classes whose per-class work an interrupt cut short: redo them from their first sample's seed, with
     # the protocol (and the discovery sampler version) of the pass that sampled it
     known = {e["id"] for e in log.classes}
@@ -341,7 +353,7 @@ def enumerate_packings(bc: str, n: int, samples: int, out, seed: int = 0, ratio:
     def document():
         if discovering:
             return C.build(pmeta, log.classes, log.samples, n_paper, discover=dlog.classes[:samples],
-                           n_discover=samples, archived=archived, discover_version=prior_version)
+                           n_discover=samples, archived=archived, discover_version=dlog.version)
         return C.build(meta, log.classes, log.samples, samples, discover=prior, n_discover=prior_requested,
                        archived=archived, discover_version=prior_version)
 
@@ -357,25 +369,59 @@ def enumerate_packings(bc: str, n: int, samples: int, out, seed: int = 0, ratio:
             if block or pending[pid].done():
                 log.add_class(pending.pop(pid).result())
 
+    def classify(res, runner) -> int:
+        """The class of one sample's result (a new class gets the next id and its entry as a task)."""
+        if res["status"] == "failed":
+            return -2
+        if res["status"] == "rejected":
+            return -1
+        cls = keys.get(res["key"]) if "key" in res else None
+        if cls is None and "key" in res:
+            describe(res, p_target)
+        cls = clf.match(res) if cls is None else cls
+        if "key" in res:
+            keys[res["key"]] = cls if cls is not None else clf.next_id
+        if cls is None:
+            cls = clf.add_result(res)
+            pending[cls] = runner.submit(new_entry, cls, res, p_target, dps)
+        return cls
+
+    def upgrade(runner):
+        """Retake the lost lines of a base-version discovery log with this version's fallback."""
+        lost = dlog.lost()
+        ubar = None
+        if progress and lost:
+            from .progress import progress_bar
+            ubar = progress_bar(total=len(lost), desc=f"{bc} N={n} upgrade v{dlog.upgrade_from}->v{pass_version}",
+                                unit="sample")
+        retaken = {}
+        try:
+            for i, res in windowed(runner, [(i, sample_seed(seed, i)) for i in lost], args,
+                                   fn=process_lost_sample):
+                retaken[i] = classify(res, runner)
+                harvest(block=False)
+                if ubar is not None:
+                    ubar.update(1)
+        finally:
+            if ubar is not None:
+                ubar.close()
+        harvest(block=True)
+        log.sync()
+        from .guard import _backup
+        saved = dlog.upgrade(retaken, lambda p: _backup(p, move=False))
+        kept = sum(1 for c in retaken.values() if c >= 0)
+        print(f"enumjam: {dlog.path.name} upgraded to version {pass_version} of the {bc} sampler: {kept} of "
+              f"{len(retaken)} lost samples retaken by its fallback (the old log is kept as {saved.name})",
+              file=sys.stderr)
+
     last = time.monotonic()
     finished = False
     try:
         with Runner(workers, scheduler) as runner:
+            if discovering and dlog.upgrade_from is not None:
+                upgrade(runner)
             for i, res in windowed(runner, todo, args):
-                if res["status"] == "failed":
-                    cls = -2
-                elif res["status"] == "rejected":
-                    cls = -1
-                else:
-                    cls = keys.get(res["key"]) if "key" in res else None
-                    if cls is None and "key" in res:
-                        describe(res, p_target)
-                    cls = clf.match(res) if cls is None else cls
-                    if "key" in res:
-                        keys[res["key"]] = cls if cls is not None else clf.next_id
-                    if cls is None:
-                        cls = clf.add_result(res)
-                        pending[cls] = runner.submit(new_entry, cls, res, p_target, dps)
+                cls = classify(res, runner)
                 if discovering:
                     dlog.add_sample(cls)
                 else:

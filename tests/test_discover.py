@@ -133,13 +133,16 @@ def test_a_ring_closed_around_part_of_the_disks_is_not_a_packing():
     """flw N = 6 seed 12362 (discovery): the ring shrank around one disk and left five outside (phi of
     the polygon 6.97, a "stable isostatic" network of one disk).  Such a state fails (status 6) and is
     never classified; geometrically, moving a disk of a good packing out of its ring is detected."""
-    from enumjam.discover import discover
+    from enumjam.discover import discover, sample
     from enumjam.protocols import ESCAPED
     from enumjam.sampling import process_sample
 
-    r = discover("flw", 6, seed=12362)          # the search itself, before any restart
+    r = discover("flw", 6, seed=12362, version=2)          # the search itself, before any restart
     assert r.status == ESCAPED and r.cell.phi() > 1
-    assert process_sample("flw", 6, 1.4, 12362, 1.0, 1.0, "discover", 1e-7)["status"] == "failed"
+    assert process_sample("flw", 6, 1.4, 12362, 1.0, 1.0, "discover", 1e-7, version=2)["status"] == "failed"
+    # version 3 retakes the lost seed by its fallback: a packing whose ring holds every disk
+    res, net, _ = sample("flw", 6, seed=12362, version=3)
+    assert res.ok and net.stable and res.cell.encloses_disks()
     good = jam("flw", 6, seed=0)
     assert good.ok and good.cell.encloses_disks()
     out = good.cell.copy()
@@ -154,22 +157,25 @@ def test_a_ring_closing_around_nothing_stops_instead_of_collapsing():
     stops: the sample fails, the cell stays finite."""
     from enumjam.sampling import process_sample
 
-    r = jam("flw", 6, seed=155131, protocol="discover")
+    r = jam("flw", 6, seed=155131, protocol="discover", version=2)
     assert not r.ok and r.cell.area() > 0 and r.cell.rest.min() > 0.01
-    assert process_sample("flw", 6, 1.4, 155131, 1.0, 1.0, "discover", 1e-7)["status"] == "failed"
+    assert process_sample("flw", 6, 1.4, 155131, 1.0, 1.0, "discover", 1e-7, version=2)["status"] == "failed"
 
 
 def test_a_discovery_log_of_another_sampler_is_not_resumed(tmp_path):
-    """A discovery log records its sampler's version; a pass of another version refuses to extend it
-    (its samples come from a different distribution), before any work, and leaves every file as it was."""
-    from enumjam.discover import VERSION
+    """A discovery log records its sampler's version; a pass of another version (one that does not extend
+    it) refuses to extend it (its samples come from a different distribution), before any work, and
+    leaves every file as it was."""
+    from enumjam.discover import SAMPLERS, VERSION
 
     out = tmp_path / "N4.json"
     enumerate_packings("fxw", 4, 10, out, protocol="discover", progress=False)
     log = C.discover_log_path(out)
     meta, *body = log.read_text().splitlines()
     assert json.loads(meta)["discover_version"] == VERSION["fxw"]
-    old = json.dumps({**json.loads(meta), "discover_version": VERSION["fxw"] - 1}, separators=(",", ":"))
+    other = VERSION["fxw"] - 2
+    assert SAMPLERS["fxw"][VERSION["fxw"]].get("extends") != other
+    old = json.dumps({**json.loads(meta), "discover_version": other}, separators=(",", ":"))
     log.write_text("\n".join([old, *body]) + "\n")
     before = {f.name: f.read_bytes() for f in tmp_path.iterdir() if f.is_file()}
     with pytest.raises(C.EnumjamError, match="version"):
@@ -251,19 +257,33 @@ def test_discovery_through_a_dask_local_cluster_equals_serial(tmp_path):
 
 
 def test_a_collapsed_ring_fails_the_sample_and_is_not_restarted(capsys):
-    """flw N = 6 discovery seed 354695: FIRE runs out of steps while ring and disks shrink apart, down
-    to rest lengths and polygon area 0.  The sample fails (its restart used to divide by zero and end
-    the pass with a traceback); `enumjam jam` says so in one line and exits 2."""
+    """flw N = 6 discovery seed 354695: with version 2 of the sampler FIRE runs out of steps while ring and
+    disks shrink apart, down to rest lengths and polygon area 0.  The sample fails (its restart used to
+    divide by zero and end the pass with a traceback); `enumjam jam` says so in one line and exits 2.
+    Version 3 keeps that search and retakes the lost seed by its fallback: a stable packing at p_t."""
     from enumjam.cli import main
     from enumjam.protocols import degenerate, jam
     from enumjam.sampling import process_sample
 
-    r = jam("flw", 6, seed=354695, protocol="discover")
+    r = jam("flw", 6, seed=354695, protocol="discover", version=2)
     assert r.status != 0 and degenerate(r.cell) and float(r.cell.rest.min()) == 0.0
-    assert process_sample("flw", 6, 1.4, 354695, 1.0, 1.0, "discover", 1e-7)["status"] == "failed"
-    assert main(["jam", "--bc", "flw", "--n", "6", "--seed", "354695", "--protocol", "discover"]) == 2
+    assert process_sample("flw", 6, 1.4, 354695, 1.0, 1.0, "discover", 1e-7, version=2)["status"] == "failed"
+    assert main(["jam", "--bc", "flw", "--n", "6", "--seed", "354695", "--protocol", "discover",
+                 "--discover-version", "2"]) == 2
     err = capsys.readouterr().err.strip()
     assert "collapsed" in err and "\n" not in err
+    assert process_sample("flw", 6, 1.4, 354695, 1.0, 1.0, "discover", 1e-7, version=3)["status"] == "ok"
+
+
+def test_a_failed_fixed_wall_cell_is_not_a_collapsed_ring():
+    """Fixed walls have vertices and no springs: a failed fxw search is not a collapsed ring (that test
+    took every fxw cell for one, so fxw searches were never restarted), and its one-line error says
+    what failed without speaking of a ring."""
+    from enumjam.protocols import degenerate
+
+    res = discover_cell(__import__("enumjam.cell", fromlist=["random_cell"]).random_cell("fxw", 8, 1.4, 529, 0.05),
+                        version=3)
+    assert res.status == 2 and np.isfinite(res.cell.x).all() and not degenerate(res.cell)
 
 
 def test_the_generator_records_every_part_of_a_discovery_pass(tmp_path, monkeypatch):
@@ -304,3 +324,52 @@ def test_a_packing_reached_from_below_and_missed_from_above():
     above = phi_j(discover("fxw", 6, seed=596, p_over=1e4, **steps))
     assert below[0] == paper[0] and below[1] == pytest.approx(paper[1], rel=1e-10)
     assert above[0] == paper[0] and abs(above[1] - paper[1]) > 1e-4
+
+
+def test_an_upgraded_discovery_log_equals_a_fresh_pass_of_the_extending_sampler(tmp_path, monkeypatch, capsys):
+    """fxw version 4 extends version 3: it keeps every sample 3 accepts and retakes the ones 3 loses by
+    the fallback search.  A version-3 pass of 320 N = 4 samples (rejected: 71, 306 of the committed log),
+    upgraded by a version-4 pass, must equal a version-4 pass run from scratch, sample by sample (phi_J of
+    each sample's class); the old log is kept as a backup and the meta line says what was retaken."""
+    from enumjam import discover
+
+    def phis(cat, log):
+        phi = {e["id"]: e["phi_J"][:20] for e in cat["packings"]}
+        return [phi.get(c, c) for c in C.DiscoverLog(log, json.loads(log.read_text().split("\n")[0])).classes]
+
+    old, fresh = tmp_path / "old", tmp_path / "fresh"
+    old.mkdir()
+    fresh.mkdir()
+    monkeypatch.setitem(discover.VERSION, "fxw", 3)
+    enumerate_packings("fxw", 4, 320, old / "N4.json", protocol="discover", progress=False)
+    log = C.discover_log_path(old / "N4.json")
+    base = log.read_text()
+    lost = [i for i, c in enumerate(base.split("\n")[1:-1]) if int(c) < 0]
+    assert 71 in lost and 306 in lost
+    monkeypatch.setitem(discover.VERSION, "fxw", 4)
+    up = enumerate_packings("fxw", 4, 320, old / "N4.json", protocol="discover", progress=False)
+    assert "upgraded to version 4" in capsys.readouterr().err
+    new = enumerate_packings("fxw", 4, 320, fresh / "N4.json", protocol="discover", progress=False)
+    assert phis(up, log) == phis(new, C.discover_log_path(fresh / "N4.json"))
+    head = json.loads(log.read_text().split("\n")[0])
+    assert (head["discover_version"], head["upgraded_from"], head["retaken"]) == (4, 3, len(lost))
+    backups = list(old.glob("N4.discover.log.bak-*"))
+    assert len(backups) == 1 and backups[0].read_text() == base
+    kept = [c for i, c in enumerate(base.split("\n")[1:-1]) if i not in lost]
+    assert [c for i, c in enumerate(log.read_text().split("\n")[1:-1]) if i not in lost] == kept
+    assert up["discover_version"] == 4
+    C.check(up)
+
+
+def test_the_fallback_reaches_a_packing_where_the_loose_stage_sticks():
+    """fxw N = 8 discovery seed 529 (failed in the committed version-3 pass): after an unloaded state
+    decided at the loose tolerance (max |F| < 1e-9, p ~ 1e-9) the overshoot bracket shrinks onto it
+    without end (10^4 trials, status 2).  Version 4 keeps that search and retakes the seed by the
+    fallback (no loose stage), which ends on a mechanically stable packing at p_t."""
+    from enumjam.discover import sample
+
+    res, net, _ = sample("fxw", 8, seed=529, version=3)
+    assert res.status == 2 and net is None
+    res, net, _ = sample("fxw", 8, seed=529, version=4)
+    assert res.status == 0 and net.stable
+    assert abs(pressure(res.cell) / 1e-7 - 1) < 1e-4

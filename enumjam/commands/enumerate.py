@@ -1,7 +1,7 @@
 """`enumjam enumerate`: sample seeded cells, classify the distinct packings, write the catalog."""
 from __future__ import annotations
 
-from .common import add_sampling_arguments, dps_int, positive_float
+from .common import add_sampling_arguments, dps_int, positive_float, positive_int
 
 
 def register(sub):
@@ -22,6 +22,9 @@ def register(sub):
     p.add_argument("--protocol", default="paper", choices=tuple(PROTOCOLS),
                    help="jamming protocol: paper (start at phi = 5e-4), fast (phi = 0.3) or discover "
                         "(phi = 0.05, growing steps and a secant to p_t; docs/discovery.md)")
+    p.add_argument("--discover-version", type=positive_int, default=None, metavar="K",
+                   help="with --protocol discover: version K of its sampler (default: the current one, which "
+                        "upgrades a log of the version it extends: docs/discovery.md)")
     p.add_argument("--p-target", type=positive_float, default=1e-7, help="target pressure")
     p.add_argument("--dps", type=dps_int, default=50, help="mpmath working precision of the refinement (>= 20)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -30,7 +33,14 @@ def register(sub):
 
 def run(args):
     from ..catalog import table
+    from ..errors import EnumjamError
     from ..sampling import enumerate_packings
+
+    if args.discover_version is not None:
+        if args.protocol != "discover":
+            raise EnumjamError("--discover-version is a choice of --protocol discover only")
+        from ..discover import sampler
+        sampler(args.bc, args.discover_version)       # an unknown version: one line, before any work
 
     out = args.out or f"catalog/{args.bc}/N{args.n}.json"
     if args.scheduler:      # a lost scheduler is reported in one line (exit 75), not by dask's log
@@ -45,7 +55,8 @@ def run(args):
     cat = enumerate_packings(args.bc, args.n, args.samples, out, seed=args.seed, ratio=args.ratio,
                              eps_pb=args.eps_pb, eps_bb=args.eps_bb, protocol=args.protocol,
                              p_target=args.p_target, workers=args.workers, scheduler=args.scheduler,
-                             dps=args.dps, progress=not args.no_progress, force=args.force)
+                             dps=args.dps, progress=not args.no_progress, force=args.force,
+                             discover_version=args.discover_version)
     print(table(cat))
     print(f"# written to {out}")
     return 0
