@@ -86,6 +86,12 @@ P_LOAD = 0.05         # a state with p < P_LOAD p_t carries no load (loose-stage
 #   fxw version 3 retakes every overshoot from below, as the paper's ladder does: decompressed from above,
 #   the paper seeds of fxw N = 6 class 59 (phi_J 0.6099) all end in a neighbouring packing (phi_J 0.6103)
 #   even with the paper's own start and steps; approached from below they reach 59.
+# * ladder, p_load, ftol_loose (pbc version 4): every state below p_t counts as unloaded (p_load inf: no
+#   secant), every trial is minimized to the full ftol, and after the first overshoot the step follows the
+#   paper's ladder (halved on an overshoot, kept after a state below p_t) instead of bisecting towards
+#   the overshoot.  pbc version 2 (and 3) never reached 6 paper classes of pbc N = 8 (9 of 10^4 paper
+#   samples) in 2 x 10^5 samples, nor version 1 in 10^6; the ladder with steps of 0.002 above phi = 0.5
+#   reaches them at about the paper's rate (docs/discovery.md, *Version 4 of the pbc sampler*).
 # * restarts: how many times a search that ends on an unstable state (or fails) is restarted from it
 #   (`retry_unstable`).  The fxw searches of versions 1-3 (and the base search of 4) restart nothing: the
 #   test for a collapsed flexible ring took every fixed-wall cell for one (vertices and no springs), so
@@ -101,7 +107,9 @@ P_LOAD = 0.05         # a state with p < P_LOAD p_t carries no load (loose-stage
 SAMPLERS = {
     "pbc": {1: {"phi_slow": 1.0, "dq_slow": DQ_MAX, "p_over": 1e4, "restarts": 3},
             2: {"phi_slow": 0.5, "dq_slow": 0.005, "p_over": 1e4, "restarts": 3},
-            3: {"phi_slow": 0.5, "dq_slow": 0.005, "p_over": 1e4, "restarts": 3, "extends": 2}},
+            3: {"phi_slow": 0.5, "dq_slow": 0.005, "p_over": 1e4, "restarts": 3, "extends": 2},
+            4: {"phi_slow": 0.5, "dq_slow": 0.002, "p_over": 0.0, "restarts": 3, "p_load": math.inf,
+                "ftol_loose": 0.0, "ladder": True}},
     "fxw": {1: {"phi_slow": 1.0, "dq_slow": DQ_MAX, "p_over": 1e4, "restarts": 0},
             2: {"phi_slow": 0.5, "dq_slow": 0.005, "p_over": 1e4, "restarts": 0},
             3: {"phi_slow": 0.3, "dq_slow": 0.002, "p_over": 0.0, "restarts": 0},
@@ -140,7 +148,7 @@ def _affine_slope(xb, lb, rb, q, free, fidx, radii, cell_start, cell_verts, spri
 @njit(cache=True, error_model="numpy")
 def discover_loop(x, free, radii, lattice, cell_start, cell_verts, springs, rest, eps, periodic, n, prm,
                   p_target, p_tol, dq0, dq_max, grow, p_load, p_over, shrink, ftol_loose, decide, max_trials,
-                  trace, q_slow, dq_slow, q_max):
+                  trace, q_slow, dq_slow, q_max, ladder):
     """Growth, bracket and secant to the target pressure (x, lattice, rest modified in place).
 
     Returns (status, pressure, n_trials, n_fire_steps, max_force): status 0 reached the target,
@@ -246,7 +254,14 @@ def discover_loop(x, free, radii, lattice, cell_start, cell_verts, springs, rest
                 return 2, p, it + 1, total, fmax
         elif pl >= 0.0 and pl < p_load * p_target and ph > p_over * p_target:
             # overshoot far above the target from an unloaded state: shrink the step, from below
-            dq = (qh - ql) * shrink
+            if ladder:
+                # the paper's ladder: halve the step after an overshoot, keep it after a state below
+                if p > p_target:
+                    dq *= shrink
+                    if dq < 1e-15:
+                        return 1, p, it + 1, total, fmax
+            else:
+                dq = (qh - ql) * shrink
             qn = ql + dq
             base = -1
         else:
@@ -322,19 +337,24 @@ def sampler(bc: str, version: int | None = None) -> dict:
 
 
 def discover_cell(cell, p_target: float = 1e-7, p_tol: float = 1e-4, fire: FireParams | None = None,
-                  dq0: float = DQ0, dq_max: float = DQ_MAX, grow: float = GROW, p_load: float = P_LOAD,
+                  dq0: float = DQ0, dq_max: float = DQ_MAX, grow: float = GROW, p_load: float | None = None,
                   p_over: float | None = None, shrink: float = SHRINK,
-                  ftol_loose: float = FTOL_LOOSE, decide: float = DECIDE, max_trials: int = 10_000,
+                  ftol_loose: float | None = None, decide: float = DECIDE, max_trials: int = 10_000,
                   trace: np.ndarray | None = None, phi_slow: float | None = None,
-                  dq_slow: float | None = None, version: int | None = None) -> JamResult:
+                  dq_slow: float | None = None, version: int | None = None, ladder: bool | None = None) -> JamResult:
     """Run the discovery protocol on ``cell`` (modified in place); n_compressions counts trials.
-    ``version``: the sampler (`SAMPLERS`) whose phi_slow, dq_slow and p_over are the defaults (the current
-    one, `VERSION`, when None)."""
+    ``version``: the sampler (`SAMPLERS`) whose phi_slow, dq_slow, p_over (and p_load, ftol_loose, ladder
+    where it sets them) are the defaults (the current one, `VERSION`, when None).  ``ladder``: after the
+    first overshoot, the paper's restore-and-halve ladder (halve the step on an overshoot, keep it after a
+    state below p_t) in place of the bisection towards the overshoot."""
     d = sampler(cell.bc, version)
     fire = params_for(cell, fire)
     p_over = d["p_over"] if p_over is None else p_over
+    p_load = d.get("p_load", P_LOAD) if p_load is None else p_load
+    ftol_loose = d.get("ftol_loose", FTOL_LOOSE) if ftol_loose is None else ftol_loose
     phi_slow = d["phi_slow"] if phi_slow is None else phi_slow
     dq_slow = d["dq_slow"] if dq_slow is None else dq_slow
+    ladder = d.get("ladder", False) if ladder is None else ladder
     phi_start = cell.phi()                     # q is ln(phi / phi_start)
     t0 = time.perf_counter()
     x = cell.x
@@ -346,7 +366,7 @@ def discover_cell(cell, p_target: float = 1e-7, p_tol: float = 1e-4, fire: FireP
                                             p_over, shrink, ftol_loose, decide, max_trials,
                                             np.zeros((0, 4)) if trace is None else trace,
                                             math.log(phi_slow / phi_start), dq_slow,
-                                            math.log(PHI_RUNAWAY / phi_start))
+                                            math.log(PHI_RUNAWAY / phi_start), bool(ladder))
     cell.set_x(x)
     cell.lattice = lattice
     cell.rest = rest
@@ -365,7 +385,7 @@ def discover(bc: str, n: int, ratio: float = 1.4, seed: int = 0, p_target: float
 
 def retry_unstable(res: JamResult, seed: int, p_target: float = 1e-7, p_tol: float = 1e-4,
                    fire: FireParams | None = None, retries: int = RETRIES, version: int | None = None,
-                   ftol_loose: float = FTOL_LOOSE):
+                   ftol_loose: float | None = None):
     """Test a discovery result as every sample is tested (`enumjam.contacts.analyze`) and, while it is
     not a mechanically stable packing, restart the search from it: decompress by ``RETRY_DQ`` in ln phi,
     displace the free DOFs by N(0, ``RETRY_NOISE``) (seeded by (seed, attempt)) and run `discover_cell`

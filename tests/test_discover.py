@@ -373,3 +373,26 @@ def test_the_fallback_reaches_a_packing_where_the_loose_stage_sticks():
     res, net, _ = sample("fxw", 8, seed=529, version=4)
     assert res.status == 0 and net.stable
     assert abs(pressure(res.cell) / 1e-7 - 1) < 1e-4
+
+
+@pytest.mark.parametrize("bc", ["pbc", "fxw"])
+def test_the_ladder_with_the_papers_steps_lands_in_the_papers_packing(bc):
+    """The discovery loop's ladder (pbc version 4's end game) is the paper's restore-and-halve ladder: from
+    the paper protocol's start, with its step (phi -> phi (1 + 2e-3)) throughout, no secant and no loose
+    stage, it must end in the state of the paper protocol (`protocols.jam_cell`, an independent loop),
+    the same contact network at the same phi to ~1e-10."""
+    import math
+
+    from enumjam.cell import random_cell
+
+    dq = math.log1p(2e-3)
+    for seed in range(3):
+        a = random_cell(bc, 4, 1.4, seed, 5e-4)
+        b = a.copy()
+        ra = jam_cell(a)
+        rb = discover_cell(b, p_load=math.inf, p_over=0.0, ftol_loose=0.0, dq0=dq, dq_max=dq, dq_slow=dq,
+                           grow=1.0, ladder=True, max_trials=100_000)
+        assert ra.ok and rb.ok
+        assert abs(ra.cell.phi() - rb.cell.phi()) < 1e-9
+        assert same_graph(contact_graph(ra.cell, analyze(ra.cell)), contact_graph(rb.cell, analyze(rb.cell)))
+
