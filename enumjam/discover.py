@@ -55,6 +55,7 @@ from .fire import (
 )
 from .protocols import JamResult, _area, _scale, contained, degenerate
 
+RETRIES = 3           # restarts of a discovery that ends on an unstable state (`retry_unstable`)
 # start (random centres).  The start decides which packings discovery can reach: from a moderate start
 # some classes are unreachable.  A walled cell cannot reach a packing of phi_J below its start (fxw N = 4
 # class 5 has phi_J = 0.409), and even above it the overlapping random state relaxes into a subset:
@@ -96,6 +97,14 @@ P_LOAD = 0.05         # a state with p < P_LOAD p_t carries no load (loose-stage
 #   (`retry_unstable`).  The fxw searches of versions 1-3 (and the base search of 4) restart nothing: the
 #   test for a collapsed flexible ring took every fixed-wall cell for one (vertices and no springs), so
 #   they were never restarted; the versions keep what their logs sampled.
+# * phi0 (fxw version 5, flw 4): the random centres start at the paper's phi0 = 5e-4 instead of PHI0.  In a
+#   walled cell random centres at 0.05 overlap and are pushed apart by the first minimization, which
+#   changes the configuration the rest of the search starts from: from 5e-4 the search ends in the paper
+#   seed's own class for 292 of 300 fxw N = 8 paper seeds and 190 of 200 flw N = 8 ones, from 0.05 for 207
+#   and 153 (pbc: 287 and 286 of 300, no difference); fxw N = 8 class 579 (phi_J 0.487, never reached in
+#   3 x 10^5 samples from 0.05) is reached from its paper seed only from 5e-4.  The extra compressions
+#   from 5e-4 to 0.05 touch nothing and cost ~100 trials of 0 FIRE steps.
+# * fallback: lost samples are retaken by the fallback search (below).
 # * extends: a version that keeps every sample its base version accepts and retakes the samples the base
 #   version loses (failed, or ended unstable after its restarts) by the fallback search: the same
 #   search from the same seeded start with no loose stage (every trial minimized to the full ftol), then
@@ -107,21 +116,24 @@ P_LOAD = 0.05         # a state with p < P_LOAD p_t carries no load (loose-stage
 SAMPLERS = {
     "pbc": {1: {"phi_slow": 1.0, "dq_slow": DQ_MAX, "p_over": 1e4, "restarts": 3},
             2: {"phi_slow": 0.5, "dq_slow": 0.005, "p_over": 1e4, "restarts": 3},
-            3: {"phi_slow": 0.5, "dq_slow": 0.005, "p_over": 1e4, "restarts": 3, "extends": 2},
+            3: {"phi_slow": 0.5, "dq_slow": 0.005, "p_over": 1e4, "restarts": 3, "extends": 2, "fallback": True},
             4: {"phi_slow": 0.5, "dq_slow": 0.002, "p_over": 0.0, "restarts": 3, "p_load": math.inf,
                 "ftol_loose": 0.0, "ladder": True}},
     "fxw": {1: {"phi_slow": 1.0, "dq_slow": DQ_MAX, "p_over": 1e4, "restarts": 0},
             2: {"phi_slow": 0.5, "dq_slow": 0.005, "p_over": 1e4, "restarts": 0},
             3: {"phi_slow": 0.3, "dq_slow": 0.002, "p_over": 0.0, "restarts": 0},
-            4: {"phi_slow": 0.3, "dq_slow": 0.002, "p_over": 0.0, "restarts": 0, "extends": 3}},
+            4: {"phi_slow": 0.3, "dq_slow": 0.002, "p_over": 0.0, "restarts": 0, "extends": 3, "fallback": True},
+            5: {"phi_slow": 0.3, "dq_slow": 0.002, "p_over": 0.0, "restarts": RETRIES, "fallback": True,
+                "phi0": 5e-4}},
     "flw": {1: {"phi_slow": 1.0, "dq_slow": DQ_MAX, "p_over": math.inf, "restarts": 3},
             2: {"phi_slow": 0.5, "dq_slow": 0.002, "p_over": math.inf, "restarts": 3},
-            3: {"phi_slow": 0.5, "dq_slow": 0.002, "p_over": math.inf, "restarts": 3, "extends": 2}},
+            3: {"phi_slow": 0.5, "dq_slow": 0.002, "p_over": math.inf, "restarts": 3, "extends": 2, "fallback": True},
+            4: {"phi_slow": 0.5, "dq_slow": 0.002, "p_over": math.inf, "restarts": RETRIES, "fallback": True,
+                "phi0": 5e-4}},
 }
 VERSION = {bc: max(v) for bc, v in SAMPLERS.items()}        # the current sampler of each boundary
 SHRINK = 0.5
 FTOL_LOOSE = 1e-9     # first-stage FIRE tolerance of a trial
-RETRIES = 3           # restarts of a discovery that ends on an unstable state (`retry_unstable`)
 RETRY_DQ = 0.05       # decompression in ln phi before a restart
 RETRY_NOISE = 1e-2    # displacement of the free DOFs before a restart (sigma_s)
 DECIDE = 500.0        # decide a trial at the loose stage when |p - p_t| > DECIDE p_tol p_t (5 %)
@@ -336,6 +348,11 @@ def sampler(bc: str, version: int | None = None) -> dict:
     return versions[v]
 
 
+def start_phi(bc: str, version: int | None = None) -> float:
+    """The packing fraction of the random centres a discovery sample of ``version`` starts from."""
+    return sampler(bc, version).get("phi0", PHI0[bc])
+
+
 def discover_cell(cell, p_target: float = 1e-7, p_tol: float = 1e-4, fire: FireParams | None = None,
                   dq0: float = DQ0, dq_max: float = DQ_MAX, grow: float = GROW, p_load: float | None = None,
                   p_over: float | None = None, shrink: float = SHRINK,
@@ -379,7 +396,9 @@ def discover(bc: str, n: int, ratio: float = 1.4, seed: int = 0, p_target: float
              **kw) -> JamResult:
     """A seeded jammed cell by the discovery protocol: random centres at ``phi0``, then `discover_cell`."""
     validate(bc, n, ratio, eps_pb, eps_bb, p_target)
-    cell = random_cell(bc, n, ratio, seed, PHI0[bc] if phi0 is None else phi0, eps_pb=eps_pb, eps_bb=eps_bb)
+    if phi0 is None:
+        phi0 = start_phi(bc, kw.get("version"))
+    cell = random_cell(bc, n, ratio, seed, phi0, eps_pb=eps_pb, eps_bb=eps_bb)
     return discover_cell(cell, p_target=p_target, p_tol=p_tol, fire=fire, **kw)
 
 
@@ -434,9 +453,9 @@ def sample(bc: str, n: int, ratio: float = 1.4, seed: int = 0, p_target: float =
     if not lost:
         res = discover(bc, n, ratio, seed, p_target, eps_pb, eps_bb, p_tol, fire, version=version)
         res, net, k = retry_unstable(res, seed, p_target, p_tol, fire, d["restarts"], version)
-        if "extends" not in d or (net is not None and net.stable):
+        if not d.get("fallback") or (net is not None and net.stable):
             return res, net, k
-    elif "extends" not in d:
+    elif not d.get("fallback"):
         raise ValueError(f"version {version} of the {bc} sampler has no fallback")
     first = None if lost else res
     res, net, k2 = fallback(bc, n, ratio, seed, p_target, eps_pb, eps_bb, p_tol, fire, version)
@@ -449,4 +468,4 @@ def sample(bc: str, n: int, ratio: float = 1.4, seed: int = 0, p_target: float =
 
 
 __all__ = ["SAMPLERS", "VERSION", "discover", "discover_cell", "discover_loop", "fallback", "retry_unstable", "sample",
-           "sampler"]
+           "sampler", "start_phi"]

@@ -24,7 +24,9 @@ def jamming_point(cell: Cell, dps: int = 50, net: ContactNetwork | None = None,
                   p_start: float | None = None, factor: float = 1e-6):
     """phi_J in mpmath at working precision ``dps``.
 
-    Isostatic and hyperstatic packings: the contact equations (`jamming_point_contacts`).
+    Isostatic and hyperstatic packings: the contact equations (`jamming_point_contacts`); a hyperstatic
+    network whose contact equations have no common solution to ``dps`` digits (they stall at ~1e-15: a
+    contact that closes only to float64 precision) is followed along its force-balance family as below.
     Hypostatic packings (quartic modes leave the contact equations underdetermined): continuation of
     the force-balance solution from p_start (default: the cell's own pressure) down to
     p_J = 10^-(dps - 10) by factors ``factor`` (a step that does not converge is retried with the square
@@ -33,7 +35,13 @@ def jamming_point(cell: Cell, dps: int = 50, net: ContactNetwork | None = None,
     """
     net = analyze(cell, with_hessian=False) if net is None else net
     if net.n_contacts >= net.n_dof:
-        return jamming_point_contacts(cell, net, dps)
+        try:
+            return jamming_point_contacts(cell, net, dps)
+        except EnumjamError:
+            # a hyperstatic network whose contact equations stall at ~1e-15 (no exact common solution
+            # to dps digits): follow its force-balance family to p -> 0 instead, as for hypostatic ones
+            if net.n_contacts == net.n_dof:
+                raise
     # Along a quartic mode the force is ~ k u + c u^3 with k ~ p, so a force residual eps fixes u only to
     # eps / k: work with 40 guard digits so that eps / k stays far below 10^-dps at p_J.
     work = dps + 40

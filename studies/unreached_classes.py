@@ -34,8 +34,10 @@ VARIANTS = {
     "pbc-v4-from-0.3": ("pbc", 4, {"phi_slow": 0.3}),
     "fxw-v4": ("fxw", 4, {}),
     "fxw-v4-ladder": ("fxw", 4, {"p_load": math.inf, "ftol_loose": 0.0, "ladder": True}),
+    "fxw-v5": ("fxw", 5, {}),
     "flw-v3": ("flw", 3, {}),
     "flw-v3-ladder": ("flw", 3, {"p_load": math.inf, "ftol_loose": 0.0, "p_over": 0.0, "ladder": True}),
+    "flw-v4": ("flw", 4, {}),
 }
 
 
@@ -46,7 +48,7 @@ def poisson_cdf(k: int, mu: float) -> float:
 def run(bc: str, n: int, samples: int, variant: str, seed0: int = 0, progress: bool = True) -> dict:
     from enumjam.cell import random_cell
     from enumjam.contacts import analyze
-    from enumjam.discover import PHI0, discover_cell
+    from enumjam.discover import discover_cell, start_phi
 
     cat = json.loads((ROOT / "catalog" / bc / f"N{n}.json").read_text())
     entries = cat["packings"]
@@ -65,7 +67,7 @@ def run(bc: str, n: int, samples: int, variant: str, seed0: int = 0, progress: b
         bar = progress_bar(total=samples, desc=f"{bc} N={n} {variant}", unit="sample")
     t0 = time.process_time()
     for s in range(seed0, seed0 + samples):
-        res = discover_cell(random_cell(bc, n, cat["ratio"], s, PHI0[bc]), version=version, **kw)
+        res = discover_cell(random_cell(bc, n, cat["ratio"], s, start_phi(bc, version)), version=version, **kw)
         steps += res.n_fire_steps
         net = analyze(res.cell) if res.ok else None
         if bar is not None:

@@ -169,7 +169,12 @@ def test_a_verdict_is_appended_once_and_rebuilt_the_same(tmp_path):
 def test_the_table_of_a_discovered_catalog_counts_both_passes():
     """`enumjam catalog` on a catalog with a discovery pass: the header names both passes' samples and
     the discover column of its rows adds up, with the rejected and failed ones, to the discovery samples."""
-    path = Path(__file__).resolve().parent.parent / "catalog" / "pbc" / "N6.json"
+    root = Path(__file__).resolve().parent.parent / "catalog"
+    # the smallest committed catalog with a discovery pass (passes are archived when a sampler changes)
+    found = [p for p in sorted(root.glob("*/N[2-6].json"), key=lambda p: (p.stem, p.parent.name))
+             if "discover_samples" in C.load(p)]
+    assert found, "no committed N <= 6 catalog has a discovery pass"
+    path = found[-1]
     cat = C.load(path)
     r = subprocess.run([sys.executable, "-m", "enumjam", "catalog", str(path)], capture_output=True, text=True)
     assert r.returncode == 0

@@ -396,3 +396,32 @@ def test_the_ladder_with_the_papers_steps_lands_in_the_papers_packing(bc):
         assert abs(ra.cell.phi() - rb.cell.phi()) < 1e-9
         assert same_graph(contact_graph(ra.cell, analyze(ra.cell)), contact_graph(rb.cell, analyze(rb.cell)))
 
+
+
+def test_a_hyperstatic_state_whose_contact_equations_stall_gets_its_phi_j_from_the_force_balance_family():
+    """fxw N = 6 discovery seed 5000032 (version 5) ends in the contact graph of committed class 1
+    (hyperstatic, 14 contacts).  From this state the contact equations stall at a residual 8e-16 (no
+    common solution to 50 digits, also with the cell shifted to the origin: one contact closes only to
+    ~1e-15); `onset.jamming_point` then follows the state's force-balance family to p -> 0.  Its phi_J
+    must agree with the committed one (from the contact equations of another state) far inside the
+    classifier's tolerance -- measured: 1.6e-29 -- and its entry must verify."""
+    from enumjam.entries import new_entry
+    from enumjam.errors import EnumjamError
+    from enumjam.io import cell_from_dict
+    from enumjam.onset import jamming_point, jamming_point_contacts
+    from enumjam.sampling import describe, process_sample
+
+    res = process_sample("fxw", 6, 1.4, 5000032, 1.0, 1.0, "discover", 1e-7, version=5)
+    assert res["status"] == "ok" and res["stability"] == "hyperstatic"
+    cell = cell_from_dict(res["cell"])
+    with pytest.raises(EnumjamError, match="did not converge"):
+        jamming_point_contacts(cell, dps=50)
+    committed = {e["id"]: e for e in C.load(CATALOG / "fxw" / "N6.json")["packings"]}[1]
+    assert committed["stability"] == "hyperstatic" and committed["n_contacts"] == 14
+    import mpmath as mp
+
+    with mp.workdps(50):
+        assert abs(jamming_point(cell, dps=50) - mp.mpf(committed["phi_J"])) < mp.mpf("1e-25")
+    describe(res, 1e-7)
+    entry = new_entry(0, res, 1e-7, 50)
+    assert entry["verified"] and entry["phi_J"][:25] == committed["phi_J"][:25]
