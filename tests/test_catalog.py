@@ -218,7 +218,12 @@ def test_a_stray_or_foreign_discovery_log_is_refused_in_one_line(tmp_path):
     line, nothing changed; --force moves it aside with the catalog."""
     import shutil
 
-    src = Path(__file__).resolve().parent.parent / "catalog" / "pbc"
+    from enumjam.sampling import enumerate_packings
+
+    src = tmp_path / "src"                     # a discovery log of another catalog (seed 0)
+    enumerate_packings("pbc", 2, 8, src / "N2.json", protocol="discover", progress=False)
+    tmp_path = tmp_path / "run"
+    tmp_path.mkdir()
     shutil.copy(src / "N2.discover.log", tmp_path / "N2.discover.log")
     cmd = [sys.executable, "-m", "enumjam", "enumerate", "--bc", "pbc", "--n", "2", "--samples", "20",
            "--out", str(tmp_path / "N2.json"), "--no-progress"]

@@ -1,0 +1,83 @@
+"""Same-seed agreement: how often a discovery search from a paper seed ends in that seed's paper class.
+
+    python studies/seed_agreement.py --bc fxw --n 8 [--seeds 300] [--version K ...] [--phi0 X ...]
+
+The paper pass of a committed catalog records the class of every seed (catalog/<bc>/N<n>.log.jsonl).
+A discovery search run from the same seed (random centres at the version's start, `discover.start_phi`,
+or at each ``--phi0``) that ends in the same class shows that the search samples like the paper
+protocol seed by seed; a low agreement shows that it samples another distribution (and may miss
+classes that only the paper's route reaches).  End states are classified by phi at p_t (relative
+1e-7) and N_c against the catalog; lost searches and states outside it count as disagreement.
+Prints one line per (version, start).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def agreement(bc: str, n: int, seeds: int, version: int | None, phi0: float | None) -> dict:
+    from enumjam.cell import random_cell
+    from enumjam.contacts import analyze
+    from enumjam.discover import discover_cell, start_phi
+
+    path = ROOT / "catalog" / bc / f"N{n}.json"
+    cat = json.loads(path.read_text())
+    entries = cat["packings"]
+    phis = np.array([float(e["phi_at_target"]) for e in entries])
+    paper = {}
+    for line in path.with_name(path.stem + ".log.jsonl").read_text().splitlines():
+        rec = json.loads(line)
+        if rec.get("type") == "sample" and rec["class"] >= 0:
+            paper[rec["seed"]] = rec["class"]
+    start = start_phi(bc, version) if phi0 is None else phi0
+    same = tried = lost = 0
+    for seed in sorted(paper)[:seeds]:
+        res = discover_cell(random_cell(bc, n, cat["ratio"], seed, start), version=version)
+        tried += 1
+        net = analyze(res.cell) if res.ok else None
+        if net is None or not net.stable:
+            lost += 1
+            continue
+        phi = res.cell.phi()
+        k = int(np.argmin(abs(phis - phi)))
+        if abs(phis[k] - phi) < 1e-7 * phi and entries[k]["n_contacts"] == net.n_contacts:
+            same += entries[k]["id"] == paper[seed]
+    return {"bc": bc, "n": n, "version": version, "phi0": start, "seeds": tried, "same": same, "lost": lost}
+
+
+def main(argv=None) -> int:
+    from enumjam.discover import SAMPLERS, VERSION
+
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--bc", required=True, choices=("pbc", "fxw", "flw"))
+    ap.add_argument("--n", type=int, required=True)
+    ap.add_argument("--seeds", type=int, default=300)
+    ap.add_argument("--version", type=int, nargs="*", default=None)
+    ap.add_argument("--phi0", type=float, nargs="*", default=None, help="starts other than the version's own")
+    args = ap.parse_args(argv)
+    if not (ROOT / "catalog" / args.bc / f"N{args.n}.json").exists():
+        print(f"seed_agreement.py: no catalog catalog/{args.bc}/N{args.n}.json", file=sys.stderr)
+        return 2
+    versions = args.version or [VERSION[args.bc]]
+    bad = [v for v in versions if v not in SAMPLERS[args.bc]]
+    if bad or args.seeds < 1 or any(not 0 < p < 1 for p in args.phi0 or []):
+        print(f"seed_agreement.py: no version {bad[0]} of the {args.bc} sampler" if bad else
+              "seed_agreement.py: --seeds >= 1 and 0 < --phi0 < 1", file=sys.stderr)
+        return 2
+    for v in versions:
+        for p in args.phi0 or [None]:
+            r = agreement(args.bc, args.n, args.seeds, v, p)
+            print(f"{r['bc']} N = {r['n']} version {r['version']} from phi0 = {r['phi0']:g}: {r['same']} of "
+                  f"{r['seeds']} paper seeds end in their paper class ({r['lost']} lost)", flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
