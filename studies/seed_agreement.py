@@ -17,20 +17,19 @@ import json
 import sys
 from pathlib import Path
 
-import numpy as np
-
 ROOT = Path(__file__).resolve().parents[1]
 
 
 def agreement(bc: str, n: int, seeds: int, version: int | None, phi0: float | None) -> dict:
+    from screen import Screen
+
     from enumjam.cell import random_cell
     from enumjam.contacts import analyze
     from enumjam.discover import discover_cell, start_phi
 
     path = ROOT / "catalog" / bc / f"N{n}.json"
     cat = json.loads(path.read_text())
-    entries = cat["packings"]
-    phis = np.array([float(e["phi_at_target"]) for e in entries])
+    screen = Screen(cat)
     paper = {}
     for line in path.with_name(path.stem + ".log.jsonl").read_text().splitlines():
         rec = json.loads(line)
@@ -45,10 +44,7 @@ def agreement(bc: str, n: int, seeds: int, version: int | None, phi0: float | No
         if net is None or not net.stable:
             lost += 1
             continue
-        phi = res.cell.phi()
-        k = int(np.argmin(abs(phis - phi)))
-        if abs(phis[k] - phi) < 1e-7 * phi and entries[k]["n_contacts"] == net.n_contacts:
-            same += entries[k]["id"] == paper[seed]
+        same += screen(res.cell, net) == paper[seed]
     return {"bc": bc, "n": n, "version": version, "phi0": start, "seeds": tried, "same": same, "lost": lost}
 
 

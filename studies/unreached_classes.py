@@ -23,8 +23,6 @@ import sys
 import time
 from pathlib import Path
 
-import numpy as np
-
 ROOT = Path(__file__).resolve().parents[1]
 
 # name -> (sampler version, extra keyword arguments of `discover_cell`)
@@ -46,16 +44,18 @@ def poisson_cdf(k: int, mu: float) -> float:
 
 
 def run(bc: str, n: int, samples: int, variant: str, seed0: int = 0, progress: bool = True) -> dict:
+    from screen import Screen
+
     from enumjam.cell import random_cell
     from enumjam.contacts import analyze
     from enumjam.discover import discover_cell, start_phi
 
     cat = json.loads((ROOT / "catalog" / bc / f"N{n}.json").read_text())
     entries = cat["packings"]
+    screen = Screen(cat)
     # paper classes no discovery pass on the file (current or archived) has a sample of
     missed = {e["id"] for e in entries if e["count"] > 0
               and not any(v for k, v in e.items() if k.startswith("discover") and k.endswith("count"))}
-    phis = np.array([float(e["phi_at_target"]) for e in entries])
     vbc, version, kw = VARIANTS[variant]
     if vbc != bc:
         raise SystemExit(f"unreached_classes.py: variant {variant} is a {vbc} search, not {bc}")
@@ -75,12 +75,11 @@ def run(bc: str, n: int, samples: int, variant: str, seed0: int = 0, progress: b
         if net is None or not net.stable:
             lost += 1
             continue
-        phi = res.cell.phi()
-        k = int(np.argmin(abs(phis - phi)))
-        if abs(phis[k] - phi) > 1e-7 * phi or entries[k]["n_contacts"] != net.n_contacts:
+        cls = screen(res.cell, net)
+        if cls is None:
             outside += 1
-        elif entries[k]["id"] in hits:
-            hits[entries[k]["id"]] += 1
+        elif cls in hits:
+            hits[cls] += 1
     if bar is not None:
         bar.close()
     rows = []
