@@ -208,13 +208,15 @@ def contained(cell: Cell, status: int) -> int:
 
 
 def degenerate(cell: Cell) -> bool:
-    """An end state nothing can be computed on: non-finite coordinates, or a flexible ring collapsed
+    """An end state nothing can be computed on: non-finite coordinates, a flexible ring collapsed
     to nothing (rest lengths or polygon area zero: a failed search in which ring and disks shrank
-    apart).  Only a failed jam can end so; its state is not analysed, reported or restarted from."""
+    apart), or a fixed-wall box smaller than its disks' area.  Only a failed jam can end so; its state is not analysed, reported or restarted from."""
     if not np.isfinite(cell.x).all():
         return True
-    # a ring is a cell with wall springs (flw); fixed walls have vertices and no springs and cannot collapse
-    return bool(len(cell.springs) and (float(cell.rest.min()) <= 0.0 or not cell.area() > 0.0))
+    if len(cell.springs):     # a flexible ring (flw): rest lengths or polygon area gone
+        return bool(float(cell.rest.min()) <= 0.0 or not cell.area() > 0.0)
+    # fixed walls: a box scaled down past its disks (seen: area 4.5e-13 after a failed fxw N = 4 search)
+    return bool(cell.nv and not (cell.area() > 0.0 and cell.disk_area() < cell.area()))
 
 
 FAILED_FIRE = (3, 4, 5)   # the statuses that are a FIRE failure (before the split: all were 3)

@@ -425,3 +425,17 @@ def test_a_hyperstatic_state_whose_contact_equations_stall_gets_its_phi_j_from_t
     describe(res, 1e-7)
     entry = new_entry(0, res, 1e-7, 50)
     assert entry["verified"] and entry["phi_J"][:25] == committed["phi_J"][:25]
+
+
+def test_a_fixed_wall_box_scaled_past_its_disks_is_not_restarted():
+    """fxw N = 4 discovery seed 48386 (version 5): the search fails with the box scaled down to an area
+    of ~1e-13, far below its disks' (a restart from it divided by zero and ended the pass).  That end
+    state is degenerate, so it is not restarted; the fallback from the seeded start then reaches a
+    stable packing at p_t."""
+    from enumjam.discover import discover, sample
+    from enumjam.protocols import degenerate
+
+    r = discover("fxw", 4, seed=48386, version=5)
+    assert not r.ok and r.cell.area() < r.cell.disk_area() and degenerate(r.cell)
+    res, net, _ = sample("fxw", 4, seed=48386, version=5)
+    assert res.ok and net.stable and abs(pressure(res.cell) / 1e-7 - 1) < 1e-4

@@ -81,7 +81,7 @@ def run(args):
     res = jam(args.bc, args.n, args.ratio, args.seed, args.p_target, args.eps_pb, args.eps_bb,
               args.protocol, p_tol=args.p_tol, fire=fire, escape=args.escape, version=args.discover_version)
     if res.status != 0 and degenerate(res.cell):
-        raise EnumjamError(f"jamming failed: {STATUS[res.status]} (the flexible ring collapsed: no state to report)")
+        raise EnumjamError(f"jamming failed: {STATUS[res.status]} (the cell collapsed: no state to report)")
     rec, net = jam_report(res, args.ratio, args.seed)
     if args.plot:
         from ..plot import save_cell_plot
