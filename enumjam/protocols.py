@@ -210,7 +210,8 @@ def contained(cell: Cell, status: int) -> int:
 def degenerate(cell: Cell) -> bool:
     """An end state nothing can be computed on: non-finite coordinates, a flexible ring collapsed
     to nothing (rest lengths or polygon area zero: a failed search in which ring and disks shrank
-    apart), or a fixed-wall box smaller than its disks' area.  Only a failed jam can end so; its state is not analysed, reported or restarted from."""
+    apart), or a fixed-wall box smaller than its disks' area.  Only a failed jam can end so; its state
+    is not analysed, reported or restarted from."""
     if not np.isfinite(cell.x).all():
         return True
     if len(cell.springs):     # a flexible ring (flw): rest lengths or polygon area gone
