@@ -434,7 +434,7 @@ def retry_unstable(res: JamResult, seed: int, p_target: float = 1e-7, p_tol: flo
 def fallback(bc: str, n: int, ratio: float = 1.4, seed: int = 0, p_target: float = 1e-7, eps_pb: float = 1.0,
              eps_bb: float = 1.0, p_tol: float = 1e-4, fire: FireParams | None = None,
              version: int | None = None):
-    """The fallback search of a sampler that ``extends`` another (`SAMPLERS`): `discover` from the seeded
+    """The fallback search of a sampler with ``fallback`` (`SAMPLERS`): `discover` from the seeded
     start with no loose stage (every trial minimized to the full ftol), then up to ``RETRIES`` restarts,
     also without it.  Returns (result, network, restarts)."""
     res = discover(bc, n, ratio, seed, p_target, eps_pb, eps_bb, p_tol, fire, version=version, ftol_loose=0.0)
@@ -445,9 +445,10 @@ def sample(bc: str, n: int, ratio: float = 1.4, seed: int = 0, p_target: float =
            eps_bb: float = 1.0, p_tol: float = 1e-4, fire: FireParams | None = None, version: int | None = None,
            lost: bool = False):
     """One discovery sample, as a discovery pass takes it: `discover` from the seeded start, then the
-    version's ``restarts`` (`retry_unstable`); a version that ``extends`` another retakes a sample so lost
-    (failed, or unstable after the restarts) by its `fallback`.  ``lost``: the base search is known to lose
-    this seed (the line of a base-version log, `upgrade`): only the fallback is run.  Returns (result,
+    version's ``restarts`` (`retry_unstable`); a version with ``fallback`` retakes a sample so lost (failed,
+    or unstable after the restarts) by the `fallback` search.  ``lost``: the search is known to lose this
+    seed (a lost line of the log of the version this one ``extends``, `logs.DiscoverLog.upgrade`): only the
+    fallback is run.  Returns (result,
     network, restarts); ``enumjam jam --protocol discover`` is this."""
     d = sampler(bc, version)
     if not lost:
