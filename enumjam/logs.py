@@ -292,8 +292,9 @@ class DiscoverLog(_AppendOnly):
         """Make a log of the base version ``upgrade_from`` a log of this pass's version: every accepted
         line is kept, the lost line of sample i becomes ``retaken[i]`` (the extending version's fallback,
         `enumjam.discover.sample`); the meta line records ``upgraded_from`` and how many lines were
-        retaken.  The old log is first moved aside by ``backup`` (a path -> path function, the caller's
-        backup rule), then the new one written and swapped in atomically.  Returns the backup's path."""
+        retaken.  The old log is first saved by ``backup`` (a path -> path function, the caller's backup
+        rule; the sampling pass copies it), then the new one written and swapped in atomically.  Returns
+        the backup's path."""
         if sorted(retaken) != self.lost():
             raise ValueError("an upgrade retakes every lost line and only those")
         self.sync()
