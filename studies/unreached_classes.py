@@ -30,6 +30,7 @@ VARIANTS = {
     "pbc-v2": ("pbc", 2, {}),
     "pbc-v4": ("pbc", 4, {}),
     "pbc-v4-from-0.3": ("pbc", 4, {"phi_slow": 0.3}),
+    "pbc-v4-from-start": ("pbc", 4, {"phi_slow": 0.05}),
     "fxw-v4": ("fxw", 4, {}),
     "fxw-v4-ladder": ("fxw", 4, {"p_load": math.inf, "ftol_loose": 0.0, "ladder": True}),
     "fxw-v5": ("fxw", 5, {}),
