@@ -93,6 +93,15 @@ P_LOAD = 0.05         # a state with p < P_LOAD p_t carries no load (loose-stage
 #   the overshoot.  pbc version 2 (and 3) never reached 6 paper classes of pbc N = 8 (9 of 10^4 paper
 #   samples) in 2 x 10^5 samples, nor version 1 in 10^6; the ladder with steps of 0.002 above phi = 0.5
 #   reaches them at about the paper's rate (docs/discovery.md, *Version 4 of the pbc sampler*).
+# * phase (pbc version 5): the start is phi0 e^(u dq_slow), u uniform in [0, 1) from the seed (`start_phi`).
+#   The schedule of q = ln(phi / phi_start) is the same for every seed up to the first overshoot, so without
+#   a phase every sample visits the same grid of packing fractions -- as the paper protocol does, phi0 (1 +
+#   2e-3)^k -- and a packing that is selected only from an overshoot of a certain depth above its phi_J is
+#   reached on some grids and never on others.  pbc N = 8 classes 116 and 139: the paper protocol reaches
+#   them (5 and 4 in 20,000 fresh seeds); the discovery loop on the paper's path reproduces the paper pass
+#   exactly, but the same path with the start shifted by a quarter or half of its step reaches neither in
+#   10,000 seeds, nor version 4 in 144,000; with a random phase 116 comes back (3 in 20,000), and 12 states
+#   outside the catalog appear (docs/discovery.md, *The compression grid*).
 # * restarts: how many times a search that ends on an unstable state (or fails) is restarted from it
 #   (`retry_unstable`).  The fxw searches of versions 1-3 (and the base search of 4) restart nothing: the
 #   test for a collapsed flexible ring took every fixed-wall cell for one (vertices and no springs), so
@@ -118,7 +127,9 @@ SAMPLERS = {
             2: {"phi_slow": 0.5, "dq_slow": 0.005, "p_over": 1e4, "restarts": 3},
             3: {"phi_slow": 0.5, "dq_slow": 0.005, "p_over": 1e4, "restarts": 3, "extends": 2, "fallback": True},
             4: {"phi_slow": 0.5, "dq_slow": 0.002, "p_over": 0.0, "restarts": 3, "p_load": math.inf,
-                "ftol_loose": 0.0, "ladder": True}},
+                "ftol_loose": 0.0, "ladder": True},
+            5: {"phi_slow": 0.5, "dq_slow": 0.002, "p_over": 0.0, "restarts": 3, "p_load": math.inf,
+                "ftol_loose": 0.0, "ladder": True, "phase": True}},
     "fxw": {1: {"phi_slow": 1.0, "dq_slow": DQ_MAX, "p_over": 1e4, "restarts": 0},
             2: {"phi_slow": 0.5, "dq_slow": 0.005, "p_over": 1e4, "restarts": 0},
             3: {"phi_slow": 0.3, "dq_slow": 0.002, "p_over": 0.0, "restarts": 0},
@@ -133,6 +144,7 @@ SAMPLERS = {
 }
 VERSION = {bc: max(v) for bc, v in SAMPLERS.items()}        # the current sampler of each boundary
 SHRINK = 0.5
+PHASE_STREAM = 1_000_003   # second seed word of the grid phase of a ``phase`` sampler (`start_phi`)
 FTOL_LOOSE = 1e-9     # first-stage FIRE tolerance of a trial
 RETRY_DQ = 0.05       # decompression in ln phi before a restart
 RETRY_NOISE = 1e-2    # displacement of the free DOFs before a restart (sigma_s)
@@ -348,9 +360,20 @@ def sampler(bc: str, version: int | None = None) -> dict:
     return versions[v]
 
 
-def start_phi(bc: str, version: int | None = None) -> float:
-    """The packing fraction of the random centres a discovery sample of ``version`` starts from."""
-    return sampler(bc, version).get("phi0", PHI0[bc])
+def start_phi(bc: str, version: int | None = None, seed: int | None = None) -> float:
+    """The packing fraction of the random centres a discovery sample of ``version`` starts from.
+
+    A version with ``phase`` starts sample ``seed`` at phi0 e^(u dq_slow), u uniform in [0, 1) drawn from
+    the seed (its own stream, `PHASE_STREAM`; the centres are drawn from the seed as always, so they
+    are the same fractions of the cell): every trial's q = ln(phi / phi_start) follows the same schedule,
+    so the phase shifts the grid of packing fractions the search visits by a random fraction of its
+    step.  ``seed`` None: phi0 itself."""
+    d = sampler(bc, version)
+    phi0 = d.get("phi0", PHI0[bc])
+    if d.get("phase") and seed is not None:
+        u = np.random.default_rng([seed, PHASE_STREAM]).random()
+        phi0 *= math.exp(u * d["dq_slow"])
+    return phi0
 
 
 def discover_cell(cell, p_target: float = 1e-7, p_tol: float = 1e-4, fire: FireParams | None = None,
@@ -397,7 +420,7 @@ def discover(bc: str, n: int, ratio: float = 1.4, seed: int = 0, p_target: float
     """A seeded jammed cell by the discovery protocol: random centres at ``phi0``, then `discover_cell`."""
     validate(bc, n, ratio, eps_pb, eps_bb, p_target)
     if phi0 is None:
-        phi0 = start_phi(bc, kw.get("version"))
+        phi0 = start_phi(bc, kw.get("version"), seed)
     cell = random_cell(bc, n, ratio, seed, phi0, eps_pb=eps_pb, eps_bb=eps_bb)
     return discover_cell(cell, p_target=p_target, p_tol=p_tol, fire=fire, **kw)
 

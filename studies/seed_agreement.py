@@ -43,11 +43,11 @@ def agreement(bc: str, n: int, seeds: int, version: int | None, phi0: float | No
         rec = json.loads(line)
         if rec.get("type") == "sample" and rec["class"] >= 0:
             paper[rec["seed"]] = rec["class"]
-    start = start_phi(bc, version) if phi0 is None else phi0
     same = tried = lost = 0
     cpu, steps = [], []
     fire = None if vertex_mass == 1.0 else FireParams(vertex_mass=vertex_mass)
     for seed in sorted(paper)[:seeds]:
+        start = start_phi(bc, version, seed) if phi0 is None else phi0
         cell = random_cell(bc, n, cat["ratio"], seed, start)
         t = time.process_time()
         res = discover_cell(cell, version=version, fire=fire)
@@ -60,7 +60,8 @@ def agreement(bc: str, n: int, seeds: int, version: int | None, phi0: float | No
             continue
         same += screen(res.cell, net) == paper[seed]
     timed = cpu[1:] or cpu
-    return {"bc": bc, "n": n, "version": version, "phi0": start, "seeds": tried, "same": same, "lost": lost,
+    return {"bc": bc, "n": n, "version": version, "phi0": start_phi(bc, version) if phi0 is None else phi0,
+            "seeds": tried, "same": same, "lost": lost,
             "vertex_mass": vertex_mass, "cpu_ms": 1e3 * float(np.median(timed)),
             "steps": float(np.median(steps))}
 

@@ -25,12 +25,30 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 
-# name -> (sampler version, extra keyword arguments of `discover_cell`)
+# name -> (boundary, sampler version, extra keyword arguments of `discover_cell`); version "paper" is the
+# paper protocol itself (`protocols.jam`), the calibration of the paper rates: run it on seeds the paper
+# pass did not take (--seed0 at or above the pass's sample count).  "phi0" sets the start of the random centres
+# (default: the version's own, `discover.start_phi`)
 VARIANTS = {
+    "pbc-paper": ("pbc", "paper", {}),
+    "fxw-paper": ("fxw", "paper", {}),
+    "flw-paper": ("flw", "paper", {}),
     "pbc-v2": ("pbc", 2, {}),
     "pbc-v4": ("pbc", 4, {}),
+    "pbc-v5": ("pbc", 5, {}),
     "pbc-v4-from-0.3": ("pbc", 4, {"phi_slow": 0.3}),
     "pbc-v4-from-start": ("pbc", 4, {"phi_slow": 0.05}),
+    "pbc-v4-phi0-5e-4": ("pbc", 4, {"phi0": 5e-4}),
+    # the paper's path in the discovery loop: its start, its step d phi / phi = 2e-3 throughout, its ladder
+    "pbc-v4-paper-path": ("pbc", 4, {"phi0": 5e-4, "phi_slow": 5e-4, "dq0": math.log1p(2e-3),
+                                     "dq_slow": math.log1p(2e-3)}),
+    "pbc-v4-phi0-5e-4-slow-from-0.05": ("pbc", 4, {"phi0": 5e-4, "phi_slow": 0.05}),
+    # the paper's path from a start offset by a quarter and by half of its step: the same compression grid
+    # phi0 (1 + 2e-3)^k shifted for every seed
+    "pbc-v4-paper-path-quarter": ("pbc", 4, {"phi0": 5e-4 * (1 + 2e-3) ** 0.25, "phi_slow": 5e-4,
+                                             "dq0": math.log1p(2e-3), "dq_slow": math.log1p(2e-3)}),
+    "pbc-v4-paper-path-half": ("pbc", 4, {"phi0": 5e-4 * (1 + 2e-3) ** 0.5, "phi_slow": 5e-4,
+                                          "dq0": math.log1p(2e-3), "dq_slow": math.log1p(2e-3)}),
     "fxw-v4": ("fxw", 4, {}),
     "fxw-v4-ladder": ("fxw", 4, {"p_load": math.inf, "ftol_loose": 0.0, "ladder": True}),
     "fxw-v5": ("fxw", 5, {}),
@@ -50,6 +68,7 @@ def run(bc: str, n: int, samples: int, variant: str, seed0: int = 0, progress: b
     from enumjam.cell import random_cell
     from enumjam.contacts import analyze
     from enumjam.discover import discover_cell, start_phi
+    from enumjam.protocols import jam
 
     cat = json.loads((ROOT / "catalog" / bc / f"N{n}.json").read_text())
     entries = cat["packings"]
@@ -58,6 +77,8 @@ def run(bc: str, n: int, samples: int, variant: str, seed0: int = 0, progress: b
     missed = {e["id"] for e in entries if e["count"] > 0
               and not any(v for k, v in e.items() if k.startswith("discover") and k.endswith("count"))}
     vbc, version, kw = VARIANTS[variant]
+    kw = dict(kw)
+    phi0 = kw.pop("phi0", None)
     if vbc != bc:
         raise SystemExit(f"unreached_classes.py: variant {variant} is a {vbc} search, not {bc}")
     hits = {c: 0 for c in missed}
@@ -68,7 +89,11 @@ def run(bc: str, n: int, samples: int, variant: str, seed0: int = 0, progress: b
         bar = progress_bar(total=samples, desc=f"{bc} N={n} {variant}", unit="sample")
     t0 = time.process_time()
     for s in range(seed0, seed0 + samples):
-        res = discover_cell(random_cell(bc, n, cat["ratio"], s, start_phi(bc, version)), version=version, **kw)
+        if version == "paper":
+            res = jam(bc, n, cat["ratio"], s)
+        else:
+            start = start_phi(bc, version, s) if phi0 is None else phi0
+            res = discover_cell(random_cell(bc, n, cat["ratio"], s, start), version=version, **kw)
         steps += res.n_fire_steps
         net = analyze(res.cell) if res.ok else None
         if bar is not None:

@@ -439,3 +439,33 @@ def test_a_fixed_wall_box_scaled_past_its_disks_is_not_restarted():
     assert not r.ok and r.cell.area() < r.cell.disk_area() and degenerate(r.cell)
     res, net, _ = sample("fxw", 4, seed=48386, version=5)
     assert res.ok and net.stable and abs(pressure(res.cell) / 1e-7 - 1) < 1e-4
+
+
+def test_the_grid_phase_shifts_the_packing_fractions_a_search_visits_by_a_fraction_of_its_step():
+    """pbc version 5 starts seed s at phi0 e^(u dq_slow), u in [0, 1) drawn from the seed: the centres are
+    the same fractions of the cell, every trial keeps its q = ln(phi / phi_start), so the grid of packing
+    fractions visited before the first overshoot is the phase-free grid times e^(u dq_slow).  Earlier
+    versions have no phase (their logs stay reproducible)."""
+    import math
+
+    from enumjam.cell import random_cell
+    from enumjam.discover import PHI0, sampler, start_phi
+
+    dq = sampler("pbc", 5)["dq_slow"]
+    us = [math.log(start_phi("pbc", 5, s) / PHI0["pbc"]) / dq for s in range(60)]
+    assert all(0.0 <= u < 1.0 for u in us) and min(us) < 0.2 and max(us) > 0.8
+    assert start_phi("pbc", 5, 7) == start_phi("pbc", 5, 7) != start_phi("pbc", 5, 8)
+    assert start_phi("pbc", 4, 7) == start_phi("pbc", 4) == PHI0["pbc"]
+    seed = 3
+    a = random_cell("pbc", 8, 1.4, seed, start_phi("pbc", 5, seed))
+    b = random_cell("pbc", 8, 1.4, seed, PHI0["pbc"])
+    np.testing.assert_allclose(a.x / a.lattice[0, 0], b.x / b.lattice[0, 0], rtol=0, atol=1e-14)
+    ta, tb = np.full((3000, 4), np.nan), np.full((3000, 4), np.nan)
+    phi_a, phi_b = a.phi(), b.phi()
+    discover_cell(a, version=5, trace=ta)
+    discover_cell(b, version=5, trace=tb)
+    first = min(np.argmax(ta[:, 1] > 1e-7), np.argmax(tb[:, 1] > 1e-7))   # the first overshoot of either
+    assert first > 50
+    np.testing.assert_array_equal(ta[:first, 0], tb[:first, 0])
+    ratio = (phi_a * np.exp(ta[:first, 0])) / (phi_b * np.exp(tb[:first, 0]))
+    np.testing.assert_allclose(ratio, math.exp(us[seed] * dq), rtol=1e-12)
