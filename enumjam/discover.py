@@ -145,6 +145,12 @@ SAMPLERS = {
 VERSION = {bc: max(v) for bc, v in SAMPLERS.items()}        # the current sampler of each boundary
 SHRINK = 0.5
 PHASE_STREAM = 1_000_003   # second seed word of the grid phase of a ``phase`` sampler (`start_phi`)
+# `discover_cell` keyword arguments that make the loop walk the paper protocol's path from a start at the
+# paper's phi0: its step phi -> phi (1 + 2e-3) throughout, every trial at the full ftol, no secant, and its
+# restore-and-halve ladder (tests/test_discover.py checks the end state against `protocols.jam_cell`)
+PAPER_PATH = {"p_load": math.inf, "p_over": 0.0, "ftol_loose": 0.0, "dq0": math.log1p(2e-3),
+              "dq_max": math.log1p(2e-3), "dq_slow": math.log1p(2e-3), "grow": 1.0, "ladder": True,
+              "max_trials": 100_000}
 FTOL_LOOSE = 1e-9     # first-stage FIRE tolerance of a trial
 RETRY_DQ = 0.05       # decompression in ln phi before a restart
 RETRY_NOISE = 1e-2    # displacement of the free DOFs before a restart (sigma_s)
@@ -491,5 +497,5 @@ def sample(bc: str, n: int, ratio: float = 1.4, seed: int = 0, p_target: float =
     return res, net, k2
 
 
-__all__ = ["SAMPLERS", "VERSION", "discover", "discover_cell", "discover_loop", "fallback", "retry_unstable", "sample",
-           "sampler", "start_phi"]
+__all__ = ["PAPER_PATH", "SAMPLERS", "VERSION", "discover", "discover_cell", "discover_loop", "fallback",
+           "retry_unstable", "sample", "sampler", "start_phi"]

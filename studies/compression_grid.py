@@ -4,8 +4,9 @@
 
 The paper protocol visits the same packing fractions phi0 (1 + 2e-3)^k in every sample until its first
 overshoot (phi0 = 5e-4).  This study runs the paper's path -- its start, its step and its restore-and-halve
-ladder, inside the discovery loop (`discover.discover_cell` with p_load inf, p_over 0, no loose stage, no
-growth, ladder; the loop that `tests/test_discover.py` checks against `protocols.jam_cell`) -- from the
+ladder, inside the discovery loop (`discover.discover_cell` with `discover.PAPER_PATH`: p_load inf, p_over
+0, no loose stage, no growth, ladder; the loop that `tests/test_discover.py` checks against
+`protocols.jam_cell`) -- from the
 same seeds with the start shifted by a fraction ``--shift`` of the step, phi0 (1 + 2e-3)^shift, and
 classifies every end state against the committed catalog by phi at p_t (relative 1e-7) and N_c.  Shift 0
 is the paper protocol: on the paper pass's seeds (``--seed0 0``) its classes must be the paper log's.
@@ -41,12 +42,10 @@ def split_p(a: int, b: int) -> float:
 def paper_path(bc: str, n: int, ratio: float, seed: int, shift: float):
     """The end state of the paper's path from ``seed`` with its grid shifted by ``shift`` steps."""
     from enumjam.cell import random_cell
-    from enumjam.discover import discover_cell
+    from enumjam.discover import PAPER_PATH, discover_cell
 
-    dq = math.log1p(STEP)
     cell = random_cell(bc, n, ratio, seed, PHI0 * (1.0 + STEP) ** shift)
-    return discover_cell(cell, p_load=math.inf, p_over=0.0, ftol_loose=0.0, dq0=dq, dq_max=dq, dq_slow=dq,
-                         grow=1.0, ladder=True, max_trials=100_000)
+    return discover_cell(cell, **PAPER_PATH)
 
 
 def run(bc: str, n: int, seeds: int, seed0: int, shifts: list[float], progress: bool = True) -> dict:

@@ -384,14 +384,14 @@ def test_the_ladder_with_the_papers_steps_lands_in_the_papers_packing(bc):
     import math
 
     from enumjam.cell import random_cell
+    from enumjam.discover import PAPER_PATH
 
-    dq = math.log1p(2e-3)
+    assert PAPER_PATH["dq_slow"] == PAPER_PATH["dq_max"] == PAPER_PATH["dq0"] == math.log1p(2e-3)
     for seed in range(3):
         a = random_cell(bc, 4, 1.4, seed, 5e-4)
         b = a.copy()
         ra = jam_cell(a)
-        rb = discover_cell(b, p_load=math.inf, p_over=0.0, ftol_loose=0.0, dq0=dq, dq_max=dq, dq_slow=dq,
-                           grow=1.0, ladder=True, max_trials=100_000)
+        rb = discover_cell(b, **PAPER_PATH)
         assert ra.ok and rb.ok
         assert abs(ra.cell.phi() - rb.cell.phi()) < 1e-9
         assert same_graph(contact_graph(ra.cell, analyze(ra.cell)), contact_graph(rb.cell, analyze(rb.cell)))
