@@ -100,8 +100,9 @@ P_LOAD = 0.05         # a state with p < P_LOAD p_t carries no load (loose-stage
 #   reached on some grids and never on others.  pbc N = 8 classes 116 and 139: the paper protocol reaches
 #   them (5 and 4 in 20,000 fresh seeds); the discovery loop on the paper's path reproduces the paper pass
 #   exactly, but the same path with the start shifted by a quarter or half of its step reaches neither in
-#   10,000 seeds, nor version 4 in 144,000; with a random phase 116 comes back (3 in 20,000), and 12 states
-#   outside the catalog appear (docs/discovery.md, *The compression grid*).
+#   10,000 seeds, nor version 4 in 144,000; with a random phase both come back (the N = 8 pass: 17 and 10
+#   in 214,796 samples), and states outside the paper's catalog appear (docs/discovery.md, *The
+#   compression grid*).
 # * restarts: how many times a search that ends on an unstable state (or fails) is restarted from it
 #   (`retry_unstable`).  The fxw searches of versions 1-3 (and the base search of 4) restart nothing: the
 #   test for a collapsed flexible ring took every fixed-wall cell for one (vertices and no springs), so
