@@ -26,8 +26,7 @@ from fractions import Fraction
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-STEP = 2e-3          # the paper's d phi / phi
-PHI0 = 5e-4          # the paper's start
+STEP = 2e-3          # the paper's d phi / phi (`discover.PAPER_PATH` steps ln(1 + STEP))
 
 
 def split_p(a: int, b: int) -> float:
@@ -43,17 +42,19 @@ def paper_path(bc: str, n: int, ratio: float, seed: int, shift: float):
     """The end state of the paper's path from ``seed`` with its grid shifted by ``shift`` steps."""
     from enumjam.cell import random_cell
     from enumjam.discover import PAPER_PATH, discover_cell
+    from enumjam.protocols import PROTOCOLS
 
-    cell = random_cell(bc, n, ratio, seed, PHI0 * (1.0 + STEP) ** shift)
+    cell = random_cell(bc, n, ratio, seed, PROTOCOLS["paper"] * (1.0 + STEP) ** shift)
     return discover_cell(cell, **PAPER_PATH)
 
 
 def run(bc: str, n: int, seeds: int, seed0: int, shifts: list[float], progress: bool = True) -> dict:
-    from screen import Screen
+    from screen import Screen, paper_classes
 
     from enumjam.contacts import analyze
 
-    cat = json.loads((ROOT / "catalog" / bc / f"N{n}.json").read_text())
+    path = ROOT / "catalog" / bc / f"N{n}.json"
+    cat = json.loads(path.read_text())
     screen = Screen(cat)
     ends = {s: [] for s in shifts}       # class id, -1 outside the catalog, None lost
     bar = None
@@ -73,13 +74,8 @@ def run(bc: str, n: int, seeds: int, seed0: int, shifts: list[float], progress: 
                 bar.update(1)
     if bar is not None:
         bar.close()
-    paper = {}
-    log = ROOT / "catalog" / bc / f"N{n}.log.jsonl"
-    for line in log.read_text().splitlines():
-        rec = json.loads(line)
-        if rec.get("type") == "sample":
-            paper[rec["seed"]] = rec["class"]
-    return {"bc": bc, "n": n, "seeds": seeds, "seed0": seed0, "shifts": shifts, "ends": ends, "paper": paper}
+    return {"bc": bc, "n": n, "seeds": seeds, "seed0": seed0, "shifts": shifts, "ends": ends,
+            "paper": paper_classes(path)}
 
 
 def report(r: dict, rows: int = 12) -> str:

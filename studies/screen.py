@@ -1,11 +1,26 @@
-"""Screen an end state against a committed catalog by phi at p_t and N_c (the studies' quick classifier).
+"""Screen an end state against a committed catalog by phi at p_t and N_c (the studies' quick classifier),
+and read the class of every seed of a catalog's paper pass.
 
 Not the catalog's isomorphism test (`enumjam.sampling.Classifier`): a hit names the class whose phi at the
 target pressure agrees to a relative ``rtol`` (1e-7) and whose contact number is the same.
 """
 from __future__ import annotations
 
+import json
+from pathlib import Path
+
 import numpy as np
+
+
+def paper_classes(catalog: Path) -> dict:
+    """{seed: class} of the paper pass of ``catalog`` (catalog/<bc>/N<n>.json), read from its resume log
+    N<n>.log.jsonl; a seed whose sample was rejected or failed has class < 0."""
+    out = {}
+    for line in catalog.with_name(catalog.stem + ".log.jsonl").read_text().splitlines():
+        rec = json.loads(line)
+        if rec.get("type") == "sample":
+            out[rec["seed"]] = rec["class"]
+    return out
 
 
 class Screen:

@@ -28,7 +28,7 @@ def agreement(bc: str, n: int, seeds: int, version: int | None, phi0: float | No
     import time
 
     import numpy as np
-    from screen import Screen
+    from screen import Screen, paper_classes
 
     from enumjam.cell import random_cell
     from enumjam.contacts import analyze
@@ -38,11 +38,7 @@ def agreement(bc: str, n: int, seeds: int, version: int | None, phi0: float | No
     path = ROOT / "catalog" / bc / f"N{n}.json"
     cat = json.loads(path.read_text())
     screen = Screen(cat)
-    paper = {}
-    for line in path.with_name(path.stem + ".log.jsonl").read_text().splitlines():
-        rec = json.loads(line)
-        if rec.get("type") == "sample" and rec["class"] >= 0:
-            paper[rec["seed"]] = rec["class"]
+    paper = {seed: c for seed, c in paper_classes(path).items() if c >= 0}
     same = tried = lost = 0
     cpu, steps = [], []
     fire = None if vertex_mass == 1.0 else FireParams(vertex_mass=vertex_mass)

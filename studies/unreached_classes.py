@@ -23,6 +23,9 @@ import sys
 import time
 from pathlib import Path
 
+from enumjam.discover import PAPER_PATH
+from enumjam.protocols import PROTOCOLS
+
 ROOT = Path(__file__).resolve().parents[1]
 
 # name -> (boundary, sampler version, extra keyword arguments of `discover_cell`); version "paper" is the
@@ -39,16 +42,13 @@ VARIANTS = {
     "pbc-v4-from-0.3": ("pbc", 4, {"phi_slow": 0.3}),
     "pbc-v4-from-start": ("pbc", 4, {"phi_slow": 0.05}),
     "pbc-v4-phi0-5e-4": ("pbc", 4, {"phi0": 5e-4}),
-    # the paper's path in the discovery loop: its start, its step d phi / phi = 2e-3 throughout, its ladder
-    "pbc-v4-paper-path": ("pbc", 4, {"phi0": 5e-4, "phi_slow": 5e-4, "dq0": math.log1p(2e-3),
-                                     "dq_slow": math.log1p(2e-3)}),
+    # the paper's path in the discovery loop (`discover.PAPER_PATH`): its start, its step d phi / phi = 2e-3
+    # throughout, its ladder; then from a start offset by a quarter and by half of its step: the same
+    # compression grid phi0 (1 + 2e-3)^k shifted for every seed
+    "pbc-v4-paper-path": ("pbc", 4, {"phi0": PROTOCOLS["paper"], **PAPER_PATH}),
+    "pbc-v4-paper-path-quarter": ("pbc", 4, {"phi0": PROTOCOLS["paper"] * (1 + 2e-3) ** 0.25, **PAPER_PATH}),
+    "pbc-v4-paper-path-half": ("pbc", 4, {"phi0": PROTOCOLS["paper"] * (1 + 2e-3) ** 0.5, **PAPER_PATH}),
     "pbc-v4-phi0-5e-4-slow-from-0.05": ("pbc", 4, {"phi0": 5e-4, "phi_slow": 0.05}),
-    # the paper's path from a start offset by a quarter and by half of its step: the same compression grid
-    # phi0 (1 + 2e-3)^k shifted for every seed
-    "pbc-v4-paper-path-quarter": ("pbc", 4, {"phi0": 5e-4 * (1 + 2e-3) ** 0.25, "phi_slow": 5e-4,
-                                             "dq0": math.log1p(2e-3), "dq_slow": math.log1p(2e-3)}),
-    "pbc-v4-paper-path-half": ("pbc", 4, {"phi0": 5e-4 * (1 + 2e-3) ** 0.5, "phi_slow": 5e-4,
-                                          "dq0": math.log1p(2e-3), "dq_slow": math.log1p(2e-3)}),
     "fxw-v4": ("fxw", 4, {}),
     "fxw-v4-ladder": ("fxw", 4, {"p_load": math.inf, "ftol_loose": 0.0, "ladder": True}),
     "fxw-v5": ("fxw", 5, {}),

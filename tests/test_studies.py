@@ -1,5 +1,5 @@
-"""The sampling studies of studies/ (seed agreement, unreached classes): their input checks and one
-property each that their numbers rest on."""
+"""The sampling studies of studies/ (seed agreement, unreached classes, compression grid): their input
+checks and one property each that their numbers rest on."""
 from __future__ import annotations
 
 import importlib
