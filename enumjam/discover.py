@@ -93,8 +93,9 @@ P_LOAD = 0.05         # a state with p < P_LOAD p_t carries no load (loose-stage
 #   the overshoot.  pbc version 2 (and 3) never reached 6 paper classes of pbc N = 8 (9 of 10^4 paper
 #   samples) in 2 x 10^5 samples, nor version 1 in 10^6; the ladder with steps of 0.002 above phi = 0.5
 #   reaches them at about the paper's rate (docs/discovery.md, *Version 4 of the pbc sampler*).
-# * phase (pbc version 5): the start is phi0 e^(u dq_slow), u uniform in [0, 1) from the seed (`start_phi`).
-#   The schedule of q = ln(phi / phi_start) is the same for every seed up to the first overshoot, so without
+# * phase (pbc version 5, fxw 6, flw 5): the start is phi0 e^(u dq_slow), u uniform in [0, 1) from the seed
+#   (`start_phi`).  The schedule of q = ln(phi / phi_start) is the same for every seed up to the first
+#   loaded state (pbc: the first overshoot), so without
 #   a phase every sample visits the same grid of packing fractions -- as the paper protocol does, phi0 (1 +
 #   2e-3)^k -- and a packing that is selected only from an overshoot of a certain depth above its phi_J is
 #   reached on some grids and never on others.  pbc N = 8 classes 116 and 139: the paper protocol reaches
@@ -102,7 +103,9 @@ P_LOAD = 0.05         # a state with p < P_LOAD p_t carries no load (loose-stage
 #   exactly, but the same path with the start shifted by a quarter or half of its step reaches neither in
 #   10,000 seeds, nor version 4 in 144,000; with a random phase both come back (the N = 8 pass: 17 and 10
 #   in 214,796 samples), and states outside the paper's catalog appear (docs/discovery.md, *The
-#   compression grid*).
+#   compression grid*).  fxw version 6 and flw version 5 are fxw 5 and flw 4 with the phase: no walled
+#   class is yet shown to be grid-selected (fxw N = 8, 4000 seeds on two grids: none significant), but
+#   their grids are as fixed as pbc's, and a phase costs one random number a sample.
 # * restarts: how many times a search that ends on an unstable state (or fails) is restarted from it
 #   (`retry_unstable`).  The fxw searches of versions 1-3 (and the base search of 4) restart nothing: the
 #   test for a collapsed flexible ring took every fixed-wall cell for one (vertices and no springs), so
@@ -136,12 +139,16 @@ SAMPLERS = {
             3: {"phi_slow": 0.3, "dq_slow": 0.002, "p_over": 0.0, "restarts": 0},
             4: {"phi_slow": 0.3, "dq_slow": 0.002, "p_over": 0.0, "restarts": 0, "extends": 3, "fallback": True},
             5: {"phi_slow": 0.3, "dq_slow": 0.002, "p_over": 0.0, "restarts": RETRIES, "fallback": True,
-                "phi0": 5e-4}},
+                "phi0": 5e-4},
+            6: {"phi_slow": 0.3, "dq_slow": 0.002, "p_over": 0.0, "restarts": RETRIES, "fallback": True,
+                "phi0": 5e-4, "phase": True}},
     "flw": {1: {"phi_slow": 1.0, "dq_slow": DQ_MAX, "p_over": math.inf, "restarts": 3},
             2: {"phi_slow": 0.5, "dq_slow": 0.002, "p_over": math.inf, "restarts": 3},
             3: {"phi_slow": 0.5, "dq_slow": 0.002, "p_over": math.inf, "restarts": 3, "extends": 2, "fallback": True},
             4: {"phi_slow": 0.5, "dq_slow": 0.002, "p_over": math.inf, "restarts": RETRIES, "fallback": True,
-                "phi0": 5e-4}},
+                "phi0": 5e-4},
+            5: {"phi_slow": 0.5, "dq_slow": 0.002, "p_over": math.inf, "restarts": RETRIES, "fallback": True,
+                "phi0": 5e-4, "phase": True}},
 }
 VERSION = {bc: max(v) for bc, v in SAMPLERS.items()}        # the current sampler of each boundary
 SHRINK = 0.5
@@ -371,10 +378,11 @@ def start_phi(bc: str, version: int | None = None, seed: int | None = None) -> f
     """The packing fraction of the random centres a discovery sample of ``version`` starts from.
 
     A version with ``phase`` starts sample ``seed`` at phi0 e^(u dq_slow), u uniform in [0, 1) drawn from
-    the seed (its own stream, `PHASE_STREAM`; the centres are drawn from the seed as always, so they
-    are the same fractions of the cell): every trial's q = ln(phi / phi_start) follows the same schedule,
-    so the phase shifts the grid of packing fractions the search visits by a random fraction of its
-    step.  ``seed`` None: phi0 itself."""
+    the seed (its own stream, `PHASE_STREAM`; the centres are drawn from the seed as always, so they are
+    the same fractions of the cell, of its inner square in a walled cell): every trial's
+    q = ln(phi / phi_start) follows the same schedule up to the first state that carries load, so the
+    phase shifts the grid of packing fractions the search visits by a random fraction of its step.
+    ``seed`` None: phi0 itself."""
     d = sampler(bc, version)
     phi0 = d.get("phi0", PHI0[bc])
     if d.get("phase") and seed is not None:

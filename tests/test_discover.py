@@ -441,30 +441,45 @@ def test_a_fixed_wall_box_scaled_past_its_disks_is_not_restarted():
     assert res.ok and net.stable and abs(pressure(res.cell) / 1e-7 - 1) < 1e-4
 
 
-def test_the_grid_phase_shifts_the_packing_fractions_a_search_visits_by_a_fraction_of_its_step():
-    """pbc version 5 starts seed s at phi0 e^(u dq_slow), u in [0, 1) drawn from the seed: the centres are
-    the same fractions of the cell, every trial keeps its q = ln(phi / phi_start), so the grid of packing
-    fractions visited before the first overshoot is the phase-free grid times e^(u dq_slow).  Earlier
-    versions have no phase (their logs stay reproducible)."""
+@pytest.mark.parametrize("bc, version", [("pbc", 5), ("fxw", 6), ("flw", 5)])
+def test_the_grid_phase_shifts_the_packing_fractions_a_search_visits_by_a_fraction_of_its_step(bc, version):
+    """A ``phase`` sampler (pbc version 5, fxw 6, flw 5) starts seed s at phi0 e^(u dq_slow), u in [0, 1)
+    drawn from the seed: the centres are the same uniform draws (fractions of the cell, of its inner square
+    in walled cells), every trial
+    keeps its q = ln(phi / phi_start), so the grid of packing fractions visited before the first loaded
+    state is the phase-free grid times e^(u dq_slow).  The version before has no phase (its logs stay
+    reproducible)."""
     import math
 
     from enumjam.cell import random_cell
-    from enumjam.discover import PHI0, sampler, start_phi
+    from enumjam.discover import sampler, start_phi
 
-    dq = sampler("pbc", 5)["dq_slow"]
-    us = [math.log(start_phi("pbc", 5, s) / PHI0["pbc"]) / dq for s in range(60)]
+    dq = sampler(bc, version)["dq_slow"]
+    phi0 = start_phi(bc, version - 1)
+    assert sampler(bc, version - 1).get("phi0", phi0) == phi0
+    us = [math.log(start_phi(bc, version, s) / phi0) / dq for s in range(60)]
     assert all(0.0 <= u < 1.0 for u in us) and min(us) < 0.2 and max(us) > 0.8
-    assert start_phi("pbc", 5, 7) == start_phi("pbc", 5, 7) != start_phi("pbc", 5, 8)
-    assert start_phi("pbc", 4, 7) == start_phi("pbc", 4) == PHI0["pbc"]
+    assert start_phi(bc, version, 7) == start_phi(bc, version, 7) != start_phi(bc, version, 8)
+    assert start_phi(bc, version - 1, 7) == phi0
     seed = 3
-    a = random_cell("pbc", 8, 1.4, seed, start_phi("pbc", 5, seed))
-    b = random_cell("pbc", 8, 1.4, seed, PHI0["pbc"])
-    np.testing.assert_allclose(a.x / a.lattice[0, 0], b.x / b.lattice[0, 0], rtol=0, atol=1e-14)
-    ta, tb = np.full((3000, 4), np.nan), np.full((3000, 4), np.nan)
+    a = random_cell(bc, 8, 1.4, seed, start_phi(bc, version, seed))
+    b = random_cell(bc, 8, 1.4, seed, phi0)
     phi_a, phi_b = a.phi(), b.phi()
-    discover_cell(a, version=5, trace=ta)
-    discover_cell(b, version=5, trace=tb)
-    first = min(np.argmax(ta[:, 1] > 1e-7), np.argmax(tb[:, 1] > 1e-7))   # the first overshoot of either
+    # the same uniform draws: centres in [m, L - m] (m = 0 periodic, the large radius walled), vertices at
+    # the corners of [0, L]
+    m = 0.0 if bc == "pbc" else a.radii.max()
+    La, Lb = (math.sqrt(math.pi * np.sum(a.radii ** 2) / phi) for phi in (phi_a, phi_b))
+    assert La < Lb              # the phase only compresses
+    np.testing.assert_allclose((a.x[:16] - m) / (La - 2 * m), (b.x[:16] - m) / (Lb - 2 * m), rtol=0, atol=1e-14)
+    np.testing.assert_allclose(a.x[16:] / La, b.x[16:] / Lb, rtol=0, atol=1e-14)
+    ta, tb = np.full((3000, 4), np.nan), np.full((3000, 4), np.nan)
+    discover_cell(a, version=version, trace=ta)
+    discover_cell(b, version=version, trace=tb)
+    # the schedule is the same up to the first state that carries load (p > p_load p_t; p_load inf: the
+    # first overshoot), after which the secant or the ladder takes over
+    from enumjam.discover import P_LOAD
+    p_load = min(sampler(bc, version).get("p_load", P_LOAD), 1.0) * 1e-7
+    first = min(np.argmax(ta[:, 1] > p_load), np.argmax(tb[:, 1] > p_load))
     assert first > 50
     np.testing.assert_array_equal(ta[:first, 0], tb[:first, 0])
     ratio = (phi_a * np.exp(ta[:first, 0])) / (phi_b * np.exp(tb[:first, 0]))
