@@ -11,7 +11,9 @@ Two passes per (boundary, N):
   class reached, and at least `enumjam.catalog.COMPLETE_MIN_DISCOVER` samples: 10^5 at N <= 4,
   5 x 10^5 at N = 6, 10^6 at N >= 8), or --max-discover.  Adds `discover_count`, new classes (count 0)
   and the completeness estimates.
-  Resumes from catalog/<bc>/N<n>.discover.log.  Every part of it (a chunk, or the part an interrupt
+  Resumes from catalog/<bc>/N<n>.discover.log, with the sampler version that log was started with
+  (`pass_version`; a complete pass is left as it is, and a pass of the current sampler starts once the
+  old log is archived as N<n>.discover-v<k>.log).  Every part of it (a chunk, or the part an interrupt
   ended) appends a line to catalog/<bc>/N<n>.discover.runs.jsonl: samples and classes before and
   after, wall and CPU seconds, sampler version (`record_part`); `studies/discovery_rates.py` reads them.
 
@@ -99,7 +101,29 @@ def _n_classes(out: Path) -> int:
     return len(C.load(out)["packings"]) if out.exists() else 0
 
 
-def record_part(out: Path, bc: str, n: int, workers: int, since: dict) -> dict:
+def pass_version(out: Path, bc: str) -> int:
+    """The sampler version of the discovery pass of ``out``: the one its log was started with (a pass
+    resumes at its own version and never mixes samplers; archive the log as N<n>.discover-v<k>.log to
+    start a pass of the current one), or the current one (`enumjam.discover.VERSION`) when there is no
+    log or the current version ``extends`` the log's (the pass then upgrades the log)."""
+    import json
+
+    from enumjam.discover import SAMPLERS, VERSION
+
+    log = C.discover_log_path(out)
+    if log.exists():
+        with open(log) as fh:
+            head = fh.readline()
+        try:
+            version = int(json.loads(head).get("discover_version", 1))
+        except (ValueError, AttributeError):
+            return VERSION[bc]        # not a log's meta line: the pass itself refuses the file
+        if SAMPLERS[bc][VERSION[bc]].get("extends") != version:
+            return version
+    return VERSION[bc]
+
+
+def record_part(out: Path, bc: str, n: int, workers: int, since: dict, version: int | None = None) -> dict:
     """Append what one part of a discovery pass did to its run record (`catalog.discover_runs_path`):
     the samples it added ([from, to)), the classes before and after, wall and CPU seconds (`_cpu_seconds`),
     the sampler version and the machine's cores; written after every chunk and on an interrupt (not for a
@@ -109,12 +133,11 @@ def record_part(out: Path, bc: str, n: int, workers: int, since: dict) -> dict:
     import os
     import platform
 
-    from enumjam.discover import VERSION
-
     cpu = _cpu_seconds()
     rec = {"bc": bc, "n": n, "samples": [since["samples"], _logged(C.discover_log_path(out))],
            "classes": [since["classes"], _n_classes(out)], "wall_s": round(time.time() - since["wall"], 3),
-           "cpu_s": round(cpu - since["cpu"], 3), "workers": workers, "discover_version": VERSION[bc],
+           "cpu_s": round(cpu - since["cpu"], 3), "workers": workers,
+           "discover_version": pass_version(out, bc) if version is None else version,
            "cores": os.cpu_count(), "machine": platform.machine(),
            "ended": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())}
     if rec["samples"][1] > rec["samples"][0]:
@@ -140,19 +163,21 @@ def _mark(out: Path) -> dict:
 def discover_pass(bc, n, chunk, max_samples, workers):
     out = HERE / bc / f"N{n}.json"
     done = _logged(C.discover_log_path(out))
+    version = pass_version(out, bc)
     target = max(chunk, -(-done // chunk) * chunk)
     while True:
         since = _mark(out)
         refused = False
         try:
-            cat = enumerate_packings(bc, n, target, out, workers=workers, protocol="discover")
+            cat = enumerate_packings(bc, n, target, out, workers=workers, protocol="discover",
+                                     discover_version=version)
         except EnumjamError:           # refused before any work (or stopped by a replaced log): not a part
             refused = True
             raise
         finally:                       # an interrupted part is recorded too (its samples are saved)
             if not refused:
                 try:
-                    record_part(out, bc, n, workers, since)
+                    record_part(out, bc, n, workers, since, version)
                 except (OSError, EnumjamError, ValueError) as exc:
                     print(f"generate.py: the run record of this part was not written ({exc})", file=sys.stderr)
         write_readme()
@@ -170,31 +195,55 @@ def rebuild(bc, n):
     cat = C.load(out)
     if cat["samples"] > 0:
         return enumerate_packings(bc, n, cat["samples"], out, seed=cat["seed"], progress=False)
-    import json
-
-    log = C.discover_log_path(out)
-    logged = _logged(log)
+    logged = _logged(C.discover_log_path(out))
     # the log's own sampler version: a rebuild never upgrades a log (that retakes samples)
-    version = json.loads(log.read_text().split("\n", 1)[0]).get("discover_version", 1)
+    version = pass_version(out, bc)
     return enumerate_packings(bc, n, logged, out, seed=cat["seed"], protocol="discover", progress=False,
                               discover_version=version)
 
 
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):  # one line on stderr, exit 2, no usage block
+        self.exit(2, f"generate.py: error: {message}\n")
+
+
+def _count(text: str) -> int:
+    try:
+        k = int(text)
+    except ValueError:
+        k = 0
+    if k < 1:
+        raise argparse.ArgumentTypeError(f"want an integer >= 1, got {text!r}")
+    return k
+
+
+def _target(text: str) -> tuple:
+    bc, _, n = text.partition(":")
+    try:
+        return bc, int(n)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"want BOUNDARY:N, e.g. flw:8, got {text!r}") from None
+
+
 def main(argv=None):
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = _Parser(description=__doc__.splitlines()[0])
     ap.add_argument("--pass", dest="which", choices=("paper", "discover", "both"), default="both")
-    ap.add_argument("--samples", type=int, default=10_000, help="paper-pass samples")
-    ap.add_argument("--chunk", type=int, default=50_000, help="discovery samples per extension")
-    ap.add_argument("--max-discover", type=int, default=2_000_000)
-    ap.add_argument("--workers", type=int, default=1)
-    ap.add_argument("--only", nargs="*", default=None, help="e.g. flw:8 pbc:10")
+    ap.add_argument("--samples", type=_count, default=10_000, help="paper-pass samples")
+    ap.add_argument("--chunk", type=_count, default=50_000, help="discovery samples per extension")
+    ap.add_argument("--max-discover", type=_count, default=2_000_000)
+    ap.add_argument("--workers", type=_count, default=1)
+    ap.add_argument("--only", nargs="*", type=_target, default=None, help="e.g. flw:8 pbc:10")
     ap.add_argument("--table-only", action="store_true")
     ap.add_argument("--rebuild", action="store_true", help="rewrite every catalog file from its logs (no sampling)")
     args = ap.parse_args(argv)
     if args.table_only:
         write_readme()
         return 0
-    only = None if not args.only else [(s.split(":")[0], int(s.split(":")[1])) for s in args.only]
+    only = args.only or None
+    from enumjam.cell import validate
+
+    for bc, n in only or ():             # every target is checked before any work
+        validate(bc, n, 1.4)
     if args.rebuild:
         for bc, n in only or DISCOVER_ORDER:
             rebuild(bc, n)

@@ -290,12 +290,7 @@ def test_the_generator_records_every_part_of_a_discovery_pass(tmp_path, monkeypa
     """catalog/generate.py: a paper pass, then a discovery pass in two chunks; each chunk appends one line
     to N<n>.discover.runs.jsonl whose sample ranges tile the discovery log, whose class counts chain to
     the catalog's, and whose seconds are positive, so rates can be read off the committed data."""
-    import importlib.util
-
-    spec = importlib.util.spec_from_file_location("generate", CATALOG / "generate.py")
-    gen = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(gen)
-    monkeypatch.setattr(gen, "HERE", tmp_path)
+    gen = _generator(tmp_path, monkeypatch)
     gen.paper_pass("pbc", 4, 20, 1)
     paper_classes = len(C.load(tmp_path / "pbc" / "N4.json")["packings"])
     cat = gen.discover_pass("pbc", 4, 30, 60, 1)
@@ -304,6 +299,51 @@ def test_the_generator_records_every_part_of_a_discovery_pass(tmp_path, monkeypa
     assert [r["classes"] for r in runs] == [[paper_classes, runs[0]["classes"][1]],
                                             [runs[0]["classes"][1], len(cat["packings"])]]
     assert all(r["wall_s"] > 0 and r["cpu_s"] > 0 and r["discover_version"] >= 1 for r in runs)
+
+
+def _generator(tmp_path, monkeypatch):
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("generate", CATALOG / "generate.py")
+    gen = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(gen)
+    monkeypatch.setattr(gen, "HERE", tmp_path)
+    return gen
+
+
+def test_the_generator_resumes_a_discovery_pass_at_its_own_sampler_version(tmp_path, monkeypatch):
+    """A pass started with an older sampler (pbc version 4, the N <= 6 passes') is resumed by
+    catalog/generate.py with that sampler, not refused and not mixed with the current one: the resumed log
+    equals, line for line, an uninterrupted pass of that version, and its run record names the version."""
+    from enumjam.discover import VERSION
+
+    old = VERSION["pbc"] - 1
+    gen = _generator(tmp_path / "a", monkeypatch)
+    kw = {"protocol": "discover", "discover_version": old, "progress": False}
+    enumerate_packings("pbc", 4, 20, tmp_path / "a" / "pbc" / "N4.json", **kw)
+    cat = gen.discover_pass("pbc", 4, 30, 40, 1)
+    fresh = enumerate_packings("pbc", 4, 40, tmp_path / "b" / "pbc" / "N4.json", **kw)
+    assert cat["discover_version"] == fresh["discover_version"] == old and cat["discover_samples"] == 40
+    resumed = C.discover_log_path(tmp_path / "a" / "pbc" / "N4.json").read_text().splitlines()
+    assert resumed == C.discover_log_path(tmp_path / "b" / "pbc" / "N4.json").read_text().splitlines()
+    runs = [json.loads(line) for line in (tmp_path / "a" / "pbc" / "N4.discover.runs.jsonl").read_text().splitlines()]
+    assert [(r["samples"], r["discover_version"]) for r in runs] == [([20, 30], old), ([30, 40], old)]
+    assert gen.pass_version(tmp_path / "c" / "pbc" / "N4.json", "pbc") == VERSION["pbc"]   # no log: current
+
+
+@pytest.mark.parametrize("args", [["--only", "pbc"], ["--only", "pbc:x"], ["--only", "pbc:2", "foo:8"],
+                                  ["--chunk", "0"], ["--samples", "-1"], ["--workers", "two"]])
+def test_the_generator_refuses_bad_input_in_one_line_before_any_work(args):
+    import subprocess
+    import sys
+
+    watched = [CATALOG / "README.md", CATALOG / "pbc" / "N2.json", CATALOG / "pbc" / "N2.discover.log"]
+    before = [f.stat().st_mtime_ns for f in watched]
+    r = subprocess.run([sys.executable, str(CATALOG / "generate.py"), "--pass", "discover", *args],
+                       capture_output=True, text=True, timeout=120)
+    assert r.returncode == 2 and r.stdout == ""
+    assert len(r.stderr.strip().splitlines()) == 1 and r.stderr.startswith("generate.py: error:")
+    assert [f.stat().st_mtime_ns for f in watched] == before
 
 
 def test_a_packing_reached_from_below_and_missed_from_above():
