@@ -275,7 +275,8 @@ class DiscoverLog(_AppendOnly):
             raise EnumjamError(f"discovery log {self.path} was written by version {have} of the {self.meta['bc']} "
                                f"discovery protocol, not {want} (another sampler): rename it "
                                f"{self.path.name.replace('.discover.log', f'.discover-v{have}.log')} (its packings "
-                               f"stay in the catalog) to start a discovery pass of version {want}")
+                               f"stay in the catalog) to start a discovery pass of version {want}, or resume it with "
+                               f"--discover-version {have}")
         self.classes = _class_lines(lines[1:], f"discovery log {self.path}")
 
     def add_sample(self, cls: int):
