@@ -331,6 +331,24 @@ def test_the_generator_resumes_a_discovery_pass_at_its_own_sampler_version(tmp_p
     assert gen.pass_version(tmp_path / "c" / "pbc" / "N4.json", "pbc") == VERSION["pbc"]   # no log: current
 
 
+def test_the_generator_upgrades_only_a_log_the_current_sampler_extends(tmp_path, monkeypatch):
+    """`pass_version`: a log of the version the current one ``extends`` is taken by the current version
+    (the pass upgrades it); a log of any other version keeps its own; a line that is not a log's meta line
+    leaves the refusal to the pass."""
+    from enumjam import discover as D
+
+    gen = _generator(tmp_path, monkeypatch)
+    cur = D.VERSION["pbc"]
+    monkeypatch.setitem(D.SAMPLERS, "pbc", {**D.SAMPLERS["pbc"], cur + 1: {**D.SAMPLERS["pbc"][cur], "extends": cur}})
+    monkeypatch.setitem(D.VERSION, "pbc", cur + 1)
+    out = tmp_path / "pbc" / "N4.json"
+    log = C.discover_log_path(out)
+    log.parent.mkdir(parents=True)
+    for have, want in ((cur, cur + 1), (cur - 1, cur - 1), (None, cur + 1)):
+        log.write_text(("not json" if have is None else json.dumps({"discover_version": have})) + "\n0\n")
+        assert gen.pass_version(out, "pbc") == want
+
+
 @pytest.mark.parametrize("args", [["--only", "pbc"], ["--only", "pbc:x"], ["--only", "pbc:2", "foo:8"],
                                   ["--chunk", "0"], ["--samples", "-1"], ["--workers", "two"]])
 def test_the_generator_refuses_bad_input_in_one_line_before_any_work(args):
