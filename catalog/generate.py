@@ -101,29 +101,36 @@ def _n_classes(out: Path) -> int:
     return len(C.load(out)["packings"]) if out.exists() else 0
 
 
+def log_version(out: Path) -> int | None:
+    """The sampler version the discovery log of ``out`` was started with (None: no log, or a first line
+    that is not a log's meta line, which the pass itself refuses)."""
+    import json
+
+    log = C.discover_log_path(out)
+    if not log.exists():
+        return None
+    with open(log) as fh:
+        head = fh.readline()
+    try:
+        return int(json.loads(head).get("discover_version", 1))
+    except (ValueError, AttributeError):
+        return None
+
+
 def pass_version(out: Path, bc: str) -> int:
     """The sampler version of the discovery pass of ``out``: the one its log was started with (a pass
     resumes at its own version and never mixes samplers; archive the log as N<n>.discover-v<k>.log to
     start a pass of the current one), or the current one (`enumjam.discover.VERSION`) when there is no
     log or the current version ``extends`` the log's (the pass then upgrades the log)."""
-    import json
-
     from enumjam.discover import SAMPLERS, VERSION
 
-    log = C.discover_log_path(out)
-    if log.exists():
-        with open(log) as fh:
-            head = fh.readline()
-        try:
-            version = int(json.loads(head).get("discover_version", 1))
-        except (ValueError, AttributeError):
-            return VERSION[bc]        # not a log's meta line: the pass itself refuses the file
-        if SAMPLERS[bc][VERSION[bc]].get("extends") != version:
-            return version
-    return VERSION[bc]
+    version = log_version(out)
+    if version is None or SAMPLERS[bc][VERSION[bc]].get("extends") == version:
+        return VERSION[bc]
+    return version
 
 
-def record_part(out: Path, bc: str, n: int, workers: int, since: dict, version: int | None = None) -> dict:
+def record_part(out: Path, bc: str, n: int, workers: int, since: dict, version: int) -> dict:
     """Append what one part of a discovery pass did to its run record (`catalog.discover_runs_path`):
     the samples it added ([from, to)), the classes before and after, wall and CPU seconds (`_cpu_seconds`),
     the sampler version and the machine's cores; written after every chunk and on an interrupt (not for a
@@ -137,7 +144,7 @@ def record_part(out: Path, bc: str, n: int, workers: int, since: dict, version: 
     rec = {"bc": bc, "n": n, "samples": [since["samples"], _logged(C.discover_log_path(out))],
            "classes": [since["classes"], _n_classes(out)], "wall_s": round(time.time() - since["wall"], 3),
            "cpu_s": round(cpu - since["cpu"], 3), "workers": workers,
-           "discover_version": pass_version(out, bc) if version is None else version,
+           "discover_version": version,
            "cores": os.cpu_count(), "machine": platform.machine(),
            "ended": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())}
     if rec["samples"][1] > rec["samples"][0]:
@@ -197,24 +204,9 @@ def rebuild(bc, n):
         return enumerate_packings(bc, n, cat["samples"], out, seed=cat["seed"], progress=False)
     logged = _logged(C.discover_log_path(out))
     # the log's own sampler version: a rebuild never upgrades a log (that retakes samples)
-    version = pass_version(out, bc)
+    version = log_version(out)
     return enumerate_packings(bc, n, logged, out, seed=cat["seed"], protocol="discover", progress=False,
                               discover_version=version)
-
-
-class _Parser(argparse.ArgumentParser):
-    def error(self, message):  # one line on stderr, exit 2, no usage block
-        self.exit(2, f"generate.py: error: {message}\n")
-
-
-def _count(text: str) -> int:
-    try:
-        k = int(text)
-    except ValueError:
-        k = 0
-    if k < 1:
-        raise argparse.ArgumentTypeError(f"want an integer >= 1, got {text!r}")
-    return k
 
 
 def _target(text: str) -> tuple:
@@ -226,12 +218,16 @@ def _target(text: str) -> tuple:
 
 
 def main(argv=None):
-    ap = _Parser(description=__doc__.splitlines()[0])
+    # enumjam's own parser: bad input is one line on stderr and exit 2
+    from enumjam.cli import _Parser
+    from enumjam.validate import positive_int
+
+    ap = _Parser(prog="generate.py", description=__doc__.splitlines()[0])
     ap.add_argument("--pass", dest="which", choices=("paper", "discover", "both"), default="both")
-    ap.add_argument("--samples", type=_count, default=10_000, help="paper-pass samples")
-    ap.add_argument("--chunk", type=_count, default=50_000, help="discovery samples per extension")
-    ap.add_argument("--max-discover", type=_count, default=2_000_000)
-    ap.add_argument("--workers", type=_count, default=1)
+    ap.add_argument("--samples", type=positive_int, default=10_000, help="paper-pass samples")
+    ap.add_argument("--chunk", type=positive_int, default=50_000, help="discovery samples per extension")
+    ap.add_argument("--max-discover", type=positive_int, default=2_000_000)
+    ap.add_argument("--workers", type=positive_int, default=1)
     ap.add_argument("--only", nargs="*", type=_target, default=None, help="e.g. flw:8 pbc:10")
     ap.add_argument("--table-only", action="store_true")
     ap.add_argument("--rebuild", action="store_true", help="rewrite every catalog file from its logs (no sampling)")

@@ -510,7 +510,7 @@ def test_the_grid_phase_shifts_the_packing_fractions_a_search_visits_by_a_fracti
     import math
 
     from enumjam.cell import random_cell
-    from enumjam.discover import sampler, start_phi
+    from enumjam.discover import P_LOAD, sampler, start_phi
 
     dq = sampler(bc, version)["dq_slow"]
     phi0 = start_phi(bc, version - 1)
@@ -535,7 +535,6 @@ def test_the_grid_phase_shifts_the_packing_fractions_a_search_visits_by_a_fracti
     discover_cell(b, version=version, trace=tb)
     # the schedule is the same up to the first state that carries load (p > p_load p_t; p_load inf: the
     # first overshoot), after which the secant or the ladder takes over
-    from enumjam.discover import P_LOAD
     p_load = min(sampler(bc, version).get("p_load", P_LOAD), 1.0) * 1e-7
     first = min(np.argmax(ta[:, 1] > p_load), np.argmax(tb[:, 1] > p_load))
     assert first > 50
