@@ -28,6 +28,8 @@ def study():
     ("unreached_classes", ["--bc", "pbc", "--n", "8", "--samples", "0"]),
     ("compression_grid", ["--bc", "fxw", "--n", "4", "--shift", "1.0"]),
     ("compression_grid", ["--bc", "fxw", "--n", "3"]),
+    ("discovery_curves", ["--points", "0"]),
+    ("discovery_curves", ["--out", "curves.txt"]),
 ])
 def test_a_study_refuses_bad_input_in_one_line(study, capsys, name, argv):
     assert study(name).main(argv) == 2
@@ -65,3 +67,39 @@ def test_the_unshifted_grid_is_the_paper_protocol_and_the_split_probability_is_b
     assert grid.split_p(3, 3) == 1.0 and grid.split_p(0, 0) == 1.0
     assert math.isclose(grid.split_p(1, 9), 2 * (1 + 10) / 1024)
     assert grid.split_p(1500, 1500) == 1.0 and 0.0 <= grid.split_p(1000, 1400) < 1e-9   # past 2.0 ** 1024
+
+
+@pytest.mark.parametrize("bc, n", [("pbc", 6), ("fxw", 4), ("flw", 8)])
+def test_a_discovery_curve_ends_at_the_catalogs_own_completeness(study, bc, n):
+    """Replaying a committed discovery log sample by sample ends where the catalog's own completeness
+    (built from the same log by `catalog.build`, another code path) stands: accepted samples, packings,
+    singletons, Good-Turing, and the paper classes discovery reached.  Along the way the packings and
+    the paper classes reached never decrease, and the paper classes are among the packings."""
+    from enumjam import catalog as C
+    from enumjam.logs import RUN_OPTIONS, discovery_classes
+
+    dc = study("discovery_curves")
+    path = STUDIES.parent / "catalog" / bc / f"N{n}.json"
+    cat = C.load(path)
+    classes, _ = discovery_classes(C.discover_log_path(path), {k: cat[k] for k in RUN_OPTIONS})
+    cv = dc.curve(cat, classes, points=30)
+    comp = cat["completeness"]
+    end = cv[-1]
+    assert end["samples"] == sum(e["discover_count"] for e in cat["packings"])
+    assert (end["classes"], end["singletons"]) == (comp["classes"], comp["singletons"])
+    assert end["good_turing_unseen"] == pytest.approx(comp["good_turing_unseen"], rel=1e-12, abs=0)
+    n_paper = sum(1 for e in cat["packings"] if e["count"] > 0)
+    assert end["paper_reached"] == n_paper - len(comp["paper_classes_not_reached_by_discovery"])
+    for a, b in zip(cv, cv[1:]):
+        assert a["samples"] < b["samples"] and a["classes"] <= b["classes"] and a["paper_reached"] <= b["paper_reached"]
+    assert all(p["paper_reached"] <= p["classes"] for p in cv)
+
+
+def test_a_discovery_curve_counts_a_repaired_class_in_the_class_it_was_repaired_into(study):
+    """Class 3 repaired into 1 counts as 1; rejected (-1), failed (-2) and unlisted classes are not
+    accepted samples."""
+    dc = study("discovery_curves")
+    cat = {"packings": [{"id": 1, "count": 1}, {"id": 2, "count": 0}], "repaired": [{"id": 3, "into": 1}]}
+    cv = dc.curve(cat, [1, 3, -1, 2, -2, 5], points=5)
+    assert cv[-1]["samples"] == 3 and cv[-1]["classes"] == 2 and cv[-1]["singletons"] == 1
+    assert cv[-1]["paper_reached"] == 1
