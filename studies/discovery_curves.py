@@ -22,9 +22,9 @@ import sys
 from pathlib import Path
 
 import numpy as np
+from discovery_rates import BCS, catalog_paths, pass_log  # its sibling: the passes and their logs
 
 ROOT = Path(__file__).resolve().parents[1]
-BCS = ("pbc", "fxw", "flw")
 DEFAULT_OUT = ROOT / "docs" / "figures" / "discovery_curves.png"
 FLOOR = 1e-7        # bottom of the Good-Turing axis
 
@@ -74,17 +74,16 @@ def curve(cat: dict, classes: list, points: int = 60) -> list:
 def passes() -> list:
     """(catalog, class per discovery sample, sampler version) of every committed discovery pass."""
     from enumjam import catalog as C
-    from enumjam.logs import RUN_OPTIONS, discovery_classes
 
     out = []
-    for bc in BCS:
-        for path in sorted((ROOT / "catalog" / bc).glob("N*.json"), key=lambda p: int(p.stem[1:])):
-            cat = C.load(path)
-            if not cat.get("discover_samples"):
-                continue
-            classes, version = discovery_classes(C.discover_log_path(path), {k: cat[k] for k in RUN_OPTIONS})
-            if classes:
-                out.append((cat, classes, version))
+    for path in catalog_paths():
+        cat = C.load(path)
+        if not cat.get("discover_samples"):
+            continue
+        cat["_path"] = str(path)
+        classes, version = pass_log(cat)
+        if classes:
+            out.append((cat, classes, version))
     return out
 
 

@@ -79,13 +79,14 @@ HEADER = ["bc", "N", "discovery samples", "packings", "samples / CPU s", "new cl
           "after (discovery)", "complete"]
 
 
+def catalog_paths() -> list:
+    """Every committed catalog file, by boundary and then N."""
+    return [path for bc in BCS
+            for path in sorted((ROOT / "catalog" / bc).glob("N*.json"), key=lambda p: int(p.stem[1:]))]
+
+
 def table() -> str:
-    rows = []
-    for bc in BCS:
-        for path in sorted((ROOT / "catalog" / bc).glob("N*.json"), key=lambda p: int(p.stem[1:])):
-            r = row(path)
-            if r:
-                rows.append(r)
+    rows = [r for r in map(row, catalog_paths()) if r]
     return md_table(HEADER, rows)
 
 
