@@ -174,7 +174,10 @@ def analyze(cell, margin: float = 0.05, eig_tol: float = 1e-12, with_hessian: bo
         keep = cell.free.copy()
         for j in rat:
             keep[2 * j: 2 * j + 2] = False
-        H = P.hessian(cell, free_only=False, it=P.interactions(cell, 0.0))[np.ix_(keep, keep)]
+        # the packing's Hessian: rattlers removed, with their contacts (a rattler touching a disk at the
+        # FIRE residual would otherwise add a full contact stiffness k to that disk and can hide a
+        # negative mode of the backbone)
+        H = P.hessian(cell, free_only=False, it=P.interactions(cell, 0.0).without(rat))[np.ix_(keep, keep)]
         Q = rigid_modes(cell, keep)
         B = complement(Q, len(H))
         ev = np.linalg.eigvalsh(B.T @ H @ B)

@@ -175,7 +175,7 @@ def reverify(entry: dict, meta: dict, verified_entries: list) -> dict | None:
         return {"id": entry["id"], "verified": True,
                 "reason": f"verified under the current rule{': ' + reason if reason else ''}"}
     if net.n_contacts == entry["n_contacts"] and sorted(net.rattlers) == sorted(entry["rattlers"]):
-        return None
+        return resampled(entry, meta, verified_entries, net) if not net.stable else None
     if not net.stable:
         return None
     res = {"seed": entry["seed"], "status": "ok", "n_contacts": net.n_contacts, "n_rattlers": net.n_rattlers,
@@ -189,6 +189,36 @@ def reverify(entry: dict, meta: dict, verified_entries: list) -> dict | None:
             "reason": f"the sample held disks {net.rattlers} by contacts at the FIRE residual that open under "
                       f"refinement; with them rattlers ({net.n_contacts} contacts, {net.stability}) it is "
                       f"class {j}"}
+
+
+def resampled(entry: dict, meta: dict, verified_entries: list, net) -> dict | None:
+    """A verdict on a discovery class whose representative keeps the sample's network but is not stable:
+    the sample was accepted by an earlier stability test that kept a rattler's contacts in the Hessian
+    (a rattler resting on a disk at the FIRE residual overlap adds a full contact stiffness to it and can
+    hide a negative mode of the backbone; `enumjam.contacts.analyze` now leaves them out).  The seed is
+    sampled again (`sampling.process_sample`, the class's protocol and sampler version), the sampler now
+    restarting past the unstable state, and classified against the verified classes: a match J is the
+    class that seed belongs to.  None if the seed is not a discovery sample or lands on no verified class
+    (the class then stays unverified)."""
+    from .sampling import Classifier, describe, process_sample
+
+    if entry.get("seed_protocol") != "discover":
+        return None
+    res = process_sample(meta["bc"], meta["n"], meta["ratio"], entry["seed"], meta["eps_pb"], meta["eps_bb"],
+                         "discover", meta["p_target"], version=entry.get("seed_version"))
+    if res["status"] != "ok":
+        return None
+    describe(res, meta["p_target"])
+    j = Classifier(verified_entries).match(res)
+    if j is None or j == entry["id"]:
+        return None
+    return {"id": entry["id"], "into": int(j),
+            "reason": f"not a packing as sampled: with its rattlers' contacts left out of the Hessian the state "
+                      f"is unstable (smallest eigenvalue {float(net.eigenvalues[0]):.3g} at the refined "
+                      f"representative); an earlier stability test counted a rattler's contact at the FIRE "
+                      f"residual overlap, which propped it.  Sampled again from seed {entry['seed']} (sampler "
+                      f"version {entry.get('seed_version')}), the search restarts past that state and reaches "
+                      f"class {j} ({res['n_contacts']} contacts, {res['stability']})"}
 
 
 def with_margins(entry: dict, meta: dict) -> dict:

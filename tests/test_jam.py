@@ -136,6 +136,64 @@ def test_a_rattler_resting_at_the_residual_level_is_not_a_load_bearing_chain():
     assert np.linalg.eigvalsh(B.T @ H @ B)[0] > 1e-3
 
 
+
+def _rattler_resting_state(case):
+    """pbc N = 8 seed 19 (paper protocol): a stable packing with rattler 1 resting on two neighbours at
+    ~5e-14.  fxw N = 8 seed 982090, the discovery search of sampler version 6 without its restarts:
+    rattler 0 rests on disk 7 at ~8e-14 and the backbone is four disks in a ring, 8 contacts."""
+    if case == "pbc-19":
+        return jam("pbc", 8, seed=19).cell
+    from enumjam.discover import discover
+    return discover("fxw", 8, seed=982090, version=6).cell
+
+
+@pytest.mark.parametrize("case", ["pbc-19", "fxw-982090"])
+def test_the_stability_test_does_not_see_the_rattlers(case):
+    """Rattlers are not part of the packing, so neither are their contacts: the packing's Hessian
+    eigenvalues (rattlers removed, rigid modes projected out) are the same wherever the rattlers sit,
+    resting on a neighbour at the FIRE residual overlap or relaxed off every neighbour.  A harmonic
+    contact adds its full stiffness k = eps / sigma^2 at any positive overlap, so counting a rattler's
+    residual touch would stiffen the disk it rests on."""
+    from enumjam import potentials as P
+    from enumjam.refine import relax_rattlers
+
+    cell = _rattler_resting_state(case)
+    net = analyze(cell)
+    rat = set(net.rattlers)
+    it = P.interactions(cell, 0.0)
+    assert any(j in rat or k in rat for j, k in it.pp_ij), "no rattler touches a disk in this state"
+    relaxed = relax_rattlers(cell, net.rattlers)
+    it2 = P.interactions(relaxed, 0.0)
+    assert not any(j in rat or k in rat for j, k in it2.pp_ij)
+    again = analyze(relaxed)
+    assert again.rattlers == net.rattlers and again.n_contacts == net.n_contacts
+    np.testing.assert_allclose(net.eigenvalues, again.eigenvalues, rtol=0, atol=1e-9)
+    assert net.stable == again.stable
+
+
+def test_a_backbone_propped_only_by_a_rattler_is_not_a_packing():
+    """fxw N = 8 seed 982090 (discovery search, version 6, no restarts): the four disks of the backbone
+    (8 contacts, one short of isostatic) have a floppy mode that the prestress makes unstable, with an
+    eigenvalue of the order of -p.  With rattler 0's residual touch on disk 7 counted, its stiffness
+    k ~ 1 / sigma^2 would hide that mode.  The state is rejected; the sampler restarts past it."""
+    from enumjam import potentials as P
+    from enumjam.contacts import complement, rigid_modes
+    from enumjam.discover import sample
+
+    cell = _rattler_resting_state("fxw-982090")
+    net = analyze(cell)
+    assert net.stability == "hypostatic" and net.rattlers == [0, 1, 2, 3]
+    assert not net.stable and -1e-5 < net.eigenvalues[0] < 0
+    keep = cell.free.copy()
+    for j in net.rattlers:
+        keep[2 * j: 2 * j + 2] = False
+    H = P.hessian(cell, free_only=False)[np.ix_(keep, keep)]         # the rattler's contact included
+    B = complement(rigid_modes(cell, keep), len(H))
+    assert np.linalg.eigvalsh(B.T @ H @ B)[0] > 1e-2
+    res, net2, restarts = sample("fxw", 8, seed=982090, version=6)
+    assert restarts >= 1 and net2.stable
+
+
 # ------------------------------------------------------------------ convergence criterion
 def _relative_residual(res):
     """max |F_free| over the contact-force scale p_t sigma_s of the jammed state."""

@@ -93,6 +93,18 @@ class Interactions:
     bb_blocks: np.ndarray
     bb_geo: np.ndarray
 
+    def without(self, disks) -> "Interactions":
+        """The interactions that involve none of ``disks`` (e.g. the rattlers, which are not part of the
+        packing: a rattler resting on a neighbour at the minimizer's residual overlap must add no
+        stiffness to it); the springs are kept."""
+        drop = np.asarray(sorted(disks), dtype=np.int64)
+        if not len(drop):
+            return self
+        pp = ~(np.isin(self.pp_ij[:, 0], drop) | np.isin(self.pp_ij[:, 1], drop))
+        pb = ~np.isin(self.pb_jab[:, 0], drop)
+        return Interactions(self.pp_ij[pp], self.pp_geo[pp], self.pp_img[pp], self.pb_jab[pb], self.pb_geo[pb],
+                            self.pb_wall[pb], self.pb_kind[pb], self.bb_blocks, self.bb_geo)
+
 
 def interactions(cell, margin: float = 0.0, x=None) -> Interactions:
     x = cell.x if x is None else x
