@@ -124,7 +124,34 @@ def complement(Q: np.ndarray, m: int) -> np.ndarray:
     return full[:, Q.shape[1]:m]
 
 
-def analyze(cell, margin: float = 0.05, eig_tol: float = 1e-12, with_hessian: bool = True) -> ContactNetwork:
+EIG_TOL = 1e-12     # a packing's smallest Hessian eigenvalue beyond the rigid modes must exceed this
+
+
+def is_stable(n_prime: int, loaded_rattlers, eigenvalues, eig_tol: float = EIG_TOL) -> bool:
+    """Mechanically stable (paper Appendix A): some disk is not a rattler, no rattler carries load, and
+    the packing's Hessian (`packing_eigenvalues`) has no eigenvalue <= ``eig_tol``."""
+    return bool(n_prime > 0 and not loaded_rattlers and (len(eigenvalues) == 0 or eigenvalues[0] > eig_tol))
+
+
+def packing_eigenvalues(cell, rattlers, it=None) -> tuple[np.ndarray, int]:
+    """The packing's Hessian spectrum: d2U/dx dx over the free DOFs of the non-rattlers, the rigid-body
+    zero modes (`rigid_modes`) projected out; returns (eigenvalues ascending, number of rigid modes).
+
+    Built from ``it`` (default: every overlapping interaction except the rattlers', `Interactions.without`).
+    Rattlers leave with their contacts: a harmonic contact adds its full stiffness eps / sigma^2 at any
+    positive overlap, so a rattler resting on a disk at the FIRE residual would stiffen that disk and can
+    hide a negative mode of the backbone (docs/model.md, "Mechanically stable")."""
+    keep = cell.free.copy()
+    for j in rattlers:
+        keep[2 * j: 2 * j + 2] = False
+    it = P.interactions(cell, 0.0).without(rattlers) if it is None else it
+    H = P.hessian(cell, free_only=False, it=it)[np.ix_(keep, keep)]
+    Q = rigid_modes(cell, keep)
+    B = complement(Q, len(H))
+    return np.linalg.eigvalsh(B.T @ H @ B), Q.shape[1]
+
+
+def analyze(cell, margin: float = 0.05, eig_tol: float = EIG_TOL, with_hessian: bool = True) -> ContactNetwork:
     """Contacts, rattlers, N_c, N_d, iso/hypo/hyperstatic and the stability test of a relaxed cell."""
     it = P.interactions(cell, margin)
     r_pp = np.hypot(it.pp_geo[:, 0], it.pp_geo[:, 1])
@@ -171,17 +198,7 @@ def analyze(cell, margin: float = 0.05, eig_tol: float = 1e-12, with_hessian: bo
     net.loaded_rattlers = sorted({int(j) for (j, k) in it.pp_ij[lp] for j in (j, k) if j in rset}
                                  | {int(j) for j in it.pb_jab[lb, 0] if j in rset})
     if with_hessian:
-        keep = cell.free.copy()
-        for j in rat:
-            keep[2 * j: 2 * j + 2] = False
-        # the packing's Hessian: rattlers removed, with their contacts (a rattler touching a disk at the
-        # FIRE residual would otherwise add a full contact stiffness k to that disk and can hide a
-        # negative mode of the backbone)
-        H = P.hessian(cell, free_only=False, it=P.interactions(cell, 0.0).without(rat))[np.ix_(keep, keep)]
-        Q = rigid_modes(cell, keep)
-        B = complement(Q, len(H))
-        ev = np.linalg.eigvalsh(B.T @ H @ B)
-        net.n_zero = Q.shape[1]
+        ev, net.n_zero = packing_eigenvalues(cell, rat)
         net.eigenvalues = ev
-        net.stable = bool(n_prime > 0 and not net.loaded_rattlers and (len(ev) == 0 or ev[0] > eig_tol))
+        net.stable = is_stable(n_prime, net.loaded_rattlers, ev, eig_tol)
     return net

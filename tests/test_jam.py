@@ -177,19 +177,15 @@ def test_a_backbone_propped_only_by_a_rattler_is_not_a_packing():
     eigenvalue of the order of -p.  With rattler 0's residual touch on disk 7 counted, its stiffness
     k ~ 1 / sigma^2 would hide that mode.  The state is rejected; the sampler restarts past it."""
     from enumjam import potentials as P
-    from enumjam.contacts import complement, rigid_modes
+    from enumjam.contacts import packing_eigenvalues
     from enumjam.discover import sample
 
     cell = _rattler_resting_state("fxw-982090")
     net = analyze(cell)
     assert net.stability == "hypostatic" and net.rattlers == [0, 1, 2, 3]
     assert not net.stable and -1e-5 < net.eigenvalues[0] < 0
-    keep = cell.free.copy()
-    for j in net.rattlers:
-        keep[2 * j: 2 * j + 2] = False
-    H = P.hessian(cell, free_only=False)[np.ix_(keep, keep)]         # the rattler's contact included
-    B = complement(rigid_modes(cell, keep), len(H))
-    assert np.linalg.eigvalsh(B.T @ H @ B)[0] > 1e-2
+    counted, _ = packing_eigenvalues(cell, net.rattlers, P.interactions(cell, 0.0))   # rattler contact kept
+    assert counted[0] > 1e-2
     res, net2, restarts = sample("fxw", 8, seed=982090, version=6)
     assert restarts >= 1 and net2.stable
 

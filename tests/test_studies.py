@@ -30,6 +30,8 @@ def study():
     ("compression_grid", ["--bc", "fxw", "--n", "3"]),
     ("discovery_curves", ["--points", "0"]),
     ("discovery_curves", ["--out", "curves.txt"]),
+    ("rattler_contacts", ["--seeds", "0"]),
+    ("rattler_contacts", ["--n", "0"]),
 ])
 def test_a_study_refuses_bad_input_in_one_line(study, capsys, name, argv):
     assert study(name).main(argv) == 2
@@ -103,3 +105,16 @@ def test_a_discovery_curve_counts_a_repaired_class_in_the_class_it_was_repaired_
     cv = dc.curve(cat, [1, 3, -1, 2, -2, 5], points=5)
     assert cv[-1]["samples"] == 3 and cv[-1]["classes"] == 2 and cv[-1]["singletons"] == 1
     assert cv[-1]["paper_reached"] == 1
+
+
+def test_the_rattler_study_finds_the_state_a_rattler_propped(study):
+    """The study's comparison flags a state whose verdict depends on the rattlers' contacts: fxw N = 8
+    seed 982090 (discovery search of sampler version 6) is stable with rattler 0's residual touch counted
+    and unstable without it; pbc N = 8 seed 19 (a rattler resting on two disks) keeps its verdict."""
+    rc = study("rattler_contacts")
+    fxw = rc.compare("fxw", 8, "discover", [982090], version=6)
+    assert fxw["touching"] == 1 and [s for s, *_ in fxw["changed"]] == [982090]
+    seed, old, new = fxw["changed"][0]
+    assert old > 0 > new
+    pbc = rc.compare("pbc", 8, "paper", [19])
+    assert pbc["states"] == pbc["touching"] == 1 and pbc["changed"] == []
