@@ -190,9 +190,28 @@ def build(meta: dict, classes: list, samples: dict, n_samples: int, discover: li
         for v in arch.values():
             v[j] += v[k]
             v[k] = 0
+    # a class shown not to be a packing (a ``rejected`` verdict): its samples are rejected samples
+    not_packings = []
+    for e in sorted(classes, key=lambda e: e["id"]):
+        if not e.get("rejected"):
+            continue
+        k = e["id"]
+        c, dc = counts[k], dcounts[k] if discover else 0
+        rejected += c
+        counts[k] = 0
+        if discover:
+            d_rejected += dc
+            dcounts[k] = 0
+        for v in arch.values():
+            v[k] = 0
+        if c or dc:
+            not_packings.append({"id": k, "seed": e["seed"], "count": c, **({"discover_count": dc} if discover else {}),
+                                 "reason": e["verify_reason"]})
     entries, unverified, repaired = [], [], []
     for e in sorted(classes, key=lambda e: e["id"]):
         e = dict(e)
+        if e.get("rejected"):
+            continue
         if e["id"] in into:
             c, dc, ac = moved[e["id"]]
             if c or dc or any(ac.values()):
@@ -245,6 +264,7 @@ def build(meta: dict, classes: list, samples: dict, n_samples: int, discover: li
         "samples": len(done), "samples_requested": n_samples, "rejected": rejected, "failed": failed,
         "unverified_samples": n_unverified, "unverified": unverified,
         **({"repaired": repaired} if repaired else {}),
+        **({"not_packings": not_packings} if not_packings else {}),
         **extra,
         "completeness": comp,
         "by_stability": {s: sum(1 for e in entries if e["stability"] == s)

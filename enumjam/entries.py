@@ -177,7 +177,7 @@ def reverify(entry: dict, meta: dict, verified_entries: list) -> dict | None:
     if net.n_contacts == entry["n_contacts"] and sorted(net.rattlers) == sorted(entry["rattlers"]):
         return resampled(entry, meta, verified_entries, net) if not net.stable else None
     if not net.stable:
-        return None
+        return held_by_residual_touches(entry, cell, net)
     res = {"seed": entry["seed"], "status": "ok", "n_contacts": net.n_contacts, "n_rattlers": net.n_rattlers,
            "rattlers": net.rattlers, "n_dof": net.n_dof, "stability": net.stability,
            "cell": cell_to_dict(cell), "net": net}
@@ -189,6 +189,29 @@ def reverify(entry: dict, meta: dict, verified_entries: list) -> dict | None:
             "reason": f"the sample held disks {net.rattlers} by contacts at the FIRE residual that open under "
                       f"refinement; with them rattlers ({net.n_contacts} contacts, {net.stability}) it is "
                       f"class {j}"}
+
+
+def held_by_residual_touches(entry: dict, cell, net) -> dict | None:
+    """A ``rejected`` verdict (not a packing) on a class whose representative, refined with the sample's
+    network held, holds no disk at all: every disk is a rattler once the contacts that carried no force
+    are taken for what they are.  The sample's network counted touches at the FIRE residual overlap
+    (~1e-13, six orders below the load-bearing ~1e-7) as contacts; they braced chains of disks (a disk
+    loaded by two contacts only) for the spanning test and, with their full stiffness, for the Hessian.
+    None if some disk is still held (the class then stays unverified, or is repaired by `reverify`)."""
+    from . import potentials as P
+
+    if net.n_rattlers < cell.n or not net.loaded_rattlers:
+        return None
+    it = P.interactions(cell, 0.0)
+    ov = np.concatenate([1.0 - np.hypot(g[:, 0], g[:, 1]) / g[:, 2] for g in (it.pp_geo, it.pb_geo)])
+    loaded = ov[ov > 1e-12]
+    return {"id": entry["id"], "rejected": True,
+            "reason": f"not a packing: refined with the sample's network held, {len(loaded)} of its "
+                      f"{entry['n_contacts']} contacts carry load (overlaps {loaded.min():.2g} to "
+                      f"{loaded.max():.2g}) and the other {entry['n_contacts'] - len(loaded)} are touches "
+                      f"that carry none; without them every disk is a rattler and "
+                      f"{len(net.loaded_rattlers)} of them carry load: the load runs along chains of disks, "
+                      f"braced in the sample only by touches at the FIRE residual overlap"}
 
 
 def resampled(entry: dict, meta: dict, verified_entries: list, net) -> dict | None:

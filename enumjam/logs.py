@@ -3,8 +3,9 @@
 - ``N<n>.log.jsonl`` (`ResumeLog`): a meta line, then one line per finished sample ``{"i", "seed",
   "class"}`` (class -1 rejected, -2 failed) and one per new class with its full entry; the catalog is
   rebuilt from it (`enumjam.catalog.build`).  A class whose entry failed verification can get a later
-  ``verdict`` line (`enumjam.entries.reverify`): verified after all, or repaired ``into`` another class
-  (its samples count there); the entry line itself is never rewritten.
+  ``verdict`` line (`enumjam.entries.reverify`): verified after all, repaired ``into`` another class
+  (its samples count there), or ``rejected`` as not a packing (its samples count as rejected); the entry
+  line itself is never rewritten.
 - ``N<n>.discover.log`` (`DiscoverLog`): a discovery pass, a JSON meta line (with the sampler's
   ``discover_version``) and then only the class of sample i on line i + 2.
 - ``N<n>.discover-v<k>.log`` (`archived_discovery`): an earlier sampler version's discovery log, kept
@@ -224,11 +225,14 @@ class ResumeLog(_AppendOnly):
 
 
 def apply_verdict(entry: dict, rec: dict) -> None:
-    """A verdict line on a class entry: ``into`` J (repaired: a sample of another class, J) or
-    ``verified`` (true or false), with its ``reason`` (kept as ``verdict``: a class has one); the entry
-    keeps its original fields."""
+    """A verdict line on a class entry: ``into`` J (repaired: a sample of another class, J), ``rejected``
+    (not a packing: its samples count as rejected) or ``verified`` (true or false), with its ``reason``
+    (kept as ``verdict``: a class has one); the entry keeps its original fields."""
     entry["verdict"] = rec["reason"]
-    if rec.get("into") is not None:
+    if rec.get("rejected"):
+        entry["rejected"] = True
+        entry["verified"] = False
+    elif rec.get("into") is not None:
         entry["repaired_into"] = int(rec["into"])
         entry["verified"] = False
     else:

@@ -135,16 +135,18 @@ def test_class_entry_lost_in_an_interrupt_is_recomputed(serial, tmp_path):
     assert essence(resumed) == essence(serial)
 
 
-def test_a_verdict_is_appended_once_and_rebuilt_the_same(tmp_path):
-    """The committed flw N = 8 log carries a verdict (a class repaired into another).  Without it, a
-    resumed run derives the same verdict again (deterministic) and the same catalog; a verdict on a
-    class the log does not have is refused in one line."""
+@pytest.mark.parametrize("bc", ["flw", "fxw"])
+def test_a_verdict_is_appended_once_and_rebuilt_the_same(tmp_path, bc):
+    """The committed flw and fxw N = 8 logs carry verdicts (flw: a class repaired into another; fxw: one
+    repaired by sampling its seed again, one rejected as not a packing).  Without them, a resumed run
+    derives the same verdicts again (deterministic) and the same catalog; a verdict on a class the log
+    does not have is refused in one line."""
     import shutil
     from pathlib import Path
 
     from enumjam.errors import EnumjamError
 
-    src = Path(__file__).resolve().parent.parent / "catalog" / "flw"
+    src = Path(__file__).resolve().parent.parent / "catalog" / bc
     out = tmp_path / "N8.json"
     shutil.copy(src / "N8.json", out)
     for extra in src.glob("N8.discover*.log"):       # a discovery pass on it, kept through the rebuild
@@ -153,17 +155,18 @@ def test_a_verdict_is_appended_once_and_rebuilt_the_same(tmp_path):
     verdicts = [ln for ln in lines if '"type":"verdict"' in ln]
     assert verdicts
     (tmp_path / "N8.log.jsonl").write_text("\n".join(ln for ln in lines if ln not in verdicts) + "\n")
-    cat = enumerate_packings(bc="flw", n=8, samples=10_000, out=out, progress=False)
+    cat = enumerate_packings(bc=bc, n=8, samples=10_000, out=out, progress=False)
     again = [ln for ln in (tmp_path / "N8.log.jsonl").read_text().splitlines() if '"type":"verdict"' in ln]
     assert again == verdicts
     committed = C.load(src / "N8.json")
     assert essence(cat) == essence(committed) and cat["repaired"] == committed["repaired"]
+    assert cat.get("not_packings") == committed.get("not_packings") and cat["completeness"] == committed["completeness"]
     bad = json.loads(verdicts[0])
     bad["id"] = 10 ** 6
     with open(tmp_path / "N8.log.jsonl", "a") as f:
         f.write(json.dumps(bad) + "\n")
     with pytest.raises(EnumjamError, match="verdict on class"):
-        enumerate_packings(bc="flw", n=8, samples=10_000, out=out, progress=False)
+        enumerate_packings(bc=bc, n=8, samples=10_000, out=out, progress=False)
 
 
 def test_the_table_of_a_discovered_catalog_counts_both_passes():

@@ -173,3 +173,56 @@ def test_a_sample_held_by_residual_contacts_is_repaired_into_its_packing():
     H = graph_from_edges(cat["n"], target["labels"], target["graph"], True)
     assert same_graph(G, H)
     assert phi_j_float(second.cell, cat["p_target"], net=relaxed) == pytest.approx(float(target["phi_J"]), rel=1e-6)
+
+
+def test_a_sample_propped_by_a_rattler_is_counted_in_the_class_its_seed_reaches():
+    """fxw N = 8 seed 982090 (discovery sampler version 6): the search ended on a ring of four disks
+    (8 contacts, hypostatic) whose unstable mode a rattler's residual touch hid from the stability test of
+    the time.  The catalog lists that class as repaired, into the class the seed reaches under the
+    current test (which leaves rattlers' contacts out, so the sampler restarts past the ring);
+    independently, the seed sampled again is that packing: stable, same graph, same phi_J."""
+    from enumjam.classify import graph_from_edges, same_graph
+    from enumjam.sampling import contact_graph
+
+    cat = C.load(ROOT / "fxw" / "N8.json")
+    rep = {r["seed"]: r for r in cat.get("repaired", [])}
+    assert 982090 in rep and not any(u["seed"] == 982090 for u in cat.get("unverified", []))
+    target = next(e for e in cat["packings"] if e["id"] == rep[982090]["into"])
+    cell = jam("fxw", 8, seed=982090, protocol="discover", version=6).cell
+    net = analyze(cell)
+    assert net.stable and net.n_contacts == target["n_contacts"] and net.n_rattlers == target["n_rattlers"]
+    rf = refine(cell, cat["p_target"], net=net)
+    assert rf.converged and rf.network_ok
+    H = graph_from_edges(cat["n"], target["labels"], target["graph"], True)
+    assert same_graph(contact_graph(rf.cell, net), H)
+    assert phi_j_float(rf.cell, cat["p_target"], net=net) == pytest.approx(float(target["phi_J"]), rel=1e-9)
+
+
+def test_chains_braced_by_residual_touches_are_not_a_packing():
+    """fxw N = 8 seed 1518722 (discovery sampler version 6): the sample's network has 17 contacts and
+    passes the stability test, but several of them are touches at the FIRE residual overlap (below 1e-12,
+    the loaded contacts ~1e-8..1e-6).  Refined with the network held, the touches carry no force, and
+    the contacts that do carry it leave every disk a rattler with some of them loaded: chains of disks
+    between the walls.  The catalog lists the class under ``not_packings`` and counts its sample as
+    rejected."""
+    from enumjam import potentials as P
+
+    cat = C.load(ROOT / "fxw" / "N8.json")
+    assert 1518722 in {r["seed"] for r in cat.get("not_packings", [])}
+    assert 1518722 not in {e["seed"] for e in cat["packings"]} | {u["seed"] for u in cat["unverified"]}
+    cell = jam("fxw", 8, seed=1518722, protocol="discover", version=6).cell
+    net = analyze(cell)
+    assert net.stable and not net.rattlers
+
+    def overlaps(c):
+        it = P.interactions(c, 0.0)
+        return np.concatenate([1.0 - np.hypot(g[:, 0], g[:, 1]) / g[:, 2] for g in (it.pp_geo, it.pb_geo)])
+
+    ov = overlaps(cell)
+    assert len(ov) == net.n_contacts and (ov < 1e-12).sum() >= 3 and np.median(ov) > 1e-9
+    rf = refine(cell, cat["p_target"], net=net)
+    assert rf.converged
+    after = analyze(rf.cell)
+    assert len(after.rattlers) == cat["n"] and after.loaded_rattlers and not after.stable
+    held = overlaps(rf.cell)
+    assert (held > 1e-12).sum() == (ov > 1e-12).sum()          # the loaded contacts stay, the touches carry nothing
