@@ -162,7 +162,11 @@ def reverify(entry: dict, meta: dict, verified_entries: list) -> dict | None:
       that network did not survive (the sample held a cluster of disks by contacts at the FIRE residual,
       ~1e-13, which open under refinement), the representative is analysed as it is, refined with its own
       network, and classified against the verified classes (`enumjam.sampling.Classifier`): a match J
-      means the sample was a packing of class J all along, with those disks as rattlers."""
+      means the sample was a packing of class J all along, with those disks as rattlers.
+    * Not stable with the sample's network kept: a discovery sample is sampled again under the current
+      stability test (`resampled`).
+    * No disk held once the touches that carry no force are open, some of them loaded: rejected, not a
+      packing (`held_by_residual_touches`)."""
     from .contacts import analyze
     from .io import cell_to_dict
     from .sampling import Classifier, describe
@@ -204,7 +208,7 @@ def held_by_residual_touches(entry: dict, cell, net) -> dict | None:
         return None
     it = P.interactions(cell, 0.0)
     ov = np.concatenate([1.0 - np.hypot(g[:, 0], g[:, 1]) / g[:, 2] for g in (it.pp_geo, it.pb_geo)])
-    loaded = ov[ov > 1e-12]
+    loaded = ov[ov > 1e-6 * ov.max()]        # the touches: zero to the float64 rounding of the positions
     return {"id": entry["id"], "rejected": True,
             "reason": f"not a packing: refined with the sample's network held, {len(loaded)} of its "
                       f"{entry['n_contacts']} contacts carry load (overlaps {loaded.min():.2g} to "

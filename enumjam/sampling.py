@@ -126,7 +126,7 @@ def quick_key(cell, net) -> tuple:
 
 def reverify_classes(log, meta) -> int:
     """Give every logged class that failed verification and has no verdict yet its verdict
-    (`enumjam.entries.reverify`: verified under the current rule, or repaired into the class it is),
+    (`enumjam.entries.reverify`: verified under the current rule, repaired into the class it is, or rejected),
     appended to the log.  Deterministic, so resumed and fresh runs agree.  Returns how many."""
     added = 0
     for e in list(log.classes):
