@@ -196,7 +196,7 @@ def build(meta: dict, classes: list, samples: dict, n_samples: int, discover: li
         if not e.get("rejected"):
             continue
         k = e["id"]
-        c, dc = counts[k], dcounts[k] if discover else 0
+        c, dc, ac = counts[k], dcounts[k] if discover else 0, {a: v[k] for a, v in arch.items()}
         rejected += c
         counts[k] = 0
         if discover:
@@ -204,9 +204,9 @@ def build(meta: dict, classes: list, samples: dict, n_samples: int, discover: li
             dcounts[k] = 0
         for v in arch.values():
             v[k] = 0
-        if c or dc:
+        if c or dc or any(ac.values()):
             not_packings.append({"id": k, "seed": e["seed"], "count": c, **({"discover_count": dc} if discover else {}),
-                                 "reason": e["verify_reason"]})
+                                 **{f"discover_{a}_count": v for a, v in ac.items()}, "reason": e["verify_reason"]})
     entries, unverified, repaired = [], [], []
     for e in sorted(classes, key=lambda e: e["id"]):
         e = dict(e)
@@ -336,8 +336,9 @@ def _entry_problem(e) -> str | None:
 def check(cat, where: str = "catalog") -> None:
     """Raise a one-line EnumjamError unless ``cat`` is a consistent catalog document: the format, every
     top-level field of CATALOG_FIELDS with its type, every packing entry well formed (`_entry_problem`),
-    unique ids, positive counts, and counts + rejected + failed + unverified samples = samples.
-    Additional fields are allowed."""
+    unique ids, positive counts, and counts + rejected + failed + unverified samples = samples; the
+    ``repaired`` and ``not_packings`` lists well formed, disjoint from the packings and from each other,
+    and the samples of ``not_packings`` within the rejected ones.  Additional fields are allowed."""
     if not isinstance(cat, dict) or cat.get("format") != FORMAT or not isinstance(cat.get("packings"), list):
         raise EnumjamError(f"{where} is not an enumjam catalog (format {FORMAT})")
     for f, t in CATALOG_FIELDS.items():
@@ -362,6 +363,18 @@ def check(cat, where: str = "catalog") -> None:
     if total != cat["samples"]:
         raise EnumjamError(f"{where} is inconsistent: counts + rejected + failed + unverified = {total}, "
                            f"but samples = {cat['samples']}")
+    listed = {"repaired": ("id", "into", "seed", "count", "reason"), "not_packings": ("id", "seed", "count", "reason")}
+    for name, fields in listed.items():
+        rows = cat.get(name, [])
+        if not isinstance(rows, list) or any(not isinstance(r, dict) or any(f not in r for f in fields) for r in rows):
+            raise EnumjamError(f"{where}: {name!r} is not a list of entries with {', '.join(fields)}")
+        if set(ids) & {r["id"] for r in rows}:
+            raise EnumjamError(f"{where}: a class is listed both as a packing and under {name!r}")
+    if {r["id"] for r in cat.get("repaired", [])} & {r["id"] for r in cat.get("not_packings", [])}:
+        raise EnumjamError(f"{where}: a class is listed both under 'repaired' and under 'not_packings'")
+    if sum(r["count"] for r in cat.get("not_packings", [])) > cat["rejected"] or \
+            sum(r.get("discover_count", 0) for r in cat.get("not_packings", [])) > cat.get("discover_rejected", 0):
+        raise EnumjamError(f"{where} is inconsistent: the samples of 'not_packings' exceed the rejected samples")
     if "discover_samples" in cat:      # a discovery pass: the same balance over its own samples
         parts = [cat.get(f, 0) for f in ("discover_rejected", "discover_failed", "discover_unverified_samples")]
         if any(not _is_int(v) or v < 0 for v in parts + [cat["discover_samples"]]):

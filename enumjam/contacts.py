@@ -155,9 +155,9 @@ def analyze(cell, margin: float = 0.05, eig_tol: float = EIG_TOL, with_hessian: 
     """Contacts, rattlers, N_c, N_d, iso/hypo/hyperstatic and the stability test of a relaxed cell."""
     it = P.interactions(cell, margin)
     r_pp = np.hypot(it.pp_geo[:, 0], it.pp_geo[:, 1])
-    ov_pp = 1.0 - r_pp / it.pp_geo[:, 2] if len(r_pp) else np.zeros(0)
+    ov_pp = law.overlap(r_pp, it.pp_geo[:, 2]) if len(r_pp) else np.zeros(0)
     r_pb = np.hypot(it.pb_geo[:, 0], it.pb_geo[:, 1])
-    ov_pb = 1.0 - r_pb / it.pb_geo[:, 2] if len(r_pb) else np.zeros(0)
+    ov_pb = law.overlap(r_pb, it.pb_geo[:, 2]) if len(r_pb) else np.zeros(0)
     cpp = ov_pp > 0
     cpb = ov_pb > 0
     rat = rattlers_of(cell.n, it.pp_ij[cpp], it.pp_geo[cpp], it.pb_jab[cpb, 0], it.pb_geo[cpb])

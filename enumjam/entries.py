@@ -5,7 +5,10 @@ target pressure with the sample's contact network held fixed (`enumjam.refine.re
 relaxed off residual-level overlaps (`refine.relax_rattlers`), phi_J by continuation to p -> 0
 (`enumjam.onset.jamming_point`), the canonical orientation (`enumjam.classify.canonical_transform`),
 the contact margins (`contact_margins`) and the verification of the stored representative (`verify`).
-`with_margins` brings an entry logged by an earlier version up to date.  Sampling
+`with_margins` brings an entry logged by an earlier version up to date.  An entry that fails `verify`
+gets a verdict from `reverify`: verified under the current rule, repaired into the class its sample is
+(the network relaxed, or the seed sampled again: `resampled`), or rejected as not a packing
+(`held_by_residual_touches`).  Sampling
 (`enumjam.sampling`) only samples and classifies; the contact network of the sample is passed along
 (``net``) instead of being recomputed.
 """
@@ -203,11 +206,12 @@ def held_by_residual_touches(entry: dict, cell, net) -> dict | None:
     loaded by two contacts only) for the spanning test and, with their full stiffness, for the Hessian.
     None if some disk is still held (the class then stays unverified, or is repaired by `reverify`)."""
     from . import potentials as P
+    from .potentials.law import overlap
 
     if net.n_rattlers < cell.n or not net.loaded_rattlers:
         return None
     it = P.interactions(cell, 0.0)
-    ov = np.concatenate([1.0 - np.hypot(g[:, 0], g[:, 1]) / g[:, 2] for g in (it.pp_geo, it.pb_geo)])
+    ov = np.concatenate([overlap(np.hypot(g[:, 0], g[:, 1]), g[:, 2]) for g in (it.pp_geo, it.pb_geo)])
     loaded = ov[ov > 1e-6 * ov.max()]        # the touches: zero to the float64 rounding of the positions
     return {"id": entry["id"], "rejected": True,
             "reason": f"not a packing: refined with the sample's network held, {len(loaded)} of its "
@@ -225,11 +229,13 @@ def resampled(entry: dict, meta: dict, verified_entries: list, net) -> dict | No
     hide a negative mode of the backbone; `enumjam.contacts.analyze` now leaves them out).  The seed is
     sampled again (`sampling.process_sample`, the class's protocol and sampler version), the sampler now
     restarting past the unstable state, and classified against the verified classes: a match J is the
-    class that seed belongs to.  None if the seed is not a discovery sample or lands on no verified class
-    (the class then stays unverified)."""
+    class that seed belongs to: what a fresh pass of that sampler version logs for the seed (`sample`,
+    its fallback included).  None if the seed is not a discovery sample of a named version
+    (``seed_version``; entries logged before the field have none) or lands on no verified class (the
+    class then stays unverified)."""
     from .sampling import Classifier, describe, process_sample
 
-    if entry.get("seed_protocol") != "discover":
+    if entry.get("seed_protocol") != "discover" or not isinstance(entry.get("seed_version"), int):
         return None
     res = process_sample(meta["bc"], meta["n"], meta["ratio"], entry["seed"], meta["eps_pb"], meta["eps_bb"],
                          "discover", meta["p_target"], version=entry.get("seed_version"))

@@ -182,11 +182,10 @@ class ResumeLog(_AppendOnly):
                     raise EnumjamError(f"resume log {self.path} line {ln_no + 1}: class {e['id']} logged twice")
                 self.classes.append(e)
             elif kind == "verdict" and seen_meta and _is_int(rec.get("id")) and isinstance(rec.get("reason"), str):
-                e = next((c for c in self.classes if c["id"] == rec["id"]), None)
-                if e is None or (rec.get("into") is not None and not _is_int(rec["into"])):
-                    raise EnumjamError(f"resume log {self.path} line {ln_no + 1}: a verdict on class "
-                                       f"{rec['id']}, which is not logged before it")
-                apply_verdict(e, rec)
+                problem = verdict_problem(rec, self.classes)
+                if problem:
+                    raise EnumjamError(f"resume log {self.path} line {ln_no + 1}: {problem}")
+                apply_verdict(next(c for c in self.classes if c["id"] == rec["id"]), rec)
             elif kind == "sample" and seen_meta and _is_int(rec.get("i")) and _is_int(rec.get("class")) \
                     and _is_int(rec.get("seed")) \
                     and rec["i"] >= 0 and rec["class"] >= -2:
@@ -213,6 +212,9 @@ class ResumeLog(_AppendOnly):
     def add_verdict(self, rec: dict):
         """Append a verdict on a logged class (`enumjam.entries.reverify`) and apply it."""
         rec = {"type": "verdict", **{k: v for k, v in rec.items() if k != "type"}}
+        problem = verdict_problem(rec, self.classes)
+        if problem:
+            raise EnumjamError(f"resume log {self.path}: refused {problem}")
         e = next(c for c in self.classes if c["id"] == rec["id"])
         apply_verdict(e, rec)
         self._append(rec)
@@ -222,6 +224,32 @@ class ResumeLog(_AppendOnly):
         self.samples[i] = rec
         self._append(rec)
 
+
+
+def verdict_problem(rec: dict, classes: list) -> str | None:
+    """Why a verdict line cannot apply to the logged ``classes``, or None.  A verdict names a logged class
+    that has none yet and is exactly one of: ``rejected`` true, ``into`` a logged class that is itself
+    neither rejected nor repaired (and not the class), or ``verified`` true or false."""
+    from .catalog import _is_int
+
+    e = next((c for c in classes if c["id"] == rec["id"]), None)
+    if e is None:
+        return f"a verdict on class {rec['id']}, which is not logged before it"
+    if "verdict" in e:
+        return f"a second verdict on class {rec['id']} (a class has one)"
+    kinds = [k for k in ("rejected", "into", "verified") if rec.get(k) is not None]
+    if len(kinds) != 1:
+        return f"a verdict on class {rec['id']} that is not exactly one of rejected, into, verified"
+    if kinds == ["rejected"] and rec["rejected"] is not True:
+        return f"a verdict on class {rec['id']} with rejected = {rec['rejected']!r} (only true is a verdict)"
+    if kinds == ["verified"] and not isinstance(rec["verified"], bool):
+        return f"a verdict on class {rec['id']} with verified = {rec['verified']!r} (true or false)"
+    if kinds == ["into"]:
+        j = rec["into"]
+        target = next((c for c in classes if c["id"] == j), None) if _is_int(j) else None
+        if target is None or j == rec["id"] or target.get("rejected") or "repaired_into" in target:
+            return f"a verdict repairing class {rec['id']} into {j!r}, which is not a logged packing class"
+    return None
 
 
 def apply_verdict(entry: dict, rec: dict) -> None:

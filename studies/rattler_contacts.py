@@ -1,6 +1,6 @@
 """Does leaving the rattlers' contacts out of the stability test change any verdict?
 
-    python studies/rattler_contacts.py [--seeds 300] [--n 6 8]
+    python studies/rattler_contacts.py [--seeds 300] [--n 6 8] [--no-write]
 
 `enumjam.contacts.analyze` tests a packing with its rattlers removed together with their contacts
 (`contacts.packing_eigenvalues`; docs/model.md, "Mechanically stable").  A test that removed only the
@@ -9,12 +9,16 @@ on the disk it rests on.  For every boundary and N, this jams ``--seeds`` seeds 
 and with the discovery search of the current sampler without its restarts (`discover.discover`; the
 restarts themselves consult the test), and prints per (boundary, N, protocol) the end states that reached
 p_t, how many of them have a rattler touching a disk or wall, and how many verdicts the two tests give
-differently (each such state on its own line: seed and both smallest eigenvalues).
+differently (each such state on its own line: seed and both smallest eigenvalues); the table also
+goes to the ``rattler_contacts`` section of studies/RESULTS.md (unless ``--no-write``).
 """
 from __future__ import annotations
 
 import argparse
 import sys
+from pathlib import Path
+
+RESULTS = Path(__file__).with_name("RESULTS.md")
 
 
 def compare(bc: str, n: int, protocol: str, seeds, version: int | None = None) -> dict:
@@ -47,21 +51,31 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", type=int, default=300)
     ap.add_argument("--n", type=int, nargs="+", default=[6, 8])
+    ap.add_argument("--no-write", action="store_true", help="do not touch studies/RESULTS.md")
     args = ap.parse_args(argv)
     if args.seeds < 1 or any(n < 1 or n > 64 for n in args.n):
         print("rattler_contacts.py: --seeds >= 1 and 1 <= --n <= 64", file=sys.stderr)
         return 2
-    print("| bc | N | protocol | end states at p_t | with a rattler touching | verdicts changed |")
-    print("|---|---|---|---|---|---|")
+    lines = ["| bc | N | protocol | end states at p_t | with a rattler touching | verdicts changed |",
+             "|---|---|---|---|---|---|"]
+    print("\n".join(lines), flush=True)
     for bc in ("pbc", "fxw", "flw"):
         for n in args.n:
             for protocol in ("paper", "discover"):
                 r = compare(bc, n, protocol, range(args.seeds))
                 row = (bc, n, protocol, r["states"], r["touching"], len(r["changed"]))
-                print("| " + " | ".join(map(str, row)) + " |", flush=True)
-                for seed, old, new in r["changed"]:
-                    print(f"|  | seed {seed} | | smallest eigenvalue {old:.3g} with the rattler's contacts, "
-                          f"{new:.3g} without | | |", flush=True)
+                rows = ["| " + " | ".join(map(str, row)) + " |"]
+                rows += [f"|  | seed {seed} | | smallest eigenvalue {old:.3g} with the rattler's contacts, "
+                         f"{new:.3g} without | | |" for seed, old, new in r["changed"]]
+                print("\n".join(rows), flush=True)
+                lines += rows
+    if not args.no_write:
+        from enumjam.report import machine, write_section
+        head = (f"## rattler_contacts: the stability test with and without the rattlers' contacts ({machine()})\n"
+                f"`python studies/rattler_contacts.py --seeds {args.seeds} --n {' '.join(map(str, args.n))}`: "
+                f"seeds 0..{args.seeds - 1}, the paper protocol and the discovery search without its restarts. "
+                f"Interpretation: docs/stability.md.\n\n")
+        write_section(RESULTS, "rattler_contacts", head + "\n".join(lines))
     return 0
 
 

@@ -244,3 +244,72 @@ def test_a_stray_or_foreign_discovery_log_is_refused_in_one_line(tmp_path):
     r = subprocess.run(cmd + ["--seed", "1", "--samples", "30"], capture_output=True, text=True)
     assert r.returncode == 2 and "seed=0, not 1" in r.stderr and len(r.stderr.strip().splitlines()) == 1
 
+
+
+def _fxw4_copy(tmp_path):
+    """A copy of the committed fxw N = 4 catalog with its logs (paper pass, current and archived
+    discovery passes)."""
+    import shutil
+
+    src = Path(__file__).resolve().parent.parent / "catalog" / "fxw"
+    for f in src.glob("N4.*"):
+        if not f.name.endswith(".lock"):
+            shutil.copy(f, tmp_path / f.name)
+    return tmp_path / "N4.json", C.load(src / "N4.json")
+
+
+def test_a_rejected_class_moves_every_pass_s_samples_to_rejected(tmp_path):
+    """A ``rejected`` verdict on a class (not a packing): the rebuilt catalog no longer lists it as a
+    packing, lists it under ``not_packings`` with its paper, discovery and archived discovery counts,
+    and adds those to the rejected samples of each pass; every balance of `catalog.check` still holds
+    and the completeness estimates leave it out."""
+    out, before = _fxw4_copy(tmp_path)
+    victim = before["packings"][-1]
+    with open(C.log_path(out), "a") as f:
+        f.write(json.dumps({"type": "verdict", "id": victim["id"], "rejected": True, "reason": "a test"}) + "\n")
+    cat = enumerate_packings(bc="fxw", n=4, samples=before["samples"], out=out, seed=before["seed"], progress=False)
+    C.check(cat)
+    assert victim["id"] not in {e["id"] for e in cat["packings"]}
+    (row,) = cat["not_packings"]
+    archived = {k: v for k, v in victim.items() if k.startswith("discover_v") and k.endswith("_count")}
+    assert archived and all(row[k] == v for k, v in archived.items())
+    assert (row["id"], row["count"], row["discover_count"]) == (victim["id"], victim["count"], victim["discover_count"])
+    assert cat["rejected"] == before["rejected"] + victim["count"]
+    assert cat["discover_rejected"] == before["discover_rejected"] + victim["discover_count"]
+    assert cat["completeness"]["classes"] == before["completeness"]["classes"] - 1
+    assert C.load(out) == cat
+
+
+@pytest.mark.parametrize("verdict, why", [
+    ({"rejected": "no"}, "only true"),
+    ({"rejected": True, "into": 0}, "exactly one"),
+    ({"into": 10 ** 6}, "not a logged packing class"),
+    ({"into": "0"}, "not a logged packing class"),
+    ({"verified": "yes"}, "true or false"),
+])
+def test_a_malformed_verdict_is_refused_in_one_line(tmp_path, verdict, why):
+    from enumjam.errors import EnumjamError
+
+    out, before = _fxw4_copy(tmp_path)
+    victim = before["packings"][-1]["id"]
+    with open(C.log_path(out), "a") as f:
+        f.write(json.dumps({"type": "verdict", "id": victim, "reason": "a test", **verdict}) + "\n")
+    with pytest.raises(EnumjamError, match=why):
+        enumerate_packings(bc="fxw", n=4, samples=before["samples"], out=out, seed=before["seed"], progress=False)
+
+
+def test_a_second_verdict_and_a_repair_into_a_rejected_class_are_refused(tmp_path):
+    """A class has one verdict, and a repair names a packing class: after class A is rejected, a second
+    verdict on A and a repair of class B into A are both refused (the balance would count B's samples
+    twice)."""
+    from enumjam.errors import EnumjamError
+
+    out, before = _fxw4_copy(tmp_path)
+    a, b = before["packings"][-1]["id"], before["packings"][-2]["id"]
+    log = C.log_path(out)
+    base = log.read_text()
+    for extra in ({"id": a, "verified": True}, {"id": b, "into": a}):
+        log.write_text(base + json.dumps({"type": "verdict", "id": a, "rejected": True, "reason": "a test"}) + "\n"
+                       + json.dumps({"type": "verdict", "reason": "a test", **extra}) + "\n")
+        with pytest.raises(EnumjamError, match="second verdict|not a logged packing class"):
+            enumerate_packings(bc="fxw", n=4, samples=before["samples"], out=out, seed=before["seed"], progress=False)

@@ -206,6 +206,7 @@ def test_chains_braced_by_residual_touches_are_not_a_packing():
     between the walls.  The catalog lists the class under ``not_packings`` and counts its sample as
     rejected."""
     from enumjam import potentials as P
+    from enumjam.potentials.law import overlap
 
     cat = C.load(ROOT / "fxw" / "N8.json")
     assert 1518722 in {r["seed"] for r in cat.get("not_packings", [])}
@@ -216,13 +217,16 @@ def test_chains_braced_by_residual_touches_are_not_a_packing():
 
     def overlaps(c):
         it = P.interactions(c, 0.0)
-        return np.concatenate([1.0 - np.hypot(g[:, 0], g[:, 1]) / g[:, 2] for g in (it.pp_geo, it.pb_geo)])
+        return np.concatenate([overlap(np.hypot(g[:, 0], g[:, 1]), g[:, 2]) for g in (it.pp_geo, it.pb_geo)])
 
     ov = overlaps(cell)
-    assert len(ov) == net.n_contacts and (ov < 1e-12).sum() >= 3 and np.median(ov) > 1e-9
+    touches = int((ov < 1e-12).sum())
+    assert len(ov) == net.n_contacts and touches >= 3 and np.median(ov) > 1e-9
     rf = refine(cell, cat["p_target"], net=net)
     assert rf.converged
     after = analyze(rf.cell)
     assert len(after.rattlers) == cat["n"] and after.loaded_rattlers and not after.stable
     held = overlaps(rf.cell)
-    assert (held > 1e-12).sum() == (ov > 1e-12).sum()          # the loaded contacts stay, the touches carry nothing
+    assert (held > 1e-12).sum() == net.n_contacts - touches     # the loaded contacts stay, the touches carry nothing
+    reason = next(r for r in cat["not_packings"] if r["seed"] == 1518722)["reason"]
+    assert f"the other {touches} are touches" in reason

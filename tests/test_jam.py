@@ -123,8 +123,9 @@ def test_a_loaded_rattler_of_a_stiff_wall_cell_buckles():
 
 def test_a_rattler_resting_at_the_residual_level_is_not_a_load_bearing_chain():
     """pbc N=8 seed 19: disk 1 is a rattler touching two neighbours with overlaps ~5e-14 (the FIRE
-    residual), six orders below the contact overlaps; the full Hessian, rattler included, is positive
-    definite, so this is a mechanically stable packing with a rattler, not a rejected chain."""
+    residual), six orders below the contact overlaps; the full Hessian, rattler and its contacts
+    included, is positive definite (the stability test itself leaves them out), so this is a
+    mechanically stable packing with a rattler, not a rejected chain."""
     from enumjam import potentials as P
     from enumjam.contacts import complement, rigid_modes
 

@@ -29,12 +29,10 @@ import numpy as np
 
 from .. import potentials as P
 from ..cell import Cell
-from ..contacts import analyze, complement, rigid_modes
+from ..contacts import EIG_TOL, analyze, complement, rigid_modes
 from ..errors import EnumjamError
 from ..potentials.law import dudr, overlap, stiffness
 from .solve import SPARSE_DOFS, ReducedSolver
-
-EIG_TOL = 1e-12     # a reduced Hessian eigenvalue at or below this: not a minimum (contacts.analyze)
 
 # the four unit displacement gradients e_a e_b^T, i = 2a + b
 UNIT_GRADIENTS = np.array([[[1.0, 0.0], [0.0, 0.0]], [[0.0, 1.0], [0.0, 0.0]],
