@@ -442,7 +442,8 @@ def provenance(cat: dict) -> str:
 
 def table(cat: dict) -> str:
     """A text table of a catalog: one row per packing (``discover`` counts the discovery samples of a
-    packing when the catalog has a discovery pass)."""
+    packing when the catalog has a discovery pass), then one line per class that is not listed as a
+    packing (unverified, repaired into another, not a packing) with its seed and reason."""
     disc = "discover_samples" in cat
     head = (f"{'id':>4} {'phi_J':>22} {'N_c':>4} {'N_d':>4} {'N_r':>4} {'stability':>12} {'count':>7} "
             + (f"{'discover':>9} " if disc else "") + f"{'seed':>10}")
@@ -458,6 +459,13 @@ def table(cat: dict) -> str:
     if ov:
         gap = f"{min(gp):.2e}" if gp else "none within 5%"
         rows.append(f"# contacts: smallest overlap {min(ov):.2e}, smallest non-contact gap {gap} (relative to sigma)")
+    for u in cat.get("unverified", []):
+        rows.append(f"# unverified: class {u['id']} (seed {u['seed']}), not listed above: {u['reason']}")
+    for r in cat.get("repaired", []):
+        rows.append(f"# repaired: class {r['id']} (seed {r['seed']}) counts in class {r['into']}: {r['reason']}")
+    for r in cat.get("not_packings", []):
+        rows.append(f"# not a packing: class {r['id']} (seed {r['seed']}), its samples counted as rejected: "
+                    f"{r['reason']}")
     rows.append(f"# singletons {c['singletons']}, Good-Turing unseen {c['good_turing_unseen']:.2e}, "
                 f"Chao1 {c['chao1']:.1f}, complete by its own estimate: {'yes' if c['complete'] else 'no'}")
     return "\n".join(rows)

@@ -191,6 +191,25 @@ def test_the_table_of_a_discovered_catalog_counts_both_passes():
     assert sum(int(b[cols.split().index("count")]) for b in body) + cat["rejected"] + cat["failed"] == cat["samples"]
 
 
+@pytest.mark.parametrize("bc", ["flw", "fxw"])
+def test_the_table_names_every_class_that_is_not_a_packing_row(bc):
+    """The N = 8 catalogs hold classes repaired into others or shown not to be packings: `enumjam
+    catalog` lists no row for them and names each on its own line, with its seed, where its samples went
+    and the reason."""
+    path = Path(__file__).resolve().parent.parent / "catalog" / bc / "N8.json"
+    cat = C.load(path)
+    listed = [("repaired", r, f"counts in class {r['into']}") for r in cat.get("repaired", [])]
+    listed += [("not a packing", r, "counted as rejected") for r in cat.get("not_packings", [])]
+    listed += [("unverified", r, "not listed above") for r in cat.get("unverified", [])]
+    assert listed
+    out = C.table(cat).splitlines()
+    ids = {line.split()[0] for line in out if not line.startswith("#")}
+    for kind, r, where in listed:
+        assert str(r["id"]) not in ids
+        line = next(x for x in out if x.startswith(f"# {kind}: class {r['id']} (seed {r['seed']})"))
+        assert where in line and line.endswith(r["reason"])
+
+
 def test_a_paper_pass_over_a_discovered_catalog_keeps_the_discovery_pass(tmp_path):
     """Rerunning the paper pass on a catalog that a discovery pass extended rewrites the file from both
     logs: every packing (those only discovery found included), every count and discover_count stay."""
