@@ -210,6 +210,27 @@ def test_the_table_names_every_class_that_is_not_a_packing_row(bc):
         assert where in line and line.endswith(r["reason"])
 
 
+def test_the_summary_of_the_committed_catalogs_reads_each_file():
+    """`enumjam catalog` without a path: one line per committed file with both passes' samples, the
+    packings and the completeness the file itself records."""
+    root = Path(__file__).resolve().parent.parent / "catalog"
+    r = subprocess.run([sys.executable, "-m", "enumjam", "catalog"], capture_output=True, text=True)
+    assert r.returncode == 0 and not r.stderr
+    title, cols, *rows = r.stdout.splitlines()
+    cols = cols.split()
+    files = sorted(root.glob("*/N*.json"))
+    files = [f for f in files if f.name.count(".") == 1]
+    assert len(rows) == len(files)
+    for line in rows:
+        cell = dict(zip(cols, line.split()))
+        cat = C.load(root / (cell["catalog"] + ".json"))
+        k = cat["completeness"]
+        assert int(cell["paper"]) == cat["samples"] and int(cell["discovery"]) == cat.get("discover_samples", 0)
+        assert int(cell["packings"]) == len(cat["packings"]) and int(cell["singletons"]) == k["singletons"]
+        assert cell["complete"] == ("yes" if k["complete"] else "no")
+        assert float(cell["Good-Turing"]) == pytest.approx(k["good_turing_unseen"], rel=0.06, abs=1e-12)
+
+
 def test_a_paper_pass_over_a_discovered_catalog_keeps_the_discovery_pass(tmp_path):
     """Rerunning the paper pass on a catalog that a discovery pass extended rewrites the file from both
     logs: every packing (those only discovery found included), every count and discover_count stay."""

@@ -26,12 +26,15 @@ def folder_files(folder: Path) -> list:
 
 
 def summary(files: list, names: list, title: str) -> None:
+    """One line per catalog file: paper-pass and discovery-pass samples, packings by stability, and the
+    completeness estimates (on the discovery samples when there are any)."""
     from ..catalog import load
     from ..errors import EnumjamError
 
     width = max(10, max(len(s) for s in names))
     print(title)
-    print(f"{'catalog':<{width}} {'samples':>8} {'packings':>9} {'iso':>5} {'hypo':>5} {'hyper':>6} {'singletons':>11}")
+    print(f"{'catalog':<{width}} {'paper':>7} {'discovery':>10} {'packings':>9} {'iso':>5} {'hypo':>5} {'hyper':>6} "
+          f"{'singletons':>11} {'Good-Turing':>12} {'complete':>9}")
     bad = 0
     for f, name in zip(files, names):
         try:
@@ -40,9 +43,10 @@ def summary(files: list, names: list, title: str) -> None:
             bad += 1
             print(f"{name:<{width}} unreadable: {exc}")
             continue
-        b = c["by_stability"]
-        print(f"{name:<{width}} {c['samples']:>8} {len(c['packings']):>9} {b['isostatic']:>5} "
-              f"{b['hypostatic']:>5} {b['hyperstatic']:>6} {c['completeness']['singletons']:>11}")
+        b, k = c["by_stability"], c["completeness"]
+        print(f"{name:<{width}} {c['samples']:>7} {c.get('discover_samples', 0):>10} {len(c['packings']):>9} "
+              f"{b['isostatic']:>5} {b['hypostatic']:>5} {b['hyperstatic']:>6} {k['singletons']:>11} "
+              f"{k['good_turing_unseen']:>12.1e} {'yes' if k['complete'] else 'no':>9}")
     if bad:
         raise EnumjamError(f"{bad} of {len(files)} catalog files are corrupt (listed above)")
 
