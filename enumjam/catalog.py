@@ -177,49 +177,44 @@ def build(meta: dict, classes: list, samples: dict, n_samples: int, discover: li
             counts[c] += 1
     dcounts, d_rejected, d_failed = _tally(discover or [], counts)
     arch = {k: _tally(v, counts)[0] for k, v in (archived or {}).items()}
+
+    def take(k: int) -> dict:
+        """Class k's samples in every pass (paper, discovery, archived discovery), removed from its counts."""
+        row = {"count": counts[k], **({"discover_count": dcounts[k]} if discover else {}),
+               **{f"discover_{a}_count": v[k] for a, v in arch.items()}}
+        counts[k] = 0
+        if discover:
+            dcounts[k] = 0
+        for v in arch.values():
+            v[k] = 0
+        return row
+
+    by_id = {e["id"]: e for e in classes}
     # a class repaired into another (a verdict, `enumjam.entries.reverify`): its samples count there
     into = {e["id"]: e["repaired_into"] for e in classes if "repaired_into" in e}
-    moved = {}
-    for k, j in into.items():
-        moved[k] = (counts[k], dcounts[k] if discover else 0, {a: v[k] for a, v in arch.items()})
-        counts[j] += counts[k]
-        counts[k] = 0
+    repaired = []
+    for k in sorted(into):
+        j, row = into[k], take(k)
+        counts[j] += row["count"]
         if discover:
-            dcounts[j] += dcounts[k]
-            dcounts[k] = 0
-        for v in arch.values():
-            v[j] += v[k]
-            v[k] = 0
+            dcounts[j] += row["discover_count"]
+        for a, v in arch.items():
+            v[j] += row[f"discover_{a}_count"]
+        if any(row.values()):
+            repaired.append({"id": k, "into": j, "seed": by_id[k]["seed"], **row, "reason": by_id[k]["verify_reason"]})
     # a class shown not to be a packing (a ``rejected`` verdict): its samples are rejected samples
     not_packings = []
+    for k in sorted(k for k, e in by_id.items() if e.get("rejected")):
+        row = take(k)
+        rejected += row["count"]
+        d_rejected += row.get("discover_count", 0)
+        if any(row.values()):
+            not_packings.append({"id": k, "seed": by_id[k]["seed"], **row, "reason": by_id[k]["verify_reason"]})
+    entries, unverified = [], []
     for e in sorted(classes, key=lambda e: e["id"]):
-        if not e.get("rejected"):
+        if e.get("rejected") or e["id"] in into:
             continue
-        k = e["id"]
-        c, dc, ac = counts[k], dcounts[k] if discover else 0, {a: v[k] for a, v in arch.items()}
-        rejected += c
-        counts[k] = 0
-        if discover:
-            d_rejected += dc
-            dcounts[k] = 0
-        for v in arch.values():
-            v[k] = 0
-        if c or dc or any(ac.values()):
-            not_packings.append({"id": k, "seed": e["seed"], "count": c, **({"discover_count": dc} if discover else {}),
-                                 **{f"discover_{a}_count": v for a, v in ac.items()}, "reason": e["verify_reason"]})
-    entries, unverified, repaired = [], [], []
-    for e in sorted(classes, key=lambda e: e["id"]):
         e = dict(e)
-        if e.get("rejected"):
-            continue
-        if e["id"] in into:
-            c, dc, ac = moved[e["id"]]
-            if c or dc or any(ac.values()):
-                repaired.append({"id": e["id"], "into": into[e["id"]], "seed": e["seed"], "count": c,
-                                 **({"discover_count": dc} if discover else {}),
-                                 **{f"discover_{k}_count": v for k, v in ac.items()},
-                                 "reason": e["verify_reason"]})
-            continue
         e["count"] = counts[e["id"]]
         if discover:
             e["discover_count"] = dcounts[e["id"]]
