@@ -35,7 +35,6 @@ from __future__ import annotations
 
 import argparse
 import hashlib
-import itertools
 import json
 import os
 import subprocess
@@ -51,6 +50,7 @@ from stats_report import claims, f3, figures, markdown
 
 from enumjam.errors import EnumjamError
 from enumjam.fourier import design, fourier_fit
+from enumjam.mechanics.compression import fit_lambda
 
 
 # ----------------------------------------------------------------------------------------- catalog
@@ -115,7 +115,9 @@ def analyze_settings(args, rest="fixed"):
 
 
 RAW_KEYS = ("id", "stability", "n_contacts", "n_dof", "n_quartic", "expected_quartic", "G0", "lambda",
-            "lambda_onset", "lambda_a", "lambda_dc", "theta_0", "fit_r2", "rearrangements", "n_used", "G", "seconds")
+            "lambda_onset", "lambda_a", "lambda_dc", "theta_0", "fit_r2", "rearrangements", "unstable", "n_used",
+            "pressures", "pressure_fit", "pressure_kind", "G", "seconds")
+CACHE_FORMAT = 3
 
 
 def cache_path(out_dir: Path, bc, n, rest="fixed"):
@@ -130,7 +132,7 @@ def read_cache(out_dir, bc, n, settings):
         d = json.loads(f.read_text())
     except json.JSONDecodeError:
         return {}
-    if d.get("settings") != settings or d.get("cache_format") != 2:
+    if d.get("settings") != settings or d.get("cache_format") != CACHE_FORMAT:
         return {}
     return d.get("packings", {})
 
@@ -138,7 +140,7 @@ def read_cache(out_dir, bc, n, settings):
 def write_cache(out_dir, bc, n, settings, packings):
     f = cache_path(out_dir, bc, n, settings["rest"])
     tmp = f.with_name(f.name + ".tmp")
-    tmp.write_text(json.dumps({"cache_format": 2, "settings": settings, "packings": packings}))
+    tmp.write_text(json.dumps({"cache_format": CACHE_FORMAT, "settings": settings, "packings": packings}))
     os.replace(tmp, f)
 
 
@@ -156,44 +158,16 @@ def run_analyze(sub_catalog: Path, out: Path, settings, log):
 
 
 def infer_use(p, pack):
-    """Mask of the pressures entering the companion's fit: not rearranged, not unstable.
-
-    The companion file of `enumjam analyze` lists the rearrangements but not the saddle states
-    (`unstable`, dropped by analyze.py), so the unstable ones are recovered as the subset of
-    n_base - n_used non-rearranged pressures whose omission reproduces the companion's lambda."""
-    G = np.asarray(pack["G"], dtype=float)
+    """Mask of the pressures entering the companion's fit: not rearranged (``rearrangements``), not a
+    saddle state (``unstable``); returns (mask, warning, the saddle states' pressures)."""
     base = np.ones(len(p), dtype=bool)
     for r in pack.get("rearrangements") or []:
         base[r["index"]] = False
-    lam = pack.get("lambda")
-    if lam is None:
+    if pack.get("lambda") is None:
         return base & False, "no fit (fewer than 2 usable pressures)", []
-    if "unstable" in pack:                              # newer companions list the saddle states
-        for u in pack["unstable"]:
-            base[u["index"]] = False
-        return base, "", sorted(float(u["pressure"]) for u in pack["unstable"])
-    lam = np.asarray(lam, dtype=float)
-    k = int(base.sum()) - int(pack["n_used"])
-    if k == 0:
-        return base, "", []
-    idx = np.flatnonzero(base)[::-1]                   # try the highest pressures first
-    scale = max(np.abs(lam).max(), 1e-12)
-    for combo in itertools.combinations(idx, k):
-        use = base.copy()
-        use[list(combo)] = False
-        if use.sum() < 2:
-            continue
-        _, l2 = fit(p, G, use)
-        if np.abs(l2 - lam).max() <= 1e-7 * scale:
-            return use, "", sorted(float(p[i]) for i in combo)
-    return base, f"could not identify the {k} excluded (unstable) pressure(s)", []
-
-
-def fit(p, G, use):
-    x = p[use]
-    X = np.c_[np.ones_like(x), x]
-    coef, *_ = np.linalg.lstsq(X, G[use], rcond=None)
-    return coef[0], coef[1]
+    for u in pack["unstable"]:
+        base[u["index"]] = False
+    return base, "", sorted(float(u["pressure"]) for u in pack["unstable"])
 
 
 def fourier5(theta, lam):
@@ -219,6 +193,9 @@ def summarize_packing(doc, pack):
     theta = np.asarray(doc["theta"], dtype=float)
     G = np.asarray(pack["G"], dtype=float)
     p = p[:len(G)]                      # a truncated series is a prefix of the requested pressures
+    # the companion fits G against its `pressure_fit` (the total pressure for flw under fixed rest
+    # lengths, else the measured granular one); the target pressures p only select the points
+    pf = np.asarray(pack["pressure_fit"], dtype=float)[:len(G)]
     use, warn, unstable = infer_use(p, pack)
     r = {"id": pack["id"], "stability": pack["stability"], "n_used": pack["n_used"],
          "n_rearranged": len(pack.get("rearrangements") or []), "unstable_p": unstable, "warn": warn,
@@ -226,13 +203,13 @@ def summarize_packing(doc, pack):
     lams = {}
     if pack.get("lambda") is not None:
         lams["full"] = np.asarray(pack["lambda"], dtype=float)
-        _, l2 = fit(p, G, use)
+        _, l2, _ = fit_lambda(pf, G, use)
         r["refit_full_err"] = float(np.abs(l2 - lams["full"]).max() / max(np.abs(lams["full"]).max(), 1e-300))
     if pack.get("lambda_onset") is not None:
         lams["onset"] = np.asarray(pack["lambda_onset"], dtype=float)
     low = use & (p <= P_LOW * (1 + 1e-9))
     if low.sum() >= 2:
-        _, lams["low"] = fit(p, G, low)
+        _, lams["low"], _ = fit_lambda(pf, G, low)
         r["n_low"] = int(low.sum())
     for k, lam in lams.items():
         r[k] = positivity(theta, lam)

@@ -12,13 +12,12 @@ NOTES = """* Weights: `count` = samples of the generator that landed in the clas
   accepted samples (`samples - rejected - failed`).  Stability and N_c - N_d use N' = N - N_r (docs/model.md,
   `analytic/maxwell.py`), so packings with rattlers do enter section 1 (as in the paper's Fig. hyperhypoprob)
   but not section 2 (as the paper's mechanics).
-* Usable pressures: not rearranged (companion `rearrangements`) and not a saddle.  The per-packing cache of
-  this study keeps a fixed set of companion keys without `unstable` (older companions did not carry it), so
-  the saddle-excluded pressures are recovered here as the subset of the non-rearranged pressures,
-  n_base - n_used of them, whose omission reproduces the companion's `lambda` (column 'saddle-excluded
-  cells'; a packing where no subset matches is listed in the notes).  Example: pbc N=4 id 1 has a saddle
-  at p = 1e-2 (`enumjam modulus --catalog catalog/pbc/N4.json --id 1 --json`: `unstable`, min eigenvalue
-  -3.9e-3).
+* Usable pressures: not rearranged (companion `rearrangements`) and not a saddle (companion `unstable`,
+  column 'saddle-excluded cells').  Example: pbc N=4 id 1 has a saddle at p = 1e-2 (`enumjam modulus
+  --catalog catalog/pbc/N4.json --id 1 --json`: `unstable`, min eigenvalue -3.9e-3).
+* Abscissa: every fit here is against the companion's `pressure_fit`, the pressure its own fits use (the
+  total pressure, granular + springs, for flw under `fixed` rest lengths, else the measured granular
+  pressure); the target pressures only select the points (p <= 1e-4 below).
 * `lambda_onset` of the companion is the fit over the usable pressures within a factor 100 of the lowest
   one, i.e. p <= 1e-5 on the default 11-point grid, not p <= 1e-4; the `low` column is therefore our own
   refit from the companion's G(theta, p) over p <= 1e-4 (1e-7 .. 1e-4, 7 points when none is excluded).
@@ -121,7 +120,7 @@ def markdown(cats, S, M, meta):
     rmax = max([m["max_fourier_resid"] for m in M.values()] or [0])
     emax = max([m["max_refit_err"] for m in M.values()] or [0])
     L += ["", f"Checks: the 5-term Fourier form reproduces lambda on the grid to {rmax:.1e} of max|lambda| "
-          f"(worst packing); our refit over the inferred usable pressures reproduces the companion's `lambda` "
+          f"(worst packing); our refit over the usable pressures reproduces the companion's `lambda` "
           f"to {emax:.1e}.", "", "![posprob](figures/stats_posprob.png)", ""]
     if meta.get("readings"):
         L += [meta["readings"]]

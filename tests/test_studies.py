@@ -156,3 +156,31 @@ def test_the_rates_table_backtests_each_pass_from_its_own_log(study):
         assert r[-1].split(" / ")[0] == f"{f1 / n * A ** (m + 1):.1e}"
         checked += 1
     assert checked >= 2
+
+
+def test_the_statistics_refit_reproduces_the_companions_lambda_against_the_total_pressure(study, tmp_path):
+    """flw under fixed rest lengths: `enumjam analyze` fits G(theta, p) = G0 + lambda p against the total
+    pressure (granular + springs), which differs from the target pressures by O(1); the statistics
+    study's own refit over the same usable points, from the companion's G, gives the companion's lambda
+    to rounding.  Refitting against the targets instead is off by tens of per cent, so the test tells
+    the two abscissae apart."""
+    import json
+
+    import numpy as np
+
+    from enumjam.cli import main
+    from enumjam.mechanics.compression import fit_lambda
+
+    out = tmp_path / "flw2.json"
+    assert main(["analyze", "--catalog", "catalog/flw/N2.json", "--out", str(out), "--theta-steps", "4",
+                 "--pressures", "1e-7:1e-3:3", "--rest", "fixed"]) == 0
+    doc = json.loads(out.read_text())
+    stats = study("catalog_statistics")
+    for pack in doc["packings"]:
+        assert pack["pressure_kind"] == "total"
+        r = stats.summarize_packing(doc, pack)
+        assert r["refit_full_err"] < 1e-10
+        use, _, _ = stats.infer_use(np.asarray(pack["pressures"]), pack)
+        _, wrong, _ = fit_lambda(pack["pressures"], pack["G"], use)
+        lam = np.asarray(pack["lambda"])
+        assert np.abs(wrong - lam).max() > 1e-2 * np.abs(lam).max()
