@@ -252,3 +252,22 @@ def test_compression_sweep_and_cli(packing, tmp_path, capsys):
     assert d["rest"] == "fixed" and d["pressure_kind"] == "total"
     assert (tmp_path / "a.png").exists() and (tmp_path / "a_lambda.png").exists()
     assert main(["tessellate", "--cell", str(f), "--size", "2", "--release", "42"]) == 2
+
+
+def test_the_single_cell_comparison_uses_the_assemblys_stiffnesses(packing, tmp_path, capsys):
+    """A 1 x 1 assembly is the single cell, so `enumjam tessellate --size 1 --eps-pb 2` must report, as its
+    single-cell lambda at the assembly's eps_bb, its own lambda: the comparison cell gets the wall
+    stiffness given on the command line, not the packing's (eps_pb = 1), which gives another lambda."""
+    from enumjam.cli import main
+    from enumjam.io import cell_to_dict
+
+    f = tmp_path / "cell.json"
+    f.write_text(json.dumps(cell_to_dict(packing)))
+    assert main(["tessellate", "--cell", str(f), "--size", "1", "--theta-steps", "3", "--eps-pb", "2",
+                 "--pressures", "1e-7:1e-5:3", "--json"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    assert d["eps_pb"] == 2.0 and packing.eps_pb == 1.0
+    (single,) = d["single_cell"].values()
+    np.testing.assert_allclose(single[f"{d['eps_bb']:g}"], d["lambda"], rtol=1e-7)
+    own = T.single_cell_sweep(packing, d["pressures"], d["theta"], eps_bb=d["eps_bb"])
+    assert np.abs(np.subtract(own["lambda"], d["lambda"])).max() > 1e-3 * np.abs(d["lambda"]).max()

@@ -126,7 +126,7 @@ def run(args):
         for key, cell in cells.items():
             row = {}
             for e in (asm.cell.eps_bb, 0.5 * asm.cell.eps_bb):
-                s = T.single_cell_sweep(cell, pressures, thetas, eps_bb=e, rest=args.rest)
+                s = T.single_cell_sweep(cell, pressures, thetas, eps_bb=e, eps_pb=args.eps_pb, rest=args.rest)
                 row[f"{e:g}"] = s["lambda"]
             single[str(key)] = row
         rec["single_cell"] = single

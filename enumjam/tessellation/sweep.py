@@ -156,12 +156,12 @@ def modulus_sweep(asm: Assembly, pressures, thetas, method: str = "linear", n_st
 
 
 def single_cell_sweep(cell: Cell, pressures, thetas, eps_bb: float | None = None, method="linear",
-                      fire: FireParams | None = None, **kw) -> dict:
+                      fire: FireParams | None = None, eps_pb: float | None = None, **kw) -> dict:
     """The single flw cell under the same protocol: an assembly of 1 x 1 (every vertex clamped).
 
-    With ``eps_bb`` the springs are given that stiffness at the same geometry (vertices clamped
-    from here on, so the onset shape is kept)."""
-    asm = build(cell, 1, 1, eps_bb=eps_bb, fire=fire)
+    With ``eps_bb`` (``eps_pb``) the springs (walls) are given that stiffness at the same geometry
+    (vertices clamped from here on, so the onset shape is kept), as `build` does for an assembly."""
+    asm = build(cell, 1, 1, eps_pb=eps_pb, eps_bb=eps_bb, fire=fire)
     return modulus_sweep(asm, pressures, thetas, method=method, fire=fire, **kw)
 
 
