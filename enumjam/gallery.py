@@ -69,18 +69,30 @@ def svg_cell(cell, net, rattlers, px: int = 170) -> str:
 
 
 # ------------------------------------------------------------------ data
-def find_mechanics(catalog_file: Path, mechanics_dir: Path | None = None) -> dict | None:
-    """The mechanics companion of a catalog: ``<dir>/<bc>/N<n>.mechanics.json`` when ``mechanics_dir``
-    is given, else beside the catalog file; None when there is none."""
-    name = catalog_file.stem + ".mechanics.json"
-    cands = ([mechanics_dir / catalog_file.parent.name / name, mechanics_dir / name] if mechanics_dir else []) \
-        + [catalog_file.with_name(name)]
+def find_mechanics(catalog_file: Path, mechanics_dir: Path | None = None, cat: dict | None = None) -> dict | None:
+    """The mechanics companion of a catalog, where `enumjam analyze` puts it: ``N<n>.fixed.mechanics.json``
+    (the default rest-length reading; also the older name ``N<n>.mechanics.json``) under
+    ``<mechanics_dir>/<bc>/`` or ``<mechanics_dir>/`` when a folder is given, else beside the catalog
+    file, else analyze's default (`commands.analyze.companion_path`, the user cache).  A file that does
+    not parse or is of another boundary or N is skipped; None when there is none."""
+    from .commands.analyze import companion_path
+
+    cat = cat if cat is not None else json.loads(Path(catalog_file).read_text())
+    bc, n = str(cat.get("bc")), cat.get("n")
+    names = [f"N{n}.fixed.mechanics.json", f"N{n}.mechanics.json"]
+    if mechanics_dir:
+        cands = [d / m for d in (mechanics_dir / bc, mechanics_dir) for m in names]
+    else:
+        cands = [Path(catalog_file).with_name(m) for m in names] + [companion_path(cat, "fixed")]
     for c in cands:
-        if c.is_file():
-            try:
-                return json.loads(c.read_text())
-            except (json.JSONDecodeError, UnicodeDecodeError):
-                return None
+        if not c.is_file():
+            continue
+        try:
+            doc = json.loads(c.read_text())
+        except (json.JSONDecodeError, UnicodeDecodeError):
+            continue
+        if isinstance(doc, dict) and doc.get("bc") == bc and doc.get("n") == n:
+            return doc
     return None
 
 
@@ -262,7 +274,7 @@ def build_gallery(out, files: list, mechanics_dir=None, log=print) -> list:
     for (bc, n), (f, cat) in sorted(cats.items(), key=lambda kv: (["pbc", "fxw", "flw"].index(kv[0][0])
                                                                   if kv[0][0] in BC_NAMES else 9, kv[0][1])):
         t0 = time.perf_counter()
-        mech = find_mechanics(f, Path(mechanics_dir) if mechanics_dir else None)
+        mech = find_mechanics(f, Path(mechanics_dir) if mechanics_dir else None, cat)
         other = {"fxw": "flw", "flw": "fxw"}.get(bc)
         other_cat = cats.get((other, n), (None, None))[1]
         name = f"{bc}_N{n}.html"

@@ -26,8 +26,9 @@ frequent first) written into --out-dir (default studies/catalog_statistics_out/,
 per-packing results are cached there (keyed by id and phi_J, and the analyze settings), so a rerun only
 analyses packings that are new.  When the time budget runs out the remaining packings are left
 unanalysed: P_+ is then given over the analysed weight together with the bounds obtained by assuming
-every unanalysed packing negative / positive.  With --write-companions the full companion file is
-also written beside each catalog (`enumjam analyze --catalog FILE`, default path).
+every unanalysed packing negative / positive.  With --write-companions the full companion file of each
+catalog is also written where `enumjam analyze --catalog FILE` puts it by default (the user cache, where
+`enumjam gallery` finds it).
 
 Writes docs/catalog_statistics.md and docs/figures/stats_{structure,contacts,posprob}.png.
 """
@@ -395,7 +396,8 @@ def main(argv=None):
     ap.add_argument("--theta-steps", type=int, default=32)
     ap.add_argument("--pressures", default="1e-7:1e-2:11")
     ap.add_argument("--write-companions", action="store_true",
-                    help="also write the full companion file beside each catalog (catalog/<bc>/N<n>.mechanics.json)")
+                    help="also write the full companion file of each catalog where `enumjam analyze` puts it by "
+                         "default (<cache>/enumjam/mechanics/<bc>/N<n>.<rest>.mechanics.json), where the gallery finds it")
     ap.add_argument("--fresh", action="store_true", help="ignore the cache in --out-dir")
     ap.add_argument("--no-figures", action="store_true")
     ap.add_argument("--rest", choices=("fixed", "scaled", "both"), default="both",

@@ -19,7 +19,6 @@ from enumjam.gallery import build_gallery, paper_order
 from enumjam.library import catalog_files
 
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
-pytestmark = pytest.mark.skipif(CHROMIUM is None, reason="chromium is not installed (apt-get install chromium)")
 FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
          "--disable-component-update", "--disable-sync", "--no-first-run", "--remote-debugging-port=0"]
 
@@ -98,6 +97,9 @@ class DevTools:
 
 @pytest.fixture(scope="module")
 def browser(tmp_path_factory):
+    """Headless chromium over DevTools; the tests that use it are skipped where it is not installed."""
+    if CHROMIUM is None:
+        pytest.skip("chromium is not installed (apt-get install chromium)")
     profile = tmp_path_factory.mktemp("chromium-profile")
     proc = subprocess.Popen([CHROMIUM, *FLAGS, f"--user-data-dir={profile}", "about:blank"],
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
@@ -272,3 +274,28 @@ def test_gallery_never_replaces_foreign_files(tmp_path):
     assert main(["gallery", "--out", str(tmp_path / "g"), "--catalog", "pbc/N2"]) == 0
     assert main(["gallery", "--out", str(tmp_path / "g"), "--catalog", "pbc/N2"]) == 0   # its own: rebuilt
     assert main(["gallery", "--out", str(tmp_path / "g"), "--catalog", "pbc/N3"]) == 2
+
+
+def test_the_gallery_finds_the_companion_where_analyze_writes_it(tmp_path, monkeypatch):
+    """`enumjam analyze --catalog fxw/N4` with no --out writes into the user cache; `enumjam gallery` with no
+    --mechanics then shows G0 and lambda on exactly the packings the companion analysed, and a companion
+    of another N in that place is not taken for this catalog's."""
+    from enumjam.cli import main
+    from enumjam.commands.analyze import companion_path
+    from enumjam.gallery import find_mechanics
+    from enumjam.library import resolve
+
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
+    cat4 = resolve("fxw/N4")
+    assert find_mechanics(cat4) is None
+    assert main(["analyze", "--catalog", str(cat4), "--theta-steps", "4", "--pressures", "1e-7:1e-4:3"]) == 0
+    comp = companion_path(cat4)
+    assert comp.is_file() and comp.is_relative_to(tmp_path / "cache")
+    doc = json.loads(comp.read_text())
+    assert find_mechanics(cat4) == doc
+    page = build_gallery(tmp_path / "site", [cat4], log=lambda m: None)[1].read_text()
+    assert page.count("data-g0=") == sum(1 for p in doc["packings"] if p["G0"]) > 0
+    wrong = companion_path(resolve("fxw/N2"))
+    wrong.parent.mkdir(parents=True, exist_ok=True)
+    wrong.write_text(comp.read_text())          # an N = 4 document under the N = 2 name
+    assert find_mechanics(resolve("fxw/N2")) is None
