@@ -45,6 +45,12 @@ def phi_of(cat: dict) -> dict:
     return {e["id"]: float(e["phi_J"]) for e in cat["packings"]}
 
 
+def paper_classes(cat: dict) -> int:
+    """Distinct packings of the catalog's paper pass (its 10^4 samples); packings only the discovery pass
+    found (count 0) are matched against, but not counted here."""
+    return sum(1 for e in cat["packings"] if e["count"] > 0)
+
+
 def same(a: float, b: float) -> bool:
     return abs(a - b) <= TOL * max(a, b)
 
@@ -68,7 +74,7 @@ def compare(ref_path: Path, new_path: Path) -> dict:
         elif a in pr and b in pn and not same(pr[a], pn[b]):
             differ.append(i)
     return {"bc": ref["bc"], "n": ref["n"], "samples": S, "classes_1e-9": len(pn),
-            "classes_1e-7_all": len(pr), "classes_1e-7_first_S": len(seen_ref & set(pr)),
+            "classes_1e-7_all": paper_classes(ref), "classes_1e-7_first_S": len(seen_ref & set(pr)),
             "unmatched_1e-9": unmatched_new, "unmatched_1e-7": unmatched_ref, "samples_differ": differ,
             "p_target": new["p_target"], "rejected": (ref_rej(cr, S), ref_rej(cn, S))}
 
@@ -115,7 +121,7 @@ def compare_survey(ref_path: Path, new_path: Path) -> dict:
             classes_new.append(v)
     p_t = json.loads(new_path.read_text())["p_target"]
     return {"bc": ref["bc"], "n": ref["n"], "samples": S, "classes_1e-9": len(classes_new),
-            "classes_1e-7_all": len(pr), "classes_1e-7_first_S": len(seen_ref & set(pr)),
+            "classes_1e-7_all": paper_classes(ref), "classes_1e-7_first_S": len(seen_ref & set(pr)),
             "unmatched_1e-9": [v for v in classes_new if not any(same(v, w) for w in pr.values())],
             "unmatched_1e-7": [k for k in seen_ref if k in pr and not any(same(pr[k], w) for w in classes_new)],
             "samples_differ": differ, "p_target": p_t,
