@@ -45,7 +45,8 @@ def catalog_point(cat: dict, cache: dict, pressures, theta_steps: int, rest: str
     the flw rest reading ``rest`` (it changes nothing for pbc and fxw)."""
     from enumjam.mechanics.compression import theta_grid
 
-    P = cat["packings"]
+    # the paper pass's ensemble: packings only the discovery pass found (count 0) carry no weight
+    P = [e for e in cat["packings"] if e["count"] > 0]
     W = sum(e["count"] for e in P)
     k = {"p_iso": 0, "p_hyper": 0, "p_hypo": 0, "p_rattler": 0}
     kpos = wfit = 0
@@ -70,7 +71,7 @@ def catalog_point(cat: dict, cache: dict, pressures, theta_steps: int, rest: str
     for name, v in k.items():
         out[name + "_counts"] = [v, W]
     out["p_plus_counts"] = [kpos, wfit]
-    out["classes"] = len(P)
+    out["classes"] = len(P)             # distinct packings of the paper pass
     return out
 
 
