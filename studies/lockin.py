@@ -36,6 +36,19 @@ DOCS = ROOT / "docs"
 FIG = DOCS / "figures"
 
 
+# "F_xy - gamma ~ 0": the clamped assembly shears affinely when every cell's non-affine displacement is
+# below this fraction of the applied strain (float64 residuals of the relaxation are ~1e-6 of it)
+NONAFFINE_TOL = 1e-3
+
+
+def usable(r) -> np.ndarray:
+    """Mask of the pressures of a sweep that are neither rearranged (compression or shear) nor saddles."""
+    ok = np.ones(len(r["pressures"]), dtype=bool)
+    for x in list(r["rearrangements"]) + list(r.get("unstable") or []):
+        ok[x["index"]] = False
+    return ok
+
+
 def rms(a, b):
     return float(np.sqrt(np.mean((np.asarray(a) - np.asarray(b)) ** 2)))
 
@@ -68,7 +81,9 @@ def verdicts(per_rest, sizes, na_rel, rest0, relres):
                      f"{', '.join(f'{x:.4f}' for x in c05)}, to single 0.1 = {', '.join(f'{x:.4f}' for x in c1)} "
                      f"({'reproduced' if ok else 'not reproduced'}).")
     L.append(f"* \"non-affine displacement F_xy - gamma ~ 0 with the outer vertices clamped\", rest `{rest0}`: "
-             f"at most {na_rel:.1e} of the applied strain (reproduced).")
+             f"at most {na_rel:.1e} of the applied strain "
+             f"({'reproduced: below' if na_rel < NONAFFINE_TOL else 'not reproduced: not below'} "
+             f"{NONAFFINE_TOL:g} of it).")
     if relres and "all fixed" in relres and "error" not in relres["all fixed"]:
         g0 = np.asarray(relres["all fixed"]["G"][:, 0])
         dev = {k: float(np.max(np.abs(np.asarray(r["G"][:, 0]) - g0) / np.abs(g0)))
@@ -271,6 +286,9 @@ def main(argv=None):
     fig.savefig(FIG / "tess_nonaffine.png", dpi=150)
     plt.close(fig)
     absna = np.abs(sh["nonaffine"][-1])
+    na_max, na_use = np.asarray(asm_res[n_na]["nonaffine"]["max_abs"]), usable(asm_res[n_na])
+    na_ok = float(na_max[na_use].max()) / sh["gamma"][-1] if na_use.any() else float("nan")
+    na_bad = float(na_max[~na_use].max()) / sh["gamma"][-1] if (~na_use).any() else float("nan")
     md.append(f"## 2. Non-affine measure at p = 1e-7 ({n_na * n_na} cells, clamped, theta = 0, rest `{rest0}`)\n")
     md.append(f"Shear protocol, 10 steps of 5e-9 (gamma up to {sh['gamma'][-1]:.1e}); "
               f"G_shear = {sh['G']:.8e}, G_linear = {G_lin:.8e} (relative difference "
@@ -279,9 +297,10 @@ def main(argv=None):
               f"|F_xy - gamma| at gamma = {sh['gamma'][-1]:.1e} over the {a36.cell.n_cells} cells: max "
               f"{absna.max():.2e}, median {np.median(absna):.2e}, min {absna.min():.2e}; i.e. at most "
               f"{absna.max() / sh['gamma'][-1]:.2e} of the applied strain. Linear-response prediction at the same "
-              f"strain: max {np.abs(na_lin[-1]).max():.2e}. Over all angles (linear response) and all pressures the "
-              "largest |F_xy - gamma| / gamma is "
-              f"{np.max(asm_res[n_na]['nonaffine']['max_abs']) / sh['gamma'][-1]:.2e}.\n")
+              f"strain: max {np.abs(na_lin[-1]).max():.2e}. Over all angles (linear response) and every pressure "
+              "without a rearrangement or saddle the largest |F_xy - gamma| / gamma is "
+              f"{na_ok:.2e}" + (f" ({na_bad:.2e} at the rearranged or saddle states, whose contact network "
+                                 "changed)" if np.isfinite(na_bad) else "") + ".\n")
     md.append("![nonaffine](figures/tess_nonaffine.png)\n")
     out["nonaffine"] = {"gamma": sh["gamma"][1:], "F_xy_minus_gamma": sh["nonaffine"], "linear": na_lin}
 
