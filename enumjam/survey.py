@@ -90,6 +90,9 @@ def mechanics_record(cell, pressures, thetas, rest: str) -> dict:
         states = compress_series(cell, pressures, **kw)
     except EnumjamError as exc:
         return {"mech": "failed", "why": str(exc)[:80]}
+    G = None
+    if sum(s.usable for s in states) >= 2:
+        G, _ = G_map(states, thetas, "linear")   # may find a saddle the compression did not test
     use = np.array([s.usable for s in states], dtype=bool)
     out = {"np": len(states), "nu": int(use.sum()), "rr": sum(1 for s in states if s.rearranged),
            "us": sum(1 for s in states if not s.stable)}
@@ -98,7 +101,6 @@ def mechanics_record(cell, pressures, thetas, rest: str) -> dict:
     if use.sum() < 2:
         out["mech"] = "nofit"
         return out
-    G, _ = G_map(states, thetas, "linear")
     kind = fit_pressure_kind(cell, rest)
     p = [s.pressure_total if kind == "total" else s.pressure for s in states]
     _, lam, _ = fit_lambda(p, G, use)

@@ -192,3 +192,25 @@ def test_one_writer_per_summary_and_a_smaller_request_keeps_the_cells(tmp_path):
     assert records_path(out).read_text() == before
     again = survey("fxw", 4, 3, out, **kw)
     assert again["samples"] == full["samples"] == 6 and _strip(again) == _strip(full)
+
+
+def test_the_surveys_lambda_is_the_modulus_studys(catalog_cell, catalog_ids):
+    """One flw packing under `fixed`: the survey's lambda(theta) (its 5-term Fourier coefficients, kept to 7
+    digits) equals `modulus_study`'s (the `enumjam modulus` fit against the total pressure) at every
+    angle, to the coefficients' rounding; the same fit against the granular pressure is off by far
+    more, so the survey's abscissa is tested, not only its label."""
+    from enumjam.mechanics.compression import compress_series, fit_lambda, modulus_study, theta_grid
+    from enumjam.survey import _basis, mechanics_record
+
+    cell = catalog_cell("flw", 4, catalog_ids("flw", 4, stability="hypostatic", n_rattlers=0)[0])
+    th = theta_grid(8)
+    rec = mechanics_record(cell.copy(), FEW_P, th, "fixed")
+    ref = modulus_study(cell.copy(), th, FEW_P, rest="fixed")
+    assert rec["mech"] == "ok" and rec["pk"] == ref["pressure_kind"] == "total"
+    lam = np.asarray(ref["lambda"])
+    scale = np.abs(lam).max()
+    assert np.abs(_basis(th) @ np.asarray(rec["lf"]) - lam).max() < 1e-6 * scale
+    states = compress_series(cell.copy(), FEW_P, rest="fixed")
+    use = np.array([s.usable for s in states])
+    _, granular, _ = fit_lambda([s.pressure for s in states], np.asarray(ref["G"]), use)
+    assert np.abs(granular - lam).max() > 1e-2 * scale
