@@ -25,26 +25,62 @@ def test_small_catalogs_are_committed():
             assert (ROOT / bc / f"N{n}.json").is_file()
 
 
+def _recount(classes, cat) -> tuple:
+    """Samples per class id from a raw list of logged classes, with the file's verdicts applied: a repaired
+    class counts in the class it was repaired into, a class shown not to be a packing is rejected (-1)."""
+    into = {r["id"]: r["into"] for r in cat.get("repaired", [])}
+    into.update({r["id"]: -1 for r in cat.get("not_packings", [])})
+    counts = {}
+    for c in classes:
+        c = into.get(c, c)
+        counts[c] = counts.get(c, 0) + 1
+    return counts
+
+
+@pytest.mark.parametrize("path", FILES, ids=[f"{p.parent.name}-{p.stem}" for p in FILES])
+def test_the_files_counts_are_its_sample_logs(path):
+    """Every count of a catalog file, recounted from its sample logs line by line (not from the file):
+    ``count`` from N<n>.log.jsonl (one line per paper sample), ``discover_count`` from N<n>.discover.log
+    (one class per line), rejected (-1) and failed (-2) samples likewise, and the unverified classes'
+    samples apart.  The loader checks that the file adds up; this checks that it adds up to its logs."""
+    import json
+
+    cat = C.load(path)
+    unverified = {u["id"]: u for u in cat.get("unverified", [])}
+    paper = {}
+    for line in path.with_name(path.stem + ".log.jsonl").read_text().splitlines():
+        rec = json.loads(line)
+        if rec.get("type") == "sample" and rec["i"] < cat["samples"]:
+            paper[rec["i"]] = rec["class"]
+    passes = [(paper.values(), "count", "rejected", "failed", cat["samples"])]
+    if "discover_samples" in cat:
+        lines = C.discover_log_path(path).read_text().splitlines()
+        assert json.loads(lines[0])["type"] == "meta"
+        passes.append(([int(x) for x in lines[1:]], "discover_count", "discover_rejected", "discover_failed",
+                       cat["discover_samples"]))
+    for classes, key, rej, fail, total in passes:
+        counts = _recount(classes, cat)
+        assert sum(counts.values()) == total
+        assert counts.get(-1, 0) == cat[rej] and counts.get(-2, 0) == cat[fail]
+        for e in cat["packings"]:
+            assert counts.get(e["id"], 0) == e[key], (key, e["id"])
+        for i, u in unverified.items():
+            assert counts.get(i, 0) == u.get(key, 0), (key, i)
+
+
 @pytest.mark.parametrize("path", FILES, ids=[f"{p.parent.name}-{p.stem}" for p in FILES])
 def test_entries_are_consistent_stable_packings(path):
     cat = C.load(path)
-    unverified = cat.get("unverified_samples", 0)
-    assert sum(e["count"] for e in cat["packings"]) + cat["rejected"] + cat["failed"] + unverified == cat["samples"]
     for u in cat.get("unverified", []):          # listed apart, each with its seed and the reason
         assert u["reason"] and isinstance(u["seed"], int) and u["count"] + u.get("discover_count", 0) >= 1
     ids = {e["id"] for e in cat["packings"]}
     for r in cat.get("repaired", []):            # repaired into a listed packing, its samples counted there
         assert r["reason"] and r["into"] in ids and r["id"] not in ids and isinstance(r["seed"], int)
-    if "discover_samples" in cat:                # the discovery pass adds up the same way
-        assert (sum(e["discover_count"] for e in cat["packings"]) + cat["discover_rejected"] + cat["discover_failed"]
-                + cat["discover_unverified_samples"]) == cat["discover_samples"]
+    if "discover_samples" in cat:
         archived = C.archived_discovery(path)    # earlier samplers' passes, kept beside the file
         for k, classes in archived.items():
             assert cat["discover_archived"][k]["samples"] == len(classes)
             assert all(e[f"discover_{k}_count"] == classes.count(e["id"]) for e in cat["packings"])
-        # every listed packing was seen by some pass (paper, discovery or an archived discovery pass)
-        assert all(e["count"] + e["discover_count"] + sum(e[f"discover_{k}_count"] for k in archived) > 0
-                   for e in cat["packings"])
     assert cat["samples"] >= min(cat["samples_requested"], 1)
     for e in cat["packings"]:
         n_prime = cat["n"] - e["n_rattlers"]
