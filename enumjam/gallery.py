@@ -2,8 +2,8 @@
 
 Every packing is drawn as inline SVG (disks shaded by size, rattlers grey, contacts red, walls black,
 the periodic box dashed with its faded images; the same contact geometry as `enumjam.plot`), with
-phi_J, N_c / N_d, N_r, stability, count and, when the mechanics companion ``N<n>.mechanics.json``
-(`enumjam analyze`) is found, G0(theta) and lambda(theta) = dG/dp.  Sorting and filtering are plain
+phi_J, N_c / N_d, N_r, stability, count and, when the mechanics companion of the catalog (`enumjam
+analyze`, `find_mechanics`) is found, G0(theta) and lambda(theta) = dG/dp.  Sorting and filtering are plain
 JavaScript inlined into each page (no server, no network: the pages work from file://).
 
 N = 4 pages follow the paper's figure of the N = 4 cells: one strip of configurations numbered 1..k
@@ -69,31 +69,50 @@ def svg_cell(cell, net, rattlers, px: int = 170) -> str:
 
 
 # ------------------------------------------------------------------ data
+def companion_of(doc, cat: dict) -> bool:
+    """Whether a mechanics companion ``doc`` was computed from catalog ``cat``: same boundary, N, size ratio
+    and stiffnesses, and every packing it analysed is a packing of the catalog with the same phi_J (40
+    digits).  Companions written before they recorded the ratio and phi_J are matched on what they hold."""
+    if not isinstance(doc, dict) or not isinstance(doc.get("packings"), list):
+        return False
+    for k in ("bc", "n", "ratio", "eps_pb", "eps_bb"):
+        if k in doc and doc[k] != cat.get(k):
+            return False
+    phi = {e["id"]: e["phi_J"] for e in cat["packings"]}
+    return all(isinstance(p, dict) and p.get("id") in phi and p.get("phi_J", phi[p["id"]]) == phi[p["id"]]
+               for p in doc["packings"])
+
+
 def find_mechanics(catalog_file: Path, mechanics_dir: Path | None = None, cat: dict | None = None) -> dict | None:
     """The mechanics companion of a catalog, where `enumjam analyze` puts it: ``N<n>.fixed.mechanics.json``
-    (the default rest-length reading; also the older name ``N<n>.mechanics.json``) under
-    ``<mechanics_dir>/<bc>/`` or ``<mechanics_dir>/`` when a folder is given, else beside the catalog
-    file, else analyze's default (`commands.analyze.companion_path`, the user cache).  A file that does
-    not parse or is of another boundary or N is skipped; None when there is none."""
+    (the default rest-length reading; also the older names ``N<n>.mechanics.json`` and, beside the catalog,
+    ``<stem>.mechanics.json``) under ``<mechanics_dir>/<bc>/`` or ``<mechanics_dir>/`` when a folder is
+    given, and beside the catalog file; without a folder also analyze's default place
+    (`commands.analyze.companion_path`, the user cache).  Of the files found, the newest one computed from
+    this catalog (`companion_of`: a file of another catalog, or one that does not parse, is passed over);
+    None when there is none."""
     from .commands.analyze import companion_path
 
-    cat = cat if cat is not None else json.loads(Path(catalog_file).read_text())
+    catalog_file = Path(catalog_file)
+    cat = cat if cat is not None else json.loads(catalog_file.read_text())
     bc, n = str(cat.get("bc")), cat.get("n")
     names = [f"N{n}.fixed.mechanics.json", f"N{n}.mechanics.json"]
-    if mechanics_dir:
-        cands = [d / m for d in (mechanics_dir / bc, mechanics_dir) for m in names]
-    else:
-        cands = [Path(catalog_file).with_name(m) for m in names] + [companion_path(cat, "fixed")]
-    for c in cands:
+    cands = [d / m for d in (mechanics_dir / bc, mechanics_dir) for m in names] if mechanics_dir else []
+    cands += [catalog_file.with_name(m) for m in names + [catalog_file.stem + ".fixed.mechanics.json",
+                                                           catalog_file.stem + ".mechanics.json"]]
+    if not mechanics_dir:
+        cands.append(companion_path(cat, "fixed"))
+    best, best_t = None, -1.0
+    for c in dict.fromkeys(cands):
         if not c.is_file():
             continue
         try:
             doc = json.loads(c.read_text())
-        except (json.JSONDecodeError, UnicodeDecodeError):
+        except (OSError, json.JSONDecodeError, UnicodeDecodeError):
             continue
-        if isinstance(doc, dict) and doc.get("bc") == bc and doc.get("n") == n:
-            return doc
-    return None
+        if companion_of(doc, cat) and c.stat().st_mtime > best_t:
+            best, best_t = doc, c.stat().st_mtime
+    return best
 
 
 def paper_order(entries: list) -> list:

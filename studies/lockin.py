@@ -37,7 +37,8 @@ FIG = DOCS / "figures"
 
 
 # "F_xy - gamma ~ 0": the clamped assembly shears affinely when every cell's non-affine displacement is
-# below this fraction of the applied strain (float64 residuals of the relaxation are ~1e-6 of it)
+# below this fraction of the applied strain (the 36-cell assembly's is 1e-6..4e-6 of it, as linear response
+# predicts: small but real)
 NONAFFINE_TOL = 1e-3
 
 
@@ -299,8 +300,8 @@ def main(argv=None):
               f"{absna.max() / sh['gamma'][-1]:.2e} of the applied strain. Linear-response prediction at the same "
               f"strain: max {np.abs(na_lin[-1]).max():.2e}. Over all angles (linear response) and every pressure "
               "without a rearrangement or saddle the largest |F_xy - gamma| / gamma is "
-              f"{na_ok:.2e}" + (f" ({na_bad:.2e} at the rearranged or saddle states, whose contact network "
-                                 "changed)" if np.isfinite(na_bad) else "") + ".\n")
+              f"{na_ok:.2e}" + (f" ({na_bad:.2e} at the rearranged or saddle states)" if np.isfinite(na_bad) else "")
+              + ".\n")
     md.append("![nonaffine](figures/tess_nonaffine.png)\n")
     out["nonaffine"] = {"gamma": sh["gamma"][1:], "F_xy_minus_gamma": sh["nonaffine"], "linear": na_lin}
 

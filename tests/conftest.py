@@ -12,11 +12,25 @@ canonical representatives at the catalog's target pressure (p_t = 1e-7), already
 """
 from __future__ import annotations
 
+import os
 from types import SimpleNamespace
 
 import pytest
 from _catalog import entry_cell, entry_ids, load
 from _fd import central_gradient, central_second
+
+
+@pytest.fixture(scope="session", autouse=True)
+def _own_user_cache(tmp_path_factory):
+    """The suite never reads or writes the user's cache (`enumjam analyze`'s default companions, which the
+    gallery reads): XDG_CACHE_HOME points into the session's temporary folder, for subprocesses too."""
+    old = os.environ.get("XDG_CACHE_HOME")
+    os.environ["XDG_CACHE_HOME"] = str(tmp_path_factory.mktemp("xdg-cache"))
+    yield
+    if old is None:
+        os.environ.pop("XDG_CACHE_HOME", None)
+    else:
+        os.environ["XDG_CACHE_HOME"] = old
 
 
 @pytest.fixture(scope="session")

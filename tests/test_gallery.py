@@ -278,8 +278,8 @@ def test_gallery_never_replaces_foreign_files(tmp_path):
 
 def test_the_gallery_finds_the_companion_where_analyze_writes_it(tmp_path, monkeypatch):
     """`enumjam analyze --catalog fxw/N4` with no --out writes into the user cache; `enumjam gallery` with no
-    --mechanics then shows G0 and lambda on exactly the packings the companion analysed, and a companion
-    of another N in that place is not taken for this catalog's."""
+    --mechanics then shows G0 and lambda on exactly the packings the companion analysed; a companion of
+    another N, or of another catalog's packings (a phi_J that differs), in that place is not taken."""
     from enumjam.cli import main
     from enumjam.commands.analyze import companion_path
     from enumjam.gallery import find_mechanics
@@ -299,3 +299,7 @@ def test_the_gallery_finds_the_companion_where_analyze_writes_it(tmp_path, monke
     wrong.parent.mkdir(parents=True, exist_ok=True)
     wrong.write_text(comp.read_text())          # an N = 4 document under the N = 2 name
     assert find_mechanics(resolve("fxw/N2")) is None
+    other = dict(doc, packings=[dict(p) for p in doc["packings"]])
+    other["packings"][0]["phi_J"] = "0." + "1" * 40     # another catalog's packing under the same id
+    comp.write_text(json.dumps(other))
+    assert find_mechanics(cat4) is None

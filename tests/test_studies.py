@@ -169,10 +169,11 @@ def test_the_statistics_refit_reproduces_the_companions_lambda_against_the_total
     import numpy as np
 
     from enumjam.cli import main
+    from enumjam.library import resolve
     from enumjam.mechanics.compression import fit_lambda
 
     out = tmp_path / "flw2.json"
-    assert main(["analyze", "--catalog", "catalog/flw/N2.json", "--out", str(out), "--theta-steps", "4",
+    assert main(["analyze", "--catalog", str(resolve("flw/N2")), "--out", str(out), "--theta-steps", "4",
                  "--pressures", "1e-7:1e-3:3", "--rest", "fixed"]) == 0
     doc = json.loads(out.read_text())
     stats = study("catalog_statistics")

@@ -214,3 +214,26 @@ def test_the_surveys_lambda_is_the_modulus_studys(catalog_cell, catalog_ids):
     use = np.array([s.usable for s in states])
     _, granular, _ = fit_lambda([s.pressure for s in states], np.asarray(ref["G"]), use)
     assert np.abs(granular - lam).max() > 1e-2 * scale
+
+
+def test_a_saddle_the_linear_response_finds_is_left_out_of_the_fit(catalog_cell, catalog_ids, monkeypatch):
+    """A state the linear response finds unstable (`G_map` marks it, its G is NaN; it happens where the
+    compression does not test every state itself) is not fitted: the survey counts it as a saddle and
+    fits lambda over the other pressures, and lambda is finite."""
+    import enumjam.mechanics.compression as M
+    from enumjam.mechanics.compression import theta_grid
+    from enumjam.survey import mechanics_record
+
+    real = M.G_map
+
+    def G_map(states, thetas, *a, **kw):
+        G, C = real(states, thetas, *a, **kw)
+        states[-1].stable = False                    # as G_map does when elastic() fails there
+        G[-1] = np.nan
+        return G, C
+
+    monkeypatch.setattr(M, "G_map", G_map)
+    cell = catalog_cell("flw", 4, catalog_ids("flw", 4, stability="hypostatic", n_rattlers=0)[0])
+    rec = mechanics_record(cell, FEW_P, theta_grid(8), "fixed")
+    assert rec["mech"] == "ok" and rec["us"] == 1 and rec["nu"] == len(FEW_P) - 1
+    assert np.all(np.isfinite(rec["lf"]))

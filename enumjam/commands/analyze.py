@@ -67,7 +67,8 @@ def analyze_catalog(cat: dict, thetas, pressures, entry_cell, rest: str = "fixed
             skipped.append({"id": e["id"], "reason": str(exc)})
             continue
         packings.append({
-            "id": e["id"], "stability": q["stability"], "n_contacts": q["n_contacts"], "n_dof": q["n_dof"],
+            "id": e["id"], "phi_J": e.get("phi_J"), "stability": q["stability"], "n_contacts": q["n_contacts"],
+            "n_dof": q["n_dof"],
             "n_quartic": q["n_quartic"], "expected_quartic": q["expected_quartic"],
             "quartic_modes": q["quartic_modes"],
             "G0": m["G0"], "lambda": m["lambda"], "lambda_fit_1mR2": m["lambda_fit_1mR2"],
@@ -80,7 +81,7 @@ def analyze_catalog(cat: dict, thetas, pressures, entry_cell, rest: str = "fixed
             "n_used": m["n_used"], "G": m["G"], "C": m["C"],
             "seconds": time.perf_counter() - t0,
         })
-    return {"format": "enumjam-mechanics-1", "bc": cat.get("bc"), "n": cat.get("n"),
+    return {"format": "enumjam-mechanics-1", "bc": cat.get("bc"), "n": cat.get("n"), "ratio": cat.get("ratio"),
             "eps_pb": cat.get("eps_pb"), "eps_bb": cat.get("eps_bb"), "method": "linear", "rest": rest,
             "theta": list(map(float, thetas)), "pressures": list(map(float, pressures)),
             "packings": packings, "skipped": skipped}
