@@ -291,7 +291,11 @@ def part_c(recs, log):
             x[fidx] += delta * u
             c2.set_x(x)
             _, F2 = P.energy_forces(c2)
-            sens[tgt] = (float(np.abs(F2[c2.free]).max()), abs(G0(E.elastic(c2, prepared=True)) - g_ref) / abs(g_ref))
+            try:
+                dG = abs(G0(E.elastic(c2, prepared=True)) - g_ref) / abs(g_ref)
+            except EnumjamError:        # the displaced state's Hessian is singular: no modulus
+                dG = float("nan")
+            sens[tgt] = (float(np.abs(F2[c2.free]).max()), dG)
         o["inj"] = sens
         # translation by (1e3, 1e3): elastic() re-centres walled cells, prepared=True does not
         sh = cell.copy()
@@ -435,7 +439,10 @@ def main():
           "", "Cases with a float64 Newton failure, a changed network, an error, or "
           "|phi_J(float64) - phi_J(mp)| > 1e-9:",
           "", table(hw, tw) if tw else "none",
-          "", "### C. linear response (G(0) relative to the refined + polished state)", "", table(hc, tc),
+          "", "### C. linear response (G(0) relative to the refined + polished state)", "",
+          "'nan' at an injected force: the displaced state's Hessian over the free DOFs is singular (a floppy mode), "
+          "so it has no modulus.", "",
+          table(hc, tc),
           "", "### D. bad-conditioning inputs", "", table(hd, td)]
     md = "\n".join(md)
     print("\n" + md)
