@@ -51,7 +51,7 @@ from stats_report import claims, f3, figures, markdown
 
 from enumjam.errors import EnumjamError
 from enumjam.fourier import design, fourier_fit
-from enumjam.mechanics.compression import fit_lambda
+from enumjam.mechanics.compression import fit_lambda, usable_pressures
 
 
 # ----------------------------------------------------------------------------------------- catalog
@@ -158,17 +158,12 @@ def run_analyze(sub_catalog: Path, out: Path, settings, log):
     return json.loads(out.read_text()), dt
 
 
-def infer_use(p, pack):
-    """Mask of the pressures entering the companion's fit: not rearranged (``rearrangements``), not a
-    saddle state (``unstable``); returns (mask, warning, the saddle states' pressures)."""
-    base = np.ones(len(p), dtype=bool)
-    for r in pack.get("rearrangements") or []:
-        base[r["index"]] = False
+def fit_points(pack):
+    """The companion's usable pressures (`usable_pressures`: not rearranged, not a saddle), a warning, and
+    the saddle states' pressures."""
     if pack.get("lambda") is None:
-        return base & False, "no fit (fewer than 2 usable pressures)", []
-    for u in pack["unstable"]:
-        base[u["index"]] = False
-    return base, "", sorted(float(u["pressure"]) for u in pack["unstable"])
+        return np.zeros(len(pack["G"]), dtype=bool), "no fit (fewer than 2 usable pressures)", []
+    return usable_pressures(pack), "", sorted(float(u["pressure"]) for u in pack["unstable"])
 
 
 def fourier5(theta, lam):
@@ -197,7 +192,7 @@ def summarize_packing(doc, pack):
     # the companion fits G against its `pressure_fit` (the total pressure for flw under fixed rest
     # lengths, else the measured granular one); the target pressures p only select the points
     pf = np.asarray(pack["pressure_fit"], dtype=float)[:len(G)]
-    use, warn, unstable = infer_use(p, pack)
+    use, warn, unstable = fit_points(pack)
     r = {"id": pack["id"], "stability": pack["stability"], "n_used": pack["n_used"],
          "n_rearranged": len(pack.get("rearrangements") or []), "unstable_p": unstable, "warn": warn,
          "seconds": pack.get("seconds")}

@@ -27,7 +27,7 @@ import numpy as np
 from matplotlib.lines import Line2D
 
 from enumjam import tessellation as T
-from enumjam.mechanics.compression import fit_lambda
+from enumjam.mechanics.compression import fit_lambda, usable_pressures
 from enumjam.plot import draw_cell, plt
 from enumjam.report import machine, table
 
@@ -40,14 +40,6 @@ FIG = DOCS / "figures"
 # below this fraction of the applied strain (the 36-cell assembly's is 1e-6..4e-6 of it, as linear response
 # predicts: small but real)
 NONAFFINE_TOL = 1e-3
-
-
-def usable(r) -> np.ndarray:
-    """Mask of the pressures of a sweep that are neither rearranged (compression or shear) nor saddles."""
-    ok = np.ones(len(r["pressures"]), dtype=bool)
-    for x in list(r["rearrangements"]) + list(r.get("unstable") or []):
-        ok[x["index"]] = False
-    return ok
 
 
 def rms(a, b):
@@ -287,7 +279,7 @@ def main(argv=None):
     fig.savefig(FIG / "tess_nonaffine.png", dpi=150)
     plt.close(fig)
     absna = np.abs(sh["nonaffine"][-1])
-    na_max, na_use = np.asarray(asm_res[n_na]["nonaffine"]["max_abs"]), usable(asm_res[n_na])
+    na_max, na_use = np.asarray(asm_res[n_na]["nonaffine"]["max_abs"]), usable_pressures(asm_res[n_na])
     na_ok = float(na_max[na_use].max()) / sh["gamma"][-1] if na_use.any() else float("nan")
     na_bad = float(na_max[~na_use].max()) / sh["gamma"][-1] if (~na_use).any() else float("nan")
     md.append(f"## 2. Non-affine measure at p = 1e-7 ({n_na * n_na} cells, clamped, theta = 0, rest `{rest0}`)\n")

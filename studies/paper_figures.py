@@ -50,6 +50,7 @@ from enumjam.mechanics.compression import (
     modulus_study,
     pressure_grid,
     theta_grid,
+    usable_pressures,
     with_stiffness,
 )
 from enumjam.plot import plt
@@ -277,9 +278,7 @@ def fig_lockin(cat, pid, sizes, th, pr, rests, path):
         R = res[n_a]
         G = np.asarray(R["G"])
         pf = np.asarray(R["pressure_fit"])
-        ok = np.ones(len(pr), dtype=bool)
-        for x in R["rearrangements"] + R["unstable"]:
-            ok[x["index"]] = False
+        ok = usable_pressures(R)
         ax = axs[row, 0]
         for j in range(len(th)):
             c = plt.cm.jet(j / max(1, len(th) - 1))

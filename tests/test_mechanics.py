@@ -288,7 +288,7 @@ def test_linear_fit_quality():
 def test_saddle_states_are_flagged_and_left_out_of_fits(catalog_cell, catalog_ids):
     """An isostatic N=4 pbc packing compressed to p = 1e-2 relaxes onto a saddle of U (same contact
     network, a negative Hessian eigenvalue): it must be reported as unstable, not fitted."""
-    from enumjam.mechanics.compression import compress_series, modulus_study
+    from enumjam.mechanics.compression import compress_series, fit_lambda, modulus_study, usable_pressures
 
     c = catalog_cell("pbc", 4, catalog_ids("pbc", 4, stability="isostatic", n_rattlers=0)[0])
     states = compress_series(c, [1e-7, 1e-3, 1e-2])
@@ -297,6 +297,10 @@ def test_saddle_states_are_flagged_and_left_out_of_fits(catalog_cell, catalog_id
     assert not states[-1].stable and states[-1].min_eig < 0
     out = modulus_study(c, [0.0, 0.4], [1e-7, 1e-3, 1e-2])
     assert out["n_used"] == 2 and [u["pressure"] for u in out["unstable"]] == [1e-2]
+    # the mask read back from the record is the one its fit used: the same lambda, bit for bit
+    use = usable_pressures(out)
+    assert use.tolist() == [True, True, False]
+    assert fit_lambda(out["pressure_fit"], out["G"], use)[1].tolist() == out["lambda"]
 
 
 def test_paper_spring_convention_is_the_literal_printed_stress(cells):

@@ -170,7 +170,7 @@ def test_the_statistics_refit_reproduces_the_companions_lambda_against_the_total
 
     from enumjam.cli import main
     from enumjam.library import resolve
-    from enumjam.mechanics.compression import fit_lambda
+    from enumjam.mechanics.compression import fit_lambda, usable_pressures
 
     out = tmp_path / "flw2.json"
     assert main(["analyze", "--catalog", str(resolve("flw/N2")), "--out", str(out), "--theta-steps", "4",
@@ -181,7 +181,7 @@ def test_the_statistics_refit_reproduces_the_companions_lambda_against_the_total
         assert pack["pressure_kind"] == "total"
         r = stats.summarize_packing(doc, pack)
         assert r["refit_full_err"] < 1e-10
-        use, _, _ = stats.infer_use(np.asarray(pack["pressures"]), pack)
+        use = usable_pressures(pack)
         _, wrong, _ = fit_lambda(pack["pressures"], pack["G"], use)
         lam = np.asarray(pack["lambda"])
         assert np.abs(wrong - lam).max() > 1e-2 * np.abs(lam).max()

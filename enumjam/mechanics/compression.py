@@ -312,6 +312,16 @@ def fit_sinusoid(theta, lam):
     return float(np.hypot(a, b)), float(th0), float(dc), float(r2)
 
 
+def usable_pressures(record) -> np.ndarray:
+    """Mask of the pressures a modulus record fitted lambda over (a `modulus_study` or `modulus_sweep`
+    result, or a packing of an `enumjam analyze` companion): every state of its G listed neither under
+    ``rearrangements`` (the contact network changed) nor under ``unstable`` (a saddle)."""
+    ok = np.ones(len(record["G"]), dtype=bool)
+    for x in list(record.get("rearrangements") or []) + list(record.get("unstable") or []):
+        ok[x["index"]] = False
+    return ok
+
+
 def lambda_fits(thetas, pfit, G, use) -> dict:
     """G0, lambda (per angle, G = G0 + lambda p over the usable pressures ``pfit``), 1 - R^2 of each
     line, and the sinusoid fit of lambda(theta); None for every field with fewer than two usable
