@@ -84,14 +84,16 @@ def companion_of(doc, cat: dict) -> bool:
 
 
 def find_mechanics(catalog_file: Path, mechanics_dir: Path | None = None, cat: dict | None = None) -> dict | None:
-    """The mechanics companion of a catalog, where `enumjam analyze` puts it: ``N<n>.fixed.mechanics.json``
+    """The mechanics companion of a catalog: ``N<n>.fixed.mechanics.json``
     (the default rest-length reading; also the older names ``N<n>.mechanics.json`` and, beside the catalog,
     ``<stem>.mechanics.json``) under ``<mechanics_dir>/<bc>/`` or ``<mechanics_dir>/`` when a folder is
-    given, and beside the catalog file; without a folder also analyze's default place
-    (`commands.analyze.companion_path`, the user cache).  Of the files found, the newest one computed from
-    this catalog (`companion_of`: a file of another catalog, or one that does not parse, is passed over);
-    None when there is none."""
-    from .commands.analyze import companion_path
+    given, and beside the catalog file; without a folder also analyze's default place, the user cache
+    (`commands.analyze.companion_path`, ``N<n>.fixed.<key>.mechanics.json``: this catalog's key, and the
+    keys of the same catalog before it gained packings).  Of the files found and computed from this catalog
+    (`companion_of`: a file of another catalog, or one that does not parse, is passed over), the newest one
+    that accounts for every packing of the catalog (analysed or skipped), else the newest one; None when
+    there is none."""
+    from .commands.analyze import companion_dir
 
     catalog_file = Path(catalog_file)
     cat = cat if cat is not None else json.loads(catalog_file.read_text())
@@ -101,8 +103,10 @@ def find_mechanics(catalog_file: Path, mechanics_dir: Path | None = None, cat: d
     cands += [catalog_file.with_name(m) for m in names + [catalog_file.stem + ".fixed.mechanics.json",
                                                            catalog_file.stem + ".mechanics.json"]]
     if not mechanics_dir:
-        cands.append(companion_path(cat, "fixed"))
-    best, best_t = None, -1.0
+        cache = companion_dir(cat)
+        cands += sorted(cache.glob(f"N{n}.fixed.*.mechanics.json")) + [cache / names[0]]
+    ids = {e["id"] for e in cat["packings"]}
+    best, best_rank = None, None
     for c in dict.fromkeys(cands):
         if not c.is_file():
             continue
@@ -110,8 +114,13 @@ def find_mechanics(catalog_file: Path, mechanics_dir: Path | None = None, cat: d
             doc = json.loads(c.read_text())
         except (OSError, json.JSONDecodeError, UnicodeDecodeError):
             continue
-        if companion_of(doc, cat) and c.stat().st_mtime > best_t:
-            best, best_t = doc, c.stat().st_mtime
+        if not companion_of(doc, cat):
+            continue
+        seen = {p["id"] for p in doc["packings"]} | {s.get("id") for s in doc.get("skipped", [])
+                                                     if isinstance(s, dict)}
+        rank = (seen >= ids, c.stat().st_mtime)
+        if best_rank is None or rank > best_rank:
+            best, best_rank = doc, rank
     return best
 
 

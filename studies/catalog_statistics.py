@@ -392,7 +392,7 @@ def main(argv=None):
     ap.add_argument("--pressures", default="1e-7:1e-2:11")
     ap.add_argument("--write-companions", action="store_true",
                     help="also write the full companion file of each catalog where `enumjam analyze` puts it by "
-                         "default (<cache>/enumjam/mechanics/<bc>/N<n>.<rest>.mechanics.json), where the gallery "
+                         "default (<cache>/enumjam/mechanics/<bc>/N<n>.<rest>.<key>.mechanics.json), where the gallery "
                          "finds it")
     ap.add_argument("--fresh", action="store_true", help="ignore the cache in --out-dir")
     ap.add_argument("--no-figures", action="store_true")

@@ -114,7 +114,7 @@ def part5(cats, paths, md, res2):
         if nan_in:
             problems.append(f"analyze {bc}: companion JSON contains NaN/Infinity (not strict JSON)")
     md.append("`python -m enumjam analyze --catalog CAT --out TMP/<bc>.mechanics.json` (the default writes "
-              "into the user cache, `<cache>/enumjam/mechanics/<bc>/N<n>.<rest>.mechanics.json`). Checked: "
+              "into the user cache, `<cache>/enumjam/mechanics/<bc>/N<n>.<rest>.<key>.mechanics.json`). Checked: "
               "packings analysed = rattler-free ids, skipped = ids with rattlers, lambda and G0 equal to the "
               "fits of section 2 over the same pressures, n_quartic = N_d - N_c, strict JSON.\n")
     md.append(table(["bc", "rc", "analysed / expected", "skipped / expected", "max abs dlambda vs sec. 2",

@@ -303,3 +303,34 @@ def test_the_gallery_finds_the_companion_where_analyze_writes_it(tmp_path, monke
     other["packings"][0]["phi_J"] = "0." + "1" * 40     # another catalog's packing under the same id
     comp.write_text(json.dumps(other))
     assert find_mechanics(cat4) is None
+
+
+def test_analyze_of_another_catalog_of_the_same_n_keeps_the_first_companion(tmp_path, monkeypatch):
+    """Two catalogs of one boundary and N -- the committed fxw N = 4 and a user's copy without its last
+    packing -- get two default companions: analysing the copy leaves the committed catalog's companion
+    byte for byte, and the gallery of each finds its own."""
+    from enumjam.cli import main
+    from enumjam.commands.analyze import catalog_key, companion_path
+    from enumjam.gallery import find_mechanics
+    from enumjam.library import resolve
+
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
+    cat4 = resolve("fxw/N4")
+    mine = json.loads(cat4.read_text())
+    last = mine["packings"].pop()
+    for k, c in (("samples", "count"), ("discover_samples", "discover_count")):
+        mine[k] -= last.get(c, 0)
+        mine[k + "_requested"] -= last.get(c, 0)
+    copy = tmp_path / "mine" / "N4.json"
+    copy.parent.mkdir()
+    copy.write_text(json.dumps(mine))
+    assert catalog_key(mine) != catalog_key(json.loads(cat4.read_text()))
+    args = ["--theta-steps", "4", "--pressures", "1e-7:1e-4:3"]
+    assert main(["analyze", "--catalog", str(cat4)] + args) == 0
+    first = companion_path(cat4).read_bytes()
+    assert main(["analyze", "--catalog", str(copy)] + args) == 0
+    assert companion_path(copy) != companion_path(cat4)
+    assert companion_path(cat4).read_bytes() == first
+    assert find_mechanics(cat4) == json.loads(first)
+    ids = [p["id"] for p in find_mechanics(copy)["packings"]]
+    assert last["id"] not in ids and ids == [p["id"] for p in json.loads(first)["packings"] if p["id"] != last["id"]]

@@ -257,17 +257,19 @@ def test_cli_errors_are_one_line(cell_file, capsys, argv, msg):
 
 
 def test_analyze_catalog_writes_companion(cells, tmp_path):
-    from enumjam.commands.analyze import analyze_catalog, companion_path
+    from enumjam.commands.analyze import analyze_catalog, catalog_key, companion_path
     cat = {"bc": "fxw", "n": 4, "packings": [{"id": 0, "n_rattlers": 0}, {"id": 1, "n_rattlers": 1}]}
     doc = analyze_catalog(cat, CP.theta_grid(4), [1e-7, 1e-6], lambda c, i: cells[("fxw", 4)].copy())
     assert [p["id"] for p in doc["packings"]] == [0] and doc["skipped"][0]["id"] == 1
     assert doc["packings"][0]["n_quartic"] == 0 and len(doc["packings"][0]["lambda"]) == 4
-    # the default companion lies in the user's cache, outside the repository, one per reading
+    # the default companion lies in the user's cache, outside the repository, one per reading and catalog
     root = Path(__file__).resolve().parents[1]
     for rest in ("fixed", "scaled"):
         path = companion_path(cat, rest).resolve()
-        assert root not in path.parents and path.name == f"N4.{rest}.mechanics.json"
-    assert companion_path(root / "catalog" / "fxw" / "N4.json") == companion_path(cat)
+        assert root not in path.parents and path.name == f"N4.{rest}.{catalog_key(cat)}.mechanics.json"
+    assert catalog_key(dict(cat, eps_pb=2.0)) != catalog_key(cat)
+    committed = root / "catalog" / "fxw" / "N4.json"
+    assert companion_path(committed) == companion_path(json.loads(committed.read_text())) != companion_path(cat)
 
 
 def test_stiffness_change_keeps_the_packing(cells):

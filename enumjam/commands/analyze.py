@@ -4,11 +4,14 @@ The companion holds, per packing, G0(theta), lambda(theta) (linear method, rest 
 fitted against the pressure named by ``pressure_kind``), the sinusoid fit, the rearrangements found
 and the number of quartic modes, so that later statistics read data instead of recomputing it.  It
 is written to ``--out FILE``, or by default into the user's cache directory
-($XDG_CACHE_HOME or ~/.cache)/enumjam/mechanics/<bc>/N<n>.<rest>.mechanics.json, never into the
-repository's catalog/ folder.  An existing file is replaced atomically only by a complete document.
+($XDG_CACHE_HOME or ~/.cache)/enumjam/mechanics/<bc>/N<n>.<rest>.<key>.mechanics.json, never into the
+repository's catalog/ folder; <key> (`catalog_key`) names the catalog's content, so analysing another
+catalog of the same boundary and N never replaces this one's companion.  An existing file is replaced
+atomically only by a complete document.
 """
 from __future__ import annotations
 
+import hashlib
 import json
 import os
 import time
@@ -29,7 +32,8 @@ def register(sub):
     p.add_argument("--rest", default="fixed", choices=("fixed", "scaled"),
                    help="flw rest lengths above onset (docs/model.md protocol 2)")
     p.add_argument("--out", metavar="FILE",
-                   help="companion file (default: ~/.cache/enumjam/mechanics/<bc>/N<n>.<rest>.mechanics.json)")
+                   help="companion file (default: ~/.cache/enumjam/mechanics/<bc>/N<n>.<rest>.<key>.mechanics.json, "
+                        "<key> naming the catalog's content)")
     p.add_argument("--json", action="store_true", help="also print the companion document")
     return p
 
@@ -40,12 +44,31 @@ def cache_dir() -> Path:
     return Path(base) / "enumjam"
 
 
+CATALOG_KEY_FIELDS = ("bc", "n", "ratio", "eps_pp", "eps_pb", "eps_bb", "p_target")
+
+
+def catalog_key(cat: dict) -> str:
+    """12 hex digits of the SHA-256 of what a companion's numbers depend on: the catalog's boundary, N, size
+    ratio, stiffnesses and target pressure, and each packing's id and phi_J (40 digits).  Two catalogs of
+    the same boundary and N get different keys unless they hold the same packings; a catalog that gains
+    packings gets a new key (its old companion stays, still valid for the packings it analysed)."""
+    head = [cat.get(k) for k in CATALOG_KEY_FIELDS]
+    packs = sorted((int(e["id"]), str(e.get("phi_J"))) for e in cat.get("packings", []))
+    blob = json.dumps([head, packs], sort_keys=True, separators=(",", ":"), default=str)
+    return hashlib.sha256(blob.encode()).hexdigest()[:12]
+
+
+def companion_dir(cat: dict) -> Path:
+    """<cache>/mechanics/<bc>: where the default companions of a boundary's catalogs go."""
+    return cache_dir() / "mechanics" / str(cat.get("bc"))
+
+
 def companion_path(cat, rest: str = "fixed") -> Path:
     """Default companion file of a catalog (the loaded document or its path):
-    <cache>/mechanics/<bc>/N<n>.<rest>.mechanics.json."""
+    <cache>/mechanics/<bc>/N<n>.<rest>.<catalog_key>.mechanics.json."""
     if not isinstance(cat, dict):
         cat = json.loads(Path(cat).read_text())
-    return cache_dir() / "mechanics" / str(cat.get("bc")) / f"N{cat.get('n')}.{rest}.mechanics.json"
+    return companion_dir(cat) / f"N{cat.get('n')}.{rest}.{catalog_key(cat)}.mechanics.json"
 
 
 def analyze_catalog(cat: dict, thetas, pressures, entry_cell, rest: str = "fixed") -> dict:

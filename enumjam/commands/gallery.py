@@ -13,8 +13,9 @@ def register(sub):
                    help="only this catalog (file or committed name such as fxw/N4); repeatable "
                         "(default: every committed catalog)")
     p.add_argument("--mechanics", metavar="DIR",
-                   help="folder of mechanics companions <bc>/N<n>.fixed.mechanics.json, as `enumjam analyze` writes "
-                        "them (default: beside each catalog, then analyze's default folder)")
+                   help="folder of mechanics companions <bc>/N<n>.fixed.mechanics.json (default: beside each catalog, "
+                        "then where `enumjam analyze` writes them, <cache>/enumjam/mechanics/<bc>/N<n>.fixed.<key>."
+                        "mechanics.json)")
     return p
 
 
