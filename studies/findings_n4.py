@@ -156,7 +156,7 @@ def part2(cats, md, rests=("fixed",)):
             _, d1, _ = linear_fit(pf[use_st], 0.5 * (S[use_st, 0, 0] - S[use_st, 1, 1]))
             _, d2, _ = linear_fit(pf[use_st], S[use_st, 0, 1])
             lam_libpkg = np.array(lib["lambda"])
-            rec = {"G": G, "me": me, "rearr": rearr, "lib": fl, "st": fs, "low": fw, "pf": pf,
+            rec = {"G": G, "me": me, "rearr": rearr, "all": fl, "st": fs, "low": fw, "pf": pf,
                    "lib_json": lib, "pi_stress": (d1, d2), "entry": e, "rest": rest}
             if bc == "flw":
                 alt[rest][e["id"]] = rec
@@ -165,7 +165,7 @@ def part2(cats, md, rests=("fixed",)):
             res[(bc, e["id"])] = rec
             rows_a.append([bc, e["id"], paper_config(bc, e), e["stability"], int(rearr.sum()),
                            int((~stable).sum()), ", ".join(f"{p:.0e}" for p in pr[~stable]) or "-",
-                           f(me.min(), ".2e"), f(np.abs(lam_libpkg - fl["lam"]).max(), ".0e")])
+                           f(me.min(), ".2e"), f(np.abs(lam_libpkg - fs["lam"]).max(), ".0e")])
             rows_b.append([bc, e["id"], f(fl["1mR2"].max(), ".1e"), f(fs["1mR2"].max(), ".1e"),
                            f(np.median(fs["1mR2"]), ".1e"), f(fw["1mR2"].max(), ".1e"), f(np.median(fw["1mR2"]), ".1e"),
                            f(fs["dev"], ".1e"), f(fw["dev"], ".1e"),
@@ -190,16 +190,17 @@ def part2(cats, md, rests=("fixed",)):
               f"projected out) of the compressed state is negative, i.e. the state reached is a saddle, not a "
               "packing; the library flags these states (`unstable` in the JSON of `modulus`) and leaves them "
               "out of its fits. Last column: |lambda of `modulus_study` - "
-              f"our fit over the same pressures| (consistency).\n")
+              f"our fit over the same pressures (non-rearranged, smallest eigenvalue > 0)| (two tests of "
+              "stability and two fits agreeing).\n")
     md.append(table(["bc", "id", "paper cfg", "stability", "rearranged states", "unstable states", "at p",
                      "min eig over p", "lib vs ours"], rows_a))
     md.append("\n**Linearity of G in p.** 1 - R^2 of G = G0 + lambda p per angle (worst angle): over every "
-              "non-rearranged pressure (the library's `lambda`), over the stable ones, over the stable ones "
-              "with p <= 1e-4; 'max dev' = max |G - fit| / max |G| over the fitted points; the last column "
-              "max_theta |lambda(stable full) - lambda(p <= 1e-4)| / max |lambda(p <= 1e-4)|. The worst-angle 1 - R^2 "
-              "is large where lambda(theta) ~ 0 (G hardly varies with p, R^2 is then meaningless): the median "
-              "over the 32 angles and 'max dev' are the fair measures.\n")
-    md.append(table(["bc", "id", "1-R^2 library range", "1-R^2 stable 1e-7..1e-2", "median", "1-R^2 p<=1e-4",
+              "non-rearranged pressure (saddles included), over the stable ones (the library's `lambda`), "
+              "over the stable ones with p <= 1e-4; 'max dev' = max |G - fit| / max |G| over the fitted points; "
+              "the last column max_theta |lambda(stable full) - lambda(p <= 1e-4)| / max |lambda(p <= 1e-4)|. "
+              "The worst-angle 1 - R^2 is large where lambda(theta) ~ 0 (G hardly varies with p, R^2 is then "
+              "meaningless): the median over the 32 angles and 'max dev' are the fair measures.\n")
+    md.append(table(["bc", "id", "1-R^2 non-rearranged", "1-R^2 stable 1e-7..1e-2", "median", "1-R^2 p<=1e-4",
                      "median",
                      "max dev full", "max dev p<=1e-4", "lambda full vs low"], rows_b))
     md.append("\n**Sinusoid fits.** lambda(theta) = lambda_a sin(4(theta - theta_0)) + lambda_dc (paper, 3 "
@@ -437,8 +438,8 @@ pressure). pbc and fxw have no springs: the two readings coincide there.
    scale, so the full-range slope and the slope at p <= 1e-4 differ (pbc id 2: lambda_dc -20.0 vs -10.4;
    pbc id 1: -13.3 vs -9.2). No contact change in any rattler-free packing up to 1e-2; **pbc id 1
    (cfg 1) loses stability at 1e-2** (min Hessian eigenvalue -3.9e-3): that saddle is left out of the
-   fits (`unstable`), which is why 'lib vs ours' and section 5's 'max abs dlambda' read 1e+02 for that
-   cell (the comparison fit keeps the saddle; the library does not).
+   fits (`unstable`), by the library and by this study's fit over the stable states, which 'lib vs ours'
+   and section 5's 'max abs dlambda' compare.
 3. **lambda sinusoidal with period pi/2?** Approximately: lambda(theta) holds exactly five Fourier terms,
    the paper's three and a period-pi part equal to d/dp of the total stress anisotropy (agreement
    <= 2e-13); its amplitude A_pi is comparable to lambda_a in several cells (fxw id 1: 0.56 vs 0.57;

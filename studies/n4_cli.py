@@ -94,8 +94,8 @@ def part5(cats, paths, md, res2):
         for p in doc["packings"]:
             r = res2.get((bc, p["id"]))
             if r is not None:
-                dlam = max(dlam, float(np.abs(np.array(p["lambda"]) - r["lib"]["lam"]).max()))
-                dG0 = max(dG0, float(np.abs(np.array(p["G0"]) - r["lib"]["G0"]).max()))
+                dlam = max(dlam, float(np.abs(np.array(p["lambda"]) - r["st"]["lam"]).max()))
+                dG0 = max(dG0, float(np.abs(np.array(p["G0"]) - r["st"]["G0"]).max()))
                 if (r["me"] <= 0).any() and not p.get("unstable"):
                     flag_unstable.append(p["id"])     # saddles fitted without the file saying so
             if p["n_quartic"] != p["expected_quartic"]:
