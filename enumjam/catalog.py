@@ -23,7 +23,11 @@ Completeness (species-richness estimators over the sample counts of the S classe
     class the paper pass found (``paper_classes_not_reached_by_discovery`` is empty) on at least
     ``min_discover_samples`` samples (`COMPLETE_MIN_DISCOVER`: 10^5 at N <= 4, 5 x 10^5 at N = 6, 10^6 above);
     forecast of a longer pass (Chao & Jost 2012): unseen after m more samples (f1 / n) A^(m + 1),
-    A = (n - 1) f1 / ((n - 1) f1 + 2 f2) (`coverage_decay`, `unseen_after`, `samples_to_complete`).
+    A = (n - 1) f1 / ((n - 1) f1 + 2 f2) (`coverage_decay`, `unseen_after`, `samples_to_complete`),
+    optimistic on a long tail; and a power law fitted to the Good-Turing curve of the pass in sampling
+    order, P0(k) = e^a k^b over its last half (`good_turing_curve`, `power_law_fit`,
+    `power_law_samples`), right on a Zipf tail and pessimistic on a short one: the two bracket the
+    samples a pass still needs.
 """
 from __future__ import annotations
 
@@ -115,6 +119,48 @@ def samples_to_complete(counts: list, n_samples: int, p0: float = COMPLETE_P0) -
     while m > 1 and unseen(m - 1) < p0:
         m -= 1
     return n_samples + m
+
+
+def good_turing_curve(classes, ks) -> np.ndarray:
+    """The Good-Turing unseen probability f1(k) / k of the first k accepted samples of a pass, for each k
+    of ``ks``; ``classes`` the class of every sample in sampling order (negative: not accepted, left out)."""
+    cl = np.asarray(classes, dtype=np.int64)
+    cl = cl[cl >= 0]
+    return np.array([np.count_nonzero(np.bincount(cl[:k]) == 1) / k for k in ks], dtype=float)
+
+
+def power_law_fit(classes, start: float = 0.5, points: int = 40) -> tuple:
+    """(b, a) of the least-squares line log P0(k) = a + b log k through the Good-Turing curve
+    (`good_turing_curve`) at ``points`` log-spaced k from ``start`` n to n, n the accepted samples; for
+    classes of probability p_i ~ i^-s it is the curve's own law, P0 ~ k^-(1 - 1/s).  (nan, nan) when the
+    curve has a zero there (no singleton) or fewer than three distinct k."""
+    cl = np.asarray(classes, dtype=np.int64)
+    n = int(np.count_nonzero(cl >= 0))
+    ks = np.unique(np.geomspace(max(1.0, start * n), max(n, 1), points).astype(np.int64))
+    ks = ks[ks >= 1]
+    gt = good_turing_curve(cl, ks) if len(ks) >= 3 else np.zeros(0)
+    if len(ks) < 3 or not (gt > 0).all():
+        return float("nan"), float("nan")
+    b, a = np.polyfit(np.log(ks), np.log(gt), 1)
+    return float(b), float(a)
+
+
+def power_law_samples(classes, p0: float = COMPLETE_P0, start: float = 0.5) -> int:
+    """Samples in all (accepted) at which the power law of `power_law_fit` puts the unseen probability
+    below ``p0``: the least k >= n with e^a k^b < p0; n when the Good-Turing estimate of the whole pass
+    already is below p0; -1 when the law cannot tell (no singleton in the fitted range, or b >= 0)."""
+    import math
+
+    cl = np.asarray(classes, dtype=np.int64)
+    n = int(np.count_nonzero(cl >= 0))
+    if n == 0:
+        return -1
+    if good_turing_curve(cl, [n])[0] < p0:
+        return n
+    b, a = power_law_fit(cl, start)
+    if not b < 0:           # nan or a curve that does not fall
+        return -1
+    return max(n, math.floor(math.exp((math.log(p0) - a) / b)) + 1)
 
 
 def compare_passes(cat: dict) -> dict:
@@ -492,10 +538,29 @@ def provenance(cat: dict) -> str:
     return text
 
 
-def table(cat: dict) -> str:
+def pass_classes(path, cat: dict) -> tuple:
+    """(class per sample, sampler version) of the current discovery pass of the catalog ``cat`` read from
+    ``path``, from its log ``<stem>.discover.log`` (a line cut by an interrupt left out); (None, None)
+    without one."""
+    from .logs import RUN_OPTIONS, discovery_classes
+    return discovery_classes(discover_log_path(path), {k: cat[k] for k in RUN_OPTIONS})
+
+
+def accepted_classes(cat: dict, classes) -> list:
+    """The catalog class of every accepted sample of a discovery log (`pass_classes`), in sampling order:
+    a repaired class's samples count in the class it was repaired into; rejected, failed, unverified
+    samples and the classes shown not to be packings are left out, as in the catalog's counts."""
+    into = {r["id"]: r["into"] for r in cat.get("repaired", [])}
+    ids = {e["id"] for e in cat["packings"]}
+    return [c for c in (into.get(c, c) for c in classes) if c in ids]
+
+
+def table(cat: dict, classes=None) -> str:
     """A text table of a catalog: one row per packing (``discover`` counts the discovery samples of a
     packing when the catalog has a discovery pass), then one line per class that is not listed as a
-    packing (unverified, repaired into another, not a packing) with its seed and reason."""
+    packing (unverified, repaired into another, not a packing) with its seed and reason, the completeness
+    estimates and, for an incomplete catalog, the forecasts of the samples it needs (the power law only
+    with ``classes``, the class of every accepted sample of the current pass, `accepted_classes`)."""
     disc = "discover_samples" in cat
     head = (f"{'id':>4} {'phi_J':>22} {'N_c':>4} {'N_d':>4} {'N_r':>4} {'stability':>12} {'count':>7} "
             + (f"{'discover':>9} " if disc else "") + f"{'seed':>10}")
@@ -528,6 +593,12 @@ def table(cat: dict) -> str:
         if need > n:        # -1: the extrapolation cannot tell (one singleton and no doubleton)
             rows.append(f"# forecast: ~{need:,} {'discovery ' if disc else ''}samples in all for Good-Turing "
                         f"< {COMPLETE_P0:g} (coverage extrapolation: optimistic on long tails)")
+        if classes is not None:
+            b, _ = power_law_fit(classes)
+            law = power_law_samples(classes)
+            if law > 0:
+                rows.append(f"# forecast: ~{law:,} by the power law of the pass's Good-Turing curve over its "
+                            f"last half (P0 ~ k^{b:.2f}; pessimistic on short tails)")
     return "\n".join(rows)
 
 
@@ -552,7 +623,8 @@ from .logs import (  # noqa: E402
     log_path,
 )
 
-__all__ = ["DiscoverLog", "ResumeLog", "archived_discovery", "archived_discovery_paths", "atomic_write_json",
-           "build", "check", "compare_passes", "completeness", "decimal", "discover_log_path", "discover_runs_path",
-           "discovery_classes",
-           "discovery_passes", "entry", "entry_cell", "load", "log_path", "provenance", "seed_versions", "table"]
+__all__ = ["DiscoverLog", "ResumeLog", "accepted_classes", "archived_discovery", "archived_discovery_paths",
+           "atomic_write_json", "build", "check", "compare_passes", "completeness", "coverage_decay", "decimal",
+           "discover_log_path", "discover_runs_path", "discovery_classes", "discovery_passes", "entry", "entry_cell",
+           "good_turing_curve", "load", "log_path", "pass_classes", "power_law_fit", "power_law_samples", "provenance",
+           "samples_to_complete", "seed_versions", "table", "unseen_after"]

@@ -22,23 +22,11 @@ import sys
 from pathlib import Path
 
 import numpy as np
-from discovery_rates import BCS, catalog_paths, pass_log  # its sibling: the passes and their logs
+from discovery_rates import BCS, catalog_paths  # its sibling: the passes
 
 ROOT = Path(__file__).resolve().parents[1]
 DEFAULT_OUT = ROOT / "docs" / "figures" / "discovery_curves.png"
 FLOOR = 1e-7        # bottom of the Good-Turing axis
-
-
-def accepted_classes(cat: dict, classes: list) -> list:
-    """The catalog class of every accepted sample of a discovery log, in order (repairs applied)."""
-    into = {r["id"]: r["into"] for r in cat.get("repaired", [])}
-    ids = {e["id"] for e in cat["packings"]}
-    out = []
-    for c in classes:
-        c = into.get(c, c)
-        if c in ids:
-            out.append(c)
-    return out
 
 
 def checkpoints(n: int, points: int) -> list:
@@ -53,7 +41,7 @@ def curve(cat: dict, classes: list, points: int = 60) -> list:
     """Completeness after the first n accepted samples, at `checkpoints`: dicts with ``samples``,
     ``classes``, ``singletons``, ``good_turing_unseen``, ``chao1`` and ``paper_reached`` (paper-pass
     classes reached by then)."""
-    from enumjam.catalog import completeness
+    from enumjam.catalog import accepted_classes, completeness
 
     acc = accepted_classes(cat, classes)
     paper = {e["id"] for e in cat["packings"] if e["count"] > 0}
@@ -80,7 +68,7 @@ def passes() -> list:
         cat = C.load(path)
         if not cat.get("discover_samples"):
             continue
-        classes, version = pass_log(path, cat)
+        classes, version = C.pass_classes(path, cat)
         if classes:
             out.append((cat, classes, version))
     return out

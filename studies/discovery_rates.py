@@ -20,12 +20,12 @@ docs/discovery.md; otherwise prints them.
 from __future__ import annotations
 
 import json
+import math
 import sys
 from collections import Counter
 from pathlib import Path
 
 from enumjam import catalog as C
-from enumjam.logs import RUN_OPTIONS
 from enumjam.report import table as md_table
 from enumjam.report import write_section
 
@@ -38,10 +38,6 @@ def runs(path: Path) -> list:
     return [json.loads(line) for line in f.read_text().splitlines() if line.strip()] if f.exists() else []
 
 
-def pass_log(path: Path, cat: dict) -> tuple:
-    """(class per sample, sampler version) of the current discovery pass (a cut last line left out)."""
-    meta = {k: cat[k] for k in RUN_OPTIONS}
-    return C.discovery_classes(C.discover_log_path(path), meta)
 
 
 def last_new(cat: dict, classes: list, window: int = 100_000):
@@ -60,30 +56,39 @@ def last_new(cat: dict, classes: list, window: int = 100_000):
 
 
 def forecast(cat: dict, classes: list) -> tuple:
-    """(samples the pass needs for Good-Turing < `C.COMPLETE_P0`, "-" when its estimate is already below
-    or the extrapolation cannot tell; "predicted / observed" unseen probability at the pass's end as
-    forecast from its first half, "-" when that half gives nothing to extrapolate from).  Sample counts
-    are accepted samples (rejected and failed ones left out), as for the Good-Turing estimate."""
+    """(samples the pass needs for Good-Turing < `C.COMPLETE_P0` by the coverage extrapolation and by the
+    power law of its Good-Turing curve, "-" when its estimate is already below or the forecast cannot
+    tell; each forecast's "predicted / observed" unseen probability at the pass's end as made from its
+    first half, "-" when that half gives nothing to extrapolate from).  Sample counts are accepted
+    samples (rejected and failed ones left out), as for the Good-Turing estimate."""
     counts = [e.get("discover_count", 0) for e in cat["packings"]]
     n = sum(counts)
-    need = "-"
-    if cat["completeness"]["good_turing_unseen"] >= C.COMPLETE_P0:
+    observed = cat["completeness"]["good_turing_unseen"]
+    need = law = "-"
+    acc = C.accepted_classes(cat, classes)
+    if observed >= C.COMPLETE_P0:
         total = C.samples_to_complete(counts, n)
         need = f"{total:,}" if total > n else "-"
+        b, _ = C.power_law_fit(acc)
+        total = C.power_law_samples(acc)
+        law = f"{total:,} (k^{b:.2f})" if total > n else "-"
     early = list(Counter(c for c in classes[:len(classes) // 2] if c >= 0).values())
     half = sum(early)
     A = C.coverage_decay(early, half)
-    if A is None or not 0.0 < A < 1.0:
-        return need, "-"
-    predicted = C.unseen_after(early, half, sum(1 for c in classes if c >= 0) - half)
-    return need, f"{predicted:.1e} / {cat['completeness']['good_turing_unseen']:.1e}"
+    coverage = "-"
+    if A is not None and 0.0 < A < 1.0:
+        predicted = C.unseen_after(early, half, sum(1 for c in classes if c >= 0) - half)
+        coverage = f"{predicted:.1e} / {observed:.1e}"
+    b, a = C.power_law_fit(acc[:len(acc) // 2])
+    power = "-" if b != b else f"{math.exp(a) * len(acc) ** b:.1e} / {observed:.1e}"
+    return need, law, coverage, power
 
 
 def row(path: Path, cat: dict) -> list | None:
     """The rates row of the catalog ``cat`` read from ``path`` (None without a discovery pass)."""
     if not cat.get("discover_samples"):
         return None
-    classes, version = pass_log(path, cat)
+    classes, version = C.pass_classes(path, cat)
     rs = [r for r in runs(path) if r.get("discover_version", 1) == version]     # this pass's parts only
     cpu = sum(r["cpu_s"] for r in rs)
     done = sum(r["samples"][1] - r["samples"][0] for r in rs)
@@ -96,15 +101,17 @@ def row(path: Path, cat: dict) -> list | None:
     def comp(c):
         return f"{c['singletons']} / {c['good_turing_unseen']:.1e} / {c['chao1']:.1f}"
 
-    need, backtest = forecast(cat, classes)
+    need, law, coverage, power = forecast(cat, classes)
     return [cat["bc"], cat["n"], f"{cat['discover_samples']:,}", len(cat["packings"]), rate, per_min,
-            "-" if tail is None else tail, comp(b), comp(a), "yes" if a["complete"] else "no", need, backtest]
+            "-" if tail is None else tail, comp(b), comp(a), "yes" if a["complete"] else "no", need, law,
+            coverage, power]
 
 
 HEADER = ["bc", "N", "discovery samples", "packings", "samples / CPU s", "new classes / CPU min",
           "new in the last 10^5 samples", "before: singletons / Good-Turing / Chao1 (paper pass)",
-          "after (discovery)", "complete", "forecast: samples for Good-Turing < 1e-5",
-          "backtest from half the pass: predicted / observed unseen at its end"]
+          "after (discovery)", "complete", "forecast: samples for Good-Turing < 1e-5 (coverage)",
+          "forecast (power law of the Good-Turing curve, its exponent)",
+          "backtest from half the pass, coverage: predicted / observed unseen at its end", "backtest, power law"]
 
 
 def catalog_paths() -> list:

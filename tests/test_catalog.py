@@ -1,5 +1,6 @@
 """Sampling runs: resume after a kill, local workers and dask give the catalog of a serial run."""
 import json
+import math
 import signal
 import subprocess
 import sys
@@ -159,6 +160,62 @@ def test_the_coverage_extrapolation_predicts_the_unseen_probability_of_a_longer_
         assert lo < np.mean(pred) / np.mean(true) < hi
 
 
+def test_the_power_law_of_the_good_turing_curve():
+    """`good_turing_curve` is f1(k) / k of the first k accepted samples (negative classes left out);
+    `power_law_samples` is the least k where the fitted line e^a k^b drops below p0, n when the pass is
+    already below (no singleton at all), -1 when the curve is zero somewhere in the fitted range or does
+    not fall."""
+    cls = [0, -1, 1, 0, 2, 3, 3, -1, 4]            # accepted: 0 1 0 2 3 3 4, singletons 1, 2, 4 at the end
+    assert list(C.good_turing_curve(cls, [1, 2, 3, 7])) == [1.0, 1.0, 1 / 3, 3 / 7]
+    rng = np.random.default_rng(0)
+    p = np.arange(1, 20_001) ** -1.5
+    draw = rng.choice(len(p), size=50_000, p=p / p.sum())
+    b, a = C.power_law_fit(draw)
+    p0 = C.good_turing_curve(draw, [len(draw)])[0] / 3
+    k = C.power_law_samples(draw, p0)
+    assert b < 0 and k > len(draw) and math.exp(a) * k ** b < p0 <= math.exp(a) * (k - 1) ** b
+    assert C.power_law_samples(draw, 0.5) == len(draw)         # Good-Turing far below 0.5 already
+    assert C.power_law_samples([0, 0, 1, 1] * 10, 1e-5) == 40                 # no singleton: below already
+    assert math.isnan(C.power_law_fit([0] * 20 + [1])[0]) and C.power_law_samples([0] * 20 + [1]) == -1
+    assert C.power_law_samples(list(range(50))) == -1                          # P0 = 1 throughout: b = 0
+
+
+def test_the_power_law_forecast_against_the_truth():
+    """On a Zipf tail (p_i ~ i^-1.5, 10^6 classes) the expected unseen probability after k samples is
+    U(k) = sum_i p_i (1 - p_i)^k exactly.  Fitted over the last half of passes of n = 2 x 10^5, the power
+    law forecasts U(4n) and U(10n) within 15 % on average over six passes (measured 3 and 5 %), where the
+    coverage extrapolation is too low by more than 1.5x at 4n and 5x at 10n (measured 0.60, 0.11): the
+    reason both are reported.  For 500 equally likely classes (an exponential, not a power-law, decay)
+    the power law is pessimistic: above U at m = n (measured 3x)."""
+    K, n = 10**6, 200_000
+    p = np.arange(1, K + 1) ** -1.5
+    p /= p.sum()
+    cdf = np.cumsum(p)
+    rng = np.random.default_rng(1)
+
+    def U(k):
+        return float((p * np.exp(k * np.log1p(-p))).sum())
+
+    law, cov = {4: [], 10: []}, {4: [], 10: []}
+    for _ in range(6):
+        draw = np.minimum(np.searchsorted(cdf, rng.random(n)), K - 1)
+        b, a = C.power_law_fit(draw)
+        counts = np.bincount(draw)
+        counts = list(counts[counts > 0])
+        for f in law:
+            law[f].append(math.exp(a) * (f * n) ** b)
+            cov[f].append(C.unseen_after(counts, n, (f - 1) * n))
+    for f, low in ((4, 1.5), (10, 5.0)):
+        assert abs(np.mean(law[f]) / U(f * n) - 1) < 0.15
+        assert np.mean(cov[f]) * low < U(f * n)
+    K, n = 500, 1000
+    pred, true = [], (1 - 1 / K) ** (2 * n)
+    for _ in range(50):
+        b, a = C.power_law_fit(rng.integers(0, K, n))
+        pred.append(math.exp(a) * (2 * n) ** b)
+    assert np.mean(pred) > true
+
+
 def test_completeness_estimates_behave():
     c = C.completeness([5, 3, 9], 17)
     assert c["singletons"] == 0 and c["chao1"] == 3 and c["good_turing_unseen"] == 0 and c["complete"]
@@ -271,6 +328,14 @@ def test_the_table_forecasts_the_samples_an_incomplete_catalog_needs():
             assert need > cat["discover_samples"]
             counts = [e["discover_count"] for e in cat["packings"]]
             assert C.unseen_after(counts, cat["discover_samples"], need - cat["discover_samples"]) < C.COMPLETE_P0
+            # the command adds the power law of the pass's Good-Turing curve, read from its log
+            r = subprocess.run([sys.executable, "-m", "enumjam", "catalog", str(path)], capture_output=True,
+                               text=True, check=True)
+            *_, coverage, law = r.stdout.splitlines()
+            assert coverage == last and "power law" in law
+            acc = C.accepted_classes(cat, C.pass_classes(path, cat)[0])
+            assert len(acc) == sum(counts)
+            assert int(law.split("~")[1].split()[0].replace(",", "")) == C.power_law_samples(acc) > need
 
 
 def test_the_summary_of_the_committed_catalogs_reads_each_file():

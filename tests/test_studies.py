@@ -6,6 +6,7 @@ import importlib
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 STUDIES = Path(__file__).resolve().parents[1] / "studies"
@@ -137,9 +138,10 @@ def test_the_rates_table_backtests_each_pass_from_its_own_log(study):
         r = rates.row(path, cat)
         if r is None:
             continue
+        need, law, coverage, power = r[-4:]
         if cat["completeness"]["good_turing_unseen"] < C.COMPLETE_P0:
-            assert r[-2] == "-"
-        if r[-1] == "-":
+            assert need == law == "-"
+        if coverage == "-":
             continue
         lines = C.discover_log_path(path).read_text().splitlines()
         assert json.loads(lines[0])["type"] == "meta"
@@ -153,7 +155,14 @@ def test_the_rates_table_backtests_each_pass_from_its_own_log(study):
         f2 = sum(1 for v in counts.values() if v == 2)
         A = (n - 1) * f1 / ((n - 1) * f1 + 2 * f2)
         m = sum(1 for c in classes if c >= 0) - n
-        assert r[-1].split(" / ")[0] == f"{f1 / n * A ** (m + 1):.1e}"
+        assert coverage.split(" / ")[0] == f"{f1 / n * A ** (m + 1):.1e}"
+        # the power law through the Good-Turing curve of the first half of the accepted samples
+        acc = C.accepted_classes(cat, classes)
+        half = np.array(acc[:len(acc) // 2])
+        ks = np.unique(np.geomspace(len(half) / 2, len(half), 40).astype(int))
+        gt = [sum(1 for v in np.bincount(half[:k]) if v == 1) / k for k in ks]
+        b, a = np.polyfit(np.log(ks), np.log(gt), 1)
+        assert power.split(" / ")[0] == f"{np.exp(a) * len(acc) ** b:.1e}"
         checked += 1
     assert checked >= 2
 

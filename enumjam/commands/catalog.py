@@ -52,7 +52,7 @@ def summary(files: list, names: list, title: str) -> None:
 
 
 def run(args):
-    from ..catalog import load, table
+    from ..catalog import accepted_classes, load, pass_classes, table
     from ..errors import EnumjamError
     from ..library import catalog_files, catalog_root, resolve
 
@@ -69,10 +69,13 @@ def run(args):
             raise EnumjamError(f"no catalog files (N<n>.json) under {folder}/ (give a catalog file or folder)")
         summary(files, [str(f) for f in files], f"# catalogs under {folder}")
         return 0
-    cat = load(resolve(args.path))
+    path = resolve(args.path)
+    cat = load(path)
     if args.json:
         import json
         print(json.dumps(cat, indent=1))
     else:
-        print(table(cat))
+        incomplete = "discover_samples" in cat and not cat["completeness"]["complete"]
+        classes = pass_classes(path, cat)[0] if incomplete else None
+        print(table(cat, accepted_classes(cat, classes) if classes else None))
     return 0
