@@ -26,8 +26,8 @@ Completeness (species-richness estimators over the sample counts of the S classe
     A = (n - 1) f1 / ((n - 1) f1 + 2 f2) (`coverage_decay`, `unseen_after`, `samples_to_complete`),
     optimistic on a long tail; and a power law fitted to the Good-Turing curve of the pass in sampling
     order, P0(k) = e^a k^b over its last half (`good_turing_curve`, `power_law_fit`,
-    `power_law_samples`), right on a Zipf tail and pessimistic on a short one: the two bracket the
-    samples a pass still needs.
+    `power_law_samples`), right on a Zipf tail and pessimistic on a shorter one: two estimates of the
+    samples a pass still needs, neither a bound.
 """
 from __future__ import annotations
 
@@ -148,7 +148,8 @@ def power_law_fit(classes, start: float = 0.5, points: int = 40) -> tuple:
 def power_law_samples(classes, p0: float = COMPLETE_P0, start: float = 0.5) -> int:
     """Samples in all (accepted) at which the power law of `power_law_fit` puts the unseen probability
     below ``p0``: the least k >= n with e^a k^b < p0; n when the Good-Turing estimate of the whole pass
-    already is below p0; -1 when the law cannot tell (no singleton in the fitted range, or b >= 0)."""
+    already is below p0; -1 when the law cannot tell (no singleton in the fitted range, a curve that
+    hardly falls, b > -1e-3, or a forecast beyond 10^15 samples)."""
     import math
 
     cl = np.asarray(classes, dtype=np.int64)
@@ -158,9 +159,12 @@ def power_law_samples(classes, p0: float = COMPLETE_P0, start: float = 0.5) -> i
     if good_turing_curve(cl, [n])[0] < p0:
         return n
     b, a = power_law_fit(cl, start)
-    if not b < 0:           # nan or a curve that does not fall
+    if not b < -1e-3:       # nan, or a curve that does not fall (a pass of singletons)
         return -1
-    return max(n, math.floor(math.exp((math.log(p0) - a) / b)) + 1)
+    t = (math.log(p0) - a) / b          # ln k where the line crosses p0
+    if t > math.log(1e15):
+        return -1
+    return max(n, math.floor(math.exp(t)) + 1)
 
 
 def compare_passes(cat: dict) -> dict:
@@ -596,7 +600,7 @@ def table(cat: dict, classes=None) -> str:
         if classes is not None:
             b, _ = power_law_fit(classes)
             law = power_law_samples(classes)
-            if law > 0:
+            if law > len(classes):
                 rows.append(f"# forecast: ~{law:,} by the power law of the pass's Good-Turing curve over its "
                             f"last half (P0 ~ k^{b:.2f}; pessimistic on short tails)")
     return "\n".join(rows)

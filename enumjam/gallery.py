@@ -84,27 +84,30 @@ def companion_of(doc, cat: dict) -> bool:
 
 
 def find_mechanics(catalog_file: Path, mechanics_dir: Path | None = None, cat: dict | None = None) -> dict | None:
-    """The mechanics companion of a catalog: ``N<n>.fixed.mechanics.json``
-    (the default rest-length reading; also the older names ``N<n>.mechanics.json`` and, beside the catalog,
-    ``<stem>.mechanics.json``) under ``<mechanics_dir>/<bc>/`` or ``<mechanics_dir>/`` when a folder is
-    given, and beside the catalog file; without a folder also analyze's default place, the user cache
-    (`commands.analyze.companion_path`, ``N<n>.fixed.<key>.mechanics.json``: this catalog's key, and the
-    keys of the same catalog before it gained packings).  Of the files found and computed from this catalog
-    (`companion_of`: a file of another catalog, or one that does not parse, is passed over), the newest one
-    that accounts for every packing of the catalog (analysed or skipped), else the newest one; None when
-    there is none."""
+    """The mechanics companion of a catalog: ``N<n>.fixed.mechanics.json`` or
+    ``N<n>.fixed.<key>.mechanics.json`` (the default rest-length reading; `commands.analyze.companion_path`
+    names a companion by its catalog's content key; also the older names ``N<n>.mechanics.json`` and,
+    beside the catalog, ``<stem>.mechanics.json``) under ``<mechanics_dir>/<bc>/`` or ``<mechanics_dir>/``
+    when a folder is given, and beside the catalog file; without a folder also analyze's default place,
+    the user cache (every key there: this catalog's, and those of the same catalog before it gained
+    packings).  Of the files found and computed from this catalog (`companion_of`: a file of another
+    catalog, or one that does not parse, is passed over), the newest one that accounts for every packing
+    of the catalog (analysed or skipped), else the newest one; None when there is none."""
     from .commands.analyze import companion_dir
 
     catalog_file = Path(catalog_file)
     cat = cat if cat is not None else json.loads(catalog_file.read_text())
     bc, n = str(cat.get("bc")), cat.get("n")
     names = [f"N{n}.fixed.mechanics.json", f"N{n}.mechanics.json"]
-    cands = [d / m for d in (mechanics_dir / bc, mechanics_dir) for m in names] if mechanics_dir else []
+    keyed = f"N{n}.fixed.*.mechanics.json"          # analyze's default names, one per catalog content
+    cands = ([d / m for d in (mechanics_dir / bc, mechanics_dir) for m in names]
+             + [c for d in (mechanics_dir / bc, mechanics_dir) for c in sorted(d.glob(keyed))]
+             if mechanics_dir else [])
     cands += [catalog_file.with_name(m) for m in names + [catalog_file.stem + ".fixed.mechanics.json",
                                                            catalog_file.stem + ".mechanics.json"]]
     if not mechanics_dir:
         cache = companion_dir(cat)
-        cands += sorted(cache.glob(f"N{n}.fixed.*.mechanics.json")) + [cache / names[0]]
+        cands += sorted(cache.glob(keyed)) + [cache / names[0]]
     ids = {e["id"] for e in cat["packings"]}
     best, best_rank = None, None
     for c in dict.fromkeys(cands):

@@ -8,11 +8,12 @@ classes before and after, wall and CPU seconds) summed into samples per CPU seco
 CPU minute, the packings new to the catalog among the last 10^5 samples (how fast discovery still
 finds packings), and
 completeness before (the paper pass's 10^4 samples: `completeness_paper`) and after (the discovery
-samples: `completeness`), and for a pass not yet complete the forecast of the samples it needs
-(`enumjam.catalog.samples_to_complete`, the Chao-Jost coverage extrapolation of its discovery counts)
-beside a backtest of that forecast: made from the first half of the pass's log, the unseen probability
-it predicted for the end of the pass (counted on the log as sampled, before any class's verdict) against
-the Good-Turing estimate the catalog file records there.  A second table (<!-- tail --> block) says
+samples: `completeness`), and for a pass not yet complete two forecasts of the samples it needs: the
+Chao-Jost coverage extrapolation of its discovery counts (`enumjam.catalog.samples_to_complete`) and the
+power law of its Good-Turing curve over the last half of the pass (`power_law_samples`), each beside a
+backtest: made from the first half of the pass's accepted samples (`accepted_classes`: the log's
+classes with the catalog's verdicts applied), the unseen probability it predicted for the end of the
+pass against the Good-Turing estimate the catalog file records there.  A second table (<!-- tail --> block) says
 what the rarest packings are: the classes reached once against those reached at least 10 times.
 Passes run before the record existed have no rates ("-").  --write replaces both blocks of
 docs/discovery.md; otherwise prints them.
@@ -36,8 +37,6 @@ BCS = ("pbc", "fxw", "flw")
 def runs(path: Path) -> list:
     f = C.discover_runs_path(path)
     return [json.loads(line) for line in f.read_text().splitlines() if line.strip()] if f.exists() else []
-
-
 
 
 def last_new(cat: dict, classes: list, window: int = 100_000):
@@ -72,14 +71,14 @@ def forecast(cat: dict, classes: list) -> tuple:
         b, _ = C.power_law_fit(acc)
         total = C.power_law_samples(acc)
         law = f"{total:,} (k^{b:.2f})" if total > n else "-"
-    early = list(Counter(c for c in classes[:len(classes) // 2] if c >= 0).values())
-    half = sum(early)
+    half = len(acc) // 2
+    early = list(Counter(acc[:half]).values())
     A = C.coverage_decay(early, half)
     coverage = "-"
     if A is not None and 0.0 < A < 1.0:
-        predicted = C.unseen_after(early, half, sum(1 for c in classes if c >= 0) - half)
+        predicted = C.unseen_after(early, half, len(acc) - half)
         coverage = f"{predicted:.1e} / {observed:.1e}"
-    b, a = C.power_law_fit(acc[:len(acc) // 2])
+    b, a = C.power_law_fit(acc[:half])
     power = "-" if b != b else f"{math.exp(a) * len(acc) ** b:.1e} / {observed:.1e}"
     return need, law, coverage, power
 

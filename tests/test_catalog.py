@@ -178,6 +178,7 @@ def test_the_power_law_of_the_good_turing_curve():
     assert C.power_law_samples([0, 0, 1, 1] * 10, 1e-5) == 40                 # no singleton: below already
     assert math.isnan(C.power_law_fit([0] * 20 + [1])[0]) and C.power_law_samples([0] * 20 + [1]) == -1
     assert C.power_law_samples(list(range(50))) == -1                          # P0 = 1 throughout: b = 0
+    assert C.power_law_samples(list(range(1000)) + [0, 1, 2, 3]) == -1        # b ~ -2e-3: beyond 10^15
 
 
 def test_the_power_law_forecast_against_the_truth():
@@ -336,6 +337,27 @@ def test_the_table_forecasts_the_samples_an_incomplete_catalog_needs():
             acc = C.accepted_classes(cat, C.pass_classes(path, cat)[0])
             assert len(acc) == sum(counts)
             assert int(law.split("~")[1].split()[0].replace(",", "")) == C.power_law_samples(acc) > need
+
+
+def test_the_power_law_forecast_reads_only_the_catalogs_own_whole_log(tmp_path):
+    """A copy of pbc N = 10 beside a log that is cut short, or beside another catalog's log, prints its
+    table with the coverage forecast alone (exit 0): the power law is drawn only from the log of exactly
+    the catalog's accepted samples."""
+    import shutil
+
+    root = Path(__file__).resolve().parent.parent / "catalog"
+    for case in ("cut", "foreign"):
+        d = tmp_path / case
+        d.mkdir()
+        shutil.copy(root / "pbc" / "N10.json", d / "N10.json")
+        shutil.copy(root / "pbc" / "N10.log.jsonl", d / "N10.log.jsonl")
+        src = root / ("pbc/N10" if case == "cut" else "flw/N8")
+        lines = Path(str(src) + ".discover.log").read_text().splitlines(keepends=True)
+        (d / "N10.discover.log").write_text("".join(lines[:1000] if case == "cut" else lines))
+        r = subprocess.run([sys.executable, "-m", "enumjam", "catalog", str(d / "N10.json")], capture_output=True,
+                           text=True)
+        assert r.returncode == 0 and r.stderr == ""
+        assert r.stdout.splitlines()[-1].startswith("# forecast: ~") and "power law" not in r.stdout
 
 
 def test_the_summary_of_the_committed_catalogs_reads_each_file():

@@ -334,3 +334,5 @@ def test_analyze_of_another_catalog_of_the_same_n_keeps_the_first_companion(tmp_
     assert find_mechanics(cat4) == json.loads(first)
     ids = [p["id"] for p in find_mechanics(copy)["packings"]]
     assert last["id"] not in ids and ids == [p["id"] for p in json.loads(first)["packings"] if p["id"] != last["id"]]
+    # --mechanics pointed at that folder (or a copy of it) finds the keyed names too
+    assert find_mechanics(cat4, tmp_path / "cache" / "enumjam" / "mechanics") == json.loads(first)

@@ -123,10 +123,11 @@ def test_the_rattler_study_finds_the_state_a_rattler_propped(study):
 
 
 def test_the_rates_table_backtests_each_pass_from_its_own_log(study):
-    """studies/discovery_rates.py over the committed catalogs: the backtest's predicted value is the
-    Chao-Jost formula on the first half of the pass's discovery log, recomputed here from the log file
-    itself (line i + 2 is sample i's class; negative: rejected or failed), and a pass whose Good-Turing
-    estimate is below the bound gets no forecast."""
+    """studies/discovery_rates.py over the committed catalogs: the backtests' predicted values are the
+    Chao-Jost formula and the power law through the Good-Turing curve on the first half of the pass's
+    accepted samples, recomputed here from the log file itself (line i + 2 is sample i's class;
+    negative: rejected or failed; the catalog's verdicts applied), and a pass whose Good-Turing estimate
+    is below the bound gets no forecast."""
     import json
 
     from enumjam import catalog as C
@@ -146,18 +147,18 @@ def test_the_rates_table_backtests_each_pass_from_its_own_log(study):
         lines = C.discover_log_path(path).read_text().splitlines()
         assert json.loads(lines[0])["type"] == "meta"
         classes = [int(x) for x in lines[1:]]
+        acc = C.accepted_classes(cat, classes)
+        assert len(acc) == sum(e["discover_count"] for e in cat["packings"])
         counts = {}
-        for c in classes[:len(classes) // 2]:
-            if c >= 0:
-                counts[c] = counts.get(c, 0) + 1
+        for c in acc[:len(acc) // 2]:
+            counts[c] = counts.get(c, 0) + 1
         n = sum(counts.values())
         f1 = sum(1 for v in counts.values() if v == 1)
         f2 = sum(1 for v in counts.values() if v == 2)
         A = (n - 1) * f1 / ((n - 1) * f1 + 2 * f2)
-        m = sum(1 for c in classes if c >= 0) - n
+        m = len(acc) - n
         assert coverage.split(" / ")[0] == f"{f1 / n * A ** (m + 1):.1e}"
         # the power law through the Good-Turing curve of the first half of the accepted samples
-        acc = C.accepted_classes(cat, classes)
         half = np.array(acc[:len(acc) // 2])
         ks = np.unique(np.geomspace(len(half) / 2, len(half), 40).astype(int))
         gt = [sum(1 for v in np.bincount(half[:k]) if v == 1) / k for k in ks]

@@ -8,6 +8,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from ..errors import EnumjamError
+
 
 def register(sub):
     p = sub.add_parser("catalog", help="print a catalog as a table",
@@ -29,7 +31,6 @@ def summary(files: list, names: list, title: str) -> None:
     """One line per catalog file: paper-pass and discovery-pass samples, packings by stability, and the
     completeness estimates (on the discovery samples when there are any)."""
     from ..catalog import load
-    from ..errors import EnumjamError
 
     width = max(10, max(len(s) for s in names))
     print(title)
@@ -51,9 +52,25 @@ def summary(files: list, names: list, title: str) -> None:
         raise EnumjamError(f"{bad} of {len(files)} catalog files are corrupt (listed above)")
 
 
+def forecast_classes(path, cat: dict):
+    """The accepted classes of the catalog's current discovery pass, in sampling order, for the power-law
+    forecast of `enumjam.catalog.table`: only when the catalog needs a forecast (Good-Turing not below
+    the bound) and its discovery log beside it is its own and holds exactly its accepted samples; None
+    otherwise (the table then shows the coverage forecast alone)."""
+    from ..catalog import COMPLETE_P0, accepted_classes, pass_classes
+
+    if "discover_samples" not in cat or cat["completeness"]["good_turing_unseen"] < COMPLETE_P0:
+        return None
+    try:
+        classes = pass_classes(path, cat)[0]
+    except EnumjamError:                # another catalog's log beside a copied file
+        return None
+    acc = accepted_classes(cat, classes or [])
+    return acc if acc and len(acc) == sum(e.get("discover_count", 0) for e in cat["packings"]) else None
+
+
 def run(args):
-    from ..catalog import accepted_classes, load, pass_classes, table
-    from ..errors import EnumjamError
+    from ..catalog import load, table
     from ..library import catalog_files, catalog_root, resolve
 
     if args.path is None or Path(args.path).is_dir():
@@ -75,7 +92,5 @@ def run(args):
         import json
         print(json.dumps(cat, indent=1))
     else:
-        incomplete = "discover_samples" in cat and not cat["completeness"]["complete"]
-        classes = pass_classes(path, cat)[0] if incomplete else None
-        print(table(cat, accepted_classes(cat, classes) if classes else None))
+        print(table(cat, forecast_classes(path, cat)))
     return 0

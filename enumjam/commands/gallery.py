@@ -13,9 +13,9 @@ def register(sub):
                    help="only this catalog (file or committed name such as fxw/N4); repeatable "
                         "(default: every committed catalog)")
     p.add_argument("--mechanics", metavar="DIR",
-                   help="folder of mechanics companions <bc>/N<n>.fixed.mechanics.json (default: beside each catalog, "
-                        "then where `enumjam analyze` writes them, <cache>/enumjam/mechanics/<bc>/N<n>.fixed.<key>."
-                        "mechanics.json)")
+                   help="folder of mechanics companions <bc>/N<n>.fixed[.<key>].mechanics.json (default: "
+                        "beside each catalog, then where `enumjam analyze` writes them, "
+                        "<cache>/enumjam/mechanics/<bc>/N<n>.fixed.<key>.mechanics.json)")
     return p
 
 
