@@ -13,8 +13,9 @@ own ``completeness``, which the last point of each curve reproduces).
 The figure: one column per boundary; top, packings reached against discovery samples (log-log; dotted,
 the paper pass's class count, which the dashed curve of paper classes reached must meet); bottom, the
 Good-Turing unseen probability with the completeness threshold 1e-5 (P0 = 0, no singleton, is off the
-log axis: the curve breaks there, and a triangle at the bottom marks a pass that ends so).
-Prints a table of the end points.
+log axis: the curve breaks there, and a triangle at the bottom marks a pass that ends so); from the end
+of a pass not yet complete, its two forecasts down to the threshold (`forecasts`: dotted, the coverage
+extrapolation; dashed, the power law of its curve).  Prints a table of the end points.
 """
 from __future__ import annotations
 
@@ -59,6 +60,32 @@ def curve(cat: dict, classes: list, points: int = 60) -> list:
     return out
 
 
+def forecasts(cat: dict, classes: list, points: int = 40) -> dict:
+    """For a pass whose Good-Turing estimate is not below the bound, the two forecasts of how it falls
+    (docs/discovery.md, *Completeness of the committed passes*) as curves from its end to where each
+    crosses the bound: ``coverage`` the Chao-Jost extrapolation of its counts (`unseen_after`),
+    ``power`` the line fitted through its Good-Turing curve over its last half (`power_law_fit`); a
+    forecast that cannot tell is left out.  {} for a pass below the bound."""
+    from enumjam import catalog as C
+
+    if cat["completeness"]["good_turing_unseen"] < C.COMPLETE_P0:
+        return {}
+    acc = C.accepted_classes(cat, classes)
+    counts = [e.get("discover_count", 0) for e in cat["packings"]]
+    n = sum(counts)
+    out = {}
+    need = C.samples_to_complete(counts, n)
+    if need > n:
+        xs = np.geomspace(n, need, points)
+        out["coverage"] = (xs, np.array([C.unseen_after(counts, n, int(k) - n) for k in xs]))
+    law = C.power_law_samples(acc)
+    if law > n:
+        b, a = C.power_law_fit(acc)
+        xs = np.geomspace(n, law, points)
+        out["power"] = (xs, np.exp(a) * xs ** b)
+    return out
+
+
 def passes() -> list:
     """(catalog, class per discovery sample, sampler version) of every committed discovery pass."""
     from enumjam import catalog as C
@@ -86,7 +113,7 @@ def figure(rows: list, out: Path) -> None:
     fig, ax = plt.subplots(2, len(BCS), figsize=(13, 7.5), sharex=True, sharey="row", constrained_layout=True)
     for col, bc in enumerate(BCS):
         top, bot = ax[0, col], ax[1, col]
-        for cat, cv, version in (r for r in rows if r[0]["bc"] == bc):
+        for cat, cv, version, fc in (r for r in rows if r[0]["bc"] == bc):
             n = cat["n"]
             x = np.array([p["samples"] for p in cv])
             lab = f"N = {n} (version {version})"
@@ -98,6 +125,9 @@ def figure(rows: list, out: Path) -> None:
             gt = np.array([p["good_turing_unseen"] for p in cv], dtype=float)
             gt[gt <= 0] = np.nan
             bot.plot(x, gt, color=colour[n], lw=1.5, marker=".", ms=3, label=lab)
+            for kind, ls in (("coverage", ":"), ("power", "--")):
+                if kind in fc:
+                    bot.plot(*fc[kind], color=colour[n], lw=1.3, ls=ls)
             if cv and cv[-1]["singletons"] == 0:      # the pass ends with no singleton: P0 = 0
                 bot.plot([x[-1]], [FLOOR * 1.6], color=colour[n], marker="v", ms=8, ls="none")
         top.set_xscale("log")
@@ -113,8 +143,10 @@ def figure(rows: list, out: Path) -> None:
         labels = [h.get_label() for h in handles[:-3]] + ["packings reached", "paper classes reached",
                                                             "paper pass: its classes"]
         top.legend(handles, labels, fontsize=7.5, loc="upper left")
-        bot.legend([Line2D([], [], color="grey", marker="v", ls="none")], ["ends with no singleton (P0 = 0)"],
-                   fontsize=7.5, loc="upper right")
+        bot.legend([Line2D([], [], color="grey", marker="v", ls="none"), Line2D([], [], color="grey", ls=":"),
+                    Line2D([], [], color="grey", ls="--")],
+                   ["ends with no singleton (P0 = 0)", "forecast: coverage extrapolation",
+                    "forecast: power law of the curve"], fontsize=7.5, loc="upper right")
         top.grid(True, which="major", alpha=0.3)
         bot.grid(True, which="major", alpha=0.3)
     ax[0, 0].set_ylabel("distinct packings reached")
@@ -143,10 +175,11 @@ def main(argv=None) -> int:
     if args.out.suffix.lower() != ".png":
         print(f"discovery_curves.py: --out must be a .png file, got {str(args.out)!r}", file=sys.stderr)
         return 2
-    rows = [(cat, curve(cat, classes, args.points), version) for cat, classes, version in passes()]
+    rows = [(cat, curve(cat, classes, args.points), version, forecasts(cat, classes))
+            for cat, classes, version in passes()]
     figure(rows, args.out)
     body = [[cat["bc"], cat["n"], v, f"{cv[-1]['samples']:,}", cv[-1]["classes"], cv[-1]["paper_reached"],
-             cv[-1]["singletons"], f"{cv[-1]['good_turing_unseen']:.1e}"] for cat, cv, v in rows if cv]
+             cv[-1]["singletons"], f"{cv[-1]['good_turing_unseen']:.1e}"] for cat, cv, v, _ in rows if cv]
     print(table(["bc", "N", "version", "accepted samples", "packings reached", "paper classes reached",
                  "singletons", "Good-Turing"], body))
     print(f"wrote {args.out}")

@@ -99,6 +99,29 @@ def test_a_discovery_curve_ends_at_the_catalogs_own_completeness(study, bc, n):
     assert all(p["paper_reached"] <= p["classes"] for p in cv)
 
 
+def test_the_curves_forecasts_start_at_the_pass_and_cross_the_bound_where_the_forecasts_say(study):
+    """The figure's forecast curves of an incomplete pass (pbc N = 10): the coverage extrapolation starts
+    at the pass's Good-Turing estimate (times A ~ 1) and the power law at its fitted line, both fall,
+    and each ends just below 1e-5 at the samples its forecast names; a complete pass (fxw N = 8) has
+    none."""
+    from enumjam import catalog as C
+
+    dc = study("discovery_curves")
+    for bc, n, has in (("pbc", 10, True), ("fxw", 8, False)):
+        path = STUDIES.parent / "catalog" / bc / f"N{n}.json"
+        cat = C.load(path)
+        fc = dc.forecasts(cat, C.pass_classes(path, cat)[0])
+        assert bool(fc) == has
+        if not has:
+            continue
+        gt = cat["completeness"]["good_turing_unseen"]
+        for kind, (xs, ys) in fc.items():
+            assert (np.diff(xs) > 0).all() and (np.diff(ys) < 0).all()
+            assert ys[-1] < C.COMPLETE_P0 < ys[-2] and abs(ys[0] / gt - 1) < 0.2
+        assert fc["coverage"][0][-1] == pytest.approx(C.samples_to_complete(
+            [e["discover_count"] for e in cat["packings"]], cat["discover_samples"]))
+
+
 def test_a_discovery_curve_counts_a_repaired_class_in_the_class_it_was_repaired_into(study):
     """Class 3 repaired into 1 counts as 1; rejected (-1), failed (-2) and unlisted classes are not
     accepted samples."""
