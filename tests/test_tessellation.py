@@ -174,6 +174,31 @@ def test_linear_equals_shear_on_2x2(asm2, theta):
     np.testing.assert_allclose(na[-1], na_lin[-1], atol=0.05 * scale + 1e-16)
 
 
+def test_the_sparse_path_finds_the_smallest_eigenvalue_of_a_saddle():
+    """`sparse_min_eig` against the dense spectrum on symmetric matrices of 300 DOFs with eigenvalues
+    spread over 1e-4..1 and one of -1e-3, -1e-7 or none below zero: the smallest either way (a
+    shift-invert step nearest zero alone reads 1e-4 for the first saddle and calls it stable)."""
+    import scipy.sparse as sp
+
+    from enumjam.mechanics.solve import sparse_min_eig
+
+    rng = np.random.default_rng(3)
+    m = 300
+    for low in (-1e-3, -1e-7, None):
+        w = np.geomspace(1e-4, 1.0, m)
+        if low is not None:
+            w[0] = low
+        # a sparse orthogonal change of basis: 150 disjoint Givens rotations of random angle
+        Q = np.eye(m)
+        for a, b in rng.permutation(m).reshape(-1, 2):
+            t = rng.uniform(0, np.pi)
+            Q[[a, b]] = np.array([[np.cos(t), -np.sin(t)], [np.sin(t), np.cos(t)]]) @ Q[[a, b]]
+        A = sp.csc_matrix(Q @ np.diag(w) @ Q.T)
+        dense = np.linalg.eigvalsh(A.toarray())[0]
+        assert dense == pytest.approx(w.min(), rel=1e-6, abs=1e-12)
+        assert sparse_min_eig(A) == pytest.approx(dense, rel=1e-6, abs=1e-12)
+
+
 def test_sparse_and_dense_solves_agree(asm2, monkeypatch):
     """The same linear response with the sparse (splu) and the dense (reduced eigen/solve) paths."""
     from enumjam.mechanics import elastic as E

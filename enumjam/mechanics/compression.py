@@ -340,9 +340,10 @@ def with_stiffness(cell: Cell, eps_pb: float | None = None, eps_bb: float | None
                    p_target: float = 1e-7) -> Cell:
     """The packing re-balanced at new eps_pb / eps_bb (paper Fig. of boundary stiffness).
 
-    The walls and L0 are kept, the cell is expanded by d phi/phi = 1e-6 (below every overlap at
-    p ~ 1e-7 ... 1e-6 scale) and re-jammed to ``p_target`` by protocol 1 with the boundary as loaded
-    (flw vertices free).  Whether the contact network survived is for the caller to check.
+    The walls and L0 are kept, the cell is expanded in steps of 1e-5 in length (d phi/phi ~ 2e-5)
+    until its minimized pressure is below ``p_target`` (at most 60 steps), and re-jammed to
+    ``p_target`` by protocol 1 with the boundary as loaded (flw vertices free).  Whether the contact
+    network survived is for the caller to check.
     """
     from ..protocols import jam_cell
     c = cell.copy()

@@ -11,8 +11,8 @@ Small systems (at most ``SPARSE_DOFS`` free DOFs, every single cell) use the den
 its eigen-decomposition (``min_eig``, the singularity test |w| <= ``SINGULAR`` max |w|, and the
 solve) for linear response, a plain LU solve for Newton steps.  Larger ones without rigid modes (assemblies:
 the outer vertices are clamped) use a sparse LU factorisation of H_ff (scipy.sparse.linalg.splu) and
-one shift-invert Lanczos step for the smallest eigenvalue.  A singular matrix (a floppy mode) raises
-an `EnumjamError` with one line, never a bare numpy error.
+`sparse_min_eig` for the smallest eigenvalue.  A singular matrix (a floppy mode) raises an
+`EnumjamError` with one line, never a bare numpy error.
 """
 from __future__ import annotations
 
@@ -26,6 +26,33 @@ from ..errors import EnumjamError
 SINGULAR = 1e-15           # |eigenvalue| below this times the largest one: singular (float64 noise ~1e-16)
 SPARSE_DOFS = 100          # above this many free DOFs (and without rigid modes) the solves are sparse:
 #                            bench_tessellation: sparse 4-86x faster at 146-610 DOFs, 0.4x at 34
+
+
+def sparse_min_eig(A) -> float:
+    """The smallest eigenvalue of a sparse symmetric matrix A (csc).
+
+    Shift-invert Lanczos (scipy eigsh, sigma = s = -1e-9 max |A_ii|) finds the eigenvalue nearest s,
+    which is the smallest only when no eigenvalue lies below s: a saddle with eigenvalues {-1e-3, 1e-4,
+    ...} would read 1e-4.  So first the inertia of A - s I: by Sylvester's law the number of its negative
+    eigenvalues is the number of negative pivots of a symmetric factorisation P (A - s I) P^T = L D L^T,
+    here SuperLU in symmetric mode with diagonal pivots (perm_r == perm_c, D = diag U).  None: the
+    Lanczos value.  Some (or a factorisation that pivoted off the diagonal or broke down): the dense
+    spectrum's smallest, exact."""
+    scale = float(np.abs(A.diagonal()).max()) or 1.0
+    s = -1e-9 * scale
+    shifted = sp.csc_matrix(A - s * sp.identity(A.shape[0], format="csc"))
+    try:
+        lu = spla.splu(shifted, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
+                       options={"SymmetricMode": True})
+        below = int(np.count_nonzero(lu.U.diagonal() < 0.0)) if np.array_equal(lu.perm_r, lu.perm_c) else -1
+    except RuntimeError:            # an exactly singular A - s I: let the dense spectrum say
+        below = -1
+    if below == 0:
+        try:
+            return float(spla.eigsh(A, k=1, sigma=s, which="LM", return_eigenvectors=False)[0])
+        except (RuntimeError, spla.ArpackNoConvergence):
+            pass
+    return float(np.linalg.eigvalsh(A.toarray())[0])
 
 
 class ReducedSolver:
@@ -51,12 +78,7 @@ class ReducedSolver:
                 raise EnumjamError("the Hessian over the free DOFs is singular (a floppy mode): "
                                    "no linear response") from None
             if min_eig:
-                scale = float(np.abs(A.diagonal()).max()) or 1.0
-                try:
-                    w = spla.eigsh(A, k=1, sigma=-1e-9 * scale, which="LM", return_eigenvectors=False)
-                    self.min_eig = float(w[0])
-                except (RuntimeError, spla.ArpackNoConvergence):
-                    pass
+                self.min_eig = sparse_min_eig(A)
             return
         self.kind = "dense"
         H = np.asarray(H_ff)

@@ -3,7 +3,7 @@
 An assembly is a `Cell`, so protocol 4 is `enumjam.mechanics.compression.compress_series` on it
 (outer vertices clamped unless released, inner vertices and disks relaxed; rest lengths ``fixed`` or
 ``scaled`` above onset, docs/model.md), G(theta) is `enumjam.mechanics.elastic.elastic` (``linear``,
-sparse above a few hundred DOFs) or `enumjam.mechanics.shear.shear_modulus` (``shear``, the paper's
+sparse above `mechanics.solve.SPARSE_DOFS` free DOFs) or `enumjam.mechanics.shear.shear_modulus` (``shear``, the paper's
 one-sided steps), and the non-affine measure is `enumjam.mechanics.nonaffine`.  What is particular to
 assemblies lives here: the stress report with every spring once, the contact sets per cell that
 say which cells rearranged, and the sweep's record.
