@@ -53,7 +53,8 @@ def part5(cats, paths, md, res2):
             if single is not None and lam is not None and len(single) == len(lam):
                 rms05 = f(float(np.sqrt(np.mean((lam - np.array(single)) ** 2))), ".3g")
             nonaff = d.get("nonaffine", {}).get("max_abs")
-            nonaff = f(float(np.max(nonaff)), ".1e") if nonaff is not None else "-"
+            # a state without a modulus has no measure (null in the JSON): the largest over the rest
+            nonaff = f(float(np.nanmax(np.array(nonaff, dtype=float))), ".1e") if nonaff is not None else "-"
             plot_ok = "-"
             if "--plot" in a:
                 plot_ok = "ok" if (tmp / "tess.png").exists() and (tmp / "tess_lambda.png").exists() else "**missing**"

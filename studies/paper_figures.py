@@ -71,12 +71,6 @@ def rattler_free(cat):
     return [e for e in sorted(cat["packings"], key=lambda e: e["id"]) if int(e["n_rattlers"]) == 0]
 
 
-def usable(res) -> np.ndarray:
-    """Pressures that enter the fits: neither rearranged nor a saddle (the library's rule)."""
-    bad = {x["index"] for x in res["rearrangements"]} | {x["index"] for x in res["unstable"]}
-    return np.array([i not in bad for i in range(len(res["pressures"]))])
-
-
 def sinusoid(theta, res):
     """The paper's three-parameter fit evaluated on a fine grid."""
     return res["lambda_a"] * np.sin(4 * (theta - res["theta_0"])) + res["lambda_dc"]
@@ -126,7 +120,7 @@ def fig_n4(cats, rests, th, pr, path):
                     ents[0]) if bc != "fxw" else ents[0]
         R = res[(bc, r, pick["id"])]
         G = np.asarray(R["G"])
-        ok = usable(R)
+        ok = usable_pressures(R)
         pf = np.asarray(R.get("pressure_fit", R["pressures"]))
         ax = axs[0, k]
         cmap = plt.cm.jet

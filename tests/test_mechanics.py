@@ -305,6 +305,33 @@ def test_saddle_states_are_flagged_and_left_out_of_fits(catalog_cell, catalog_id
     assert fit_lambda(out["pressure_fit"], out["G"], use)[1].tolist() == out["lambda"]
 
 
+def test_a_state_the_shear_steps_rearrange_is_left_out_of_the_fit(catalog_cell, catalog_ids, monkeypatch):
+    """With ``shear`` a G measured across a contact change is not a modulus of the onset network: the
+    state whose shear steps changed the network (here those at p = 1e-6, flagged on the real
+    `ShearResult`) is reported under ``rearrangements`` (during shear, with its angles) and left out
+    of the fit, and the record's ``usable`` is the mask the fit used."""
+    import dataclasses
+
+    from enumjam import potentials as P
+    from enumjam.mechanics import compression as CPM
+    from enumjam.mechanics.compression import fit_lambda, modulus_study, usable_pressures
+
+    c = catalog_cell("pbc", 4, catalog_ids("pbc", 4, stability="isostatic", n_rattlers=0)[0])
+    real = CPM.shear_modulus
+
+    def flagged(mc, theta, **kw):
+        r = real(mc, theta, **kw)
+        return dataclasses.replace(r, network_changed=bool(5e-7 < P.pressure(mc) < 5e-6))
+
+    monkeypatch.setattr(CPM, "shear_modulus", flagged)
+    thetas = [0.0, 0.4, 0.9]
+    out = modulus_study(c, thetas, [1e-7, 1e-6, 1e-5], method="shear")
+    assert out["usable"] == [True, False, True] and out["n_used"] == 2
+    assert [(x["index"], x["during"], x["theta"]) for x in out["rearrangements"]] == [(1, "shear", thetas)]
+    assert usable_pressures(out).tolist() == out["usable"]
+    assert fit_lambda(out["pressure_fit"], out["G"], usable_pressures(out))[1].tolist() == out["lambda"]
+
+
 def test_paper_spring_convention_is_the_literal_printed_stress(cells):
     """G_paper - G = -2 sum_stretched g_s must equal the finite-difference derivative of the printed
     paper spring stress minus that of the signed one, under affine simple shear of a clamped flw cell."""

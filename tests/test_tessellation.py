@@ -174,6 +174,29 @@ def test_linear_equals_shear_on_2x2(asm2, theta):
     np.testing.assert_allclose(na[-1], na_lin[-1], atol=0.05 * scale + 1e-16)
 
 
+def test_an_assembly_state_the_shear_steps_rearrange_is_left_out_of_the_fit(asm2, monkeypatch):
+    """`modulus_sweep` with ``shear``: a state whose shear steps changed the contact network (flagged on
+    the real `ShearResult` at the second pressure) is listed (during shear) and left out of the fit;
+    the record's ``usable`` is the fit's mask, and `usable_pressures` reads it back."""
+    import dataclasses
+
+    from enumjam.mechanics.compression import fit_lambda, usable_pressures
+    from enumjam.tessellation import sweep as SW
+
+    real = SW.shear_modulus
+
+    def flagged(mc, theta, **kw):
+        r = real(mc, theta, **kw)
+        return dataclasses.replace(r, network_changed=bool(5e-7 < P.pressure(mc) < 5e-6))
+
+    monkeypatch.setattr(SW, "shear_modulus", flagged)
+    out = SW.modulus_sweep(asm2, [1e-7, 1e-6, 1e-5], T.theta_grid(3), method="shear", n_steps=4)
+    assert out["usable"] == [True, False, True] and out["n_used"] == 2
+    assert {x["index"] for x in out["rearrangements"] if x["during"] == "shear"} == {1}
+    assert usable_pressures(out).tolist() == out["usable"]
+    assert fit_lambda(out["pressure_fit"], out["G"], usable_pressures(out))[1].tolist() == out["lambda"]
+
+
 def test_the_sparse_path_finds_the_smallest_eigenvalue_of_a_saddle():
     """`sparse_min_eig` against the dense spectrum on symmetric matrices of 300 DOFs with eigenvalues
     spread over 1e-4..1 and one of -1e-3, -1e-7 or none below zero: the smallest either way (a

@@ -101,7 +101,7 @@ def analyze_catalog(cat: dict, thetas, pressures, entry_cell, rest: str = "fixed
             "pressure_granular": m["pressure_granular"], "pressure_total": m["pressure_total"],
             "rearrangements": m["rearrangements"], "unstable": m["unstable"],
             "compression_failed": m["compression_failed"], "pressures": m["pressures"],
-            "n_used": m["n_used"], "G": m["G"], "C": m["C"],
+            "n_used": m["n_used"], "usable": m["usable"], "G": m["G"], "C": m["C"],
             "seconds": time.perf_counter() - t0,
         })
     return {"format": "enumjam-mechanics-1", "bc": cat.get("bc"), "n": cat.get("n"), "ratio": cat.get("ratio"),

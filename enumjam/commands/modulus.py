@@ -98,7 +98,8 @@ def save_modulus_plot(rec: dict, path, title=None) -> None:
     pfit = np.asarray(rec.get("pressure_fit", p))
     kind = rec.get("pressure_kind", "granular")
     G = np.asarray(rec["G"], dtype=float)
-    bad = sorted({r["index"] for r in rec["rearrangements"]} | {u["index"] for u in rec.get("unstable", [])})
+    from ..mechanics.compression import usable_pressures
+    bad = np.flatnonzero(~usable_pressures(rec))      # left out of the fit: marked
     fig, (a, b) = plt.subplots(1, 2, figsize=(9, 3.8))
     cmap = plt.cm.coolwarm
     norm = Normalize(0.0, 0.5)
@@ -107,7 +108,7 @@ def save_modulus_plot(rec: dict, path, title=None) -> None:
         a.plot(p, G[:, j], "o", color=col, ms=3)
         if rec.get("lambda") is not None:
             a.plot(p, rec["G0"][j] + rec["lambda"][j] * pfit, "-", color=col, lw=0.8)
-    if bad:
+    if len(bad):
         a.plot(p[bad], G[bad, 0], "x", color="k", ms=6,
                label="rearranged / unstable (not fitted)")
         a.legend(fontsize=7)

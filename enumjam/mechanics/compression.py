@@ -117,6 +117,7 @@ class State:
     min_eig: float = float("nan")
     error: str = ""          # why no modulus could be computed at this state (then not stable)
     loaded: list = field(default_factory=list)   # rattlers that carry load (contacts.analyze)
+    shear_changed: list = field(default_factory=list)   # angles whose shear steps changed the network
 
     def mechanics_cell(self) -> Cell:
         """`elastic.mechanics_cell` of this state from the rattlers already found (no new contact
@@ -127,8 +128,9 @@ class State:
 
     @property
     def usable(self) -> bool:
-        """On the onset geometrical family and mechanically stable: enters the fits."""
-        return self.stable and not self.rearranged
+        """On the onset geometrical family, mechanically stable, and (``shear``) not rearranged by the
+        shear steps that measured its G: enters the fits."""
+        return self.stable and not self.rearranged and not self.shear_changed
 
 
 class Series(list):
@@ -240,10 +242,14 @@ def unstable_states(states) -> list:
 
 
 def rearrangements(states) -> list:
-    """Report of each pressure whose contact network differs from the onset network."""
-    return [{"index": i, "pressure": s.target, "changed_from_previous": s.changed,
-             "lost": [list(e) for e in s.lost], "gained": [list(e) for e in s.gained],
-             "n_rattlers": s.n_rattlers} for i, s in enumerate(states) if s.rearranged]
+    """Report of each pressure whose contact network differs from the onset network (``during``
+    compression), and of each one whose network the shear steps changed (``during`` shear, with the
+    angles)."""
+    out = [{"index": i, "pressure": s.target, "changed_from_previous": s.changed,
+            "lost": [list(e) for e in s.lost], "gained": [list(e) for e in s.gained],
+            "n_rattlers": s.n_rattlers, "during": "compression"} for i, s in enumerate(states) if s.rearranged]
+    return out + [{"index": i, "pressure": s.target, "theta": list(s.shear_changed), "during": "shear"}
+                  for i, s in enumerate(states) if s.shear_changed]
 
 
 def G_map(states, thetas, method: str = "linear", shear_kw: dict | None = None):
@@ -268,7 +274,10 @@ def G_map(states, thetas, method: str = "linear", shear_kw: dict | None = None):
             else:
                 relax(mc)
                 for j, t in enumerate(thetas):
-                    G[i, j] = shear_modulus(mc, t, prepared=True, **(shear_kw or {})).G
+                    r = shear_modulus(mc, t, prepared=True, **(shear_kw or {}))
+                    G[i, j] = r.G
+                    if r.network_changed:
+                        s.shear_changed.append(float(t))
         except EnumjamError as exc:          # loaded rattlers, a singular Hessian: no modulus here
             G[i] = np.nan
             if Cs is not None:
@@ -314,8 +323,11 @@ def fit_sinusoid(theta, lam):
 
 def usable_pressures(record) -> np.ndarray:
     """Mask of the pressures a modulus record fitted lambda over (a `modulus_study` or `modulus_sweep`
-    result, or a packing of an `enumjam analyze` companion): every state of its G listed neither under
-    ``rearrangements`` (the contact network changed) nor under ``unstable`` (a saddle)."""
+    result, or a packing of an `enumjam analyze` companion): its ``usable`` (`State.usable` of each
+    state, the mask the fit used); for a record written before it held one, every state of its G
+    listed neither under ``rearrangements`` (the contact network changed) nor under ``unstable``."""
+    if record.get("usable") is not None:
+        return np.asarray(record["usable"], dtype=bool)
     ok = np.ones(len(record["G"]), dtype=bool)
     for x in list(record.get("rearrangements") or []) + list(record.get("unstable") or []):
         ok[x["index"]] = False
@@ -392,7 +404,7 @@ def modulus_study(cell: Cell, thetas, pressures, method: str = "linear", shear_k
            "phi": [s.phi for s in states], "G": G.tolist(),
            "rearrangements": rearrangements(states), "unstable": unstable_states(states),
            "compression_failed": states.failed,
-           "n_used": int(use.sum())}
+           "n_used": int(use.sum()), "usable": use.tolist()}
     out.update(lambda_fits(thetas, pfit, G, use))
     if use.sum() >= 2:
         lam = np.asarray(out["lambda"])

@@ -73,7 +73,10 @@ def modulus_sweep(asm: Assembly, pressures, thetas, method: str = "linear", n_st
     ``pressure_kind``; lambda(theta) = lambda_a sin(4 (theta - theta_0)) + lambda_dc.  The non-affine
     measure F_xy - gamma (per cell, per shear step gamma_k = k dgamma) is kept in full at the first
     (lowest) pressure -- the paper's figure -- and as max |F_xy - gamma| for every (p, theta).  With
-    ``linear`` it is the linear-response prediction at the same strains (exactly linear in gamma).
+    ``linear`` it is the linear-response prediction at the same strains (exactly linear in gamma); NaN
+    at a state where no modulus could be computed.  ``usable`` is the fit's mask (`State.usable`: the
+    onset network, stable, and with ``shear`` no contact change during the steps; a change of a
+    rattler's contacts is listed under ``rearrangements`` but does not leave the state out).
     ``C`` holds the Voigt stiffness C(0) of each state (`Elastic.C`, as `enumjam modulus`).
     """
     if method not in ("linear", "shear"):
@@ -109,8 +112,9 @@ def modulus_sweep(asm: Assembly, pressures, thetas, method: str = "linear", n_st
         except EnumjamError as exc:        # loaded rattlers, a singular Hessian: no modulus here
             s.stable, s.error = False, str(exc)
             G[ip] = np.nan
+            na_max[ip] = np.nan            # no response measured: not an affine one
             Cs.append(np.full((3, 3), np.nan))
-            na_first = np.zeros((len(thetas), n_steps, asm.cell.n_cells)) if ip == 0 else na_first
+            na_first = np.full((len(thetas), n_steps, asm.cell.n_cells), np.nan) if ip == 0 else na_first
             continue
         if method == "linear":
             if not np.isfinite(s.min_eig):
@@ -127,6 +131,7 @@ def modulus_sweep(asm: Assembly, pressures, thetas, method: str = "linear", n_st
                 one_m_r2[ip, it] = r.one_minus_r2
                 na_p.append(shear_nonaffine(mc, r))
                 if r.network_changed:
+                    s.shear_changed.append(float(th))
                     rear.append({"index": ip, "pressure": s.target, "theta": float(th), "during": "shear"})
         for it, na in enumerate(na_p):
             na_max[ip, it] = float(np.abs(na).max()) if na.size else 0.0
@@ -140,7 +145,7 @@ def modulus_sweep(asm: Assembly, pressures, thetas, method: str = "linear", n_st
            "pressure_granular": [r["pressure"] for r in reports],
            "pressure_total": [r["pressure_total"] for r in reports], "pressure_fit": pfit,
            "stress_total": [r["stress_total"] for r in reports], "phi": [r["phi"] for r in reports],
-           "n_used": int(use.sum()), "compression_failed": states.failed,
+           "n_used": int(use.sum()), "usable": use.tolist(), "compression_failed": states.failed,
            "unstable": [{"index": i, "pressure": s.target, "min_eigenvalue": s.min_eig, "error": s.error}
                         for i, s in enumerate(states) if not s.stable],
            "nonaffine": {"pressure": float(pressures[0]), "gamma": gammas, "theta": thetas,
