@@ -23,7 +23,7 @@ from __future__ import annotations
 import numpy as np
 
 from .. import potentials as P
-from ..potentials.pairs import central_terms
+from ..potentials.pairs import central_blocks, central_terms
 from .elastic import shear_gradient
 
 
@@ -32,13 +32,11 @@ def spring_shear_moduli(cell, thetas) -> np.ndarray:
     it = P.interactions(cell)
     A = cell.area()
     out = np.zeros((len(it.bb_geo), len(np.atleast_1d(thetas))))
-    for s, (dx, dy, L0) in enumerate(it.bb_geo):
-        _, du, d2u, r = central_terms(dx, dy, L0, cell.eps_bb, True)
-        n = np.array([dx, dy]) / r
-        K = d2u * np.outer(n, n) + du / r * (np.eye(2) - np.outer(n, n))
+    K = central_blocks(np.ascontiguousarray(it.bb_geo, dtype=float), cell.eps_bb, True)
+    for s, (dx, dy, _) in enumerate(it.bb_geo):
         for t, th in enumerate(np.atleast_1d(thetas)):
             v = shear_gradient(th) @ np.array([dx, dy])
-            out[s, t] = v @ K @ v / A
+            out[s, t] = v @ K[s] @ v / A
     return out
 
 

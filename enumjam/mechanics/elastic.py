@@ -31,7 +31,7 @@ from .. import potentials as P
 from ..cell import Cell
 from ..contacts import EIG_TOL, analyze, complement, rigid_modes
 from ..errors import EnumjamError
-from ..potentials.law import dudr, overlap, stiffness
+from ..potentials.pairs import central_blocks
 from .solve import SPARSE_DOFS, ReducedSolver
 
 # the four unit displacement gradients e_a e_b^T, i = 2a + b
@@ -206,12 +206,7 @@ def _pbc_terms(cell: Cell, it):
     """Per-contact affine term sum_c (M_i d_c)^T K_c (M_j d_c) and Xi of a periodic cell."""
     geo, ij = it.pp_geo, it.pp_ij
     d = geo[:, :2]
-    r = np.hypot(d[:, 0], d[:, 1])
-    sig = geo[:, 2]
-    du = dudr(cell.eps_pp, overlap(r, sig), sig)          # U'(r)
-    d2u = stiffness(cell.eps_pp, sig)                      # U''(r)
-    n = d / r[:, None]
-    K = (d2u - du / r)[:, None, None] * n[:, :, None] * n[:, None, :] + (du / r)[:, None, None] * np.eye(2)
+    K = central_blocks(np.ascontiguousarray(geo, dtype=float), cell.eps_pp, False)   # (contacts, 2, 2)
     Md = np.einsum("iab,cb->cia", UNIT_GRADIENTS, d)       # (contacts, 4, 2)
     KMd = np.einsum("cab,cib->cia", K, Md)
     Daff = np.einsum("cia,cja->ij", Md, KMd)

@@ -268,6 +268,35 @@ def central_stress(geo, eps, two_sided, S):
 
 
 @njit(cache=True)
+def central_block(dx, dy, sig, eps, two_sided):
+    """(k00, k01, k11) of the 2x2 stiffness block of a central pair at separation d = (dx, dy):
+
+        K = d2U/dd dd = U''(r) n n^T + (U'(r) / r) (I - n n^T),   n = d / r,
+
+    the block of the first body with itself (-K with the second); zeros at r = 0 or beyond a
+    one-sided cutoff."""
+    _, du, d2u, r = central_terms(dx, dy, sig, eps, two_sided)
+    if r == 0.0 or (du == 0.0 and d2u == 0.0):
+        return 0.0, 0.0, 0.0
+    nx, ny = dx / r, dy / r
+    t = du / r
+    return d2u * nx * nx + t * (1.0 - nx * nx), d2u * nx * ny - t * nx * ny, d2u * ny * ny + t * (1.0 - ny * ny)
+
+
+@njit(cache=True)
+def central_blocks(geo, eps, two_sided):
+    """`central_block` of every pair of ``geo`` (rows dx, dy, sig): array (m, 2, 2)."""
+    K = np.zeros((len(geo), 2, 2))
+    for m in range(len(geo)):
+        k00, k01, k11 = central_block(geo[m, 0], geo[m, 1], geo[m, 2], eps, two_sided)
+        K[m, 0, 0] = k00
+        K[m, 0, 1] = k01
+        K[m, 1, 0] = k01
+        K[m, 1, 1] = k11
+    return K
+
+
+@njit(cache=True)
 def central_hessian(blocks, geo, eps, two_sided, rows, cols, vals, start):
     """Write the 16 COO entries of each central pair (blocks a, b: DOFs 2a, 2a+1 and 2b, 2b+1).
 
@@ -277,17 +306,11 @@ def central_hessian(blocks, geo, eps, two_sided, rows, cols, vals, start):
     q = start
     for m in range(len(geo)):
         a, b = blocks[m, 0], blocks[m, 1]
-        dx, dy, sig = geo[m, 0], geo[m, 1], geo[m, 2]
-        _, du, d2u, r = central_terms(dx, dy, sig, eps, two_sided)
-        if a == b or r == 0.0:
+        if a == b:
             continue
-        if du == 0.0 and d2u == 0.0:
+        k00, k01, k11 = central_block(geo[m, 0], geo[m, 1], geo[m, 2], eps, two_sided)
+        if k00 == 0.0 and k01 == 0.0 and k11 == 0.0:
             continue
-        nx, ny = dx / r, dy / r
-        t = du / r
-        k00 = d2u * nx * nx + t * (1.0 - nx * nx)
-        k01 = d2u * nx * ny - t * nx * ny
-        k11 = d2u * ny * ny + t * (1.0 - ny * ny)
         K = ((k00, k01), (k01, k11))
         for p in range(2):
             for s in range(2):
