@@ -101,6 +101,36 @@ def test_2x2_counts(asm2):
     assert np.ptp(c.rest) < 1e-12 * c.rest.mean()
 
 
+def test_each_spring_takes_the_rest_length_of_its_wall(packing):
+    """A mixed 2 x 2 assembly of two copies of the packing whose four walls have four different rest
+    lengths (1.01, 1.02, 1.03, 1.04 and 0.99 .. 0.96 times the jammed one): every spring's rest length
+    is the mean of the rest lengths of the walls of the tiles that share it, the edge found from the
+    assembly's own cell_verts (built without relaxing, which would rescale them alike)."""
+    tiles = []
+    for sign in (1, -1):
+        c = packing.copy()
+        cv = c.cell_verts[0]
+        for i in range(4):
+            k = next(k for k, (a, b) in enumerate(c.springs) if {int(a), int(b)} == {int(cv[i]), int(cv[(i + 1) % 4])})
+            c.rest[k] = packing.rest[k] * (1 + sign * 0.01 * (i + 1))
+        tiles.append(c)
+    a = T.build(tiles, 2, 2, layout=[[0, 1], [1, 0]], relax=False, p_target=None)
+    shared = {}
+    for tile, cv in zip(a.layout.ravel(), a.cell.cell_verts):
+        own = tiles[tile]
+        for i in range(4):
+            edge = frozenset((int(cv[i]), int(cv[(i + 1) % 4])))
+            k = next(k for k, (x, y) in enumerate(own.springs)
+                     if {int(x), int(y)} == {int(own.cell_verts[0][i]), int(own.cell_verts[0][(i + 1) % 4])})
+            shared.setdefault(edge, []).append(own.rest[k])
+    got = {frozenset(map(int, s)): r for s, r in zip(a.cell.springs, a.cell.rest)}
+    assert got.keys() == shared.keys() and len(got) == 12
+    assert sum(len(v) == 2 for v in shared.values()) == 4      # the four inner walls, shared by two tiles
+    for edge, rests in shared.items():
+        assert got[edge] == pytest.approx(np.mean(rests), rel=1e-15)
+    assert len({round(r, 12) for r in got.values()}) > 4
+
+
 def test_release_adds_free_dofs_and_rectangles(packing):
     """Released outer vertices are free; an n_rows x n_cols assembly has 2 R C + R + C springs."""
     a = T.build(packing, 2, 3, release=[0, 5], p_target=None)
