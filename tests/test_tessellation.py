@@ -144,6 +144,8 @@ def test_release_adds_free_dofs_and_rectangles(packing):
         T.parse_release("99", 2, 2)
     with pytest.raises(EnumjamError):
         T.parse_release("x", 2, 2)
+    with pytest.raises(EnumjamError, match="single cell"):       # the single cell keeps every vertex clamped
+        T.build(packing, 1, 1, release=[0])
 
 
 def test_built_assembly_is_relaxed_at_the_target(asm2):
@@ -330,6 +332,7 @@ def test_compression_sweep_and_cli(packing, tmp_path, capsys):
     assert d["rest"] == "fixed" and d["pressure_kind"] == "total"
     assert (tmp_path / "a.png").exists() and (tmp_path / "a_lambda.png").exists()
     assert main(["tessellate", "--cell", str(f), "--size", "2", "--release", "42"]) == 2
+    assert main(["tessellate", "--cell", str(f), "--size", "1", "--release", "0"]) == 2   # nothing to release
 
 
 def test_the_single_cell_comparison_uses_the_assemblys_stiffnesses(packing, tmp_path, capsys):

@@ -158,6 +158,9 @@ def build(cells, n_rows: int, n_cols: int | None = None, layout=None, release=()
     if int(n_rows) != n_rows or int(n_cols) != n_cols or n_rows < 1 or n_cols < 1:
         raise EnumjamError(f"assembly size must be positive integers, got {n_rows} x {n_cols}")
     n_rows, n_cols = int(n_rows), int(n_cols)
+    if n_rows * n_cols == 1 and len(release):
+        raise EnumjamError("a 1 x 1 assembly is the single cell, every vertex clamped (docs/model.md, "
+                           "protocol 2): releasing outer vertices needs at least two cells")
     if isinstance(cells, Cell):
         types = [cells]
         keys = [keys[0] if keys else 0]
