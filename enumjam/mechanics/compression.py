@@ -220,14 +220,11 @@ def compress_series(cell: Cell, pressures, p_tol: float = 1e-4, fire: FireParams
         key = network_key(c, net)
         pairs0 = set(key0[0]) | set(key0[1])
         pairs = set(key[0]) | set(key[1])
-        terms = P.stress_terms(c)                    # one interaction list for both pressures
-        Sg = terms["pp"] + terms["pb"]
-        St = Sg + terms["bb"]
+        S = P.stresses(c)                            # one interaction list for both pressures
         ev = net.eigenvalues if small else None
         stable = net.stable if small else not net.loaded_rattlers
-        out.append(State(float(pt), 0.5 * float(Sg[0, 0] + Sg[1, 1]), 0.5 * float(St[0, 0] + St[1, 1]),
-                         c.phi(), c.copy(),
-                         key, key != key0, key != prev, fmax, len(key[2]), St,
+        out.append(State(float(pt), S["pressure"], S["pressure_total"], c.phi(), c.copy(),
+                         key, key != key0, key != prev, fmax, len(key[2]), S["total"],
                          sorted(pairs0 - pairs), sorted(pairs - pairs0), stable,
                          float(ev[0]) if ev is not None and len(ev) else float("nan"),
                          loaded=list(net.loaded_rattlers)))

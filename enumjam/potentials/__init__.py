@@ -148,10 +148,20 @@ def stress(cell, x=None, granular_only: bool = False) -> np.ndarray:
     return S if granular_only else S + t["bb"]
 
 
+def stresses(cell, x=None) -> dict:
+    """From one interaction list: the granular stress (pp + pb) and the total one (with the bb
+    springs), and their pressures p = (Sigma_xx + Sigma_yy)/2 (docs/model.md): keys ``granular``,
+    ``total`` (2x2), ``pressure`` (granular, the one protocols target) and ``pressure_total``."""
+    t = stress_terms(cell, x)
+    g = t["pp"] + t["pb"]
+    tot = g + t["bb"]
+    return {"granular": g, "total": tot, "pressure": 0.5 * float(g[0, 0] + g[1, 1]),
+            "pressure_total": 0.5 * float(tot[0, 0] + tot[1, 1])}
+
+
 def pressure(cell, x=None) -> float:
-    """Granular pressure p = (Sigma_xx + Sigma_yy)/2 of the pp + pb terms (docs/model.md)."""
-    S = stress(cell, x, granular_only=True)
-    return 0.5 * (S[0, 0] + S[1, 1])
+    """Granular pressure p = (Sigma_xx + Sigma_yy)/2 of the pp + pb terms (docs/model.md; `stresses`)."""
+    return stresses(cell, x)["pressure"]
 
 
 def hessian(cell, x=None, free_only: bool = True, sparse: bool = False, it: Interactions | None = None):

@@ -31,10 +31,9 @@ from .construct import Assembly, assembly_fire, build
 
 def stress_report(cell: Cell) -> dict:
     """Granular pressure (the target), total stress (pp + pb + every spring once) over total area."""
-    t = P.stress_terms(cell)
-    g = t["pp"] + t["pb"]
-    tot = g + t["bb"]
-    return {"pressure": 0.5 * float(g[0, 0] + g[1, 1]), "pressure_total": 0.5 * float(tot[0, 0] + tot[1, 1]),
+    S = P.stresses(cell)
+    g, tot = S["granular"], S["total"]
+    return {"pressure": S["pressure"], "pressure_total": S["pressure_total"],
             "stress": [float(g[0, 0]), float(g[1, 1]), float(g[0, 1])],
             "stress_total": [float(tot[0, 0]), float(tot[1, 1]), float(tot[0, 1])],
             "area": cell.area(), "phi": cell.phi()}
