@@ -305,6 +305,26 @@ def test_saddle_states_are_flagged_and_left_out_of_fits(catalog_cell, catalog_id
     assert fit_lambda(out["pressure_fit"], out["G"], use)[1].tolist() == out["lambda"]
 
 
+def test_the_shear_protocol_sees_a_contact_change_at_any_step(catalog_cell, catalog_ids, monkeypatch):
+    """A contact that opens at one shear step and closes again by the last is a network change of the
+    protocol: `shear_modulus` compares the contact signature after every step, not at the end only
+    (here the signature is made to differ at the second of six one-sided steps only)."""
+    from enumjam.mechanics import shear as SH
+
+    c = E.mechanics_cell(catalog_cell("pbc", 4, catalog_ids("pbc", 4, stability="isostatic", n_rattlers=0)[0]))
+    E.relax(c)
+    assert not SH.shear_modulus(c, 0.3, prepared=True, n_steps=6, centered=False).network_changed
+    real, calls = SH._signature, []
+
+    def blinking(cell, x, it=None):
+        calls.append(1)
+        sig = real(cell, x, it)
+        return sig + (("opened",),) if len(calls) == 3 else sig     # call 1: gamma = 0; 2, 3: steps 1, 2
+
+    monkeypatch.setattr(SH, "_signature", blinking)
+    assert SH.shear_modulus(c, 0.3, prepared=True, n_steps=6, centered=False).network_changed
+
+
 def test_a_state_the_shear_steps_rearrange_is_left_out_of_the_fit(catalog_cell, catalog_ids, monkeypatch):
     """With ``shear`` a G measured across a contact change is not a modulus of the onset network: the
     state whose shear steps changed the network (here those at p = 1e-6, flagged on the real

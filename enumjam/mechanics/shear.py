@@ -85,7 +85,7 @@ def shear_modulus(cell: Cell, theta: float, dgamma: float = 5e-9, n_steps: int =
             gam.append(sign * k * dgamma)
             sig.append(shear_stress(b))
             verts.append(b.verts.copy())
-        changed |= _signature(b, b.x) != sig0
+            changed |= _signature(b, b.x) != sig0       # at every step: a contact may open and close again
     order = np.argsort(gam)
     gam = np.array(gam)[order]
     sig = np.array(sig)[order]
