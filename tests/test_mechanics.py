@@ -305,6 +305,22 @@ def test_saddle_states_are_flagged_and_left_out_of_fits(catalog_cell, catalog_id
     assert fit_lambda(out["pressure_fit"], out["G"], use)[1].tolist() == out["lambda"]
 
 
+def test_shear_states_get_their_hessian_test_where_the_compression_left_it(catalog_cell, catalog_ids, monkeypatch):
+    """Above SPARSE_DOFS (made 0 here) `compress_series` leaves the Hessian test to the modulus step;
+    with ``shear`` that step has no Hessian of its own, so `G_map` takes the smallest eigenvalue from
+    `elastic`: every state then carries the same min_eig as the linear-response path gives it (a saddle
+    among them would be left out of the fit instead of passing as stable)."""
+    c = catalog_cell("pbc", 4, catalog_ids("pbc", 4, stability="isostatic", n_rattlers=0)[0])
+    monkeypatch.setattr(CP, "SPARSE_DOFS", 0)
+    sheared = CP.compress_series(c, [1e-7, 1e-3, 1e-2])
+    assert all(np.isnan(s.min_eig) for s in sheared)
+    CP.G_map(sheared, [0.0, 0.4], "shear")
+    linear = CP.compress_series(c, [1e-7, 1e-3, 1e-2])
+    CP.G_map(linear, [0.0, 0.4], "linear")
+    assert [s.min_eig for s in sheared] == pytest.approx([s.min_eig for s in linear], rel=1e-9)
+    assert [s.stable for s in sheared] == [s.stable for s in linear] == [True, True, False]
+
+
 def test_the_shear_protocol_sees_a_contact_change_at_any_step(catalog_cell, catalog_ids, monkeypatch):
     """A contact that opens at one shear step and closes again by the last is a network change of the
     protocol: `shear_modulus` compares the contact signature after every step, not at the end only

@@ -176,7 +176,8 @@ def compress_series(cell: Cell, pressures, p_tol: float = 1e-4, fire: FireParams
     vertex mask (outer vertices clamped unless released).  If the compression fails at some pressure
     after two or more states were reached, the series stops there (``Series.failed``) instead of
     discarding the packing.  One contact analysis per state serves the network key, the rattlers and
-    the stability test (the Hessian test is left to linear response above ``SPARSE_DOFS`` free DOFs).
+    the stability test (above ``SPARSE_DOFS`` free DOFs the Hessian test is left to `G_map`: the
+    linear response's smallest eigenvalue, or with ``shear`` that of an `elastic` call).
     """
     from ..protocols import compress_to, jam_cell
 
@@ -270,6 +271,9 @@ def G_map(states, thetas, method: str = "linear", shear_kw: dict | None = None):
                     s.min_eig, s.stable = el.min_eig, s.stable and el.stable
             else:
                 relax(mc)
+                if not np.isfinite(s.min_eig):           # the Hessian test shear has none of its own
+                    el = elastic(mc, prepared=True)
+                    s.min_eig, s.stable = el.min_eig, s.stable and el.stable
                 for j, t in enumerate(thetas):
                     r = shear_modulus(mc, t, prepared=True, **(shear_kw or {}))
                     G[i, j] = r.G

@@ -123,6 +123,9 @@ def modulus_sweep(asm: Assembly, pressures, thetas, method: str = "linear", n_st
             na_p = [nonaffine_linear(mc, el, th, gammas) for th in thetas]
         else:
             relax(mc, fire)
+            if not np.isfinite(s.min_eig):           # large: compress_series left the Hessian test to us
+                el = elastic(mc, prepared=True)
+                s.min_eig, s.stable = el.min_eig, s.stable and el.stable
             for it, th in enumerate(thetas):
                 r = shear_modulus(mc, th, dgamma=dgamma, n_steps=n_steps, fire=fire, prepared=True,
                                   centered=False)
