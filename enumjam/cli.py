@@ -54,7 +54,8 @@ def build_parser() -> argparse.ArgumentParser:
     from . import __version__
 
     parser = _Parser(prog="enumjam", description=__doc__.splitlines()[0])
-    parser.add_argument("--version", action="version", version=f"enumjam {__version__}")
+    parser.add_argument("--version", action="version", version=f"enumjam {__version__}",
+                        help="print the version and exit")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     for name in COMMANDS:
         mod = importlib.import_module(f"enumjam.commands.{name}")

@@ -146,7 +146,8 @@ class Catalog(Sequence):
         try:
             import pandas as pd
         except ImportError:
-            raise EnumjamError("to_dataframe needs pandas: pip install 'enumjam[pandas]'") from None
+            raise EnumjamError("to_dataframe needs pandas: pip install pandas (or, in the checkout, "
+                               "pip install -e '.[pandas]')") from None
         return pd.DataFrame.from_records(self.records(), columns=[*_SCALARS, "frequency"]).set_index("id")
 
 

@@ -8,7 +8,7 @@ def register(sub):
                                    "every packing of the committed catalogs with phi_J, N_c, N_r, stability, "
                                    "count and, when the mechanics companion exists, G0 and lambda; sortable "
                                    "and filterable in the browser without a server.")
-    p.add_argument("--out", default="gallery", metavar="DIR", help="output folder (default: ./gallery)")
+    p.add_argument("--out", default="gallery", metavar="DIR", help="output folder, relative to the current directory")
     p.add_argument("--catalog", action="append", metavar="FILE",
                    help="only this catalog (file or committed name such as fxw/N4); repeatable "
                         "(default: every committed catalog)")

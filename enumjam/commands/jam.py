@@ -30,7 +30,7 @@ def register(sub):
     p.add_argument("--ftol", type=positive_float, default=None, help="FIRE force tolerance (default: FIRE's own)")
     p.add_argument("--escape", type=nonneg_int, default=0, metavar="K",
                    help="leave an unstable end state (a saddle) along its softest mode and jam again, at most "
-                        "K times (default 0: the paper protocol, which rejects such states)")
+                        "K times (0: the paper protocol, which rejects such states)")
     p.add_argument("--force", action="store_true", help="allow N beyond the size limit")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--plot", metavar="FILE.png", help="draw the jammed cell (any format matplotlib writes)")

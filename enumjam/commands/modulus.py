@@ -22,8 +22,10 @@ def register(sub):
     p.add_argument("--shear-steps", type=int_at_least(2), default=10, help="number of shear steps (shear method)")
     p.add_argument("--one-sided", action="store_true",
                    help="shear method: the paper's one-sided steps (default: steps both ways from gamma = 0)")
-    p.add_argument("--eps-pb", type=positive_float, default=None, help="particle-wall stiffness (re-jams)")
-    p.add_argument("--eps-bb", type=positive_float, default=None, help="wall spring stiffness (re-jams)")
+    p.add_argument("--eps-pb", type=positive_float, default=None,
+                   help="particle-wall stiffness (default: the packing's; another value re-jams it)")
+    p.add_argument("--eps-bb", type=positive_float, default=None,
+                   help="wall spring stiffness (default: the packing's; another value re-jams it)")
     p.add_argument("--rest", default="fixed", choices=("fixed", "scaled"),
                    help="flw rest lengths above onset: keep the onset L0 (fixed, default; G and lambda "
                         "against the total pressure) or shrink L0 with the compression (scaled; granular "

@@ -41,7 +41,8 @@ def register(sub):
     p.add_argument("--pressures", type=log_range, default="1e-7:1e-2:6", metavar="LO:HI:K", help="log-spaced pressures")
     p.add_argument("--method", default="linear", choices=("linear", "shear"),
                    help="linear response or quasistatic shear")
-    p.add_argument("--dgamma", type=positive_float, default=5e-9, help="shear step (shear and nonaffine)")
+    p.add_argument("--dgamma", type=positive_float, default=5e-9,
+                   help="shear step (--method shear, and the strains of the non-affine measure)")
     p.add_argument("--shear-steps", type=int_at_least(2), default=10, help="number of shear steps")
     p.add_argument("--rest", default="fixed", choices=("fixed", "scaled"),
                    help="rest lengths above onset: onset L0 kept (fixed, default; fits against the total "
