@@ -280,8 +280,10 @@ def main(argv=None):
     plt.close(fig)
     absna = np.abs(sh["nonaffine"][-1])
     na_max, na_use = np.asarray(asm_res[n_na]["nonaffine"]["max_abs"]), usable_pressures(asm_res[n_na])
-    na_ok = float(na_max[na_use].max()) / sh["gamma"][-1] if na_use.any() else float("nan")
-    na_bad = float(na_max[~na_use].max()) / sh["gamma"][-1] if (~na_use).any() else float("nan")
+    na_ok = float(np.nanmax(na_max[na_use])) / sh["gamma"][-1] if na_use.any() else float("nan")
+    # a state without a modulus has no measure (NaN): the largest over the others
+    na_bad = (float(np.nanmax(na_max[~na_use])) / sh["gamma"][-1]
+              if (~na_use).any() and np.isfinite(na_max[~na_use]).any() else float("nan"))
     md.append(f"## 2. Non-affine measure at p = 1e-7 ({n_na * n_na} cells, clamped, theta = 0, rest `{rest0}`)\n")
     md.append(f"Shear protocol, 10 steps of 5e-9 (gamma up to {sh['gamma'][-1]:.1e}); "
               f"G_shear = {sh['G']:.8e}, G_linear = {G_lin:.8e} (relative difference "

@@ -361,9 +361,14 @@ def test_a_state_the_shear_steps_rearrange_is_left_out_of_the_fit(catalog_cell, 
 
     monkeypatch.setattr(CPM, "shear_modulus", flagged)
     thetas = [0.0, 0.4, 0.9]
-    out = modulus_study(c, thetas, [1e-7, 1e-6, 1e-5], method="shear")
+    states = CPM.compress_series(c, [1e-7, 1e-6, 1e-5])
+    out = modulus_study(c, thetas, [1e-7, 1e-6, 1e-5], method="shear", states=states)
     assert out["usable"] == [True, False, True] and out["n_used"] == 2
     assert [(x["index"], x["during"], x["theta"]) for x in out["rearrangements"]] == [(1, "shear", thetas)]
+    # the same series mapped again: the verdict is that map's, not accumulated
+    again = modulus_study(c, thetas, [1e-7, 1e-6, 1e-5], method="shear", states=states)
+    assert again["rearrangements"] == out["rearrangements"]
+    assert modulus_study(c, thetas, [1e-7, 1e-6, 1e-5], states=states)["usable"] == [True, True, True]
     assert usable_pressures(out).tolist() == out["usable"]
     assert fit_lambda(out["pressure_fit"], out["G"], usable_pressures(out))[1].tolist() == out["lambda"]
 

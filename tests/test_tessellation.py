@@ -224,7 +224,8 @@ def test_an_assembly_state_the_shear_steps_rearrange_is_left_out_of_the_fit(asm2
     monkeypatch.setattr(SW, "shear_modulus", flagged)
     out = SW.modulus_sweep(asm2, [1e-7, 1e-6, 1e-5], T.theta_grid(3), method="shear", n_steps=4)
     assert out["usable"] == [True, False, True] and out["n_used"] == 2
-    assert {x["index"] for x in out["rearrangements"] if x["during"] == "shear"} == {1}
+    assert [(x["index"], x["theta"]) for x in out["rearrangements"] if x["during"] == "shear"] == [
+        (1, list(T.theta_grid(3)))]                              # one entry per state, its angles
     assert usable_pressures(out).tolist() == out["usable"]
     assert fit_lambda(out["pressure_fit"], out["G"], usable_pressures(out))[1].tolist() == out["lambda"]
 
@@ -252,6 +253,9 @@ def test_the_sparse_path_finds_the_smallest_eigenvalue_of_a_saddle():
         dense = np.linalg.eigvalsh(A.toarray())[0]
         assert dense == pytest.approx(w.min(), rel=1e-6, abs=1e-12)
         assert sparse_min_eig(A) == pytest.approx(dense, rel=1e-6, abs=1e-12)
+    # a zero diagonal (no pivot without pivoting): the dense fallback, eigenvalues -1 and 1 in that block
+    B = sp.block_diag([sp.csc_matrix([[0.0, 1.0], [1.0, 0.0]]), sp.identity(m - 2)], format="csc")
+    assert sparse_min_eig(B) == pytest.approx(-1.0, rel=1e-12)
 
 
 def test_sparse_and_dense_solves_agree(asm2, monkeypatch):

@@ -69,7 +69,7 @@ def run(args):
     print(f"{label}: {cell.bc} N={cell.n}, eps_pb = {cell.eps_pb:g}, eps_bb = {cell.eps_bb:g}, method {args.method}, "
           f"rest {args.rest}, lambda against the {rec['pressure_kind']} pressure")
     print(f"  {len(rec['pressures'])} pressures {rec['pressures'][0]:.1e}..{rec['pressures'][-1]:.1e}, "
-          f"{len(thetas)} angles; rearrangements: {len(rec['rearrangements'])}; "
+          f"{len(thetas)} angles; rearranged states: {len({r['index'] for r in rec['rearrangements']})}; "
           f"{rec['seconds']['compression']:.2f} s compression, {rec['seconds']['G']:.2f} s G")
     if rec["lambda"] is not None:
         import numpy as np

@@ -261,6 +261,7 @@ def G_map(states, thetas, method: str = "linear", shear_kw: dict | None = None):
     if method not in ("linear", "shear"):
         raise EnumjamError(f"unknown method {method!r}: choose linear or shear")
     for i, s in enumerate(states):
+        s.shear_changed = []          # this map's verdict only (a series may be mapped again)
         try:
             mc = s.mechanics_cell()
             if method == "linear":
@@ -272,6 +273,7 @@ def G_map(states, thetas, method: str = "linear", shear_kw: dict | None = None):
             else:
                 relax(mc)
                 if not np.isfinite(s.min_eig):           # the Hessian test shear has none of its own
+                    # (a singular Hessian raises here: a floppy state, no modulus, as for linear)
                     el = elastic(mc, prepared=True)
                     s.min_eig, s.stable = el.min_eig, s.stable and el.stable
                 for j, t in enumerate(thetas):

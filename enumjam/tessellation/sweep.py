@@ -93,6 +93,7 @@ def modulus_sweep(asm: Assembly, pressures, thetas, method: str = "linear", n_st
     gammas = dgamma * np.arange(1, n_steps + 1)
     first = prev = None
     for ip, s in enumerate(states):
+        s.shear_changed = []
         st = asm.copy()
         st.cell = s.cell
         asms.append(st)
@@ -134,7 +135,8 @@ def modulus_sweep(asm: Assembly, pressures, thetas, method: str = "linear", n_st
                 na_p.append(shear_nonaffine(mc, r))
                 if r.network_changed:
                     s.shear_changed.append(float(th))
-                    rear.append({"index": ip, "pressure": s.target, "theta": float(th), "during": "shear"})
+            if s.shear_changed:         # one entry per state, its angles listed (as `rearrangements`)
+                rear.append({"index": ip, "pressure": s.target, "theta": list(s.shear_changed), "during": "shear"})
         for it, na in enumerate(na_p):
             na_max[ip, it] = float(np.abs(na).max()) if na.size else 0.0
         if ip == 0:
