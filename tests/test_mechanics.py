@@ -272,6 +272,47 @@ def test_analyze_catalog_writes_companion(cells, tmp_path):
     assert companion_path(committed) == companion_path(json.loads(committed.read_text())) != companion_path(cat)
 
 
+def test_an_interrupted_analysis_resumes_from_its_finished_packings(tmp_path, monkeypatch, capsys):
+    """`enumjam analyze` keeps each packing's record as it is computed: interrupted (Ctrl-C, here raised
+    at the third packing) it exits 130 with the first two kept in the partial file and no companion
+    written; run again it computes only the rest and writes the companion an uninterrupted run writes
+    (timings aside); a record cut by a kill -9 at the end of the file is computed again."""
+    from enumjam.commands import analyze as AN
+
+    cat = Path(__file__).resolve().parents[1] / "catalog" / "fxw" / "N4.json"
+    args = ["--theta-steps", "4", "--pressures", "1e-7:1e-5:2"]
+    whole = tmp_path / "whole.json"
+    assert main(["analyze", "--catalog", str(cat), "--out", str(whole)] + args) == 0
+    real, calls = AN._analyze_one, []
+
+    def interrupted(*a, **kw):
+        calls.append(a[1]["id"])
+        if len(calls) == 3:
+            raise KeyboardInterrupt
+        return real(*a, **kw)
+
+    out = tmp_path / "resumed.json"
+    monkeypatch.setattr(AN, "_analyze_one", interrupted)
+    assert main(["analyze", "--catalog", str(cat), "--out", str(out)] + args) == 130
+    assert not out.exists()
+    (part,) = tmp_path.glob("resumed.json.*.partial.jsonl")
+    assert len(part.read_text().splitlines()) == 2
+    with open(part, "a") as fh:                     # what a kill -9 in the middle of a write leaves
+        fh.write('{"kind": "packing", "id": 3, "G0": [0.1')
+    calls.clear()
+    monkeypatch.setattr(AN, "_analyze_one", lambda *a, **kw: calls.append(a[1]["id"]) or real(*a, **kw))
+    assert main(["analyze", "--catalog", str(cat), "--out", str(out)] + args) == 0
+    n = len(json.loads(cat.read_text())["packings"])
+    assert len(calls) == n - 2 and not part.exists()
+
+    def strip(doc):
+        for p in doc["packings"]:
+            p.pop("seconds")
+        return {k: v for k, v in doc.items() if k != "catalog"}
+
+    assert strip(json.loads(out.read_text())) == strip(json.loads(whole.read_text()))
+
+
 def test_stiffness_change_keeps_the_packing(cells):
     c = cells[("fxw", 4)]
     for eps_pb in (0.5, 2.0):

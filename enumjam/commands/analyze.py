@@ -8,12 +8,20 @@ is written to ``--out FILE``, or by default into the user's cache directory
 repository's catalog/ folder; <key> (`catalog_key`) names the catalog's content, so analysing another
 catalog of the same boundary and N never replaces this one's companion.  An existing file is replaced
 atomically only by a complete document.
+
+A catalog of hundreds of packings takes hours, so the work is kept as it is done: each packing's record
+is appended (and fsynced) to ``<out>.<settings key>.partial.jsonl`` as soon as it is computed, with a
+progress bar on stderr; an interrupt (Ctrl-C, SIGTERM, kill -9) loses at most the packing in hand, and
+the same command run again takes the finished records from that file and computes only the rest.  The
+file is named by the catalog's content and the settings (angles, pressures, rest lengths), so a run
+with other settings never reads or replaces it; it is removed once the companion is written.
 """
 from __future__ import annotations
 
 import hashlib
 import json
 import os
+import sys
 import time
 from pathlib import Path
 
@@ -71,56 +79,124 @@ def companion_path(cat, rest: str = "fixed") -> Path:
     return companion_dir(cat) / f"N{cat.get('n')}.{rest}.{catalog_key(cat)}.mechanics.json"
 
 
-def analyze_catalog(cat: dict, thetas, pressures, entry_cell, rest: str = "fixed") -> dict:
-    """The companion document of a loaded catalog (``entry_cell(cat, id)`` gives a packing's Cell)."""
-    from ..mechanics.compression import modulus_study
-    from ..mechanics.modes import quartic_analysis
+def analyze_catalog(cat: dict, thetas, pressures, entry_cell, rest: str = "fixed", done: dict | None = None,
+                    on_result=None, progress=None) -> dict:
+    """The companion document of a loaded catalog (``entry_cell(cat, id)`` gives a packing's Cell).
 
+    ``done`` (id -> ("packing" | "skipped", record)) holds records computed before, taken as they are;
+    ``on_result(kind, record)`` is called for each record computed here, as soon as it is; ``progress``
+    (tqdm's interface) is advanced once per packing."""
+    done = done or {}
     packings, skipped = [], []
     for e in sorted(cat.get("packings", []), key=lambda e: e["id"]):
-        if int(e.get("n_rattlers", 0)) > 0:
-            skipped.append({"id": e["id"], "reason": f"{e['n_rattlers']} rattler(s)"})
-            continue
-        t0 = time.perf_counter()
-        cell = entry_cell(cat, e["id"])
-        try:
-            m = modulus_study(cell, thetas, pressures, "linear", rest=rest)
-            q = quartic_analysis(cell)
-        except EnumjamError as exc:
-            skipped.append({"id": e["id"], "reason": str(exc)})
-            continue
-        packings.append({
-            "id": e["id"], "phi_J": e.get("phi_J"), "stability": q["stability"], "n_contacts": q["n_contacts"],
-            "n_dof": q["n_dof"],
-            "n_quartic": q["n_quartic"], "expected_quartic": q["expected_quartic"],
-            "quartic_modes": q["quartic_modes"],
-            "G0": m["G0"], "lambda": m["lambda"], "lambda_fit_1mR2": m["lambda_fit_1mR2"],
-            "lambda_onset": m.get("lambda_onset"), "lambda_a": m["lambda_a"], "theta_0": m["theta_0"],
-            "lambda_dc": m["lambda_dc"], "fit_r2": m["fit_r2"], "lambda_fourier": m.get("lambda_fourier"),
-            "pressure_kind": m["pressure_kind"], "pressure_fit": m["pressure_fit"],
-            "pressure_granular": m["pressure_granular"], "pressure_total": m["pressure_total"],
-            "rearrangements": m["rearrangements"], "unstable": m["unstable"],
-            "compression_failed": m["compression_failed"], "pressures": m["pressures"],
-            "n_used": m["n_used"], "usable": m["usable"], "G": m["G"], "C": m["C"],
-            "seconds": time.perf_counter() - t0,
-        })
+        if e["id"] in done:
+            kind, rec = done[e["id"]]
+            (packings if kind == "packing" else skipped).append(rec)
+        else:
+            kind, rec = _analyze_one(cat, e, thetas, pressures, entry_cell, rest)
+            (packings if kind == "packing" else skipped).append(rec)
+            if on_result is not None:
+                on_result(kind, rec)
+        if progress is not None:
+            progress.update(1)
     return {"format": "enumjam-mechanics-1", "bc": cat.get("bc"), "n": cat.get("n"), "ratio": cat.get("ratio"),
             "eps_pb": cat.get("eps_pb"), "eps_bb": cat.get("eps_bb"), "method": "linear", "rest": rest,
             "theta": list(map(float, thetas)), "pressures": list(map(float, pressures)),
             "packings": packings, "skipped": skipped}
 
 
+def _analyze_one(cat, e, thetas, pressures, entry_cell, rest) -> tuple:
+    """("packing", record) of one catalog entry, or ("skipped", {id, reason})."""
+    from ..mechanics.compression import modulus_study
+    from ..mechanics.modes import quartic_analysis
+
+    if int(e.get("n_rattlers", 0)) > 0:
+        return "skipped", {"id": e["id"], "reason": f"{e['n_rattlers']} rattler(s)"}
+    t0 = time.perf_counter()
+    cell = entry_cell(cat, e["id"])
+    try:
+        m = modulus_study(cell, thetas, pressures, "linear", rest=rest)
+        q = quartic_analysis(cell)
+    except EnumjamError as exc:
+        return "skipped", {"id": e["id"], "reason": str(exc)}
+    return "packing", {
+        "id": e["id"], "phi_J": e.get("phi_J"), "stability": q["stability"], "n_contacts": q["n_contacts"],
+        "n_dof": q["n_dof"],
+        "n_quartic": q["n_quartic"], "expected_quartic": q["expected_quartic"],
+        "quartic_modes": q["quartic_modes"],
+        "G0": m["G0"], "lambda": m["lambda"], "lambda_fit_1mR2": m["lambda_fit_1mR2"],
+        "lambda_onset": m.get("lambda_onset"), "lambda_a": m["lambda_a"], "theta_0": m["theta_0"],
+        "lambda_dc": m["lambda_dc"], "fit_r2": m["fit_r2"], "lambda_fourier": m.get("lambda_fourier"),
+        "pressure_kind": m["pressure_kind"], "pressure_fit": m["pressure_fit"],
+        "pressure_granular": m["pressure_granular"], "pressure_total": m["pressure_total"],
+        "rearrangements": m["rearrangements"], "unstable": m["unstable"],
+        "compression_failed": m["compression_failed"], "pressures": m["pressures"],
+        "n_used": m["n_used"], "usable": m["usable"], "G": m["G"], "C": m["C"],
+        "seconds": time.perf_counter() - t0,
+    }
+
+
+def partial_path(out: Path, cat: dict, thetas, pressures, rest: str) -> Path:
+    """Where the finished records of an analysis in progress are kept: ``<out>.<key>.partial.jsonl``,
+    key = 12 hex digits of a SHA-256 over the catalog's content key and the settings."""
+    settings = [catalog_key(cat), [float(t) for t in thetas], [float(p) for p in pressures], rest]
+    key = hashlib.sha256(json.dumps(settings).encode()).hexdigest()[:12]
+    return out.with_name(f"{out.name}.{key}.partial.jsonl")
+
+
+def read_partial(path: Path, ids) -> dict:
+    """id -> (kind, record) of the records a partial file holds for packings of ``ids`` (a line cut by
+    a kill at its end is left out: that packing is computed again)."""
+    if not path.exists():
+        return {}
+    lines = path.read_text().split("\n")
+    out = {}
+    for k, line in enumerate(lines):
+        if not line.strip():
+            continue
+        try:
+            rec = json.loads(line)
+        except json.JSONDecodeError:
+            if k >= len(lines) - 2:          # the last line, cut by a kill
+                continue
+            raise EnumjamError(f"partial analysis {path} is corrupt at line {k + 1}: move it away to "
+                               "start over") from None
+        if rec.get("id") in ids and rec.get("kind") in ("packing", "skipped"):
+            out[rec["id"]] = (rec.pop("kind"), rec)
+    return out
+
+
+def _append(path: Path, kind: str, rec: dict) -> None:
+    """One record as one line, flushed and fsynced before the next packing starts."""
+    line = json.dumps({"kind": kind, **rec}, default=lambda o: o.item() if hasattr(o, "item") else o.tolist())
+    with open(path, "a") as fh:
+        fh.write(line + "\n")
+        fh.flush()
+        os.fsync(fh.fileno())
+
+
 def run(args):
     from .. import catalog as C
     from ..mechanics.compression import parse_pressures, theta_grid
+    from ..progress import progress_bar
     cat = C.load(args.catalog)
     thetas, pressures = theta_grid(args.theta_steps), parse_pressures(args.pressures)
     out = Path(args.out) if args.out else companion_path(cat, args.rest)
     check_output(out, "--out")
-    doc = analyze_catalog(cat, thetas, pressures, C.entry_cell, rest=args.rest)
-    doc["catalog"] = str(args.catalog)
     out.parent.mkdir(parents=True, exist_ok=True)
+    part = partial_path(out, cat, thetas, pressures, args.rest)
+    done = read_partial(part, {e["id"] for e in cat["packings"]})
+    bar = progress_bar(len(cat["packings"]), initial=len(done), desc="analyze", unit="packing")
+    try:
+        doc = analyze_catalog(cat, thetas, pressures, C.entry_cell, rest=args.rest, done=done,
+                              on_result=lambda kind, rec: _append(part, kind, rec), progress=bar)
+    finally:
+        bar.close()
+    doc["catalog"] = str(args.catalog)
     C.atomic_write_json(out, doc)        # strict JSON, atomic replace
+    part.unlink(missing_ok=True)
+    if done:
+        print(f"{len(done)} packings taken from the partial analysis {part}", file=sys.stderr)
     if args.json:
         emit_json(doc)
     else:
