@@ -313,6 +313,29 @@ def test_an_interrupted_analysis_resumes_from_its_finished_packings(tmp_path, mo
     assert strip(json.loads(out.read_text())) == strip(json.loads(whole.read_text()))
 
 
+def test_analyze_replaces_only_its_own_companion(tmp_path, capsys):
+    """`--out` on an existing file: a companion of the same catalog is replaced by the rerun; a catalog
+    file, another catalog's companion and a stray file are refused in one line (exit 2), unchanged."""
+    root = Path(__file__).resolve().parents[1] / "catalog"
+    args = ["--theta-steps", "4", "--pressures", "1e-7:1e-5:2"]
+    own = tmp_path / "own.json"
+    assert main(["analyze", "--catalog", str(root / "fxw" / "N4.json"), "--out", str(own)] + args) == 0
+    assert main(["analyze", "--catalog", str(root / "fxw" / "N4.json"), "--out", str(own)] + args) == 0
+    other = tmp_path / "other.json"
+    assert main(["analyze", "--catalog", str(root / "fxw" / "N2.json"), "--out", str(other)] + args) == 0
+    stray = tmp_path / "notes.txt"
+    stray.write_text("my notes")
+    victim = tmp_path / "N4.json"
+    victim.write_bytes((root / "fxw" / "N4.json").read_bytes())
+    capsys.readouterr()
+    for target in (victim, other, stray):
+        before = target.read_bytes()
+        assert main(["analyze", "--catalog", str(root / "fxw" / "N4.json"), "--out", str(target)] + args) == 2
+        err = capsys.readouterr().err.strip()
+        assert "not a mechanics companion of this catalog" in err and "\n" not in err
+        assert target.read_bytes() == before
+
+
 def test_stiffness_change_keeps_the_packing(cells):
     c = cells[("fxw", 4)]
     for eps_pb in (0.5, 2.0):

@@ -6,8 +6,9 @@ and the number of quartic modes, so that later statistics read data instead of r
 is written to ``--out FILE``, or by default into the user's cache directory
 ($XDG_CACHE_HOME or ~/.cache)/enumjam/mechanics/<bc>/N<n>.<rest>.<key>.mechanics.json, never into the
 repository's catalog/ folder; <key> (`catalog_key`) names the catalog's content, so analysing another
-catalog of the same boundary and N never replaces this one's companion.  An existing file is replaced
-atomically only by a complete document.
+catalog of the same boundary and N never replaces this one's companion.  An existing ``--out`` is
+replaced only when it is a companion of the same catalog (a rerun), atomically and only by a complete
+document; any other file there is refused in one line.
 
 A catalog of hundreds of packings takes hours, so the work is kept as it is done: each packing's record
 is appended (and fsynced) to ``<out>.<settings key>.partial.jsonl`` as soon as it is computed, with a
@@ -175,6 +176,21 @@ def _append(path: Path, kind: str, rec: dict) -> None:
         os.fsync(fh.fileno())
 
 
+def check_replaceable(out: Path, cat: dict) -> None:
+    """An existing ``out`` is replaced only when it is a companion computed from this catalog (a rerun);
+    any other file -- a catalog, another catalog's companion, anything else -- is refused in one line."""
+    if not out.exists():
+        return
+    from ..gallery import companion_of
+    try:
+        doc = json.loads(out.read_text())
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError):
+        doc = None
+    if not (isinstance(doc, dict) and doc.get("format") == "enumjam-mechanics-1" and companion_of(doc, cat)):
+        raise EnumjamError(f"--out {out} exists and is not a mechanics companion of this catalog: choose "
+                           "another --out (or remove the file)")
+
+
 def run(args):
     from .. import catalog as C
     from ..mechanics.compression import parse_pressures, theta_grid
@@ -183,6 +199,7 @@ def run(args):
     thetas, pressures = theta_grid(args.theta_steps), parse_pressures(args.pressures)
     out = Path(args.out) if args.out else companion_path(cat, args.rest)
     check_output(out, "--out")
+    check_replaceable(out, cat)
     out.parent.mkdir(parents=True, exist_ok=True)
     part = partial_path(out, cat, thetas, pressures, args.rest)
     done = read_partial(part, {e["id"] for e in cat["packings"]})
