@@ -208,6 +208,10 @@ def bidisperse_radii(n: int, ratio: float = 1.4) -> np.ndarray:
     return np.concatenate([np.full(n // 2, 0.5), np.full(n - n // 2, 0.5 * ratio)])
 
 
+RATIO_RANGE = (1e-2, 1e2)          # diameter ratios the model is run at (the paper's 1.4; 1 monodisperse)
+STIFFNESS_RANGE = (1e-6, 1e6)      # eps_pb, eps_bb in units of eps_pp (the studies use 1e-2 .. 1e2)
+
+
 def validate(bc: str, n: int, ratio: float = 1.4, eps_pb: float = 1.0, eps_bb: float = 1.0,
              p_target: float | None = None) -> None:
     """Raise EnumjamError with a one-line message for input the model does not define."""
@@ -215,13 +219,14 @@ def validate(bc: str, n: int, ratio: float = 1.4, eps_pb: float = 1.0, eps_bb: f
         raise EnumjamError(f"unknown boundary {bc!r}: choose one of {', '.join(BOUNDARIES)}")
     if int(n) != n or n < 2:
         raise EnumjamError(f"N must be an integer >= 2, got {n}")
-    if not ratio > 0 or not np.isfinite(ratio):
-        raise EnumjamError(f"diameter ratio must be > 0, got {ratio}")
+    if not (RATIO_RANGE[0] <= ratio <= RATIO_RANGE[1]):
+        raise EnumjamError(f"diameter ratio must lie in [{RATIO_RANGE[0]:g}, {RATIO_RANGE[1]:g}], got {ratio}")
     if n % 2 == 1 and ratio != 1.0:
         raise EnumjamError(f"odd N={n} is only valid for a monodisperse cell (--ratio 1), got ratio {ratio}")
     for name, val in (("eps-pb", eps_pb), ("eps-bb", eps_bb)):
-        if not val > 0 or not np.isfinite(val):
-            raise EnumjamError(f"stiffness {name} must be > 0, got {val}")
+        if not (STIFFNESS_RANGE[0] <= val <= STIFFNESS_RANGE[1]):
+            raise EnumjamError(f"stiffness {name} must lie in [{STIFFNESS_RANGE[0]:g}, {STIFFNESS_RANGE[1]:g}] "
+                               f"(units eps_pp), got {val}")
     if p_target is not None and not (0.0 < p_target < 1.0):
         raise EnumjamError(f"target pressure must lie in (0, 1), got {p_target}")
     if p_target is not None and p_target < 1e-14:

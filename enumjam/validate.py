@@ -89,6 +89,8 @@ def log_range(text: str) -> str:
 def check_output(path, what: str = "output") -> None:
     """``path`` can be written: not a directory, and its folder exists (or can be made) and takes a file.
     Probed by creating and removing a temporary file, so it also holds for root and read-only mounts."""
+    if not str(path).strip():
+        raise EnumjamError(f"{what} is empty: give a file name")
     p = Path(path)
     if p.is_dir():
         raise EnumjamError(f"{what} {p} is a directory, not a file")
@@ -155,6 +157,18 @@ def check_cells(n_rows: int, n_cols: int, disks_per_cell: int, force: bool = Fal
                            f"use --force to run it anyway")
 
 
+def max_workers() -> int:
+    """The most local worker processes a run may start: 8 per core (more is a cluster's job, --scheduler)."""
+    return 8 * (os.cpu_count() or 1)
+
+
+def check_workers(workers: int) -> None:
+    """Refuse more local workers than `max_workers` (each is a Python process of ~100 MB)."""
+    if workers > max_workers():
+        raise EnumjamError(f"--workers {workers} is more than {max_workers()} (8 per core of this machine); "
+                           "for more, run a dask cluster and pass --scheduler")
+
+
 def check_enumerate_args(a: dict, force: bool = False) -> None:
     """Every argument of `enumerate_packings` (a dict of its bound arguments), before any work."""
     from .cell import validate
@@ -167,6 +181,7 @@ def check_enumerate_args(a: dict, force: bool = False) -> None:
         v = a[name]
         if isinstance(v, bool) or not isinstance(v, int) or v < lo:
             raise EnumjamError(f"--{name} must be an integer >= {lo}, got {v!r}")
+    check_workers(a["workers"])
     req = a.get("requested")
     if req is not None and a["protocol"] != "discover":
         raise EnumjamError("requested is for rebuilding a discovery pass (protocol 'discover') only")

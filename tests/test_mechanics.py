@@ -327,8 +327,17 @@ def test_analyze_replaces_only_its_own_companion(tmp_path, capsys):
     stray.write_text("my notes")
     victim = tmp_path / "N4.json"
     victim.write_bytes((root / "fxw" / "N4.json").read_bytes())
+    scaled = tmp_path / "scaled.json"                 # the same catalog under the other reading
+    assert main(["analyze", "--catalog", str(root / "fxw" / "N4.json"), "--out", str(scaled), "--rest",
+                 "scaled"] + args) == 0
+    bad = tmp_path / "bad.json"                       # a catalog whose entries are not valid cells
+    doc = json.loads(victim.read_text())
+    doc["eps_pb"] = -1.0
+    bad.write_text(json.dumps(doc))
     capsys.readouterr()
-    for target in (victim, other, stray):
+    assert main(["analyze", "--catalog", str(bad), "--out", str(tmp_path / "x.json")] + args) == 2
+    assert capsys.readouterr().err.count("\n") == 1 and not list(tmp_path.glob("x.json*"))
+    for target in (victim, other, stray, scaled):
         before = target.read_bytes()
         assert main(["analyze", "--catalog", str(root / "fxw" / "N4.json"), "--out", str(target)] + args) == 2
         err = capsys.readouterr().err.strip()

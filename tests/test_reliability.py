@@ -407,6 +407,20 @@ def test_bad_cell_file_is_refused_before_work(cell_json, tmp_path, case, command
     ["jam", "--bc", "pbc", "--n", "1000000"],
     ["enumerate", "--bc", "pbc", "--n", "100000", "--samples", "5", "--out", "{d}/N.json"],
     ["tessellate", "--catalog", "catalog/flw/N4.json", "--id", "0", "--size", "1000"],
+    # an existing file that is not the command's own document is not replaced
+    ["survey", "--bc", "fxw", "--n", "4", "--samples", "1", "--out", "{d}/file.txt"],
+    ["analyze", "--catalog", "catalog/fxw/N4.json", "--out", "{d}/file.txt"],
+    # an empty --out is not the default path
+    ["enumerate", "--bc", "fxw", "--n", "4", "--samples", "1", "--out", ""],
+    ["survey", "--bc", "fxw", "--n", "4", "--samples", "1", "--out", ""],
+    ["analyze", "--catalog", "catalog/fxw/N4.json", "--out", ""],
+    # more local workers than 8 per core: a cluster's job
+    ["enumerate", "--bc", "fxw", "--n", "4", "--samples", "1", "--workers", "100000", "--out", "{d}/w.json"],
+    ["survey", "--bc", "fxw", "--n", "4", "--samples", "1", "--workers", "100000", "--out", "{d}/s.json"],
+    # parameters outside the model's range
+    ["jam", "--bc", "flw", "--n", "4", "--ratio", "1e308"],
+    ["jam", "--bc", "flw", "--n", "4", "--ratio", "1e-300"],
+    ["jam", "--bc", "flw", "--n", "4", "--eps-bb", "1e300"],
 ])
 def test_bad_output_or_size_is_refused_before_work(tmp_path, args):
     root = Path(__file__).resolve().parents[1]

@@ -176,9 +176,10 @@ def _append(path: Path, kind: str, rec: dict) -> None:
         os.fsync(fh.fileno())
 
 
-def check_replaceable(out: Path, cat: dict) -> None:
-    """An existing ``out`` is replaced only when it is a companion computed from this catalog (a rerun);
-    any other file -- a catalog, another catalog's companion, anything else -- is refused in one line."""
+def check_replaceable(out: Path, cat: dict, rest: str) -> None:
+    """An existing ``out`` is replaced only when it is a companion computed from this catalog under the
+    same rest-length reading (a rerun); any other file -- a catalog, another catalog's or reading's
+    companion, anything else -- is refused in one line."""
     if not out.exists():
         return
     from ..gallery import companion_of
@@ -186,9 +187,11 @@ def check_replaceable(out: Path, cat: dict) -> None:
         doc = json.loads(out.read_text())
     except (OSError, UnicodeDecodeError, json.JSONDecodeError):
         doc = None
-    if not (isinstance(doc, dict) and doc.get("format") == "enumjam-mechanics-1" and companion_of(doc, cat)):
-        raise EnumjamError(f"--out {out} exists and is not a mechanics companion of this catalog: choose "
-                           "another --out (or remove the file)")
+    ok = (isinstance(doc, dict) and doc.get("format") == "enumjam-mechanics-1" and companion_of(doc, cat)
+          and (doc.get("bc"), doc.get("n")) == (cat.get("bc"), cat.get("n")) and doc.get("rest") == rest)
+    if not ok:
+        raise EnumjamError(f"--out {out} exists and is not a mechanics companion of this catalog with rest "
+                           f"lengths {rest!r}: choose another --out (or remove the file)")
 
 
 def run(args):
@@ -197,9 +200,11 @@ def run(args):
     from ..progress import progress_bar
     cat = C.load(args.catalog)
     thetas, pressures = theta_grid(args.theta_steps), parse_pressures(args.pressures)
-    out = Path(args.out) if args.out else companion_path(cat, args.rest)
+    out = Path(args.out) if args.out is not None else companion_path(cat, args.rest)
     check_output(out, "--out")
-    check_replaceable(out, cat)
+    check_replaceable(out, cat, args.rest)
+    for e in cat["packings"]:          # every entry's cell is valid data, before any work
+        C.entry_cell(cat, e["id"])
     out.parent.mkdir(parents=True, exist_ok=True)
     part = partial_path(out, cat, thetas, pressures, args.rest)
     done = read_partial(part, {e["id"] for e in cat["packings"]})

@@ -42,7 +42,9 @@ def run(args):
         from ..discover import sampler
         sampler(args.bc, args.discover_version)       # an unknown version: one line, before any work
 
-    out = args.out or f"catalog/{args.bc}/N{args.n}.json"
+    if args.out is not None and not str(args.out).strip():
+        raise EnumjamError("--out is empty: give a file name")
+    out = args.out if args.out is not None else f"catalog/{args.bc}/N{args.n}.json"
     if args.scheduler:      # a lost scheduler is reported in one line (exit 75), not by dask's log
         import logging
         try:

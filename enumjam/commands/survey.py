@@ -34,16 +34,41 @@ def _sigterm(signum, frame):
     raise KeyboardInterrupt
 
 
+def check_survey_out(out) -> None:
+    """An existing ``--out`` is replaced only by the survey it holds (a resumed or longer run); any other
+    file -- a catalog, notes, an empty file -- is refused in one line."""
+    import json
+    from pathlib import Path
+
+    from ..errors import EnumjamError
+    from ..survey import FORMAT
+
+    p = Path(out)
+    if not p.exists():
+        return
+    try:
+        doc = json.loads(p.read_text())
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError):
+        doc = None
+    if not (isinstance(doc, dict) and doc.get("format") == FORMAT):
+        raise EnumjamError(f"--out {p} exists and is not a survey summary: choose another --out (or remove the file)")
+
+
 def run(args):
     from ..cell import validate
+    from ..errors import EnumjamError
     from ..mechanics.compression import parse_pressures
     from ..survey import PROBS, survey
-    from ..validate import check_disks, check_output
+    from ..validate import check_disks, check_output, check_workers
 
     validate(args.bc, args.n, args.ratio, args.eps_pb, args.eps_bb, args.p_target)
     check_disks(args.n, args.force)
-    out = args.out or f"catalog/survey/{args.bc}/N{args.n}.json"
+    out = args.out if args.out is not None else f"catalog/survey/{args.bc}/N{args.n}.json"
+    if args.out is not None and not str(args.out).strip():
+        raise EnumjamError("--out is empty: give a file name")
     check_output(out, "--out")
+    check_workers(args.workers)
+    check_survey_out(out)
     pressures = parse_pressures(args.pressures)
     signal.signal(signal.SIGTERM, _sigterm)      # finish the summary, as on Ctrl-C
     doc = survey(args.bc, args.n, args.samples, out, seed=args.seed, ratio=args.ratio, eps_pb=args.eps_pb,
