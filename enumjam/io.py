@@ -94,6 +94,30 @@ def check_cell_fields(d) -> None:
             raise EnumjamError(f"cell data: {key} = {v!r} must be a finite number > 0")
 
 
+def check_cell_topology(cell: Cell) -> None:
+    """One-line EnumjamError unless the indices of a cell point where they should: ``cell_start``
+    runs from 0 to N without decreasing, ``cell_verts`` and ``springs`` name existing vertices, there
+    is one rest length per spring, and no two disks sit at the same point (the kernels index arrays
+    with these without checking: a bad index reads or writes past an array)."""
+    n, nv = cell.n, cell.nv
+    cs = np.asarray(cell.cell_start)
+    if cs.ndim != 1 or len(cs) < 2 or cs[0] != 0 or cs[-1] != n or (np.diff(cs) < 0).any():
+        raise EnumjamError(f"cell data: cell_start must run from 0 to the {n} disks without decreasing, "
+                           f"got {cs.tolist()}")
+    if not cell.periodic:
+        cv = np.asarray(cell.cell_verts)
+        if cv.ndim != 2 or len(cv) != len(cs) - 1 or cv.shape[1] < 3 or cv.min() < 0 or cv.max() >= nv:
+            raise EnumjamError(f"cell data: cell_verts must list, for each of the {len(cs) - 1} cells, at least "
+                               f"3 of the {nv} vertices")
+    sp = np.asarray(cell.springs)
+    if sp.size and (sp.min() < 0 or sp.max() >= nv):
+        raise EnumjamError(f"cell data: a spring joins a vertex that does not exist (there are {nv})")
+    if len(sp) and len(cell.rest) != len(sp):
+        raise EnumjamError(f"cell data: {len(sp)} springs need {len(sp)} rest lengths, got {len(cell.rest)}")
+    if len(np.unique(np.asarray(cell.pos), axis=0)) < n:
+        raise EnumjamError("cell data: two disks sit at the same point")
+
+
 def cell_from_dict(d: dict) -> Cell:
     check_cell_fields(d)
     try:
@@ -120,6 +144,7 @@ def cell_from_dict(d: dict) -> Cell:
             cell.free = np.array(d["free"], dtype=bool)
         if len(cell.free) != cell.ndof_total:
             raise EnumjamError("cell file: 'free' does not match the number of degrees of freedom")
+        check_cell_topology(cell)
         return cell
     except EnumjamError:
         raise

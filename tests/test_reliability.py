@@ -377,6 +377,11 @@ CELL_EDITS = {
     "unknown boundary": lambda d: d.__setitem__("bc", "box"),
     "no radii": lambda d: d.pop("radii"),
     "infinite eps_bb": lambda d: d.__setitem__("eps_bb", float("inf")),
+    "spring to a missing vertex": lambda d: d["springs"][0].__setitem__(1, 99),
+    "cell_start past the disks": lambda d: d.__setitem__("cell_start", [0, 99]),
+    "one rest length for four springs": lambda d: d.__setitem__("rest", d["rest"][:1]),
+    "every disk at one point": lambda d: d.__setitem__("positions", [d["positions"][0]] * len(d["positions"])),
+    "a wall of a missing vertex": lambda d: d["cell_verts"][0].__setitem__(3, 99),
 }
 
 
