@@ -411,9 +411,10 @@ def _entry_problem(e) -> str | None:
     missing = [f for f in ENTRY_FIELDS if f not in e]
     if missing:
         return f"packing {e.get('id')} lacks {', '.join(missing)}"
-    for f in ("id", "n_contacts", "n_rattlers", "n_dof", "count", "seed"):
+    counts = [f for f in e if f == "discover_count" or (f.startswith("discover_v") and f.endswith("_count"))]
+    for f in ("id", "n_contacts", "n_rattlers", "n_dof", "count", "seed", *counts):
         if not _is_int(e[f]) or e[f] < 0:
-            return f"packing {e['id']}: {f} = {e[f]!r} is not a non-negative integer"
+            return f"packing {e.get('id')}: {f} = {e[f]!r} is not a non-negative integer"
     for f in ("phi_J", "phi_at_target"):
         if not _finite_number(e[f]) or not 0 < float(e[f]) < 1:
             return f"packing {e['id']}: {f} = {e[f]!r} is not a packing fraction"
@@ -470,8 +471,15 @@ def check(cat, where: str = "catalog") -> None:
         rows = cat.get(name, [])
         if not isinstance(rows, list) or any(not isinstance(r, dict) or any(f not in r for f in fields) for r in rows):
             raise EnumjamError(f"{where}: {name!r} is not a list of entries with {', '.join(fields)}")
+        ints = [f for f in fields if f != "reason"] + ["discover_count"]
+        if any(f in r and (not _is_int(r[f]) or r[f] < 0) for r in rows for f in ints):
+            raise EnumjamError(f"{where}: an entry of {name!r} has an id, seed or count that is not a "
+                               "non-negative integer")
         if set(ids) & {r["id"] for r in rows}:
             raise EnumjamError(f"{where}: a class is listed both as a packing and under {name!r}")
+    for f in ("completeness", "completeness_paper", "by_stability"):
+        if f in cat and not isinstance(cat[f], dict):
+            raise EnumjamError(f"{where}: field {f!r} is not an object")
     if {r["id"] for r in cat.get("repaired", [])} & {r["id"] for r in cat.get("not_packings", [])}:
         raise EnumjamError(f"{where}: a class is listed both under 'repaired' and under 'not_packings'")
     if sum(r["count"] for r in cat.get("not_packings", [])) > cat["rejected"] or \

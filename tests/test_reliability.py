@@ -146,6 +146,12 @@ def _edited(reference, folder, how):
         cat["packings"][0]["phi_J"] = "NaN"
     elif how == "positions":
         cat["packings"][0]["positions"] = cat["packings"][0]["positions"][:-1]
+    elif how == "discover_count":
+        cat["packings"][0]["discover_count"] = "5"
+    elif how == "repaired":
+        cat["repaired"] = [{"id": [99], "into": 0, "seed": 1, "count": 0, "reason": "by hand"}]
+    elif how == "completeness":
+        cat["completeness"] = "bad"
     out.write_text(json.dumps(cat, indent=1))
     return out
 
@@ -160,6 +166,9 @@ TARGETS = {
     "hand-edited id": lambda ref, d: _edited(ref, d, "duplicate id"),
     "hand-edited phi_J": lambda ref, d: _edited(ref, d, "phi_J"),
     "hand-edited positions": lambda ref, d: _edited(ref, d, "positions"),
+    "hand-edited discover_count": lambda ref, d: _edited(ref, d, "discover_count"),
+    "hand-edited repaired": lambda ref, d: _edited(ref, d, "repaired"),
+    "hand-edited completeness": lambda ref, d: _edited(ref, d, "completeness"),
 }
 
 
@@ -173,12 +182,17 @@ def test_out_that_is_not_this_runs_catalog_is_refused_untouched(reference, tmp_p
     assert digest(tmp_path) == before
 
 
-@pytest.mark.parametrize("case", ["hand-edited count", "hand-edited id", "hand-edited phi_J", "truncated"])
+@pytest.mark.parametrize("case", ["hand-edited count", "hand-edited id", "hand-edited phi_J", "truncated",
+                                  "hand-edited discover_count", "hand-edited repaired", "hand-edited completeness"])
 def test_corrupt_catalog_is_refused_by_readers(reference, tmp_path, case):
     out = TARGETS[case](reference, tmp_path)
     before = digest(tmp_path)
-    r = cli("catalog", out)
-    one_line(2, r.stderr, r.returncode)
+    for command in (["catalog", out], ["catalog", out.parent], ["gallery", "--out", tmp_path / "g", "--catalog", out]):
+        r = cli(*command)
+        if command[0] == "catalog" and command[1] == out.parent:     # the folder summary marks it corrupt
+            assert r.returncode == 2 and "Traceback" not in r.stderr, r.stderr
+            continue
+        one_line(2, r.stderr, r.returncode)
     assert digest(tmp_path) == before
 
 
