@@ -60,9 +60,37 @@ def int_at_least(lo: int):
     return parse
 
 
+def int_between(lo: int, hi: int):
+    """An argparse type: an integer in lo..hi (an upper bound where a larger value only runs forever)."""
+    def parse(text: str) -> int:
+        v = _integer(text)
+        if not lo <= v <= hi:
+            raise argparse.ArgumentTypeError(f"must be an integer in {lo}..{hi:,}, got {v}")
+        return v
+    parse.__name__ = f"integer in {lo}..{hi}"
+    return parse
+
+
+def float_in(lo: float, hi: float):
+    """An argparse type: a finite number with lo < v <= hi."""
+    def parse(text: str) -> float:
+        v = _number(text)
+        if not lo < v <= hi:
+            raise argparse.ArgumentTypeError(f"must lie in ({lo:g}, {hi:g}], got {text!r}")
+        return v
+    parse.__name__ = f"number in ({lo}, {hi}]"
+    return parse
+
+
+MAX_DPS = 1000              # mpmath digits: 40 are what the catalog keeps
+MAX_SAMPLES = 10**9         # samples of one run (the longest committed pass: 1.7 x 10^6)
+MAX_SHEAR_STEPS = 10_000    # quasistatic shear steps (the paper's 10)
+
 nonneg_int = int_at_least(0)
 positive_int = int_at_least(1)
-dps_int = int_at_least(MIN_DPS)
+dps_int = int_between(MIN_DPS, MAX_DPS)
+samples_int = int_between(1, MAX_SAMPLES)
+shear_steps_int = int_between(2, MAX_SHEAR_STEPS)
 
 
 MAX_RANGE_POINTS = 10_000

@@ -440,6 +440,13 @@ def test_bad_cell_file_is_refused_before_work(cell_json, tmp_path, case, command
     ["jam", "--bc", "flw", "--n", "4", "--ratio", "1e308"],
     ["jam", "--bc", "flw", "--n", "4", "--ratio", "1e-300"],
     ["jam", "--bc", "flw", "--n", "4", "--eps-bb", "1e300"],
+    ["jam", "--bc", "flw", "--n", "4", "--p-tol", "1e6"],
+    ["jam", "--bc", "flw", "--n", "4", "--ftol", "1e300"],
+    # sizes of work that would only run until killed
+    ["enumerate", "--bc", "fxw", "--n", "4", "--samples", "1", "--dps", "100000000", "--out", "{d}/d.json"],
+    ["enumerate", "--bc", "fxw", "--n", "4", "--samples", "1000000000000000", "--out", "{d}/s.json"],
+    ["modulus", "--catalog", "catalog/fxw/N4.json", "--id", "1", "--method", "shear", "--shear-steps",
+     "1000000000000"],
 ])
 def test_bad_output_or_size_is_refused_before_work(tmp_path, args):
     root = Path(__file__).resolve().parents[1]

@@ -8,11 +8,14 @@ from ..validate import (  # noqa: F401  (the argument types the subcommands impo
     check_output,
     check_plot,
     dps_int,
+    float_in,
     int_at_least,
     log_range,
     nonneg_int,
     positive_float,
     positive_int,
+    samples_int,
+    shear_steps_int,
 )
 
 
@@ -23,7 +26,7 @@ def add_sampling_arguments(p, what: str, n_type=int) -> None:
 
     p.add_argument("--bc", required=True, choices=BOUNDARIES, help="boundary")
     p.add_argument("--n", type=n_type, required=True, help="number of disks (N <= 256 without --force)")
-    p.add_argument("--samples", type=positive_int, required=True,
+    p.add_argument("--samples", type=samples_int, required=True,
                    help=f"number of {what} S (an existing file is extended, never shrunk)")
     p.add_argument("--seed", type=nonneg_int, default=0, help="base seed K: sample i uses seed K*1000000 + i")
     p.add_argument("--workers", type=positive_int, default=1, help="local worker processes")

@@ -5,7 +5,7 @@ import numpy as np
 
 from ..cell import BOUNDARIES
 from ..errors import EnumjamError
-from .common import check_plot, emit_json, nonneg_int, positive_float, positive_int
+from .common import check_plot, emit_json, float_in, nonneg_int, positive_float, positive_int
 
 
 def register(sub):
@@ -18,7 +18,7 @@ def register(sub):
     p.add_argument("--ratio", type=positive_float, default=1.4, help="diameter ratio (1: monodisperse)")
     p.add_argument("--seed", type=nonneg_int, default=0, help="random seed of the initial disk centres (>= 0)")
     p.add_argument("--p-target", type=positive_float, default=1e-7, help="target pressure")
-    p.add_argument("--p-tol", type=positive_float, default=1e-4, help="relative tolerance on p")
+    p.add_argument("--p-tol", type=float_in(0.0, 0.1), default=1e-4, help="relative tolerance on p")
     p.add_argument("--eps-pb", type=positive_float, default=1.0, help="disk-wall stiffness")
     p.add_argument("--eps-bb", type=positive_float, default=1.0, help="wall-spring stiffness")
     p.add_argument("--protocol", default="paper", choices=tuple(PROTOCOLS),
@@ -27,7 +27,8 @@ def register(sub):
     p.add_argument("--discover-version", type=positive_int, default=None, metavar="K",
                    help="with --protocol discover: version K of its sampler (default: the current one; a "
                         "catalog entry's seed_version names the one that found it)")
-    p.add_argument("--ftol", type=positive_float, default=None, help="FIRE force tolerance (default: FIRE's own)")
+    p.add_argument("--ftol", type=float_in(0.0, 1e-3), default=None,
+                   help="FIRE force tolerance, units eps_pp / sigma_s (default: FIRE's own)")
     p.add_argument("--escape", type=nonneg_int, default=0, metavar="K",
                    help="leave an unstable end state (a saddle) along its softest mode and jam again, at most "
                         "K times (0: the paper protocol, which rejects such states)")

@@ -2,7 +2,7 @@
 from __future__ import annotations
 
 from ..errors import EnumjamError
-from .common import check_plot, int_at_least, log_range, positive_float, positive_int
+from .common import check_plot, log_range, positive_float, positive_int, shear_steps_int
 from .modes import add_source_args, load_source, publish
 
 
@@ -19,7 +19,7 @@ def register(sub):
     p.add_argument("--method", default="linear", choices=("linear", "shear"),
                    help="linear response or the quasistatic shear protocol")
     p.add_argument("--dgamma", type=positive_float, default=5e-9, help="shear step (shear method)")
-    p.add_argument("--shear-steps", type=int_at_least(2), default=10, help="number of shear steps (shear method)")
+    p.add_argument("--shear-steps", type=shear_steps_int, default=10, help="number of shear steps (shear method)")
     p.add_argument("--one-sided", action="store_true",
                    help="shear method: the paper's one-sided steps (default: steps both ways from gamma = 0)")
     p.add_argument("--eps-pb", type=positive_float, default=None,

@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import EnumjamError
-from .common import check_plot, emit_json, int_at_least, log_range, positive_float, positive_int
+from .common import check_plot, emit_json, log_range, positive_float, positive_int, shear_steps_int
 
 
 def register(sub):
@@ -43,7 +43,7 @@ def register(sub):
                    help="linear response or quasistatic shear")
     p.add_argument("--dgamma", type=positive_float, default=5e-9,
                    help="shear step (--method shear, and the strains of the non-affine measure)")
-    p.add_argument("--shear-steps", type=int_at_least(2), default=10, help="number of shear steps")
+    p.add_argument("--shear-steps", type=shear_steps_int, default=10, help="number of shear steps")
     p.add_argument("--rest", default="fixed", choices=("fixed", "scaled"),
                    help="rest lengths above onset: onset L0 kept (fixed, default; fits against the total "
                         "pressure) or shrunk with the compression (scaled; granular pressure)")
