@@ -162,6 +162,20 @@ def read_json(path) -> dict:
         raise EnumjamError(f"{p} is not valid JSON: {exc}") from None
 
 
+def existing_document(path, fmt: str):
+    """The JSON document at ``path`` when it is one of format ``fmt`` (a dict whose ``format`` is
+    ``fmt``); None when there is no file; False for any other file (not JSON, another format).  What a
+    command asks before it replaces its own output."""
+    p = Path(path)
+    if not p.exists():
+        return None
+    try:
+        doc = json.loads(p.read_text())
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError):
+        return False
+    return doc if isinstance(doc, dict) and doc.get("format") == fmt else False
+
+
 def load_cell(path) -> Cell:
     """Read the JSON that `enumjam jam --json` printed (or a cell dict) into a Cell."""
     return cell_from_dict(read_json(path))

@@ -49,26 +49,22 @@ def _integer(text: str) -> int:
         raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
 
 
+def int_between(lo: int, hi: int | None = None):
+    """An argparse type: an integer in lo..hi, or >= lo without ``hi`` (an upper bound where a larger
+    value only runs forever)."""
+    def parse(text: str) -> int:
+        v = _integer(text)
+        if v < lo or (hi is not None and v > hi):
+            raise argparse.ArgumentTypeError(f"must be >= {lo}, got {v}" if hi is None
+                                             else f"must be an integer in {lo}..{hi:,}, got {v}")
+        return v
+    parse.__name__ = f"integer >= {lo}" if hi is None else f"integer in {lo}..{hi}"
+    return parse
+
+
 def int_at_least(lo: int):
     """An argparse type: an integer >= lo."""
-    def parse(text: str) -> int:
-        v = _integer(text)
-        if v < lo:
-            raise argparse.ArgumentTypeError(f"must be >= {lo}, got {v}")
-        return v
-    parse.__name__ = f"integer >= {lo}"
-    return parse
-
-
-def int_between(lo: int, hi: int):
-    """An argparse type: an integer in lo..hi (an upper bound where a larger value only runs forever)."""
-    def parse(text: str) -> int:
-        v = _integer(text)
-        if not lo <= v <= hi:
-            raise argparse.ArgumentTypeError(f"must be an integer in {lo}..{hi:,}, got {v}")
-        return v
-    parse.__name__ = f"integer in {lo}..{hi}"
-    return parse
+    return int_between(lo)
 
 
 def float_in(lo: float, hi: float):

@@ -180,14 +180,13 @@ def check_replaceable(out: Path, cat: dict, rest: str) -> None:
     """An existing ``out`` is replaced only when it is a companion computed from this catalog under the
     same rest-length reading (a rerun); any other file -- a catalog, another catalog's or reading's
     companion, anything else -- is refused in one line."""
-    if not out.exists():
-        return
     from ..gallery import companion_of
-    try:
-        doc = json.loads(out.read_text())
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError):
-        doc = None
-    ok = (isinstance(doc, dict) and doc.get("format") == "enumjam-mechanics-1" and companion_of(doc, cat)
+    from ..io import existing_document
+
+    doc = existing_document(out, "enumjam-mechanics-1")
+    if doc is None:
+        return
+    ok = (doc is not False and companion_of(doc, cat)
           and (doc.get("bc"), doc.get("n")) == (cat.get("bc"), cat.get("n")) and doc.get("rest") == rest)
     if not ok:
         raise EnumjamError(f"--out {out} exists and is not a mechanics companion of this catalog with rest "

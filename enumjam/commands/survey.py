@@ -37,21 +37,13 @@ def _sigterm(signum, frame):
 def check_survey_out(out) -> None:
     """An existing ``--out`` is replaced only by the survey it holds (a resumed or longer run); any other
     file -- a catalog, notes, an empty file -- is refused in one line."""
-    import json
-    from pathlib import Path
-
     from ..errors import EnumjamError
+    from ..io import existing_document
     from ..survey import FORMAT
 
-    p = Path(out)
-    if not p.exists():
-        return
-    try:
-        doc = json.loads(p.read_text())
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError):
-        doc = None
-    if not (isinstance(doc, dict) and doc.get("format") == FORMAT):
-        raise EnumjamError(f"--out {p} exists and is not a survey summary: choose another --out (or remove the file)")
+    if existing_document(out, FORMAT) is False:
+        raise EnumjamError(f"--out {out} exists and is not a survey summary: choose another --out (or remove "
+                           "the file)")
 
 
 def run(args):
