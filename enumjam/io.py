@@ -162,6 +162,28 @@ def read_json(path) -> dict:
         raise EnumjamError(f"{p} is not valid JSON: {exc}") from None
 
 
+def jsonl_records(path, what: str) -> list:
+    """The records of an append-only JSON-lines file, one per line.  A last line cut by a kill (not
+    valid JSON) is removed from the file, so that the next append starts a line of its own; a bad line
+    anywhere else is corruption, refused in one line naming ``what`` and the line."""
+    p = Path(path)
+    if not p.exists():
+        return []
+    lines = p.read_text().splitlines()
+    out = []
+    for k, line in enumerate(lines):
+        if not line.strip():
+            continue
+        try:
+            out.append(json.loads(line))
+        except json.JSONDecodeError:
+            if k == len(lines) - 1:
+                p.write_text("".join(s + "\n" for s in lines[:-1]))
+                break
+            raise EnumjamError(f"{what} {p} is corrupt at line {k + 1}: move it away to start over") from None
+    return out
+
+
 def existing_document(path, fmt: str):
     """The JSON document at ``path`` when it is one of format ``fmt`` (a dict whose ``format`` is
     ``fmt``); None when there is no file; False for any other file (not JSON, another format).  What a

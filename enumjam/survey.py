@@ -145,20 +145,10 @@ META_KEYS = ("bc", "n", "ratio", "eps_pb", "eps_bb", "protocol", "p_target", "se
 
 def read_records(path: Path, meta: dict) -> dict:
     """Records already in the log (i -> record); a last line cut by kill -9 is dropped (redone)."""
+    from .io import jsonl_records
+
     recs = {}
-    if not path.exists():
-        return recs
-    lines = path.read_text().splitlines()
-    for k, line in enumerate(lines):
-        if not line.strip():
-            continue
-        try:
-            r = json.loads(line)
-        except json.JSONDecodeError:
-            if k == len(lines) - 1:
-                path.write_text("".join(s + "\n" for s in lines[:-1]))
-                break
-            raise EnumjamError(f"survey records {path} are corrupt at line {k + 1}") from None
+    for r in jsonl_records(path, "survey records"):
         if r.get("type") == "meta":
             for key in META_KEYS:
                 if r.get(key) != meta.get(key):

@@ -301,6 +301,12 @@ def test_an_interrupted_analysis_resumes_from_its_finished_packings(tmp_path, mo
         fh.write('{"kind": "packing", "id": 3, "G0": [0.1')
     calls.clear()
     monkeypatch.setattr(AN, "_analyze_one", lambda *a, **kw: calls.append(a[1]["id"]) or real(*a, **kw))
+    # interrupted again after one more packing: the cut line was removed, so the new lines stay readable
+    monkeypatch.setattr(AN, "_analyze_one", lambda *a, **kw: (calls.append(a[1]["id"]) or real(*a, **kw))
+                        if len(calls) < 1 else (_ for _ in ()).throw(KeyboardInterrupt))
+    assert main(["analyze", "--catalog", str(cat), "--out", str(out)] + args) == 130
+    assert len(part.read_text().splitlines()) == 3
+    monkeypatch.setattr(AN, "_analyze_one", lambda *a, **kw: calls.append(a[1]["id"]) or real(*a, **kw))
     assert main(["analyze", "--catalog", str(cat), "--out", str(out)] + args) == 0
     n = len(json.loads(cat.read_text())["packings"])
     assert len(calls) == n - 2 and not part.exists()

@@ -147,21 +147,11 @@ def partial_path(out: Path, cat: dict, thetas, pressures, rest: str) -> Path:
 
 def read_partial(path: Path, ids) -> dict:
     """id -> (kind, record) of the records a partial file holds for packings of ``ids`` (a line cut by
-    a kill at its end is left out: that packing is computed again)."""
-    if not path.exists():
-        return {}
-    lines = path.read_text().split("\n")
+    a kill at its end is removed: that packing is computed again, `io.jsonl_records`)."""
+    from ..io import jsonl_records
+
     out = {}
-    for k, line in enumerate(lines):
-        if not line.strip():
-            continue
-        try:
-            rec = json.loads(line)
-        except json.JSONDecodeError:
-            if k >= len(lines) - 2:          # the last line, cut by a kill
-                continue
-            raise EnumjamError(f"partial analysis {path} is corrupt at line {k + 1}: move it away to "
-                               "start over") from None
+    for rec in jsonl_records(path, "partial analysis"):
         if rec.get("id") in ids and rec.get("kind") in ("packing", "skipped"):
             out[rec["id"]] = (rec.pop("kind"), rec)
     return out
