@@ -24,21 +24,11 @@ def run(args):
     import time
     from pathlib import Path
 
-    from ..catalog import load
-    from ..errors import EnumjamError
-    from ..gallery import build_gallery, check_out
+    from ..gallery import build_gallery
     from ..library import catalog_files, resolve
 
     files = [resolve(c) for c in args.catalog] if args.catalog else catalog_files()
-    check_out(Path(args.out))
-    for f in files:                      # every catalog readable, before anything is written
-        load(f)
-    try:                                 # the folder can be made (not inside a file, not read-only)
-        Path(args.out).mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise EnumjamError(f"--out {args.out} cannot be made: {exc.strerror}") from None
     t0 = time.perf_counter()
-    print(f"gallery: {len(files)} catalogs -> {args.out}/", file=sys.stderr)
     pages = build_gallery(args.out, files, args.mechanics, log=lambda m: print(m, file=sys.stderr))
     print(f"gallery: wrote {len(pages)} pages in {time.perf_counter() - t0:.1f} s; open "
           f"{(Path(args.out) / 'index.html').resolve().as_uri()}")
