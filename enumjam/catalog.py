@@ -145,11 +145,12 @@ def power_law_fit(classes, start: float = 0.5, points: int = 40) -> tuple:
     return float(b), float(a)
 
 
-def power_law_samples(classes, p0: float = COMPLETE_P0, start: float = 0.5) -> int:
+def power_law_samples(classes, p0: float = COMPLETE_P0, start: float = 0.5, fit=None) -> int:
     """Samples in all (accepted) at which the power law of `power_law_fit` puts the unseen probability
     below ``p0``: the least k >= n with e^a k^b < p0; n when the Good-Turing estimate of the whole pass
     already is below p0; -1 when the law cannot tell (no singleton in the fitted range, a curve that
-    hardly falls, b > -1e-3, or a forecast beyond 10^15 samples)."""
+    hardly falls, b > -1e-3, or a forecast beyond 10^15 samples).  ``fit``: the (b, a) of
+    `power_law_fit(classes, start)` when the caller has it already."""
     import math
 
     cl = np.asarray(classes, dtype=np.int64)
@@ -158,7 +159,7 @@ def power_law_samples(classes, p0: float = COMPLETE_P0, start: float = 0.5) -> i
         return -1
     if good_turing_curve(cl, [n])[0] < p0:
         return n
-    b, a = power_law_fit(cl, start)
+    b, a = power_law_fit(cl, start) if fit is None else fit
     if not b < -1e-3:       # nan, or a curve that does not fall (a pass of singletons)
         return -1
     t = (math.log(p0) - a) / b          # ln k where the line crosses p0
@@ -606,8 +607,8 @@ def table(cat: dict, classes=None) -> str:
             rows.append(f"# forecast: ~{need:,} {'discovery ' if disc else ''}samples in all for Good-Turing "
                         f"< {COMPLETE_P0:g} (coverage extrapolation: optimistic on long tails)")
         if classes is not None:
-            b, _ = power_law_fit(classes)
-            law = power_law_samples(classes)
+            fit = power_law_fit(classes)
+            b, law = fit[0], power_law_samples(classes, fit=fit)
             if law > len(classes):
                 rows.append(f"# forecast: ~{law:,} by the power law of the pass's Good-Turing curve over its "
                             f"last half (P0 ~ k^{b:.2f}; pessimistic on short tails)")

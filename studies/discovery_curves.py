@@ -78,9 +78,9 @@ def forecasts(cat: dict, classes: list, points: int = 40) -> dict:
     if need > n:
         xs = np.geomspace(n, need, points)
         out["coverage"] = (xs, np.array([C.unseen_after(counts, n, int(k) - n) for k in xs]))
-    law = C.power_law_samples(acc)
+    b, a = C.power_law_fit(acc)
+    law = C.power_law_samples(acc, fit=(b, a))
     if law > n:
-        b, a = C.power_law_fit(acc)
         xs = np.geomspace(n, law, points)
         out["power"] = (xs, np.exp(a) * xs ** b)
     return out

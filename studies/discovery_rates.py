@@ -68,8 +68,8 @@ def forecast(cat: dict, classes: list) -> tuple:
     if observed >= C.COMPLETE_P0:
         total = C.samples_to_complete(counts, n)
         need = f"{total:,}" if total > n else "-"
-        b, _ = C.power_law_fit(acc)
-        total = C.power_law_samples(acc)
+        fit = C.power_law_fit(acc)
+        b, total = fit[0], C.power_law_samples(acc, fit=fit)
         law = f"{total:,} (k^{b:.2f})" if total > n else "-"
     half = len(acc) // 2
     early = list(Counter(acc[:half]).values())
