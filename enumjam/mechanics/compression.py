@@ -126,6 +126,16 @@ class State:
             raise EnumjamError(f"rattler disk(s) {self.loaded} carry load (a force chain, not a packing)")
         return mechanics_cell(self.cell, rattlers=list(self.key[2]))
 
+    def hessian_test(self, mc: Cell, el=None) -> None:
+        """The Hessian test `compress_series` leaves undone above ``SPARSE_DOFS`` free DOFs (min_eig
+        NaN): the smallest eigenvalue of ``el``, the linear response of this state's mechanics cell
+        ``mc``, or of a fresh `elastic` (with ``shear``, which has none of its own; a singular Hessian
+        raises there: a floppy state, no modulus, as for linear).  A state already tested is kept."""
+        if np.isfinite(self.min_eig):
+            return
+        el = elastic(mc, prepared=True) if el is None else el
+        self.min_eig, self.stable = el.min_eig, self.stable and el.stable
+
     @property
     def usable(self) -> bool:
         """On the onset geometrical family, mechanically stable, and (``shear``) not rearranged by the
@@ -246,8 +256,13 @@ def rearrangements(states) -> list:
     out = [{"index": i, "pressure": s.target, "changed_from_previous": s.changed,
             "lost": [list(e) for e in s.lost], "gained": [list(e) for e in s.gained],
             "n_rattlers": s.n_rattlers, "during": "compression"} for i, s in enumerate(states) if s.rearranged]
-    return out + [{"index": i, "pressure": s.target, "theta": list(s.shear_changed), "during": "shear"}
-                  for i, s in enumerate(states) if s.shear_changed]
+    return out + [shear_rearrangement(i, s) for i, s in enumerate(states) if s.shear_changed]
+
+
+def shear_rearrangement(index: int, s: State) -> dict:
+    """The ``rearrangements`` entry of a state whose shear steps changed its network: one per state,
+    with the angles."""
+    return {"index": index, "pressure": s.target, "theta": list(s.shear_changed), "during": "shear"}
 
 
 def G_map(states, thetas, method: str = "linear", shear_kw: dict | None = None):
@@ -268,14 +283,10 @@ def G_map(states, thetas, method: str = "linear", shear_kw: dict | None = None):
                 el = elastic(mc, prepared=True)
                 G[i] = el.G(thetas)
                 Cs[i] = el.C
-                if not np.isfinite(s.min_eig):           # no Hessian test in compress_series (large)
-                    s.min_eig, s.stable = el.min_eig, s.stable and el.stable
+                s.hessian_test(mc, el)
             else:
                 relax(mc)
-                if not np.isfinite(s.min_eig):           # the Hessian test shear has none of its own
-                    # (a singular Hessian raises here: a floppy state, no modulus, as for linear)
-                    el = elastic(mc, prepared=True)
-                    s.min_eig, s.stable = el.min_eig, s.stable and el.stable
+                s.hessian_test(mc)
                 for j, t in enumerate(thetas):
                     r = shear_modulus(mc, t, prepared=True, **(shear_kw or {}))
                     G[i, j] = r.G

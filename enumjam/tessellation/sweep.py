@@ -22,7 +22,7 @@ from .. import potentials as P
 from ..cell import Cell
 from ..errors import EnumjamError
 from ..fire import FireParams
-from ..mechanics.compression import compress_series, lambda_fits, pressure_kind
+from ..mechanics.compression import compress_series, lambda_fits, pressure_kind, shear_rearrangement
 from ..mechanics.elastic import elastic, relax
 from ..mechanics.nonaffine import nonaffine, nonaffine_linear
 from ..mechanics.shear import shear_modulus
@@ -117,16 +117,13 @@ def modulus_sweep(asm: Assembly, pressures, thetas, method: str = "linear", n_st
             na_first = np.full((len(thetas), n_steps, asm.cell.n_cells), np.nan) if ip == 0 else na_first
             continue
         if method == "linear":
-            if not np.isfinite(s.min_eig):
-                s.min_eig, s.stable = el.min_eig, s.stable and el.stable
+            s.hessian_test(mc, el)
             G[ip] = el.G(thetas)
             Cs.append(el.C)
             na_p = [nonaffine_linear(mc, el, th, gammas) for th in thetas]
         else:
             relax(mc, fire)
-            if not np.isfinite(s.min_eig):           # large: compress_series left the Hessian test to us
-                el = elastic(mc, prepared=True)
-                s.min_eig, s.stable = el.min_eig, s.stable and el.stable
+            s.hessian_test(mc)
             for it, th in enumerate(thetas):
                 r = shear_modulus(mc, th, dgamma=dgamma, n_steps=n_steps, fire=fire, prepared=True,
                                   centered=False)
@@ -135,8 +132,8 @@ def modulus_sweep(asm: Assembly, pressures, thetas, method: str = "linear", n_st
                 na_p.append(shear_nonaffine(mc, r))
                 if r.network_changed:
                     s.shear_changed.append(float(th))
-            if s.shear_changed:         # one entry per state, its angles listed (as `rearrangements`)
-                rear.append({"index": ip, "pressure": s.target, "theta": list(s.shear_changed), "during": "shear"})
+            if s.shear_changed:
+                rear.append(shear_rearrangement(ip, s))
         for it, na in enumerate(na_p):
             na_max[ip, it] = float(np.abs(na).max()) if na.size else 0.0
         if ip == 0:
