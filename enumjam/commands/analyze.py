@@ -192,14 +192,13 @@ def run(args):
     out = Path(args.out) if args.out is not None else companion_path(cat, args.rest)
     check_output(out, "--out")
     check_replaceable(out, cat, args.rest)
-    for e in cat["packings"]:          # every entry's cell is valid data, before any work
-        C.entry_cell(cat, e["id"])
+    cells = {e["id"]: C.entry_cell(cat, e["id"]) for e in cat["packings"]}   # all valid, before any work
     out.parent.mkdir(parents=True, exist_ok=True)
     part = partial_path(out, cat, thetas, pressures, args.rest)
     done = read_partial(part, {e["id"] for e in cat["packings"]})
     bar = progress_bar(len(cat["packings"]), initial=len(done), desc="analyze", unit="packing")
     try:
-        doc = analyze_catalog(cat, thetas, pressures, C.entry_cell, rest=args.rest, done=done,
+        doc = analyze_catalog(cat, thetas, pressures, lambda _, pid: cells[pid], rest=args.rest, done=done,
                               on_result=lambda kind, rec: _append(part, kind, rec), progress=bar)
     finally:
         bar.close()
