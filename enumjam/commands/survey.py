@@ -48,7 +48,6 @@ def check_survey_out(out) -> None:
 
 def run(args):
     from ..cell import validate
-    from ..errors import EnumjamError
     from ..mechanics.compression import parse_pressures
     from ..survey import PROBS, survey
     from ..validate import check_disks, check_output, check_workers
@@ -56,9 +55,7 @@ def run(args):
     validate(args.bc, args.n, args.ratio, args.eps_pb, args.eps_bb, args.p_target)
     check_disks(args.n, args.force)
     out = args.out if args.out is not None else f"catalog/survey/{args.bc}/N{args.n}.json"
-    if args.out is not None and not str(args.out).strip():
-        raise EnumjamError("--out is empty: give a file name")
-    check_output(out, "--out")
+    check_output(out, "--out")          # an empty --out included
     check_workers(args.workers)
     check_survey_out(out)
     pressures = parse_pressures(args.pressures)
