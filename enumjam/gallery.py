@@ -70,12 +70,15 @@ def svg_cell(cell, net, rattlers, px: int = 170) -> str:
 
 # ------------------------------------------------------------------ data
 def companion_of(doc, cat: dict) -> bool:
-    """Whether a mechanics companion ``doc`` was computed from catalog ``cat``: same boundary, N, size ratio
-    and stiffnesses, and every packing it analysed is a packing of the catalog with the same phi_J (40
-    digits).  Companions written before they recorded the ratio and phi_J are matched on what they hold."""
+    """Whether a mechanics companion ``doc`` was computed from catalog ``cat``: the same boundary and N
+    (which every companion records), size ratio and stiffnesses, and every packing it analysed is a
+    packing of the catalog with the same phi_J (40 digits).  Companions written before they recorded the
+    ratio and phi_J are matched on what they hold."""
     if not isinstance(doc, dict) or not isinstance(doc.get("packings"), list):
         return False
-    for k in ("bc", "n", "ratio", "eps_pb", "eps_bb"):
+    if (doc.get("bc"), doc.get("n")) != (cat.get("bc"), cat.get("n")):
+        return False
+    for k in ("ratio", "eps_pb", "eps_bb"):
         if k in doc and doc[k] != cat.get(k):
             return False
     phi = {e["id"]: e["phi_J"] for e in cat["packings"]}

@@ -343,7 +343,9 @@ def test_analyze_replaces_only_its_own_companion(tmp_path, capsys):
     capsys.readouterr()
     assert main(["analyze", "--catalog", str(bad), "--out", str(tmp_path / "x.json")] + args) == 2
     assert capsys.readouterr().err.count("\n") == 1 and not list(tmp_path.glob("x.json*"))
-    for target in (victim, other, stray, scaled):
+    bare = tmp_path / "bare.json"                     # a mechanics document that names no boundary or N
+    bare.write_text(json.dumps({"format": "enumjam-mechanics-1", "packings": [], "note": "keep me"}))
+    for target in (victim, other, stray, scaled, bare):
         before = target.read_bytes()
         assert main(["analyze", "--catalog", str(root / "fxw" / "N4.json"), "--out", str(target)] + args) == 2
         err = capsys.readouterr().err.strip()

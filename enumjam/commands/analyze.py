@@ -176,9 +176,7 @@ def check_replaceable(out: Path, cat: dict, rest: str) -> None:
     doc = existing_document(out, "enumjam-mechanics-1")
     if doc is None:
         return
-    ok = (doc is not False and companion_of(doc, cat)
-          and (doc.get("bc"), doc.get("n")) == (cat.get("bc"), cat.get("n")) and doc.get("rest") == rest)
-    if not ok:
+    if not (doc is not False and companion_of(doc, cat) and doc.get("rest") == rest):
         raise EnumjamError(f"--out {out} exists and is not a mechanics companion of this catalog with rest "
                            f"lengths {rest!r}: choose another --out (or remove the file)")
 
