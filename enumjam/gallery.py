@@ -72,8 +72,9 @@ def svg_cell(cell, net, rattlers, px: int = 170) -> str:
 def companion_of(doc, cat: dict) -> bool:
     """Whether a mechanics companion ``doc`` was computed from catalog ``cat``: the same boundary and N
     (which every companion records), size ratio and stiffnesses, and every packing it analysed is a
-    packing of the catalog with the same phi_J (40 digits).  Companions written before they recorded the
-    ratio and phi_J are matched on what they hold."""
+    packing of the catalog with the same phi_J (40 digits) and its per-angle G0 and lambda, where given,
+    lists of numbers and nulls.  Companions written before they recorded the ratio and phi_J are matched
+    on what they hold."""
     if not isinstance(doc, dict) or not isinstance(doc.get("packings"), list):
         return False
     if (doc.get("bc"), doc.get("n")) != (cat.get("bc"), cat.get("n")):
@@ -83,7 +84,14 @@ def companion_of(doc, cat: dict) -> bool:
             return False
     phi = {e["id"]: e["phi_J"] for e in cat["packings"]}
     return all(isinstance(p, dict) and p.get("id") in phi and p.get("phi_J", phi[p["id"]]) == phi[p["id"]]
+               and all(_numbers_or_none(p.get(k)) for k in ("G0", "lambda"))
                for p in doc["packings"])
+
+
+def _numbers_or_none(v) -> bool:
+    """A per-angle field as analyze writes it: absent, or a list of numbers and nulls."""
+    return v is None or (isinstance(v, list) and all(x is None or (isinstance(x, (int, float))
+                                                                   and not isinstance(x, bool)) for x in v))
 
 
 def find_mechanics(catalog_file: Path, mechanics_dir: Path | None = None, cat: dict | None = None) -> dict | None:
@@ -94,8 +102,9 @@ def find_mechanics(catalog_file: Path, mechanics_dir: Path | None = None, cat: d
     when a folder is given, and beside the catalog file; without a folder also analyze's default place,
     the user cache (every key there: this catalog's, and those of the same catalog before it gained
     packings).  Of the files found and computed from this catalog (`companion_of`: a file of another
-    catalog, or one that does not parse, is passed over), the newest one that accounts for every packing
-    of the catalog (analysed or skipped), else the newest one; None when there is none."""
+    catalog, or one that does not parse or is not of that shape, is passed over), the newest one that
+    accounts for every packing of the catalog (analysed or skipped), else the newest one; None when there
+    is none."""
     from .commands.analyze import companion_dir
 
     catalog_file = Path(catalog_file)
@@ -301,6 +310,9 @@ def build_gallery(out, files: list, mechanics_dir=None, log=print) -> list:
 
     out = Path(out)
     check_out(out)
+    if mechanics_dir is not None and not Path(mechanics_dir).is_dir():
+        raise EnumjamError(f"--mechanics {mechanics_dir} is not a folder (it holds the mechanics companions "
+                           f"<bc>/N<n>.fixed.<key>.mechanics.json that `enumjam analyze` writes)")
     cats = {}
     for f in files:
         cat = load(f)

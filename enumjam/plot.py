@@ -23,6 +23,30 @@ SMALL, LARGE, RATTLER, CONTACT = "#9ecae1", "#3182bd", "#bdbdbd", "#d62728"
 CONTACT_GID = "contact"     # gid of every contact segment (tests read them back)
 
 
+def save_figure(fig, path, **kw) -> None:
+    """Write ``fig`` to ``path`` (format from the extension) through a temporary file renamed into
+    place, so that a reader, or a kill mid-write, never leaves half an image; close the figure.  An
+    existing file of that name is replaced and said so on stderr (never silently)."""
+    import os
+    import sys
+    import tempfile
+    from pathlib import Path
+
+    path = Path(path)
+    existed = path.exists()
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".part", dir=path.parent if str(path.parent) else ".")
+    os.close(fd)
+    try:
+        fig.savefig(tmp, format=path.suffix.lstrip(".").lower() or None, **kw)
+        os.replace(tmp, path)
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        plt.close(fig)
+    if existed:
+        print(f"--plot: replaced the existing {path}", file=sys.stderr)
+
+
 def wrap_periodic(cell):
     """Disk centres wrapped into the periodic box and the whole lattice shifts m that did it."""
     L = cell.lattice
@@ -154,5 +178,4 @@ def save_cell_plot(cell, net, path, title=None):
     ax.set_title(cell_title(cell, net, title), fontsize=9)
     fig.legend(handles=legend_handles(cell, net), loc="lower center", ncol=2, fontsize=7, frameon=False)
     fig.tight_layout(rect=(0, 0.12, 1, 1))
-    fig.savefig(path, dpi=150, bbox_inches="tight")
-    plt.close(fig)
+    save_figure(fig, path, dpi=150, bbox_inches="tight")

@@ -92,6 +92,14 @@ shear_steps_int = int_between(2, MAX_SHEAR_STEPS)
 MAX_RANGE_POINTS = 10_000
 
 
+def nonempty_text(text: str) -> str:
+    """An argparse type for a name that must be given when the option is (a file, a folder, an
+    address): an empty or blank value is refused instead of being taken as the option left out."""
+    if not text.strip():
+        raise argparse.ArgumentTypeError("is empty: give a value or leave the option out")
+    return text
+
+
 def log_range(text: str) -> str:
     """An argparse type for LO:HI:K (or a single number): finite numbers 0 < LO <= HI and an integer
     1 <= K <= MAX_RANGE_POINTS.  Returns the text; the command parses it further."""

@@ -69,6 +69,12 @@ def test_jam_plot(tmp_path):
     ["modes", "--catalog", "catalog/fxw/N4.json", "--id", "0", "--delta-range", "1e-10:inf:5"],
     ["tessellate", "--catalog", "catalog/flw/N4.json", "--id", "0", "--size", "2", "--pressures", "1e-2:1e-7:3"],
     ["analyze", "--catalog", "catalog/fxw/N4.json", "--pressures", "1e-7:1e-2:2.5"],
+    ["modes", "--catalog", "catalog/fxw/N4.json", "--id", "0", "--delta-range", "1e-3:5:5"],
+    ["jam", "--bc", "pbc", "--n", "4", "--plot", ""],
+    ["modulus", "--catalog", "catalog/fxw/N4.json", "--id", "0", "--plot", " "],
+    ["enumerate", "--bc", "fxw", "--n", "4", "--samples", "5", "--scheduler", ""],
+    ["gallery", "--mechanics", ""],
+    ["gallery", "--mechanics", "no/such/folder", "--out", "no/such/site"],
 ])
 def test_bad_input_is_one_line(args):
     r = run(*args)
@@ -112,3 +118,16 @@ def test_help_shows_every_default_and_choice():
     usage = " ".join(sub.choices["tessellate"].format_usage().split())
     assert re.search(r"\(--layout ROWS \| --size n\)", usage)      # one of the two is required
     assert "{pbc,fxw,flw}" in sub.choices["enumerate"].format_usage()
+
+
+@pytest.mark.parametrize("args,says", [
+    (["modes", "--catalog", "fxw/N4", "--id", "999"], "no packing with id 999"),
+    (["analyze", "--catalog", "fxw/N4", "--out", "catalog/fxw/N4.json"], "is not a mechanics companion"),
+    (["tessellate", "--catalog", "flw/N4", "--id", "999", "--size", "2"], "no packing with id 999"),
+])
+def test_every_catalog_option_takes_a_committed_name(args, says):
+    """--catalog fxw/N4 names the committed catalog in every command (as in `enumjam catalog` and the
+    gallery): the run reaches the checks that need the catalog read, past the file lookup."""
+    r = run(*args)
+    assert r.returncode == 2 and says in r.stderr and "not found" not in r.stderr, r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1

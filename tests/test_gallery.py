@@ -336,3 +336,34 @@ def test_analyze_of_another_catalog_of_the_same_n_keeps_the_first_companion(tmp_
     assert last["id"] not in ids and ids == [p["id"] for p in json.loads(first)["packings"] if p["id"] != last["id"]]
     # --mechanics pointed at that folder (or a copy of it) finds the keyed names too
     assert find_mechanics(cat4, tmp_path / "cache" / "enumjam" / "mechanics") == json.loads(first)
+
+
+def test_a_companion_of_the_wrong_shape_is_passed_over(tmp_path):
+    """A hand-made companion: G0 and lambda as lists (nulls allowed) are shown; a number where the list
+    belongs makes the file not a companion (the page is written without it); --mechanics naming no folder
+    is refused before anything is written."""
+    from enumjam.catalog import load
+    from enumjam.errors import EnumjamError
+    from enumjam.gallery import find_mechanics
+    from enumjam.library import resolve
+
+    f = resolve("fxw/N4")
+    cat = load(f)
+    e = cat["packings"][0]
+    good = {"bc": "fxw", "n": 4, "packings": [{"id": e["id"], "phi_J": e["phi_J"], "G0": [0.25, None, 0.5],
+                                               "lambda": [1.5, None, -0.5]}]}
+    mech = tmp_path / "mech" / "fxw"
+    mech.mkdir(parents=True)
+    (mech / "N4.fixed.mechanics.json").write_text(json.dumps(good))
+    assert find_mechanics(f, tmp_path / "mech", cat) == good
+    page = build_gallery(tmp_path / "a", [f], tmp_path / "mech", log=lambda m: None)[1].read_text()
+    assert page.count("data-g0=") == 1 and 'data-lam="0.5"' in page
+    bad = json.loads(json.dumps(good))
+    bad["packings"][0]["G0"] = 0.25
+    (mech / "N4.fixed.mechanics.json").write_text(json.dumps(bad))
+    assert find_mechanics(f, tmp_path / "mech", cat) is None
+    page = build_gallery(tmp_path / "b", [f], tmp_path / "mech", log=lambda m: None)[1].read_text()
+    assert "data-g0=" not in page and "No mechanics companion found" in page
+    with pytest.raises(EnumjamError, match="is not a folder"):
+        build_gallery(tmp_path / "c", [f], tmp_path / "nowhere", log=lambda m: None)
+    assert not (tmp_path / "c").exists()

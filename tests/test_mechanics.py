@@ -208,6 +208,24 @@ def test_quartic_modes_count_is_Nd_minus_Nc(cells, name, n):
         assert abs(s["dU"][0] / rec["deltas"][0] ** 2 / (0.5 * s["eigenvalue"]) - 1) < 1e-5
 
 
+@pytest.mark.parametrize("name", ["pbc", "flw4hyper"])
+def test_scan_below_the_working_precision_fits_only_resolved_amplitudes(cells, name):
+    """Amplitudes from 1e-30 at 20 digits: below ~1e-10 Delta U is rounding noise (or exactly 0); the
+    scan marks those unresolved and fits the rest, where Delta U / delta^2 is lambda / 2 (the float64
+    eigenvalue against the mpmath energy) and the small-delta exponent is 2 for every mode."""
+    deltas = np.geomspace(1e-30, 1e-2, 29)
+    rec = MD.quartic_analysis(cells[(name, 4)], deltas=deltas, scan_all=True, dps=20)
+    assert rec["scanned"]
+    for s in rec["scanned"]:
+        ok, dU = np.array(s["resolved"]), np.array(s["dU"])
+        assert not ok[deltas < 1e-17].any() and ok[deltas >= 1e-6].all()
+        quad = ok & (deltas <= 1e-8)       # below the contact overlaps (~p = 1e-7): the quadratic regime
+        assert quad.sum() >= 2
+        assert np.allclose(dU[quad] / deltas[quad] ** 2, 0.5 * s["eigenvalue"], rtol=1e-4)
+        assert abs(s["exponent_small"] - 2.0) < 1e-3
+        assert np.all(np.isnan(np.array(s["alpha"], dtype=float)[~ok]))
+
+
 def test_mpmath_energy_matches_float64(cells):
     m = MD.vibrational_modes(cells[("flw", 4)])
     Em = MD.MpEnergy(m.cell, dps=30)

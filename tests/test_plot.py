@@ -81,3 +81,25 @@ def test_saved_plot_has_title_and_legend(tmp_path):
     assert "phi" in captured["title"] and f"$N_c$ = {net.n_contacts}" in captured["title"]
     assert net.stability in captured["title"]
     assert "contact" in captured["legend"] and "periodic box" in captured["legend"]
+
+
+def test_save_figure_replaces_in_one_step_and_says_so(tmp_path, capsys):
+    """A figure is written to a temporary file and renamed: a failed write leaves the earlier image as
+    it was and no partial file; a replaced image is named on stderr."""
+    from enumjam.plot import save_figure
+
+    out = tmp_path / "fig.png"
+    fig, ax = plt.subplots()
+    ax.plot([0, 1], [0, 1])
+    save_figure(fig, out)
+    first = out.read_bytes()
+    assert first[:8] == b"\x89PNG\r\n\x1a\n" and capsys.readouterr().err == ""
+    fig, ax = plt.subplots()
+    with pytest.raises(TypeError):
+        save_figure(fig, out, no_such_keyword=1)
+    assert out.read_bytes() == first and sorted(p.name for p in tmp_path.iterdir()) == ["fig.png"]
+    fig, ax = plt.subplots()
+    ax.plot([0, 1], [1, 0])
+    save_figure(fig, out, dpi=50)
+    assert out.read_bytes() != first and f"replaced the existing {out}" in capsys.readouterr().err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["fig.png"]

@@ -34,7 +34,8 @@ def register(sub):
     p = sub.add_parser("analyze", help="G0(theta), lambda(theta) and quartic modes of every catalog packing",
                        description="For every packing without rattlers: compression series, linear-response "
                                    "G(theta, p), lambda(theta), quartic modes; written beside the catalog.")
-    p.add_argument("--catalog", required=True, metavar="FILE", help="catalog file (catalog/{bc}/N{n}.json)")
+    p.add_argument("--catalog", required=True, metavar="FILE",
+                   help="catalog file, or a committed catalog's name such as fxw/N4")
     p.add_argument("--theta-steps", type=positive_int, default=32, metavar="K", help="theta = j pi/(2K), j < K")
     p.add_argument("--pressures", type=log_range, default="1e-7:1e-2:11", metavar="LO:HI:K",
                    help="log-spaced pressures")
@@ -183,9 +184,10 @@ def check_replaceable(out: Path, cat: dict, rest: str) -> None:
 
 def run(args):
     from .. import catalog as C
+    from ..library import resolve
     from ..mechanics.compression import parse_pressures, theta_grid
     from ..progress import progress_bar
-    cat = C.load(args.catalog)
+    cat = C.load(resolve(args.catalog))
     thetas, pressures = theta_grid(args.theta_steps), parse_pressures(args.pressures)
     out = Path(args.out) if args.out is not None else companion_path(cat, args.rest)
     check_output(out, "--out")

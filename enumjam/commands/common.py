@@ -11,6 +11,7 @@ from ..validate import (  # noqa: F401  (the argument types the subcommands impo
     float_in,
     int_at_least,
     log_range,
+    nonempty_text,
     nonneg_int,
     positive_float,
     positive_int,
@@ -30,7 +31,7 @@ def add_sampling_arguments(p, what: str, n_type=int) -> None:
                    help=f"number of {what} S (an existing file is extended, never shrunk)")
     p.add_argument("--seed", type=nonneg_int, default=0, help="base seed K: sample i uses seed K*1000000 + i")
     p.add_argument("--workers", type=positive_int, default=1, help="local worker processes")
-    p.add_argument("--scheduler", default=None, metavar="ADDRESS",
+    p.add_argument("--scheduler", type=nonempty_text, default=None, metavar="ADDRESS",
                    help="address of a running dask.distributed scheduler")
 
 

@@ -1,6 +1,8 @@
 """`enumjam gallery [--out DIR]`: a static HTML gallery of the committed catalogs (`enumjam.gallery`)."""
 from __future__ import annotations
 
+from .common import nonempty_text
+
 
 def register(sub):
     p = sub.add_parser("gallery", help="write a static HTML gallery of the catalogs",
@@ -12,7 +14,7 @@ def register(sub):
     p.add_argument("--catalog", action="append", metavar="FILE",
                    help="only this catalog (file or committed name such as fxw/N4); repeatable "
                         "(default: every committed catalog)")
-    p.add_argument("--mechanics", metavar="DIR",
+    p.add_argument("--mechanics", type=nonempty_text, metavar="DIR",
                    help="folder of mechanics companions <bc>/N<n>.fixed[.<key>].mechanics.json (default: "
                         "beside each catalog, then where `enumjam analyze` writes them, "
                         "<cache>/enumjam/mechanics/<bc>/N<n>.fixed.<key>.mechanics.json)")

@@ -5,7 +5,7 @@ import numpy as np
 
 from ..cell import BOUNDARIES
 from ..errors import EnumjamError
-from .common import check_plot, emit_json, float_in, nonneg_int, positive_float, positive_int
+from .common import check_plot, emit_json, float_in, nonempty_text, nonneg_int, positive_float, positive_int
 
 
 def register(sub):
@@ -34,7 +34,8 @@ def register(sub):
                         "K times (0: the paper protocol, which rejects such states)")
     p.add_argument("--force", action="store_true", help="allow N beyond the size limit")
     p.add_argument("--json", action="store_true", help="print one JSON object")
-    p.add_argument("--plot", metavar="FILE.png", help="draw the jammed cell (any format matplotlib writes)")
+    p.add_argument("--plot", type=nonempty_text, metavar="FILE.png",
+                   help="draw the jammed cell (any format matplotlib writes)")
     return p
 
 

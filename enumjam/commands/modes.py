@@ -2,12 +2,14 @@
 from __future__ import annotations
 
 from ..errors import EnumjamError
-from .common import check_plot, dps_int, emit_json, log_range, positive_float
+from .common import check_plot, dps_int, emit_json, log_range, nonempty_text, positive_float
+
+MAX_DELTA = 1.0     # largest --delta-range amplitude, in small-disk diameters along a unit mode
 
 
 def add_source_args(p) -> None:
     """--catalog FILE --id K, or --cell FILE (the JSON that `enumjam jam --json` prints)."""
-    p.add_argument("--catalog", metavar="FILE", help="catalog file (catalog/{bc}/N{n}.json)")
+    p.add_argument("--catalog", metavar="FILE", help="catalog file, or a committed catalog's name such as fxw/N4")
     p.add_argument("--id", type=int, metavar="K", help="packing id in the catalog")
     p.add_argument("--cell", metavar="FILE", help="a cell JSON (enumjam jam --json) instead of a catalog entry")
 
@@ -23,7 +25,8 @@ def load_source(args):
         if args.id is None:
             raise EnumjamError("--catalog needs --id K (the packing id)")
         from .. import catalog as C
-        cat = C.load(args.catalog)
+        from ..library import resolve
+        cat = C.load(resolve(args.catalog))
         return C.entry_cell(cat, args.id), f"{args.catalog} id {args.id}"
     raise EnumjamError("give --catalog FILE --id K or --cell FILE")
 
@@ -33,7 +36,7 @@ def publish(args, rec, fields, save_plot, title) -> bool:
     the keys already there), write ``--plot`` with ``save_plot(rec, path, title=title)``, print the
     record for ``--json``.  True when the JSON was printed (the caller then prints nothing else)."""
     rec.update(fields)
-    if args.plot:
+    if args.plot is not None:
         save_plot(rec, args.plot, title=title)
     if args.json:
         emit_json(rec)
@@ -50,10 +53,12 @@ def register(sub):
     p.add_argument("--small", type=positive_float, default=1e-3,
                    help="scan modes with eigenvalue below this")
     p.add_argument("--delta-range", type=log_range, default="1e-10:1e-2:41", metavar="LO:HI:K",
-                   help="log-spaced perturbation amplitudes")
+                   help="log-spaced perturbation amplitudes along each unit mode, in small-disk diameters "
+                        "(0 < LO < HI <= 1, K >= 3)")
     p.add_argument("--dps", type=dps_int, default=50, help="mpmath digits (>= 20)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
-    p.add_argument("--plot", metavar="FILE.png", help="eigenvalues and Delta U(delta) (paper Fig. A)")
+    p.add_argument("--plot", type=nonempty_text, metavar="FILE.png",
+                   help="eigenvalues and Delta U(delta) (paper Fig. A)")
     return p
 
 
@@ -66,6 +71,9 @@ def parse_range(text: str):
         raise EnumjamError(f"range must look like 1e-10:1e-2:41, got {text!r}") from None
     if not (0 < lo < hi) or k < 3:
         raise EnumjamError(f"range needs 0 < lo < hi and at least 3 points, got {text!r}")
+    if hi > MAX_DELTA:
+        raise EnumjamError(f"--delta-range {text}: HI is at most {MAX_DELTA:g} (a displacement of one small-disk "
+                           f"diameter along a unit mode already moves disks past their neighbours)")
     return np.geomspace(lo, hi, k)
 
 
@@ -74,10 +82,11 @@ def run(args):
 
     if args.dps < 20:
         raise EnumjamError(f"--dps must be >= 20, got {args.dps}")
-    if args.plot:
+    if args.plot is not None:
         check_plot(args.plot)
+    deltas = parse_range(args.delta_range)
     cell, label = load_source(args)
-    rec = quartic_analysis(cell, parse_range(args.delta_range), small=args.small, scan_all=args.all,
+    rec = quartic_analysis(cell, deltas, small=args.small, scan_all=args.all,
                            dps=args.dps)
     if publish(args, rec, {"source": label}, save_modes_plot, f"{cell.bc} N={cell.n} ({label})"):
         return 0
@@ -96,7 +105,7 @@ def save_modes_plot(rec: dict, path, title=None) -> None:
     """(a) sorted eigenvalues (zero modes included), (b) Delta U(delta) with slope-2 and slope-4 guides."""
     import numpy as np
 
-    from ..plot import plt  # the Agg backend
+    from ..plot import plt, save_figure  # the Agg backend
 
     fig, (a, b) = plt.subplots(1, 2, figsize=(8, 3.6))
     zero = np.abs(rec["zero_eigenvalues"])
@@ -136,5 +145,4 @@ def save_modes_plot(rec: dict, path, title=None) -> None:
     if title:
         fig.suptitle(title, fontsize=9)
     fig.tight_layout()
-    fig.savefig(path, dpi=150)
-    plt.close(fig)
+    save_figure(fig, path, dpi=150)

@@ -2,7 +2,7 @@
 from __future__ import annotations
 
 from ..errors import EnumjamError
-from .common import check_plot, log_range, positive_float, positive_int, shear_steps_int
+from .common import check_plot, log_range, nonempty_text, positive_float, positive_int, shear_steps_int
 from .modes import add_source_args, load_source, publish
 
 
@@ -31,7 +31,8 @@ def register(sub):
                         "against the total pressure) or shrink L0 with the compression (scaled; granular "
                         "pressure); docs/model.md protocol 2")
     p.add_argument("--json", action="store_true", help="print one JSON object")
-    p.add_argument("--plot", metavar="FILE.png", help="G vs p coloured by theta and lambda vs theta/pi")
+    p.add_argument("--plot", type=nonempty_text, metavar="FILE.png",
+                   help="G vs p coloured by theta and lambda vs theta/pi")
     return p
 
 
@@ -93,7 +94,7 @@ def save_modulus_plot(rec: dict, path, title=None) -> None:
     from matplotlib.cm import ScalarMappable
     from matplotlib.colors import Normalize
 
-    from ..plot import plt  # the Agg backend
+    from ..plot import plt, save_figure  # the Agg backend
 
     th = np.asarray(rec["theta"])
     p = np.asarray(rec.get("pressure_granular", rec["pressures"]))
@@ -144,5 +145,4 @@ def save_modulus_plot(rec: dict, path, title=None) -> None:
     if title:
         fig.suptitle(title, fontsize=9)
     fig.tight_layout()
-    fig.savefig(path, dpi=150)
-    plt.close(fig)
+    save_figure(fig, path, dpi=150)

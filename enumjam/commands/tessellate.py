@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import EnumjamError
-from .common import check_plot, emit_json, log_range, positive_float, positive_int, shear_steps_int
+from .common import check_plot, emit_json, log_range, nonempty_text, positive_float, positive_int, shear_steps_int
 
 
 def register(sub):
@@ -21,7 +21,7 @@ def register(sub):
                        description="Tessellated granular metamaterial (docs/model.md protocol 4): copies of one "
                                    "flw packing (or a layout of several) sharing vertices and springs; "
                                    "outer vertices clamped unless released.")
-    p.add_argument("--catalog", metavar="FILE", help="flw catalog file (catalog/flw/N{n}.json)")
+    p.add_argument("--catalog", metavar="FILE", help="flw catalog file, or a committed one's name such as flw/N4")
     p.add_argument("--id", type=int, metavar="K", help="packing id in the catalog")
     p.add_argument("--cell", metavar="FILE", help="a cell JSON (enumjam jam --json) instead of a catalog entry")
     shape = p.add_mutually_exclusive_group(required=True)
@@ -49,7 +49,7 @@ def register(sub):
                         "pressure) or shrunk with the compression (scaled; granular pressure)")
     p.add_argument("--no-single", action="store_true", help="skip the single-cell lambda(theta) comparison")
     p.add_argument("--json", action="store_true", help="print one JSON object")
-    p.add_argument("--plot", metavar="FILE.png",
+    p.add_argument("--plot", type=nonempty_text, metavar="FILE.png",
                    help="draw the assembly (and FILE_lambda.png: lambda(theta) beside the single cell's)")
     return p
 
@@ -76,7 +76,8 @@ def load_packings(args):
         return {0: load_cell(args.cell)}, None, str(args.cell)
     if args.catalog:
         from .. import catalog as C
-        cat = C.load(args.catalog)
+        from ..library import resolve
+        cat = C.load(resolve(args.catalog))
         if args.layout:
             lay = _layout(args.layout)
             ids = sorted({v for r in lay for v in r})
@@ -161,7 +162,7 @@ def plot_assembly(asm, states, rec, path):
 
     from .. import tessellation as T
     from ..contacts import analyze
-    from ..plot import draw_cell, plt
+    from ..plot import draw_cell, plt, save_figure
 
     ptype = T.position_types(asm.n_rows, asm.n_cols)
     kinds = {}
@@ -208,8 +209,7 @@ def plot_assembly(asm, states, rec, path):
         handles.insert(2, Line2D([], [], ls="", marker="x", color="red", ms=8, label="released outer vertex"))
     fig.legend(handles=handles, loc="lower center", ncol=len(handles), fontsize=7, frameon=False)
     fig.tight_layout(rect=(0, 0.05, 1, 1))
-    fig.savefig(path, dpi=150)
-    plt.close(fig)
+    save_figure(fig, path, dpi=150)
     if rec.get("lambda") is None:
         return
     p = Path(path)
@@ -227,5 +227,4 @@ def plot_assembly(asm, states, rec, path):
     ax.set_title(f"rest lengths {rec.get('rest', 'fixed')}, fits against the {kind} pressure", fontsize=8)
     ax.legend(fontsize=7)
     fig.tight_layout()
-    fig.savefig(p.with_name(p.stem + "_lambda" + p.suffix), dpi=150)
-    plt.close(fig)
+    save_figure(fig, p.with_name(p.stem + "_lambda" + p.suffix), dpi=150)

@@ -194,10 +194,21 @@ class QuarticScan:
     exponent_large: float      # largest local exponent beyond the crossover
     delta_c: float             # sqrt(a/b) of dU = a delta^2 + b delta^4 (nan if b <= 0)
     quartic: bool
+    resolved: np.ndarray       # the amplitudes whose Delta U is above the working precision's rounding
 
 
-def scan_mode(E: MpEnergy, X0, U0, u: np.ndarray, lam: float, deltas: np.ndarray) -> QuarticScan:
-    """Delta U(delta) along the unit vector u (paper Eq. A1), local exponents, crossover delta_c."""
+def scan_mode(E: MpEnergy, X0, U0, u: np.ndarray, lam: float, deltas: np.ndarray,
+              f_res: float = 0.0) -> QuarticScan:
+    """Delta U(delta) = U(X0 + delta u) - U(X0) along the unit vector u (paper Eq. A1), the local
+    exponents d ln Delta U / d ln delta, the crossover delta_c of Delta U = a delta^2 + b delta^4.
+
+    Only resolved amplitudes enter the fits.  With eps = 10^(3 - dps) and x = max(1, |X0|_max): a
+    displacement the coordinates can hold, delta > eps x; a Delta U above what rounding the coordinates
+    by eps x does to the energy, |Delta U| > eps (U0 + x sqrt(2 n U0)) (the contact forces sum to at most
+    sqrt(2 n U0) for n coordinates, harmonic terms U_c = f_c^2 / 2); and above the linear term of the
+    residual force f_res = max |F(X0)|, |Delta U| > 100 f_res delta.  Below any of them Delta U is 0,
+    rounding noise or the residual's slope, not the mode's curvature.
+    The first decade of the resolved amplitudes gives the small-delta exponent."""
     dU = np.empty(len(deltas))
     with mp.workdps(E.dps):
         U_ = [mp.mpf(float(v)) for v in u]
@@ -205,21 +216,35 @@ def scan_mode(E: MpEnergy, X0, U0, u: np.ndarray, lam: float, deltas: np.ndarray
             dm = mp.mpf(float(dl))
             X = [x + dm * w for x, w in zip(X0, U_)]
             dU[i] = float(E.energy(X) - U0)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        ld, lu = np.log(deltas), np.log(np.abs(dU))
-        alpha = np.gradient(lu, ld)
-    first = deltas <= deltas[0] * 10.0 ** 1.0
-    k = max(int(first.sum()), 2)
-    exp_small = float(np.polyfit(ld[:k], lu[:k], 1)[0])
+    eps = 10.0 ** (3 - E.dps)
+    x_max = max(1.0, max(abs(float(x)) for x in X0))
+    u0 = abs(float(U0))
+    floor = eps * (u0 + x_max * np.sqrt(2.0 * len(X0) * u0))
+    ok = np.isfinite(dU) & (deltas > eps * x_max) & (np.abs(dU) > floor) & (np.abs(dU) > 100.0 * f_res * deltas)
+    alpha = np.full(len(deltas), np.nan)
+    ld = np.log(deltas)
+    lu = np.full(len(deltas), np.nan)
+    lu[ok] = np.log(np.abs(dU[ok]))
+    if ok.sum() >= 2:
+        alpha[ok] = np.gradient(lu[ok], ld[ok])
+    first = ok & (deltas <= deltas[ok][0] * 10.0) if ok.any() else ok
+    if first.sum() < 2:
+        first = ok & (np.cumsum(ok) <= 2)
+    exp_small = float(np.polyfit(ld[first], lu[first], 1)[0]) if first.sum() >= 2 else float("nan")
     # dU / delta^2 = a + b delta^2, weighted by 1/dU (relative residuals)
-    w = 1.0 / np.abs(dU)
-    A = np.c_[deltas ** 2, deltas ** 4] * w[:, None]
-    (a, b), *_ = np.linalg.lstsq(A, dU * w, rcond=None)
+    a = b = float("nan")
+    if ok.sum() >= 2:
+        w = 1.0 / np.abs(dU[ok])
+        A = np.c_[deltas[ok] ** 2, deltas[ok] ** 4] * w[:, None]
+        (a, b), *_ = np.linalg.lstsq(A, dU[ok] * w, rcond=None)
     dc = float(np.sqrt(a / b)) if a > 0 and b > 0 else float("nan")
-    beyond = deltas > dc if np.isfinite(dc) else np.zeros(len(deltas), bool)
-    exp_large = float(alpha[beyond].max()) if beyond.any() else float(alpha.max())
-    quartic = bool(abs(exp_small - 2.0) < 0.25 and np.nanmax(alpha) > 3.5 and np.all(dU > 0))
-    return QuarticScan(float(lam), deltas, dU, alpha, exp_small, exp_large, dc, quartic)
+    fin = np.isfinite(alpha)
+    beyond = fin & (deltas > dc) if np.isfinite(dc) else np.zeros(len(deltas), bool)
+    exp_large = (float(alpha[beyond].max()) if beyond.any()
+                 else float(alpha[fin].max()) if fin.any() else float("nan"))
+    quartic = bool(abs(exp_small - 2.0) < 0.25 and fin.any() and alpha[fin].max() > 3.5
+                   and np.all(dU[ok] > 0))
+    return QuarticScan(float(lam), deltas, dU, alpha, exp_small, exp_large, dc, quartic, ok)
 
 
 def quartic_analysis(cell: Cell, deltas=None, small: float = 1e-3, scan_all: bool = False,
@@ -238,7 +263,7 @@ def quartic_analysis(cell: Cell, deltas=None, small: float = 1e-3, scan_all: boo
     scans = []
     for i, lam in enumerate(m.eigenvalues):
         if scan_all or lam < small:
-            s = scan_mode(E, X0, U0, m.vectors[:, i], lam, deltas)
+            s = scan_mode(E, X0, U0, m.vectors[:, i], lam, deltas, f_res=fres)
             scans.append((i, s))
     n_quartic = sum(s.quartic for _, s in scans)
     expected = max(m.n_dof - m.n_contacts, 0)
@@ -249,7 +274,8 @@ def quartic_analysis(cell: Cell, deltas=None, small: float = 1e-3, scan_all: boo
         "residual_force_mp": fres, "deltas": deltas.tolist(),
         "scanned": [{"mode": i, "eigenvalue": s.eigenvalue, "quartic": s.quartic,
                      "exponent_small": s.exponent_small, "exponent_large": s.exponent_large,
-                     "delta_c": s.delta_c, "dU": s.dU.tolist(), "alpha": s.alpha.tolist()}
+                     "delta_c": s.delta_c, "dU": s.dU.tolist(), "alpha": s.alpha.tolist(),
+                     "resolved": s.resolved.tolist()}
                     for i, s in scans],
         "quartic_modes": [{"mode": i, "eigenvalue": s.eigenvalue, "exponent_small": s.exponent_small,
                            "exponent_large": s.exponent_large, "delta_c": s.delta_c}
