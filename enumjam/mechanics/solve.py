@@ -64,7 +64,7 @@ class ReducedSolver:
         Q = rigid_modes(cell, keep)
         self.n_zero = Q.shape[1]
         self.min_eig = float("nan")
-        if m == 0:
+        if m == self.n_zero:            # no free DOF, or only rigid-body motions: H^+ b = 0
             self.kind = "none"
             return
         if sp.issparse(H_ff) and (m <= SPARSE_DOFS or self.n_zero):
