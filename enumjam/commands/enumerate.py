@@ -1,7 +1,7 @@
 """`enumjam enumerate`: sample seeded cells, classify the distinct packings, write the catalog."""
 from __future__ import annotations
 
-from .common import add_sampling_arguments, dps_int, positive_float, positive_int
+from .common import add_sampling_arguments, dps_int, nonempty_text, positive_float, positive_int
 
 
 def register(sub):
@@ -12,7 +12,8 @@ def register(sub):
                                    "Resumable: finished samples are logged in <out>.log.jsonl; one run at a "
                                    "time per catalog (<out>.lock); SIGINT/SIGTERM save every finished sample.")
     add_sampling_arguments(p, "samples")
-    p.add_argument("--out", default=None, metavar="FILE", help="catalog file (default catalog/<bc>/N<n>.json)")
+    p.add_argument("--out", type=nonempty_text, default=None, metavar="FILE",
+                   help="catalog file (default catalog/<bc>/N<n>.json)")
     p.add_argument("--force", action="store_true",
                    help="replace an --out that is not this run's catalog (the old file and log are kept as "
                         "<name>.bak-<time>), and allow N beyond the size limit")
@@ -42,8 +43,6 @@ def run(args):
         from ..discover import sampler
         sampler(args.bc, args.discover_version)       # an unknown version: one line, before any work
 
-    if args.out is not None and not str(args.out).strip():
-        raise EnumjamError("--out is empty: give a file name")
     out = args.out if args.out is not None else f"catalog/{args.bc}/N{args.n}.json"
     if args.scheduler:      # a lost scheduler is reported in one line (exit 75), not by dask's log
         import logging
