@@ -177,21 +177,18 @@ def _backup(path: Path, move: bool = True) -> Path:
 
 
 def _log_state(log: Path):
-    """(meta or None, largest finished sample index or -1, problem or None) of a resume log."""
+    """(meta or None, largest finished sample index or -1, problem or None) of a resume log, read only
+    (a cut last line is left for the resume to drop)."""
+    from .io import jsonl_lines
+
     meta, top = None, -1
     try:
-        lines = log.read_text().splitlines()
-    except (OSError, UnicodeDecodeError) as exc:
-        return None, -1, f"its resume log {log} is unreadable ({exc})"
-    for k, line in enumerate(lines):
-        try:
-            rec = json.loads(line)
-        except ValueError:
-            if k == len(lines) - 1:
-                break                      # a line cut by an interrupt: the resume drops it
-            return meta, top, f"its resume log {log} is corrupt at line {k + 1}"
+        lines = jsonl_lines(log, "its resume log", repair=False, hint="")
+    except EnumjamError as exc:
+        return None, -1, str(exc)
+    for k, rec in lines:
         if not isinstance(rec, dict):
-            return meta, top, f"its resume log {log} has a foreign line {k + 1}"
+            return meta, top, f"its resume log {log} has a foreign line {k}"
         if rec.get("type") == "meta" and meta is None:
             meta = rec
         elif rec.get("type") == "sample" and isinstance(rec.get("i"), int):

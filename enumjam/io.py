@@ -162,26 +162,37 @@ def read_json(path) -> dict:
         raise EnumjamError(f"{p} is not valid JSON: {exc}") from None
 
 
-def jsonl_records(path, what: str) -> list:
-    """The records of an append-only JSON-lines file, one per line.  A last line cut by a kill (not
-    valid JSON) is removed from the file, so that the next append starts a line of its own; a bad line
-    anywhere else is corruption, refused in one line naming ``what`` and the line."""
+def jsonl_lines(path, what: str, repair: bool = True, hint: str = ": move it away to start over") -> list:
+    """(line number, record) of every line of an append-only JSON-lines file (blank lines skipped; []
+    when there is no file).  A last line cut by a kill (not valid JSON) is left out and, with ``repair``,
+    removed from the file, so that the next append starts a line of its own; a bad line anywhere else,
+    or a file that cannot be read as text, is corruption: one-line `EnumjamError` naming ``what``, the
+    file and the line, ending in ``hint``."""
     p = Path(path)
     if not p.exists():
         return []
-    lines = p.read_text().splitlines()
+    try:
+        lines = p.read_text().splitlines()
+    except (OSError, UnicodeDecodeError) as exc:
+        raise EnumjamError(f"{what} {p} is unreadable ({exc})") from None
     out = []
     for k, line in enumerate(lines):
         if not line.strip():
             continue
         try:
-            out.append(json.loads(line))
+            out.append((k + 1, json.loads(line)))
         except json.JSONDecodeError:
             if k == len(lines) - 1:
-                p.write_text("".join(s + "\n" for s in lines[:-1]))
+                if repair:
+                    p.write_text("".join(s + "\n" for s in lines[:-1]))
                 break
-            raise EnumjamError(f"{what} {p} is corrupt at line {k + 1}: move it away to start over") from None
+            raise EnumjamError(f"{what} {p} is corrupt at line {k + 1}{hint}") from None
     return out
+
+
+def jsonl_records(path, what: str) -> list:
+    """The records of `jsonl_lines` (a cut last line repaired), without their line numbers."""
+    return [rec for _, rec in jsonl_lines(path, what)]
 
 
 def existing_document(path, fmt: str):

@@ -153,22 +153,10 @@ class ResumeLog(_AppendOnly):
 
     def _read(self):
         from .catalog import _entry_problem, _is_int  # the entry schema (catalog imports this module)
+        from .io import jsonl_lines
 
-        try:
-            lines = self.path.read_text().splitlines()
-        except (OSError, UnicodeDecodeError) as exc:
-            raise EnumjamError(f"resume log {self.path} is unreadable ({exc})") from None
         seen_meta = False
-        for ln_no, line in enumerate(lines):
-            if not line.strip():
-                continue
-            try:
-                rec = json.loads(line)
-            except json.JSONDecodeError:
-                if ln_no == len(lines) - 1:      # a line cut by an interrupt: drop it, it is redone
-                    self._truncate_last(lines[:-1])
-                    break
-                raise EnumjamError(f"resume log {self.path} is corrupt at line {ln_no + 1}") from None
+        for ln, rec in jsonl_lines(self.path, "resume log", hint=""):   # a cut last line: redone
             kind = rec.get("type") if isinstance(rec, dict) else None
             if kind == "meta" and not seen_meta:
                 seen_meta = True
@@ -177,29 +165,26 @@ class ResumeLog(_AppendOnly):
                 e = rec["entry"]
                 problem = _entry_problem(e)
                 if problem:
-                    raise EnumjamError(f"resume log {self.path} line {ln_no + 1}: {problem}")
+                    raise EnumjamError(f"resume log {self.path} line {ln}: {problem}")
                 if any(c["id"] == e["id"] for c in self.classes):
-                    raise EnumjamError(f"resume log {self.path} line {ln_no + 1}: class {e['id']} logged twice")
+                    raise EnumjamError(f"resume log {self.path} line {ln}: class {e['id']} logged twice")
                 self.classes.append(e)
             elif kind == "verdict" and seen_meta and _is_int(rec.get("id")) and isinstance(rec.get("reason"), str):
                 problem = verdict_problem(rec, self.classes)
                 if problem:
-                    raise EnumjamError(f"resume log {self.path} line {ln_no + 1}: {problem}")
+                    raise EnumjamError(f"resume log {self.path} line {ln}: {problem}")
                 apply_verdict(next(c for c in self.classes if c["id"] == rec["id"]), rec)
             elif kind == "sample" and seen_meta and _is_int(rec.get("i")) and _is_int(rec.get("class")) \
                     and _is_int(rec.get("seed")) \
                     and rec["i"] >= 0 and rec["class"] >= -2:
                 i = rec["i"]
                 if i in self.samples and self.samples[i]["class"] != rec["class"]:
-                    raise EnumjamError(f"resume log {self.path} line {ln_no + 1}: sample {i} logged twice "
+                    raise EnumjamError(f"resume log {self.path} line {ln}: sample {i} logged twice "
                                        f"with different classes (two writers?)")
                 self.samples[i] = rec
             else:
-                raise EnumjamError(f"resume log {self.path} line {ln_no + 1} is not an enumjam log line "
-                                   f"(a foreign or hand-edited line): {line[:60]!r}")
-
-    def _truncate_last(self, keep):
-        self.path.write_text("".join(line + "\n" for line in keep))
+                raise EnumjamError(f"resume log {self.path} line {ln} is not an enumjam log line "
+                                   f"(a foreign or hand-edited line): {json.dumps(rec)[:60]!r}")
 
     def _append(self, rec):
         self._write(json.dumps(rec, separators=(",", ":")) + "\n")
