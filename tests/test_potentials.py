@@ -153,3 +153,43 @@ def test_pair_law_is_dtype_generic():
     assert law.nb_force_over_r(e, d, s, r) == law.force_over_r(e, d, s, r)
     assert law.nb_dudr(e, d, s) == law.dudr(e, d, s)
     assert law.nb_stiffness(e, s) == law.stiffness(e, s)
+
+
+@pytest.mark.parametrize("p", [(0.3, 0.45), (-0.2, 0.4), (1.2, 0.0)])    # interior, beyond a, beyond b
+def test_wall_geometry_and_lever_rule_are_minus_the_gradient(p):
+    """The disk-wall helpers the mpmath energy shares with the kernels: `closest_on_segment` in mpmath
+    equals its Numba twin in float64, and the forces `add_lever_force` puts on the disk and on the two
+    vertices are -dU/dx of U = eps/2 (1 - h/R)^2, h = |p - q|, by central differences in mpmath (the
+    lever rule -(1 - t) f, -t f on the vertices, a corner contact at either end)."""
+    import mpmath as mp
+
+    from enumjam.potentials.walls import _closest, add_lever_force, closest_on_segment
+
+    a, b, R, e = (0.0, 0.0), (1.0, 0.2), 0.6, 1.7
+    X0 = [*p, *a, *b]
+
+    def parts(X):
+        qx, qy, t = closest_on_segment(*X)
+        dx, dy = X[0] - qx, X[1] - qy
+        return dx, dy, mp.sqrt(dx * dx + dy * dy), t
+
+    with mp.workdps(50):
+        X = [mp.mpf(v) for v in X0]
+        assert np.allclose([float(v) for v in closest_on_segment(*X)], _closest(*X0), rtol=0, atol=1e-15)
+        dx, dy, h, t = parts(X)
+        assert h < R
+        F = [mp.mpf(0)] * 6
+        fm = law.force_over_r(e, law.overlap(h, R), R, h)
+        add_lever_force(F, 0, 1, 2, fm * dx, fm * dy, t)
+
+        def U(Y):
+            return law.energy(e, law.overlap(parts(Y)[2], R))
+
+        step = mp.mpf("1e-20")
+        for i in range(6):
+            Yp, Ym = list(X), list(X)
+            Yp[i] += step
+            Ym[i] -= step
+            grad = (U(Yp) - U(Ym)) / (2 * step)
+            assert abs(F[i] + grad) < mp.mpf("1e-30") + mp.mpf("1e-15") * abs(grad), i
+        assert abs(sum(F[0::2])) < mp.mpf("1e-40") and abs(sum(F[1::2])) < mp.mpf("1e-40")   # no net force

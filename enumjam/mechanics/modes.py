@@ -25,6 +25,8 @@ from ..cell import Cell
 from ..contacts import analyze, complement, rigid_modes
 from ..errors import EnumjamError
 from ..potentials.law import energy, force_over_r, overlap
+from ..potentials.pairs import add_pair_force
+from ..potentials.walls import add_lever_force, closest_on_segment
 from .elastic import newton_polish, strip_rattlers
 
 
@@ -69,7 +71,10 @@ class MpEnergy:
 
     The list holds every pp image pair and pb pair within ``margin`` (relative) of touching and
     every spring, so contacts that open or close along the scanned path are accounted for; U itself
-    keeps the Heaviside cut-offs of Eqs. 1-3.
+    keeps the Heaviside cut-offs of Eqs. 1-3.  The law (`potentials.law`), the closest point of a wall
+    segment (`potentials.walls.closest_on_segment`), the lever rule (`add_lever_force`) and Newton's
+    third law (`potentials.pairs.add_pair_force`) are the plain-Python functions whose Numba twins
+    the float64 kernels inline, run here on mpf numbers.
     """
 
     def __init__(self, cell: Cell, margin: float = 0.25, dps: int = 50):
@@ -109,7 +114,6 @@ class MpEnergy:
         with mp.workdps(self.dps):
             U = mp.mpf(0)
             F = [mp.mpf(0)] * len(X) if grad else None
-            one = mp.mpf(1)
             for j, k, sx, sy, sig in self.pp:
                 dx = X[2 * j] - X[2 * k] + sx
                 dy = X[2 * j + 1] - X[2 * k + 1] + sy
@@ -118,31 +122,18 @@ class MpEnergy:
                     d = overlap(r, sig)
                     U += energy(self.eps[0], d)
                     if grad and j != k:
-                        fm = force_over_r(self.eps[0], d, sig, r)
-                        F[2 * j] += fm * dx
-                        F[2 * j + 1] += fm * dy
-                        F[2 * k] -= fm * dx
-                        F[2 * k + 1] -= fm * dy
+                        add_pair_force(F, j, k, force_over_r(self.eps[0], d, sig, r), dx, dy)
             for j, a, b, R in self.pb:
                 px, py = X[2 * j], X[2 * j + 1]
-                ax, ay, bx, by = X[2 * a], X[2 * a + 1], X[2 * b], X[2 * b + 1]
-                ex, ey = bx - ax, by - ay
-                t = ((px - ax) * ex + (py - ay) * ey) / (ex * ex + ey * ey)
-                t = min(max(t, mp.mpf(0)), one)
-                dx, dy = px - ax - t * ex, py - ay - t * ey
+                qx, qy, t = closest_on_segment(px, py, X[2 * a], X[2 * a + 1], X[2 * b], X[2 * b + 1])
+                dx, dy = px - qx, py - qy
                 h = mp.sqrt(dx * dx + dy * dy)
                 if h < R:
                     d = overlap(h, R)
                     U += energy(self.eps[1], d)
                     if grad:
                         fm = force_over_r(self.eps[1], d, R, h)
-                        fx, fy = fm * dx, fm * dy
-                        F[2 * j] += fx
-                        F[2 * j + 1] += fy
-                        F[2 * a] -= (one - t) * fx
-                        F[2 * a + 1] -= (one - t) * fy
-                        F[2 * b] -= t * fx
-                        F[2 * b + 1] -= t * fy
+                        add_lever_force(F, j, a, b, fm * dx, fm * dy, t)
             for a, b, L0 in self.bb:
                 dx = X[2 * a] - X[2 * b]
                 dy = X[2 * a + 1] - X[2 * b + 1]
@@ -150,11 +141,7 @@ class MpEnergy:
                 d = overlap(r, L0)
                 U += energy(self.eps[2], d)
                 if grad:
-                    fm = force_over_r(self.eps[2], d, L0, r)
-                    F[2 * a] += fm * dx
-                    F[2 * a + 1] += fm * dy
-                    F[2 * b] -= fm * dx
-                    F[2 * b + 1] -= fm * dy
+                    add_pair_force(F, a, b, force_over_r(self.eps[2], d, L0, r), dx, dy)
             return (U, F) if grad else U
 
 

@@ -78,13 +78,17 @@ def pair_law(r2, s, e):
     return nb_energy(e, d), nb_force_over_r(e, d, s, r)
 
 
-@njit(cache=True, inline="always", error_model="numpy")
-def pair_force(F, j, k, fm, dx, dy):
-    """Add the central force f = (f/r) d, d = (dx, dy), to block j and -f to block k of F (inlined)."""
+def add_pair_force(F, j, k, fm, dx, dy):
+    """Add the central force f = (f/r) d, d = (dx, dy), to block j and -f to block k of F (Newton's
+    third law).  Plain Python, so that the mpmath energy (`enumjam.mechanics.modes.MpEnergy`) adds its
+    forces with it; `pair_force` is the twin the Numba kernels inline."""
     F[2 * j] += fm * dx
     F[2 * j + 1] += fm * dy
     F[2 * k] -= fm * dx
     F[2 * k + 1] -= fm * dy
+
+
+pair_force = njit(cache=True, inline="always", error_model="numpy")(add_pair_force)
 
 
 @njit(cache=True)

@@ -25,10 +25,13 @@ from numba import njit
 from .law import nb_dudr, nb_energy, nb_force_over_r, nb_overlap, nb_stiffness
 from .pairs import put_pair
 
+_inline = {"cache": True, "inline": "always", "error_model": "numpy"}
 
-@njit(cache=True, inline="always", error_model="numpy")
-def _closest(px, py, ax, ay, bx, by):
-    """Closest point q of segment a-b to p and its parameter t (clamped to the end points)."""
+
+def closest_on_segment(px, py, ax, ay, bx, by):
+    """Closest point q of segment a-b to p and its parameter t: q = a + t e, e = b - a,
+    t = (p - a).e / |e|^2 clamped to [0, 1] (the nearer vertex itself at either end).  Plain Python
+    (float64 or mpmath numbers); `_closest` is the twin the Numba kernels inline."""
     ex, ey = bx - ax, by - ay
     l2 = ex * ex + ey * ey
     t = ((px - ax) * ex + (py - ay) * ey) / l2
@@ -39,23 +42,33 @@ def _closest(px, py, ax, ay, bx, by):
     return ax + t * ex, ay + t * ey, t
 
 
-@njit(cache=True, inline="always", error_model="numpy")
-def wall_contact(F, j, va, vb, dx, dy, h2, t, R, e):
-    """One overlapping disk-wall contact (h2 = |p - q|^2 < R^2, (dx, dy) = p - q, q = a + t e):
-    the law of `law` with s = R.  Adds f = (f/h) (p - q) to disk j and the lever-rule reactions
-    -(1 - t) f to vertex a, -t f to vertex b; returns (U, f.(p - q)).  Scalars and F only, inlined.
-    """
-    h = math.sqrt(h2)
-    d = nb_overlap(h, R)
-    u = nb_energy(e, d)
-    fm = nb_force_over_r(e, d, R, h)
-    fx, fy = fm * dx, fm * dy
+def add_lever_force(F, j, va, vb, fx, fy, t):
+    """Add the contact force f = (fx, fy) to disk j and the reactions by the lever rule, -(1 - t) f to
+    vertex a and -t f to vertex b (what -dU/da and -dU/db give for q = a + t e).  Plain Python; the
+    twin `lever_force` is inlined by the kernels."""
     F[2 * j] += fx
     F[2 * j + 1] += fy
     F[2 * va] -= (1.0 - t) * fx
     F[2 * va + 1] -= (1.0 - t) * fy
     F[2 * vb] -= t * fx
     F[2 * vb + 1] -= t * fy
+
+
+_closest = njit(**_inline)(closest_on_segment)
+lever_force = njit(**_inline)(add_lever_force)
+
+
+@njit(**_inline)
+def wall_contact(F, j, va, vb, dx, dy, h2, t, R, e):
+    """One overlapping disk-wall contact (h2 = |p - q|^2 < R^2, (dx, dy) = p - q, q = a + t e):
+    the law of `law` with s = R.  Adds f = (f/h) (p - q) to disk j and the lever-rule reactions
+    (`add_lever_force`); returns (U, f.(p - q)).  Scalars and F only, inlined.
+    """
+    h = math.sqrt(h2)
+    d = nb_overlap(h, R)
+    u = nb_energy(e, d)
+    fm = nb_force_over_r(e, d, R, h)
+    lever_force(F, j, va, vb, fm * dx, fm * dy, t)
     return u, fm * h2
 
 
