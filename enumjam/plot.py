@@ -24,9 +24,9 @@ CONTACT_GID = "contact"     # gid of every contact segment (tests read them back
 
 
 def save_figure(fig, path, **kw) -> None:
-    """Write ``fig`` to ``path`` (format from the extension) through a temporary file renamed into
-    place, so that a reader, or a kill mid-write, never leaves half an image; close the figure.  An
-    existing file of that name is replaced and said so on stderr (never silently)."""
+    """Write ``fig`` to ``path`` (format from the extension; missing folders made) through a temporary
+    file renamed into place, so that a reader, or a kill mid-write, never leaves half an image; close
+    the figure.  An existing file of that name is replaced and said so on stderr (never silently)."""
     import os
     import sys
     import tempfile
@@ -34,7 +34,8 @@ def save_figure(fig, path, **kw) -> None:
 
     path = Path(path)
     existed = path.exists()
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".part", dir=path.parent if str(path.parent) else ".")
+    path.parent.mkdir(parents=True, exist_ok=True)     # `validate.check_output` found it can be made
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".part", dir=path.parent)
     os.close(fd)
     try:
         fig.savefig(tmp, format=path.suffix.lstrip(".").lower() or None, **kw)

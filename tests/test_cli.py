@@ -31,6 +31,9 @@ def test_jam_plot(tmp_path):
     out = tmp_path / "cell.png"
     r = run("jam", "--bc", "pbc", "--n", "4", "--plot", str(out))
     assert r.returncode == 0 and out.stat().st_size > 1000
+    deep = tmp_path / "new" / "folder" / "cell.svg"          # folders that do not exist yet are made
+    r = run("jam", "--bc", "pbc", "--n", "4", "--plot", str(deep))
+    assert r.returncode == 0 and deep.read_text().lstrip().startswith("<?xml"), r.stderr
 
 
 @pytest.mark.parametrize("args", [
