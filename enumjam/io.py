@@ -165,9 +165,10 @@ def read_json(path) -> dict:
 def jsonl_lines(path, what: str, repair: bool = True, hint: str = ": move it away to start over") -> list:
     """(line number, record) of every line of an append-only JSON-lines file (blank lines skipped; []
     when there is no file).  A last line cut by a kill (not valid JSON) is left out and, with ``repair``,
-    removed from the file, so that the next append starts a line of its own; a bad line anywhere else,
-    or a file that cannot be read as text, is corruption: one-line `EnumjamError` naming ``what``, the
-    file and the line, ending in ``hint``."""
+    removed from the file (`drop_cut_line`), so that the next append starts a line of its own; a bad
+    line anywhere else, or a file that cannot be read as text, is corruption: one-line `EnumjamError`
+    naming ``what``, the file and the line, ending in ``hint``.  A reader that checks the records
+    before it accepts the file reads with ``repair=False`` and calls `drop_cut_line` after."""
     p = Path(path)
     if not p.exists():
         return []
@@ -184,10 +185,27 @@ def jsonl_lines(path, what: str, repair: bool = True, hint: str = ": move it awa
         except json.JSONDecodeError:
             if k == len(lines) - 1:
                 if repair:
-                    p.write_text("".join(s + "\n" for s in lines[:-1]))
+                    drop_cut_line(p)
                 break
             raise EnumjamError(f"{what} {p} is corrupt at line {k + 1}{hint}") from None
     return out
+
+
+def drop_cut_line(path) -> bool:
+    """Remove the last line of a JSON-lines file when it is not valid JSON (cut by a kill); True when
+    one was removed."""
+    p = Path(path)
+    lines = p.read_text().splitlines()
+    while lines and not lines[-1].strip():
+        lines.pop()
+    if not lines:
+        return False
+    try:
+        json.loads(lines[-1])
+        return False
+    except json.JSONDecodeError:
+        p.write_text("".join(s + "\n" for s in lines[:-1]))
+        return True
 
 
 def jsonl_records(path, what: str) -> list:

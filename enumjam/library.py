@@ -38,12 +38,13 @@ def catalog_files() -> list:
 
 
 def resolve(spec, n: int | None = None) -> Path:
-    """A catalog file from (bc, n), a short name "fxw/N4", or a path (tried first)."""
+    """A catalog file from (bc, n), a short name "fxw/N4", or a path (tried first: anything that
+    exists there, a folder included, is returned for `catalog.load` to accept or refuse)."""
     if n is not None:
         name = f"{spec}/N{int(n)}.json"
     else:
         p = Path(spec)
-        if p.is_file():
+        if p.exists():
             return p
         name = str(spec)
         name = name.removeprefix("catalog/")

@@ -153,10 +153,10 @@ class ResumeLog(_AppendOnly):
 
     def _read(self):
         from .catalog import _entry_problem, _is_int  # the entry schema (catalog imports this module)
-        from .io import jsonl_lines
+        from .io import drop_cut_line, jsonl_lines
 
         seen_meta = False
-        for ln, rec in jsonl_lines(self.path, "resume log", hint=""):   # a cut last line: redone
+        for ln, rec in jsonl_lines(self.path, "resume log", repair=False, hint=""):
             kind = rec.get("type") if isinstance(rec, dict) else None
             if kind == "meta" and not seen_meta:
                 seen_meta = True
@@ -185,6 +185,7 @@ class ResumeLog(_AppendOnly):
             else:
                 raise EnumjamError(f"resume log {self.path} line {ln} is not an enumjam log line "
                                    f"(a foreign or hand-edited line): {json.dumps(rec)[:60]!r}")
+        drop_cut_line(self.path)        # a line cut by an interrupt, once the rest is accepted: redone
 
     def _append(self, rec):
         self._write(json.dumps(rec, separators=(",", ":")) + "\n")

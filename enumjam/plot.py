@@ -24,23 +24,46 @@ CONTACT_GID = "contact"     # gid of every contact segment (tests read them back
 
 
 def save_figure(fig, path, **kw) -> None:
-    """Write ``fig`` to ``path`` (format from the extension; missing folders made) through a temporary
-    file renamed into place, so that a reader, or a kill mid-write, never leaves half an image; close
-    the figure.  An existing file of that name is replaced and said so on stderr (never silently)."""
+    """Write ``fig`` to ``path`` through a temporary file renamed into place, so that a reader, or a
+    kill mid-write, never leaves half an image; close the figure.  The format is the extension's (none:
+    matplotlib's ``savefig.format``, whose extension is appended, as ``savefig`` does); missing folders
+    are made; the file gets the mode a new file gets (umask), or the mode of the file it replaces.  An
+    existing file of that name is replaced and said so on stderr (never silently).  A file object is
+    handed to ``savefig`` as it is."""
     import os
+    import shutil
     import sys
     import tempfile
     from pathlib import Path
 
+    if not isinstance(path, (str, os.PathLike)):
+        try:
+            fig.savefig(path, **kw)
+        finally:
+            plt.close(fig)
+        return
     path = Path(path)
+    fmt = path.suffix.lstrip(".").lower()
+    if not fmt:
+        fmt = matplotlib.rcParams["savefig.format"]
+        path = path.with_name(f"{path.name}.{fmt}")
     existed = path.exists()
     path.parent.mkdir(parents=True, exist_ok=True)     # `validate.check_output` found it can be made
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".part", dir=path.parent)
-    os.close(fd)
     try:
-        fig.savefig(tmp, format=path.suffix.lstrip(".").lower() or None, **kw)
+        if existed:
+            shutil.copymode(path, tmp)
+        else:
+            umask = os.umask(0)
+            os.umask(umask)
+            os.chmod(tmp, 0o666 & ~umask)
+        with os.fdopen(fd, "wb") as fh:
+            fd = None
+            fig.savefig(fh, format=fmt, **kw)
         os.replace(tmp, path)
     finally:
+        if fd is not None:
+            os.close(fd)
         if os.path.exists(tmp):
             os.unlink(tmp)
         plt.close(fig)

@@ -77,6 +77,9 @@ def test_jam_plot(tmp_path):
     ["modulus", "--catalog", "catalog/fxw/N4.json", "--id", "0", "--plot", " "],
     ["enumerate", "--bc", "fxw", "--n", "4", "--samples", "5", "--scheduler", ""],
     ["gallery", "--mechanics", ""],
+    ["gallery", "--out", ""],
+    ["modes", "--cell", ""],
+    ["tessellate", "--catalog", "", "--id", "0", "--size", "2"],
     ["gallery", "--mechanics", "no/such/folder", "--out", "no/such/site"],
 ])
 def test_bad_input_is_one_line(args):

@@ -1,5 +1,7 @@
 """Cell drawings: every contact segment read back from the matplotlib artists has the contact's length
 and ends on the centre of the disk (or periodic image) it touches, or on the wall it touches."""
+import os
+
 import numpy as np
 import pytest
 
@@ -94,12 +96,20 @@ def test_save_figure_replaces_in_one_step_and_says_so(tmp_path, capsys):
     save_figure(fig, out)
     first = out.read_bytes()
     assert first[:8] == b"\x89PNG\r\n\x1a\n" and capsys.readouterr().err == ""
+    umask = os.umask(0)
+    os.umask(umask)
+    assert out.stat().st_mode & 0o777 == 0o666 & ~umask          # a new file's mode, not the temporary's
     fig, ax = plt.subplots()
     with pytest.raises(TypeError):
         save_figure(fig, out, no_such_keyword=1)
     assert out.read_bytes() == first and sorted(p.name for p in tmp_path.iterdir()) == ["fig.png"]
     fig, ax = plt.subplots()
     ax.plot([0, 1], [1, 0])
+    os.chmod(out, 0o640)
     save_figure(fig, out, dpi=50)
     assert out.read_bytes() != first and f"replaced the existing {out}" in capsys.readouterr().err
     assert sorted(p.name for p in tmp_path.iterdir()) == ["fig.png"]
+    assert out.stat().st_mode & 0o777 == 0o640                    # the replaced file's mode is kept
+    fig, ax = plt.subplots()
+    save_figure(fig, tmp_path / "noext")                           # savefig's rule: its format's extension
+    assert (tmp_path / "noext.png").read_bytes()[:4] == b"\x89PNG"

@@ -542,3 +542,30 @@ def test_a_log_changed_under_its_writer_loses_nothing(tmp_path, kind, case):
         # left as found (a file rewritten in place still gets the appends made before the run noticed)
         assert log.path.name.endswith(".kept") and path.read_text().startswith(found)
         assert case != "foreign" or path.read_text() == found
+
+
+@pytest.mark.parametrize("bad", [None, '{"hello": "world"}', "meta"])
+def test_a_refused_resume_log_keeps_its_cut_last_line(tmp_path, bad):
+    """A resume log whose last line a kill cut: accepted, the cut line is dropped (it is redone); refused
+    (a foreign line, or another run's meta line), the file is left byte for byte, cut line included."""
+    path = tmp_path / "N4.log.jsonl"
+    meta = {**META, "protocol": "paper"}
+    log = C.ResumeLog(path, meta)
+    for i in range(3):
+        log.add_sample(i, i, i % 2)
+    log.close()
+    lines = path.read_text().splitlines()
+    if bad == "meta":
+        lines[0] = json.dumps({"type": "meta", **meta, "seed": 12345})
+    elif bad is not None:
+        lines.insert(2, bad)
+    path.write_text("\n".join(lines) + '\n{"type":"sample","i":3,"se')
+    before = path.read_bytes()
+    if bad is None:
+        log = C.ResumeLog(path, meta)
+        log.close()
+        assert sorted(log.samples) == [0, 1, 2] and path.read_text() == "\n".join(lines) + "\n"
+    else:
+        with pytest.raises(EnumjamError):
+            C.ResumeLog(path, meta)
+        assert path.read_bytes() == before

@@ -27,21 +27,21 @@ import time
 from pathlib import Path
 
 from ..errors import EnumjamError
-from .common import check_output, emit_json, log_range, positive_int
+from .common import check_output, emit_json, log_range, nonempty_text, positive_int
 
 
 def register(sub):
     p = sub.add_parser("analyze", help="G0(theta), lambda(theta) and quartic modes of every catalog packing",
                        description="For every packing without rattlers: compression series, linear-response "
                                    "G(theta, p), lambda(theta), quartic modes; written beside the catalog.")
-    p.add_argument("--catalog", required=True, metavar="FILE",
+    p.add_argument("--catalog", type=nonempty_text, required=True, metavar="FILE",
                    help="catalog file, or a committed catalog's name such as fxw/N4")
     p.add_argument("--theta-steps", type=positive_int, default=32, metavar="K", help="theta = j pi/(2K), j < K")
     p.add_argument("--pressures", type=log_range, default="1e-7:1e-2:11", metavar="LO:HI:K",
                    help="log-spaced pressures")
     p.add_argument("--rest", default="fixed", choices=("fixed", "scaled"),
                    help="flw rest lengths above onset (docs/model.md protocol 2)")
-    p.add_argument("--out", metavar="FILE",
+    p.add_argument("--out", type=nonempty_text, metavar="FILE",
                    help="companion file (default: ~/.cache/enumjam/mechanics/<bc>/N<n>.<rest>.<key>.mechanics.json, "
                         "<key> naming the catalog's content)")
     p.add_argument("--json", action="store_true", help="also print the companion document")
@@ -187,7 +187,8 @@ def run(args):
     from ..library import resolve
     from ..mechanics.compression import parse_pressures, theta_grid
     from ..progress import progress_bar
-    cat = C.load(resolve(args.catalog))
+    source = resolve(args.catalog)
+    cat = C.load(source)
     thetas, pressures = theta_grid(args.theta_steps), parse_pressures(args.pressures)
     out = Path(args.out) if args.out is not None else companion_path(cat, args.rest)
     check_output(out, "--out")
@@ -202,7 +203,7 @@ def run(args):
                               on_result=lambda kind, rec: _append(part, kind, rec), progress=bar)
     finally:
         bar.close()
-    doc["catalog"] = str(args.catalog)
+    doc["catalog"] = str(source)
     C.atomic_write_json(out, doc)        # strict JSON, atomic replace
     part.unlink(missing_ok=True)
     if done:

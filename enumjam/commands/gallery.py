@@ -10,8 +10,9 @@ def register(sub):
                                    "every packing of the committed catalogs with phi_J, N_c, N_r, stability, "
                                    "count and, when the mechanics companion exists, G0 and lambda; sortable "
                                    "and filterable in the browser without a server.")
-    p.add_argument("--out", default="gallery", metavar="DIR", help="output folder, relative to the current directory")
-    p.add_argument("--catalog", action="append", metavar="FILE",
+    p.add_argument("--out", type=nonempty_text, default="gallery", metavar="DIR",
+                   help="output folder, relative to the current directory")
+    p.add_argument("--catalog", type=nonempty_text, action="append", metavar="FILE",
                    help="only this catalog (file or committed name such as fxw/N4); repeatable "
                         "(default: every committed catalog)")
     p.add_argument("--mechanics", type=nonempty_text, metavar="DIR",

@@ -9,9 +9,11 @@ MAX_DELTA = 1.0     # largest --delta-range amplitude, in small-disk diameters a
 
 def add_source_args(p) -> None:
     """--catalog FILE --id K, or --cell FILE (the JSON that `enumjam jam --json` prints)."""
-    p.add_argument("--catalog", metavar="FILE", help="catalog file, or a committed catalog's name such as fxw/N4")
+    p.add_argument("--catalog", type=nonempty_text, metavar="FILE",
+                   help="catalog file, or a committed catalog's name such as fxw/N4")
     p.add_argument("--id", type=int, metavar="K", help="packing id in the catalog")
-    p.add_argument("--cell", metavar="FILE", help="a cell JSON (enumjam jam --json) instead of a catalog entry")
+    p.add_argument("--cell", type=nonempty_text, metavar="FILE",
+                   help="a cell JSON (enumjam jam --json) instead of a catalog entry")
 
 
 def load_source(args):
@@ -102,7 +104,8 @@ def run(args):
 
 
 def save_modes_plot(rec: dict, path, title=None) -> None:
-    """(a) sorted eigenvalues (zero modes included), (b) Delta U(delta) with slope-2 and slope-4 guides."""
+    """(a) sorted eigenvalues (zero modes included), (b) Delta U(delta) at the resolved amplitudes
+    (`mechanics.modes.scan_mode`) with slope-2 and slope-4 guides."""
     import numpy as np
 
     from ..plot import plt, save_figure  # the Agg backend
@@ -129,13 +132,17 @@ def save_modes_plot(rec: dict, path, title=None) -> None:
                       Line2D([], [], ls="", marker="o", color="k", label="other modes")], fontsize=6)
     a.set_title("(a) eigenvalues", fontsize=9)
     d = np.asarray(rec["deltas"])
+    first = None            # (delta, Delta U) of the first mode's first resolved amplitude
     for s in rec["scanned"]:
         du = np.asarray(s["dU"])
-        b.loglog(d, np.abs(du), "-o" if s["quartic"] else "-", ms=3, color=cmap[s["mode"]],
+        ok = np.asarray(s.get("resolved", np.ones(len(d), bool)), dtype=bool)   # the fitted amplitudes only
+        b.loglog(d[ok], np.abs(du[ok]), "-o" if s["quartic"] else "-", ms=3, color=cmap[s["mode"]],
                  label=f"mode {s['mode']}" + (" (quartic)" if s["quartic"] else ""))
-    if len(d):
-        ref = max(np.abs(rec["scanned"][0]["dU"][0]), 1e-300) if rec["scanned"] else 1e-30
-        b.loglog(d, ref * (d / d[0]) ** 2, "k--", lw=0.8, label="slope 2")
+        if first is None and ok.any():
+            first = (d[ok][0], abs(du[ok][0]))
+    if first is not None:
+        dd = d[d >= first[0]]
+        b.loglog(dd, first[1] * (dd / first[0]) ** 2, "k--", lw=0.8, label="slope 2")
         b.loglog(d[len(d) // 2:], 1e-1 * (d[len(d) // 2:]) ** 4, "k-.", lw=0.8, label="slope 4")
     b.set_xlabel(r"amplitude $\delta$ along the unit eigenvector [$\sigma_s$]")
     b.set_ylabel(r"$\Delta U$ [$\epsilon_{pp}$]")

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import signal
 
-from .common import add_sampling_arguments, int_at_least, log_range, positive_float
+from .common import add_sampling_arguments, int_at_least, log_range, nonempty_text, positive_float
 
 
 def register(sub):
@@ -13,7 +13,8 @@ def register(sub):
                                    "catalog/survey/<bc>/N<n>.json with 95 % Wilson intervals. Resumable: one "
                                    "record per cell in <out>.cells.jsonl.")
     add_sampling_arguments(p, "cells", n_type=int_at_least(2))
-    p.add_argument("--out", default=None, metavar="FILE", help="summary file (default catalog/survey/<bc>/N<n>.json)")
+    p.add_argument("--out", type=nonempty_text, default=None, metavar="FILE",
+                   help="summary file (default catalog/survey/<bc>/N<n>.json)")
     p.add_argument("--rest", default="fixed", choices=("fixed", "scaled"),
                    help="flw rest lengths above onset (docs/model.md protocol 2)")
     p.add_argument("--ratio", type=positive_float, default=1.4, help="diameter ratio (1: monodisperse)")

@@ -21,9 +21,11 @@ def register(sub):
                        description="Tessellated granular metamaterial (docs/model.md protocol 4): copies of one "
                                    "flw packing (or a layout of several) sharing vertices and springs; "
                                    "outer vertices clamped unless released.")
-    p.add_argument("--catalog", metavar="FILE", help="flw catalog file, or a committed one's name such as flw/N4")
+    p.add_argument("--catalog", type=nonempty_text, metavar="FILE",
+                   help="flw catalog file, or a committed one's name such as flw/N4")
     p.add_argument("--id", type=int, metavar="K", help="packing id in the catalog")
-    p.add_argument("--cell", metavar="FILE", help="a cell JSON (enumjam jam --json) instead of a catalog entry")
+    p.add_argument("--cell", type=nonempty_text, metavar="FILE",
+                   help="a cell JSON (enumjam jam --json) instead of a catalog entry")
     shape = p.add_mutually_exclusive_group(required=True)
     shape.add_argument("--layout", metavar="ROWS",
                    help="mixed assembly: catalog ids per position, rows top first separated by '/', "

@@ -181,9 +181,9 @@ class Elastic:
 
     @property
     def stable(self) -> bool:
-        """min_eig > EIG_TOL.  `elastic` always computes min_eig when a DOF is free (`ReducedSolver`);
-        it is NaN only when none is (nothing can move, the empty Hessian is vacuously positive definite:
-        True)."""
+        """min_eig > EIG_TOL.  `elastic` always computes min_eig when a DOF is free beyond the rigid-body
+        motions (`ReducedSolver`); it is NaN only when none is (nothing can deform: the empty reduced
+        Hessian is vacuously positive definite, True)."""
         return bool(self.min_eig > EIG_TOL) if np.isfinite(self.min_eig) else True
 
     def G(self, theta) -> np.ndarray:

@@ -191,10 +191,11 @@ def scan_mode(E: MpEnergy, X0, U0, u: np.ndarray, lam: float, deltas: np.ndarray
 
     Only resolved amplitudes enter the fits.  With eps = 10^(3 - dps) and x = max(1, |X0|_max): a
     displacement the coordinates can hold, delta > eps x; a Delta U above what rounding the coordinates
-    by eps x does to the energy, |Delta U| > eps (U0 + x sqrt(2 n U0)) (the contact forces sum to at most
-    sqrt(2 n U0) for n coordinates, harmonic terms U_c = f_c^2 / 2); and above the linear term of the
-    residual force f_res = max |F(X0)|, |Delta U| > 100 f_res delta.  Below any of them Delta U is 0,
-    rounding noise or the residual's slope, not the mode's curvature.
+    by eps x does to the energy, |Delta U| > eps (U0 + x sqrt(2 m e U0) / s) (a harmonic term
+    U_c = eps_c/2 delta_c^2 has the force f_c = sqrt(2 eps_c U_c) / s_c, and the m candidate terms sum
+    to at most sqrt(2 m e U0) / s, e the largest eps, s the smallest contact distance); and above the
+    linear term of the residual force f_res = max |F(X0)|, |Delta U| > 100 f_res delta.  Below any of
+    them Delta U is 0, rounding noise or the residual's slope, not the mode's curvature.
     The first decade of the resolved amplitudes gives the small-delta exponent."""
     dU = np.empty(len(deltas))
     with mp.workdps(E.dps):
@@ -206,7 +207,10 @@ def scan_mode(E: MpEnergy, X0, U0, u: np.ndarray, lam: float, deltas: np.ndarray
     eps = 10.0 ** (3 - E.dps)
     x_max = max(1.0, max(abs(float(x)) for x in X0))
     u0 = abs(float(U0))
-    floor = eps * (u0 + x_max * np.sqrt(2.0 * len(X0) * u0))
+    terms = (*E.pp, *E.pb, *E.bb)
+    e_max = max(float(v) for v in E.eps)
+    s_min = min([float(t[-1]) for t in terms] or [1.0])
+    floor = eps * (u0 + x_max * np.sqrt(2.0 * max(len(terms), 1) * e_max * u0) / s_min)
     ok = np.isfinite(dU) & (deltas > eps * x_max) & (np.abs(dU) > floor) & (np.abs(dU) > 100.0 * f_res * deltas)
     alpha = np.full(len(deltas), np.nan)
     ld = np.log(deltas)
