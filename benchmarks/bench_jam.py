@@ -258,6 +258,7 @@ def main(argv=None):
     for bc in BCS:
         jam(bc, 4, seed=0, protocol="discover")
     rows_jam, rows_min = [], []
+    load0 = os.getloadavg()[0]
     t_start = time.perf_counter()
     for n in ns:
         for bc in BCS:
@@ -323,7 +324,8 @@ def main(argv=None):
         "## bench_jam: jamming engine",
         "",
         f"Command: `{cmd}`  ",
-        f"Machine: {machine()} (shared with other jobs; compare ratios from the same run)  ",
+        f"Machine: {machine()} (1-minute load average {load0:.2f} at the start: above ~0.3 other jobs "
+        f"shared the cores; compare ratios from the same run)  ",
         f"Wall time: {wall:.0f} s",
         "",
         "### Jammed cells (docs/model.md protocol 1 to p_t = 1e-7 within 1e-4)",
