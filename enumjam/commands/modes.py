@@ -38,7 +38,7 @@ def publish(args, rec, fields, save_plot, title) -> bool:
     the keys already there), write ``--plot`` with ``save_plot(rec, path, title=title)``, print the
     record for ``--json``.  True when the JSON was printed (the caller then prints nothing else)."""
     rec.update(fields)
-    if args.plot is not None:
+    if args.plot:
         save_plot(rec, args.plot, title=title)
     if args.json:
         emit_json(rec)
@@ -82,9 +82,7 @@ def parse_range(text: str):
 def run(args):
     from ..mechanics.modes import quartic_analysis
 
-    if args.dps < 20:
-        raise EnumjamError(f"--dps must be >= 20, got {args.dps}")
-    if args.plot is not None:
+    if args.plot:
         check_plot(args.plot)
     deltas = parse_range(args.delta_range)
     cell, label = load_source(args)
