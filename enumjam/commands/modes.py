@@ -141,7 +141,7 @@ def save_modes_plot(rec: dict, path, title=None) -> None:
     if first is not None:
         dd = d[d >= first[0]]
         b.loglog(dd, first[1] * (dd / first[0]) ** 2, "k--", lw=0.8, label="slope 2")
-        b.loglog(d[len(d) // 2:], 1e-1 * (d[len(d) // 2:]) ** 4, "k-.", lw=0.8, label="slope 4")
+        b.loglog(dd[len(dd) // 2:], 1e-1 * (dd[len(dd) // 2:]) ** 4, "k-.", lw=0.8, label="slope 4")
     b.set_xlabel(r"amplitude $\delta$ along the unit eigenvector [$\sigma_s$]")
     b.set_ylabel(r"$\Delta U$ [$\epsilon_{pp}$]")
     b.set_title("(b) energy along eigenvectors", fontsize=9)
