@@ -100,20 +100,34 @@ def nonempty_text(text: str) -> str:
     return text
 
 
-def log_range(text: str) -> str:
-    """An argparse type for LO:HI:K (or a single number): finite numbers 0 < LO <= HI and an integer
-    1 <= K <= MAX_RANGE_POINTS.  Returns the text; the command parses it further."""
+def range_values(text: str) -> tuple[float, float, int]:
+    """LO:HI:K -> (LO, HI, K), and a single number X -> (X, X, 1): finite numbers 0 < LO <= HI and an
+    integer 1 <= K <= MAX_RANGE_POINTS, else an EnumjamError saying which.  The one reader of the
+    log-spaced ranges (`log_range` at parsing; `mechanics.compression.parse_pressures` and the modes
+    command's --delta-range add their own bounds)."""
     parts = text.split(":")
     try:
         vals = [float(v) for v in parts]
     except ValueError:
-        raise argparse.ArgumentTypeError(f"must look like 1e-7:1e-2:11, got {text!r}") from None
+        raise EnumjamError(f"must look like 1e-7:1e-2:11, got {text!r}") from None
     if len(vals) not in (1, 3) or not all(math.isfinite(v) for v in vals):
-        raise argparse.ArgumentTypeError(f"must be LO:HI:K (or one number) with finite numbers, got {text!r}")
-    if not 0 < vals[0] <= vals[min(1, len(vals) - 1)]:
-        raise argparse.ArgumentTypeError(f"needs 0 < LO <= HI, got {text!r}")
-    if len(vals) == 3 and (vals[2] != int(vals[2]) or not 1 <= vals[2] <= MAX_RANGE_POINTS):
-        raise argparse.ArgumentTypeError(f"the count K must be an integer in 1..{MAX_RANGE_POINTS}, got {text!r}")
+        raise EnumjamError(f"must be LO:HI:K (or one number) with finite numbers, got {text!r}")
+    if len(vals) == 1:
+        vals = [vals[0], vals[0], 1.0]
+    if not 0 < vals[0] <= vals[1]:
+        raise EnumjamError(f"needs 0 < LO <= HI, got {text!r}")
+    if vals[2] != int(vals[2]) or not 1 <= vals[2] <= MAX_RANGE_POINTS:
+        raise EnumjamError(f"the count K must be an integer in 1..{MAX_RANGE_POINTS}, got {text!r}")
+    return vals[0], vals[1], int(vals[2])
+
+
+def log_range(text: str) -> str:
+    """An argparse type for LO:HI:K (or a single number), as `range_values` reads it.  Returns the
+    text; the command parses it further."""
+    try:
+        range_values(text)
+    except EnumjamError as e:
+        raise argparse.ArgumentTypeError(str(e)) from None
     return text
 
 

@@ -4,6 +4,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -88,6 +89,41 @@ def test_bad_input_is_one_line(args):
     lines = [ln for ln in r.stderr.strip().splitlines() if ln]
     assert len(lines) == 1, r.stderr
     assert "Traceback" not in r.stderr and "error" in lines[0]
+
+
+@pytest.mark.parametrize("text", ["1e-7:1e-2:inf", "nan:1e-2:5", "1e-2:1e-7:3", "1e-7:1e-2:2.5", "1e-7:abc",
+                                  "1e-7:1e-2", "0:1e-2:5", "1e-7:1e-2:0", "1e-7:1e-2:100000", ""])
+def test_range_parsers_refuse_what_the_argument_type_refuses(text):
+    """--pressures and --delta-range are read by one parser (`validate.range_values`): the library
+    functions behind them (which Python callers use without argparse) refuse every text the argument
+    type refuses, with an EnumjamError naming the option (inf and nan counts were OverflowError and
+    ValueError tracebacks in `parse_pressures`)."""
+    import argparse
+
+    from enumjam.commands.modes import parse_range
+    from enumjam.errors import EnumjamError
+    from enumjam.mechanics.compression import parse_pressures
+    from enumjam.validate import log_range
+
+    with pytest.raises(argparse.ArgumentTypeError):
+        log_range(text)
+    for parse, option in ((parse_pressures, "--pressures"), (parse_range, "--delta-range")):
+        with pytest.raises(EnumjamError, match=option):
+            parse(text)
+
+
+def test_range_parsers_read_the_same_grid():
+    """An accepted LO:HI:K gives K log-spaced values from LO to HI in both parsers, equal ratios."""
+    from enumjam.commands.modes import parse_range
+    from enumjam.mechanics.compression import parse_pressures
+
+    for text in ("1e-7:1e-2:11", "2e-6:3e-3:4"):
+        lo, hi, k = (float(v) for v in text.split(":"))
+        for g in (parse_pressures(text), parse_range(text)):
+            assert len(g) == k and g[0] == pytest.approx(lo, rel=1e-15) and g[-1] == pytest.approx(hi, rel=1e-15)
+            r = g[1:] / g[:-1]
+            assert np.allclose(r, r[0], rtol=1e-12)
+    assert list(parse_pressures("3e-5")) == [3e-5]
 
 
 def test_version():

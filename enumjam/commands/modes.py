@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 from ..errors import EnumjamError
+from ..validate import range_values
 from .common import check_plot, dps_int, emit_json, log_range, nonempty_text, positive_float
 
 MAX_DELTA = 1.0     # largest --delta-range amplitude, in small-disk diameters along a unit mode
@@ -65,14 +66,16 @@ def register(sub):
 
 
 def parse_range(text: str):
+    """--delta-range LO:HI:K -> K log-spaced amplitudes (`enumjam.validate.range_values`), with LO < HI,
+    K >= 3 (the fits need three points) and HI <= MAX_DELTA."""
     import numpy as np
+
     try:
-        lo, hi, k = text.split(":")
-        lo, hi, k = float(lo), float(hi), int(k)
-    except ValueError:
-        raise EnumjamError(f"range must look like 1e-10:1e-2:41, got {text!r}") from None
-    if not (0 < lo < hi) or k < 3:
-        raise EnumjamError(f"range needs 0 < lo < hi and at least 3 points, got {text!r}")
+        lo, hi, k = range_values(text)
+    except EnumjamError as e:
+        raise EnumjamError(f"--delta-range {e}") from None
+    if not lo < hi or k < 3:
+        raise EnumjamError(f"--delta-range needs LO < HI and at least 3 points, got {text!r}")
     if hi > MAX_DELTA:
         raise EnumjamError(f"--delta-range {text}: HI is at most {MAX_DELTA:g} (a displacement of one small-disk "
                            f"diameter along a unit mode already moves disks past their neighbours)")

@@ -36,6 +36,7 @@ from ..cell import Cell
 from ..contacts import analyze
 from ..errors import EnumjamError
 from ..fire import FireParams, params_for
+from ..validate import range_values
 from .elastic import elastic, mechanics_cell, newton_polish, relax
 from .shear import linear_fit, shear_modulus
 from .solve import SPARSE_DOFS
@@ -56,18 +57,13 @@ def pressure_grid(lo: float = 1e-7, hi: float = 1e-2, k: int = 11) -> np.ndarray
 
 
 def parse_pressures(text: str) -> np.ndarray:
-    """'1e-7:1e-2:11' -> 11 log-spaced pressures; a single number -> that pressure."""
+    """'1e-7:1e-2:11' -> 11 log-spaced pressures; a single number -> that pressure
+    (`enumjam.validate.range_values`, then `pressure_grid`'s bound p < 1)."""
     try:
-        parts = [float(v) for v in text.split(":")]
-    except ValueError:
-        raise EnumjamError(f"--pressures must look like 1e-7:1e-2:11, got {text!r}") from None
-    if len(parts) == 1:
-        return pressure_grid(parts[0], parts[0], 1)
-    if len(parts) != 3:
-        raise EnumjamError(f"--pressures must look like 1e-7:1e-2:11, got {text!r}")
-    if parts[2] != int(parts[2]):
-        raise EnumjamError(f"--pressures: the count must be an integer, got {parts[2]}")
-    return pressure_grid(parts[0], parts[1], int(parts[2]))
+        lo, hi, k = range_values(text)
+    except EnumjamError as e:
+        raise EnumjamError(f"--pressures {e}") from None
+    return pressure_grid(lo, hi, k)
 
 
 RESTS = ("fixed", "scaled")
