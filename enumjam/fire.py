@@ -24,6 +24,10 @@ Speed (none of this changes a single bit of the trajectory):
 * The FIRE state (v, dt, alpha, counters) lives in a small array ``st`` so that a minimization can
   be stopped at a loose tolerance and resumed at a tighter one; resuming reproduces the
   uninterrupted run bit for bit (the jamming loop uses this, `enumjam.protocols`).
+* Each force evaluation runs in three passes over the list (`enumjam.fire_terms`): gather the
+  separations into contiguous work arrays, evaluate the law of every candidate in a loop the compiler
+  vectorizes (4-wide AVX2), and sum U, the virial and F over the candidates in contact in the list
+  order.  Lane-wise IEEE arithmetic without fastmath is the scalar arithmetic, so nothing changes.
 * The loops run over the free DOFs only; the clamped ones carry exactly zero force and velocity.
 """
 from __future__ import annotations
@@ -35,10 +39,38 @@ import numpy as np
 from numba import njit
 
 from .criterion import stiffest  # noqa: F401  (re-exported: part of this module's API)
-from .potentials.law import nb_contact_distance
-from .potentials.pairs import inverse2, min_image, pair_force, pair_law
+from .fire_terms import (
+    K_AX,
+    K_AY,
+    K_BFX,
+    K_BFY,
+    K_BH2,
+    K_BT,
+    K_BU,
+    K_BW,
+    K_BX,
+    K_BY,
+    K_DX,
+    K_DX0,
+    K_DY,
+    K_DY0,
+    K_FM,
+    K_O1,
+    K_O2,
+    K_PX,
+    K_PY,
+    K_R,
+    K_R2,
+    K_SIG,
+    K_U,
+    image_term,
+    pair_term,
+    wall_term,
+    work_arrays,
+)
+from .potentials.pairs import inverse2, pair_force
 from .potentials.springs import spring_term
-from .potentials.walls import _closest, wall_contact
+from .potentials.walls import lever_force
 from .verlet import (  # noqa: F401
     B_D,
     B_NBUILD,
@@ -143,7 +175,7 @@ def fire_init(prm):
 
 @njit(**_fast)
 def _fire_steps(x, v, F, st, fidx, radii, lattice, inv, springs, rest, eps, periodic, n, prm, ftol,
-                max_steps, pp, pimg, pstart, pb, has_walls, nlb):
+                max_steps, pb, wk, jk, has_walls, nlb):
     """The FIRE 2.0 step loop on a fixed candidate list (no array is created or rebound here).
 
     Returns 0 converged, 1 max_steps, 2 too many uphill steps in a row, 3 non-finite energy,
@@ -158,6 +190,8 @@ def _fire_steps(x, v, F, st, fidx, radii, lattice, inv, springs, rest, eps, peri
     q_vert = 0
     while q_vert < len(fidx) and fidx[q_vert] < 2 * n:
         q_vert += 1
+    i00, i01, i10, i11 = inv[0, 0], inv[0, 1], inv[1, 0], inv[1, 1]
+    a00, a01, a10, a11 = lattice[0, 0], lattice[0, 1], lattice[1, 0], lattice[1, 1]
     dt = st[S_DT]
     alpha = st[S_ALPHA]
     n_pos = int(st[S_NPOS])
@@ -177,51 +211,47 @@ def _fire_steps(x, v, F, st, fidx, radii, lattice, inv, springs, rest, eps, peri
         if need_f:
             # ---- forces: `potentials.forces` over the candidate list, same expressions and
             # accumulation order, hence bitwise the same F, U, W, Wb.  The loops are written out
-            # here (an inlined kernel taking x, radii, ... costs reference counting on every step);
-            # the per-interaction terms are the shared scalar helpers pair_law / pair_force,
-            # wall_contact and spring_term (scalars and F only: free).  The self-image test stays
-            # out of the walled-cell loop: a branch there cost ~30 % us/step at fxw N = 8.
+            # here (an inlined kernel taking arrays costs reference counting on every step, and
+            # each array passed to this function costs it on every call: the work arrays are one
+            # array, wk); the per-candidate terms are the shared scalar helpers of `fire_terms`
+            # (image_term, pair_term, wall_term), the sums pair_force, lever_force, spring_term.
+            # Gather / terms / accumulate: the terms loop has no branch and no indexed load, so
+            # it is vectorized (pbc N = 8, every candidate in contact: 0.46 -> 0.26 us a step).
             F[:] = 0.0
             U = 0.0
             W = 0.0
             e = eps[0]
             if periodic:
-                a00, a01, a10, a11 = lattice[0, 0], lattice[0, 1], lattice[1, 0], lattice[1, 1]
-                for p in range(len(pp)):
-                    j = pp[p, 0]
-                    k = pp[p, 1]
-                    dx0 = x[2 * j] - x[2 * k]
-                    dy0 = x[2 * j + 1] - x[2 * k + 1]
-                    bx, by, _, _, w1, w2 = min_image(dx0, dy0, inv, lattice)
-                    sig = nb_contact_distance(radii[j], radii[k])
-                    sig2 = sig * sig
-                    iw1 = int(w1)
-                    iw2 = int(w2)
-                    for q in range(pstart[p], pstart[p + 1]):
-                        n1 = pimg[q, 0] + iw1
-                        n2 = pimg[q, 1] + iw2
-                        dx = bx + n1 * a00 + n2 * a01
-                        dy = by + n1 * a10 + n2 * a11
-                        r2 = dx * dx + dy * dy
-                        if r2 < sig2:
-                            u, fm = pair_law(r2, sig, e)
-                            U += u
-                            W += fm * r2
-                            if j != k:
-                                pair_force(F, j, k, fm, dx, dy)
+                for q in range(len(jk)):             # gather the pair separation of each image
+                    j = jk[q, 0]
+                    k = jk[q, 1]
+                    wk[K_DX0, q] = x[2 * j] - x[2 * k]
+                    wk[K_DY0, q] = x[2 * j + 1] - x[2 * k + 1]
+                for q in range(len(jk)):             # the terms (vectorized)
+                    wk[K_U, q], wk[K_FM, q], wk[K_DX, q], wk[K_DY, q], wk[K_R2, q] = image_term(
+                        wk[K_DX0, q], wk[K_DY0, q], wk[K_O1, q], wk[K_O2, q], wk[K_SIG, q],
+                        i00, i01, i10, i11, a00, a01, a10, a11, e)
+                for q in range(len(jk)):             # accumulate in the list order
+                    if wk[K_R2, q] < wk[K_SIG, q] * wk[K_SIG, q]:
+                        U += wk[K_U, q]
+                        W += wk[K_FM, q] * wk[K_R2, q]
+                        j = jk[q, 0]
+                        k = jk[q, 1]
+                        if j != k:
+                            pair_force(F, j, k, wk[K_FM, q], wk[K_DX, q], wk[K_DY, q])
             else:
-                for p in range(len(pp)):
-                    j = pp[p, 0]
-                    k = pp[p, 1]
-                    dx = x[2 * j] - x[2 * k]
-                    dy = x[2 * j + 1] - x[2 * k + 1]
-                    sig = nb_contact_distance(radii[j], radii[k])
-                    r2 = dx * dx + dy * dy
-                    if r2 < sig * sig:
-                        u, fm = pair_law(r2, sig, e)
-                        U += u
-                        W += fm * r2
-                        pair_force(F, j, k, fm, dx, dy)
+                for q in range(len(jk)):
+                    j = jk[q, 0]
+                    k = jk[q, 1]
+                    wk[K_DX, q] = x[2 * j] - x[2 * k]
+                    wk[K_DY, q] = x[2 * j + 1] - x[2 * k + 1]
+                for q in range(len(jk)):
+                    wk[K_U, q], wk[K_FM, q], wk[K_R2, q] = pair_term(wk[K_DX, q], wk[K_DY, q], wk[K_SIG, q], e)
+                for q in range(len(jk)):
+                    if wk[K_R2, q] < wk[K_SIG, q] * wk[K_SIG, q]:
+                        U += wk[K_U, q]
+                        W += wk[K_FM, q] * wk[K_R2, q]
+                        pair_force(F, jk[q, 0], jk[q, 1], wk[K_FM, q], wk[K_DX, q], wk[K_DY, q])
             if has_walls:
                 u = 0.0
                 w = 0.0
@@ -230,17 +260,20 @@ def _fire_steps(x, v, F, st, fidx, radii, lattice, inv, springs, rest, eps, peri
                     va = pb[p, 0]
                     vb = pb[p, 1]
                     j = pb[p, 2]
-                    ax, ay = x[2 * va], x[2 * va + 1]
-                    bx, by = x[2 * vb], x[2 * vb + 1]
-                    px, py = x[2 * j], x[2 * j + 1]
-                    R = radii[j]
-                    qx, qy, t = _closest(px, py, ax, ay, bx, by)
-                    dx, dy = px - qx, py - qy
-                    h2 = dx * dx + dy * dy
-                    if h2 < R * R:
-                        du, dw = wall_contact(F, j, va, vb, dx, dy, h2, t, R, e)
-                        u += du
-                        w += dw
+                    wk[K_AX, p] = x[2 * va]
+                    wk[K_AY, p] = x[2 * va + 1]
+                    wk[K_BX, p] = x[2 * vb]
+                    wk[K_BY, p] = x[2 * vb + 1]
+                    wk[K_PX, p] = x[2 * j]
+                    wk[K_PY, p] = x[2 * j + 1]
+                for q in range(len(pb)):
+                    wk[K_BU, q], wk[K_BFX, q], wk[K_BFY, q], wk[K_BT, q], wk[K_BH2, q], wk[K_BW, q] = wall_term(
+                        wk[K_PX, q], wk[K_PY, q], wk[K_AX, q], wk[K_AY, q], wk[K_BX, q], wk[K_BY, q], wk[K_R, q], e)
+                for p in range(len(pb)):
+                    if wk[K_BH2, p] < wk[K_R, p] * wk[K_R, p]:
+                        u += wk[K_BU, p]
+                        w += wk[K_BW, p]
+                        lever_force(F, pb[p, 2], pb[p, 0], pb[p, 1], wk[K_BFX, p], wk[K_BFY, p], wk[K_BT, p])
                 U += u
                 W += w
             Wb = 0.0
@@ -346,26 +379,28 @@ def fire_run(x, v, F, st, fidx, radii, lattice, cell_start, cell_verts, springs,
 
     A fresh ``st`` (`fire_init`) starts a minimization; a state left by a previous call is
     continued exactly (so stopping at a loose ftol and resuming at a tight one reproduces one
-    uninterrupted run).  ``nl`` = (pp, pimg, pstart, pb) is the candidate list with bookkeeping
-    ``nlb``; it is rebuilt here when stale and the current one is returned.  Returns (status, nl):
+    uninterrupted run).  ``nl`` = (pp, pimg, pstart, pb, wk, jk) is the candidate list (`nl_build`)
+    with its work arrays (`fire_terms.work_arrays`), ``nlb`` its bookkeeping; it is rebuilt here when
+    stale and the current one is returned.  Returns (status, nl):
     0 converged, 1 max_steps, 2 too many uphill steps in a row, 3 non-finite energy (coincident
     disks).  U, W, Wb and fmax of the last force evaluation are in st.
     """
     skin = prm[P_SKIN]
     has_walls = len(cell_verts) > 0
     inv = inverse2(lattice) if periodic else np.zeros((2, 2))
-    pp, pimg, pstart, pb = nl
+    pp, pimg, pstart, pb, wk, jk = nl
     while True:
         if not _nl_valid(nlb, skin):
             pp, pimg, pstart, pb = nl_build(x, radii, lattice, cell_start, cell_verts, n, periodic, skin)
+            wk, jk = work_arrays(pp, pimg, pstart, pb, radii, periodic)
             nlb[B_S] = 1.0
             nlb[B_D] = 0.0
             nlb[B_OK] = 1.0
             nlb[B_NBUILD] += 1.0
         status = _fire_steps(x, v, F, st, fidx, radii, lattice, inv, springs, rest, eps, periodic, n,
-                             prm, ftol, max_steps, pp, pimg, pstart, pb, has_walls, nlb)
+                             prm, ftol, max_steps, pb, wk, jk, has_walls, nlb)
         if status != 4:
-            return status, (pp, pimg, pstart, pb)
+            return status, (pp, pimg, pstart, pb, wk, jk)
 
 
 @njit(**_fast)

@@ -12,6 +12,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from .fire_terms import no_work
 from .potentials.law import nb_contact_distance
 from .potentials.pairs import cell_pairs, first_image, image_grid, image_range, inverse2, pair_base
 from .potentials.walls import wall_rows, wall_separation
@@ -109,9 +110,10 @@ def _nl_valid(nlb, skin):
 
 @njit(**_fast)
 def nl_new(radii):
-    """An empty, invalid candidate list and its bookkeeping (the first `fire_run` builds it)."""
+    """An empty, invalid candidate list with its (empty) work arrays, `fire_terms.no_work`, and its
+    bookkeeping (the first `fire_run` builds it)."""
     nlb = np.zeros(5)
     nlb[B_S] = 1.0
     nlb[B_SIGMAX] = 2.0 * radii.max()
     z2 = np.zeros((0, 2), dtype=np.int64)
-    return (z2, z2.copy(), np.zeros(1, dtype=np.int64), np.zeros((0, 3), dtype=np.int64)), nlb
+    return (z2, z2.copy(), np.zeros(1, dtype=np.int64), np.zeros((0, 3), dtype=np.int64)) + no_work(), nlb

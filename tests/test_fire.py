@@ -42,11 +42,17 @@ def test_fire_reaches_tolerance_from_hard_starts(bc, n):
 
 
 @pytest.mark.parametrize("bc", BCS)
-def test_list_forces_bitwise_equal_to_potentials(bc):
-    """The candidate-list force path of FIRE is potentials.forces, bit for bit."""
+@pytest.mark.parametrize("n", [2, 6])
+def test_list_forces_bitwise_equal_to_potentials(bc, n):
+    """The candidate-list force path of FIRE (gathered, vectorized terms, summed in list order,
+    `enumjam.fire_terms`) is potentials.forces, bit for bit; pbc N = 2 at phi 1.1 has disks wider
+    than half the box (several images per pair, self images), and the sheared pbc cells take the
+    off-diagonal lattice terms."""
     for seed in range(4):
         for phi in (0.3, 0.8, 1.1):
-            cell = random_cell(bc, 6, 1.4, seed, phi)
+            cell = random_cell(bc, n, 1.4, seed, phi)
+            if bc == "pbc" and seed % 2:
+                cell.affine(np.array([[1.0, 0.37], [0.05, 1.0]]), scale_rest=True)
             x = cell.x
             F1 = np.zeros_like(x)
             F2 = np.zeros_like(x)

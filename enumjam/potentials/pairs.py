@@ -60,13 +60,21 @@ def min_image(dx0, dy0, inv, lattice):
 
     Returns (bx, by, s1, s2, w1, w2) with (bx, by) = L s.  Inlined, so callers in hot loops pay no call.
     """
-    s1 = inv[0, 0] * dx0 + inv[0, 1] * dy0
-    s2 = inv[1, 0] * dx0 + inv[1, 1] * dy0
+    return min_image_s(dx0, dy0, inv[0, 0], inv[0, 1], inv[1, 0], inv[1, 1],
+                       lattice[0, 0], lattice[0, 1], lattice[1, 0], lattice[1, 1])
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def min_image_s(dx0, dy0, i00, i01, i10, i11, a00, a01, a10, a11):
+    """`min_image` with L^-1 = (i00 i01; i10 i11) and L = (a00 a01; a10 a11) as scalars (a loop over
+    many separations keeps them in registers and vectorizes)."""
+    s1 = i00 * dx0 + i01 * dy0
+    s2 = i10 * dx0 + i11 * dy0
     w1 = math.floor(s1 + 0.5)
     w2 = math.floor(s2 + 0.5)
     s1 -= w1
     s2 -= w2
-    return lattice[0, 0] * s1 + lattice[0, 1] * s2, lattice[1, 0] * s1 + lattice[1, 1] * s2, s1, s2, w1, w2
+    return a00 * s1 + a01 * s2, a10 * s1 + a11 * s2, s1, s2, w1, w2
 
 
 @njit(cache=True, inline="always", error_model="numpy")

@@ -59,17 +59,25 @@ lever_force = njit(**_inline)(add_lever_force)
 
 
 @njit(**_inline)
-def wall_contact(F, j, va, vb, dx, dy, h2, t, R, e):
-    """One overlapping disk-wall contact (h2 = |p - q|^2 < R^2, (dx, dy) = p - q, q = a + t e):
-    the law of `law` with s = R.  Adds f = (f/h) (p - q) to disk j and the lever-rule reactions
-    (`add_lever_force`); returns (U, f.(p - q)).  Scalars and F only, inlined.
-    """
+def wall_law(dx, dy, h2, R, e):
+    """The law of `law` for one disk-wall separation (dx, dy) = p - q, h2 = |p - q|^2, s = R:
+    (U, f_x, f_y, f.(p - q)) with f = (f/h) (p - q) the force on the disk.  Meaningful for h2 < R^2
+    (the caller tests it); scalars only, inlined."""
     h = math.sqrt(h2)
     d = nb_overlap(h, R)
-    u = nb_energy(e, d)
     fm = nb_force_over_r(e, d, R, h)
-    lever_force(F, j, va, vb, fm * dx, fm * dy, t)
-    return u, fm * h2
+    return nb_energy(e, d), fm * dx, fm * dy, fm * h2
+
+
+@njit(**_inline)
+def wall_contact(F, j, va, vb, dx, dy, h2, t, R, e):
+    """One overlapping disk-wall contact (h2 = |p - q|^2 < R^2, (dx, dy) = p - q, q = a + t e):
+    `wall_law`, its force added to disk j and the lever-rule reactions to the wall's vertices
+    (`add_lever_force`); returns (U, f.(p - q)).  Scalars and F only, inlined.
+    """
+    u, fx, fy, w = wall_law(dx, dy, h2, R, e)
+    lever_force(F, j, va, vb, fx, fy, t)
+    return u, w
 
 
 @njit(cache=True)
