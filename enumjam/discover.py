@@ -48,6 +48,7 @@ from .fire import (
     S_W,
     FireParams,
     fire_init,
+    fire_reset,
     fire_run,
     free_index,
     nl_new,
@@ -231,10 +232,11 @@ def discover_loop(x, free, radii, lattice, cell_start, cell_verts, springs, rest
     total = 0
     p = 0.0
     fmax = 0.0
+    st = fire_init(prm)
     for it in range(max_trials):
         # ---- minimize the trial state at q (loose stage, then full tolerance if needed)
         v[:] = 0.0
-        st = fire_init(prm)
+        fire_reset(st, prm)
         t = max(ftol, loose)
         while True:
             status, nl = fire_run(x, v, F, st, fidx, radii, lattice, cell_start, cell_verts, springs,

@@ -68,7 +68,7 @@ from .fire_terms import (
     wall_term,
     work_arrays,
 )
-from .potentials.pairs import inverse2, pair_force
+from .potentials.pairs import inverse2_s, pair_force
 from .potentials.springs import spring_term
 from .potentials.walls import lever_force
 from .verlet import (  # noqa: F401
@@ -166,15 +166,23 @@ def fire_schedule(P, step, dt, alpha, n_pos, n_neg, n_delay, n_up_max, dt_max, d
 @njit(**_fast)
 def fire_init(prm):
     """A fresh FIRE state array (dt = dt_start, alpha = alpha_start, counters 0, forces pending)."""
-    st = np.zeros(11)
-    st[S_DT] = prm[P_DT]
-    st[S_ALPHA] = prm[P_ASTART]
-    st[S_NEEDF] = 1.0
+    st = np.empty(11)
+    fire_reset(st, prm)
     return st
 
 
+@njit(inline="always", **_fast)
+def fire_reset(st, prm):
+    """Make ``st`` a fresh FIRE state in place (`fire_init` without the allocation: a jamming loop
+    starts a minimization per compression)."""
+    st[:] = 0.0
+    st[S_DT] = prm[P_DT]
+    st[S_ALPHA] = prm[P_ASTART]
+    st[S_NEEDF] = 1.0
+
+
 @njit(**_fast)
-def _fire_steps(x, v, F, st, fidx, radii, lattice, inv, springs, rest, eps, periodic, n, prm, ftol,
+def _fire_steps(x, v, F, st, fidx, radii, lattice, springs, rest, eps, periodic, n, prm, ftol,
                 max_steps, pb, wk, jk, has_walls, nlb):
     """The FIRE 2.0 step loop on a fixed candidate list (no array is created or rebound here).
 
@@ -190,7 +198,9 @@ def _fire_steps(x, v, F, st, fidx, radii, lattice, inv, springs, rest, eps, peri
     q_vert = 0
     while q_vert < len(fidx) and fidx[q_vert] < 2 * n:
         q_vert += 1
-    i00, i01, i10, i11 = inv[0, 0], inv[0, 1], inv[1, 0], inv[1, 1]
+    i00 = i01 = i10 = i11 = 0.0
+    if periodic:
+        i00, i01, i10, i11 = inverse2_s(lattice)
     a00, a01, a10, a11 = lattice[0, 0], lattice[0, 1], lattice[1, 0], lattice[1, 1]
     dt = st[S_DT]
     alpha = st[S_ALPHA]
@@ -387,7 +397,6 @@ def fire_run(x, v, F, st, fidx, radii, lattice, cell_start, cell_verts, springs,
     """
     skin = prm[P_SKIN]
     has_walls = len(cell_verts) > 0
-    inv = inverse2(lattice) if periodic else np.zeros((2, 2))
     pp, pimg, pstart, pb, wk, jk = nl
     while True:
         if not _nl_valid(nlb, skin):
@@ -397,7 +406,7 @@ def fire_run(x, v, F, st, fidx, radii, lattice, cell_start, cell_verts, springs,
             nlb[B_D] = 0.0
             nlb[B_OK] = 1.0
             nlb[B_NBUILD] += 1.0
-        status = _fire_steps(x, v, F, st, fidx, radii, lattice, inv, springs, rest, eps, periodic, n,
+        status = _fire_steps(x, v, F, st, fidx, radii, lattice, springs, rest, eps, periodic, n,
                              prm, ftol, max_steps, pb, wk, jk, has_walls, nlb)
         if status != 4:
             return status, (pp, pimg, pstart, pb, wk, jk)

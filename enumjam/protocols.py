@@ -37,6 +37,7 @@ from .fire import (
     S_W,
     FireParams,
     fire_init,
+    fire_reset,
     fire_run,
     free_index,
     nl_new,
@@ -128,6 +129,7 @@ def jam_loop(x, free, radii, lattice, cell_start, cell_verts, springs, rest, eps
     movable_walls = nv > 0 and free[2 * n:].any()
     dphi = dphi0
     total_steps = 0
+    st = fire_init(prm)
     p = 0.0
     fmax = 0.0
     for it in range(max_compressions):
@@ -141,7 +143,7 @@ def jam_loop(x, free, radii, lattice, cell_start, cell_verts, springs, rest, eps
         ftol = max(ftol_rel, floor)
         while True:
             v[:] = 0.0
-            st = fire_init(prm)
+            fire_reset(st, prm)
             status, nl = fire_run(x, v, F, st, fidx, radii, lattice, cell_start, cell_verts, springs,
                                   rest, eps, periodic, n, prm, ftol, max_steps, nl, nlb)
             total_steps += int(st[S_STEP])

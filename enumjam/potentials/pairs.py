@@ -45,13 +45,17 @@ def image_range(lattice, reach):
 
 @njit(cache=True)
 def inverse2(m):
-    det = m[0, 0] * m[1, 1] - m[0, 1] * m[1, 0]
+    """L^-1 of a 2 x 2 lattice matrix, as an array (`inverse2_s`)."""
     out = np.empty((2, 2))
-    out[0, 0] = m[1, 1] / det
-    out[0, 1] = -m[0, 1] / det
-    out[1, 0] = -m[1, 0] / det
-    out[1, 1] = m[0, 0] / det
+    out[0, 0], out[0, 1], out[1, 0], out[1, 1] = inverse2_s(m)
     return out
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def inverse2_s(m):
+    """L^-1 = (m11, -m01; -m10, m00) / det L of a 2 x 2 matrix, as the four scalars (i00, i01, i10, i11)."""
+    det = m[0, 0] * m[1, 1] - m[0, 1] * m[1, 0]
+    return m[1, 1] / det, -m[0, 1] / det, -m[1, 0] / det, m[0, 0] / det
 
 
 @njit(cache=True, inline="always", error_model="numpy")
