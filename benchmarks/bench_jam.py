@@ -265,11 +265,12 @@ def main(argv=None):
             s_here = max(3, seeds // 2) if n >= 16 else seeds
             rec = {}
             for proto in PROTOS:
-                ts, steps, bad, rej, lost = [], [], 0, 0, 0
+                ts, steps, ups, bad, rej, lost = [], [], [], 0, 0, 0
                 for s in range(s_here):
                     r = jam(bc, n, seed=s, protocol=proto)
                     ts.append(1e3 * r.seconds)
                     steps.append(r.n_fire_steps)
+                    ups.append(1e6 * r.seconds / max(1, r.n_fire_steps))
                     bad += r.status != 0
                     unstable = r.status == 0 and not analyze(r.cell).stable     # outside the timing
                     rej += unstable
@@ -277,6 +278,7 @@ def main(argv=None):
                     # included (`discover.sample`; their searches are timed, their analyses are not)
                     lost += proto == "discover" and (r.status != 0 or unstable)
                 rec[proto] = (q(ts), float(np.median(steps)), bad, rej)
+                rec[proto + " us"] = float(np.median(ups))
                 if proto == "discover":
                     rec["lost"] = lost
             row = [bc, n, s_here]
@@ -285,6 +287,7 @@ def main(argv=None):
                 row += [fmt(m_, i_), f"{st_:.3g}", f"{bad}/{rej}"]
             row.append(rec["lost"])
             row.append(f"{rec['paper'][0][0] / rec['discover'][0][0]:.3g}x")
+            row += [f"{rec['paper us']:.3f}", f"{rec['discover us']:.3f}"]
             rows_jam.append(row)
             print("jam", rows_jam[-1], flush=True)
 
@@ -335,10 +338,12 @@ def main(argv=None):
         "but are not mechanically stable (contacts.analyze, not timed); a discovery cell is one discovery "
         "sample (`discover.sample`: its restarts of unstable end states timed in, as a catalog run takes "
         "it), so its fail/rej are what is lost after restarts; "
-        "paper/discover = ratio of the median times."),
+        "paper/discover = ratio of the median times; us/step = median over the cells of the cell's time "
+        "over its FIRE steps (every per-compression cost included)."),
         "",
         table(["bc", "N", "S", "paper ms", "paper steps", "fail/rej", "fast ms", "fast steps", "fail/rej",
-               "discover ms", "discover steps", "fail/rej", "lost after restarts", "paper/discover"], rows_jam),
+               "discover ms", "discover steps", "fail/rej", "lost after restarts", "paper/discover",
+               "paper us/step", "discover us/step"], rows_jam),
         "",
         f"### One minimization to max |F| < {a.ftol:g} from the same start",
         "",
