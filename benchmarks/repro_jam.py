@@ -6,7 +6,9 @@
 ``--dump`` jams seeds 0..S-1 for each boundary and N with whatever `enumjam` is importable (run the
 old code with PYTHONPATH pointing at a copy of it) and records phi at target, pressure, the contact
 network and timings.  ``--compare`` reports, per boundary and N, how many seeds reach the same
-contact network (sorted edge list) and the largest |phi_after - phi_before|.
+contact network (sorted edge list) and the largest |phi_after - phi_before|.  Numba caches a kernel by
+its own file: after editing only a helper module it inlines, clear ``enumjam/**/__pycache__/*.nb[ic]``
+(or dump from a fresh copy) so that the dump runs the new code (docs/internals.md).
 """
 from __future__ import annotations
 

@@ -225,8 +225,8 @@ def _fire_steps(x, v, F, st, fidx, radii, lattice, springs, rest, eps, periodic,
             # each array passed to this function costs it on every call: the work arrays are one
             # array, wk); the per-candidate terms are the shared scalar helpers of `fire_terms`
             # (image_term, pair_term, wall_term), the sums pair_force, lever_force, spring_term.
-            # Gather / terms / accumulate: the terms loop has no branch and no indexed load, so
-            # it is vectorized (pbc N = 8, every candidate in contact: 0.46 -> 0.26 us a step).
+            # Gather / terms / accumulate: the terms loop has no indexed load and no branch that
+            # selects work, so it is vectorized (pbc N = 8, every candidate in contact: 0.46 -> 0.26 us a step).
             F[:] = 0.0
             U = 0.0
             W = 0.0

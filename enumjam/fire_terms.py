@@ -5,8 +5,10 @@ Each force evaluation over the candidate list (`enumjam.verlet`) runs in three p
 1. gather: the separation of every candidate -- a pp image pair, or a disk-wall row -- into contiguous
    work arrays (the only indexed loads);
 2. terms: the law of every candidate at once, U, f/r and the separation vector (pp), or U, the force
-   and the lever parameter t (pb).  No branch, no indexed load: LLVM turns the loop into 4-wide AVX2
-   (2-wide SSE2) instructions.  A candidate out of contact gets a term that the last pass skips;
+   and the lever parameter t (pb).  No indexed load and no branch that selects work (the clamps of
+   the closest point become selects): LLVM compiles each of the three loops (pbc images, walled
+   pairs, disk-wall rows) to 4-wide AVX2 instructions (packed sqrt and divide in the compiled
+   kernel).  A candidate out of contact gets a term that the last pass skips;
 3. accumulate: U, the virial trace and F summed over the candidates in contact, in the list order.
 
 Why it is bitwise the scalar loop: the terms are the shared scalar helpers (`potentials.pairs.min_image_s`,
@@ -37,7 +39,7 @@ from .potentials.walls import _closest, wall_law
 
 _fast = dict(cache=True, error_model="numpy")
 
-# indices into the work-array tuple: pp candidates (length = images for pbc, pairs for walled cells) ...
+# rows of the work array wk: pp candidates (length = images for pbc, pairs for walled cells) ...
 K_O1, K_O2, K_SIG, K_DX0, K_DY0, K_U, K_FM, K_DX, K_DY, K_R2 = range(10)
 # ... and disk-wall rows (length = rows)
 K_R, K_PX, K_PY, K_AX, K_AY, K_BX, K_BY, K_BU, K_BFX, K_BFY, K_BT, K_BH2, K_BW = range(10, 23)

@@ -100,16 +100,17 @@ def nonempty_text(text: str) -> str:
     return text
 
 
-def range_values(text: str) -> tuple[float, float, int]:
+def range_values(text: str, example: str = "1e-7:1e-2:11") -> tuple[float, float, int]:
     """LO:HI:K -> (LO, HI, K), and a single number X -> (X, X, 1): finite numbers 0 < LO <= HI and an
-    integer 1 <= K <= MAX_RANGE_POINTS, else an EnumjamError saying which.  The one reader of the
+    integer 1 <= K <= MAX_RANGE_POINTS, else an EnumjamError saying which (``example``: the form shown
+    when the text is not numbers).  The one reader of the
     log-spaced ranges (`log_range` at parsing; `mechanics.compression.parse_pressures` and the modes
     command's --delta-range add their own bounds)."""
     parts = text.split(":")
     try:
         vals = [float(v) for v in parts]
     except ValueError:
-        raise EnumjamError(f"must look like 1e-7:1e-2:11, got {text!r}") from None
+        raise EnumjamError(f"must look like {example}, got {text!r}") from None
     if len(vals) not in (1, 3) or not all(math.isfinite(v) for v in vals):
         raise EnumjamError(f"must be LO:HI:K (or one number) with finite numbers, got {text!r}")
     if len(vals) == 1:

@@ -71,7 +71,7 @@ def parse_range(text: str):
     import numpy as np
 
     try:
-        lo, hi, k = range_values(text)
+        lo, hi, k = range_values(text, example="1e-10:1e-2:41")
     except EnumjamError as e:
         raise EnumjamError(f"--delta-range {e}") from None
     if not lo < hi or k < 3:

@@ -11,7 +11,9 @@ the same law of one separation r and one contact distance s:
 
 with s = R_j + R_k (disk-disk), s = R_j (disk-wall, r the distance to the segment) and s = L0
 (springs, two-sided: they act for r > s too).  The one-sided interactions vanish for r >= s, which
-the callers test on r^2 < s^2 before taking the square root.  The energy scales eps are
+the callers test on r^2 < s^2 (the scalar kernels before taking the square root; the vectorized
+FIRE kernel, `enumjam.fire_terms`, evaluates the law for every candidate and keeps the terms of
+those in contact).  The energy scales eps are
 eps[EPS_PP], eps[EPS_PB], eps[EPS_BB] of `Cell.kernel_args`.
 
 Each helper is a plain Python function of scalars, so that the same arithmetic runs in float64,

@@ -83,8 +83,9 @@ def min_image_s(dx0, dy0, i00, i01, i10, i11, a00, a01, a10, a11):
 
 @njit(cache=True, inline="always", error_model="numpy")
 def pair_law(r2, s, e):
-    """(U, f/r) of one central pair in contact at squared separation r2: the law of `law`,
-    U = eps/2 delta^2, f/r = eps delta / (s r), delta = 1 - r/s.  Scalars only, inlined."""
+    """(U, f/r) of one central pair at squared separation r2: the law of `law`, U = eps/2 delta^2,
+    f/r = eps delta / (s r), delta = 1 - r/s; meaningful in contact, r2 < s^2 (the caller tests it).
+    Scalars only, inlined."""
     r = math.sqrt(r2)
     d = nb_overlap(r, s)
     return nb_energy(e, d), nb_force_over_r(e, d, s, r)
