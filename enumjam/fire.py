@@ -226,7 +226,7 @@ def _fire_steps(x, v, F, st, fidx, radii, lattice, springs, rest, eps, periodic,
             # array, wk); the per-candidate terms are the shared scalar helpers of `fire_terms`
             # (image_term, pair_term, wall_term), the sums pair_force, lever_force, spring_term.
             # Gather / terms / accumulate: the terms loop has no indexed load and no branch that
-            # selects work, so it is vectorized (pbc N = 8, every candidate in contact: 0.46 -> 0.26 us a step).
+            # selects work, so it is vectorized (pbc N = 8, every candidate in contact: 0.47 -> 0.27 us a step).
             F[:] = 0.0
             U = 0.0
             W = 0.0
