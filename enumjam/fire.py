@@ -182,7 +182,7 @@ def fire_reset(st, prm):
 
 
 @njit(**_fast)
-def _fire_steps(x, v, F, st, fidx, radii, lattice, springs, rest, eps, periodic, n, prm, ftol,
+def _fire_steps(x, v, F, st, fidx, lattice, springs, rest, eps, periodic, n, prm, ftol,
                 max_steps, pb, wk, jk, has_walls, nlb):
     """The FIRE 2.0 step loop on a fixed candidate list (no array is created or rebound here).
 
@@ -226,7 +226,7 @@ def _fire_steps(x, v, F, st, fidx, radii, lattice, springs, rest, eps, periodic,
             # array, wk); the per-candidate terms are the shared scalar helpers of `fire_terms`
             # (image_term, pair_term, wall_term), the sums pair_force, lever_force, spring_term.
             # Gather / terms / accumulate: the terms loop has no indexed load and no branch that
-            # selects work, so it is vectorized (pbc N = 8, every candidate in contact: 0.47 -> 0.27 us a step).
+            # selects work, so it is vectorized (pbc N = 8, every candidate in contact: 0.47 -> 0.25 us a step).
             F[:] = 0.0
             U = 0.0
             W = 0.0
@@ -389,15 +389,15 @@ def fire_run(x, v, F, st, fidx, radii, lattice, cell_start, cell_verts, springs,
 
     A fresh ``st`` (`fire_init`) starts a minimization; a state left by a previous call is
     continued exactly (so stopping at a loose ftol and resuming at a tight one reproduces one
-    uninterrupted run).  ``nl`` = (pp, pimg, pstart, pb, wk, jk) is the candidate list (`nl_build`)
-    with its work arrays (`fire_terms.work_arrays`), ``nlb`` its bookkeeping; it is rebuilt here when
-    stale and the current one is returned.  Returns (status, nl):
-    0 converged, 1 max_steps, 2 too many uphill steps in a row, 3 non-finite energy (coincident
-    disks).  U, W, Wb and fmax of the last force evaluation are in st.
+    uninterrupted run).  ``nl`` = (pb, wk, jk) is the candidate list in the form the kernel reads
+    (the disk-wall rows of `nl_build` and the work arrays `fire_terms.work_arrays` made from its pp
+    images), ``nlb`` its bookkeeping; it is rebuilt here when stale and the current one is returned.
+    Returns (status, nl): 0 converged, 1 max_steps, 2 too many uphill steps in a row, 3 non-finite
+    energy (coincident disks).  U, W, Wb and fmax of the last force evaluation are in st.
     """
     skin = prm[P_SKIN]
     has_walls = len(cell_verts) > 0
-    pp, pimg, pstart, pb, wk, jk = nl
+    pb, wk, jk = nl
     while True:
         if not _nl_valid(nlb, skin):
             pp, pimg, pstart, pb = nl_build(x, radii, lattice, cell_start, cell_verts, n, periodic, skin)
@@ -406,10 +406,10 @@ def fire_run(x, v, F, st, fidx, radii, lattice, cell_start, cell_verts, springs,
             nlb[B_D] = 0.0
             nlb[B_OK] = 1.0
             nlb[B_NBUILD] += 1.0
-        status = _fire_steps(x, v, F, st, fidx, radii, lattice, springs, rest, eps, periodic, n,
+        status = _fire_steps(x, v, F, st, fidx, lattice, springs, rest, eps, periodic, n,
                              prm, ftol, max_steps, pb, wk, jk, has_walls, nlb)
         if status != 4:
-            return status, (pp, pimg, pstart, pb, wk, jk)
+            return status, (pb, wk, jk)
 
 
 @njit(**_fast)

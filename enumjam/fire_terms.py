@@ -24,7 +24,7 @@ array, not 23) hold per candidate the constants of the list (image offsets, cont
 the gathered separations and the outputs of pass 2; they are made once per list build.
 
 Measured (`python benchmarks/bench_jam.py`, one minimization from a compressed jammed N = 8 cell, every
-candidate in contact): per FIRE step pbc 0.47 -> 0.27 us, fxw 0.35 -> 0.29, flw 0.40 -> 0.36.  In a
+candidate in contact): per FIRE step pbc 0.47 -> 0.25 us, fxw 0.35 -> 0.28, flw 0.40 -> 0.36.  In a
 jamming run most candidates are out of contact, which the scalar loop skipped cheaply, so the gain per
 cell is smaller (benchmarks/RESULTS.md).
 """

@@ -110,10 +110,9 @@ def _nl_valid(nlb, skin):
 
 @njit(**_fast)
 def nl_new(radii):
-    """An empty, invalid candidate list with its (empty) work arrays, `fire_terms.no_work`, and its
-    bookkeeping (the first `fire_run` builds it)."""
+    """An empty, invalid candidate list (pb, wk, jk) as `enumjam.fire.fire_run` keeps it (the work
+    arrays of `fire_terms.no_work`), and its bookkeeping (the first `fire_run` builds it)."""
     nlb = np.zeros(5)
     nlb[B_S] = 1.0
     nlb[B_SIGMAX] = 2.0 * radii.max()
-    z2 = np.zeros((0, 2), dtype=np.int64)
-    return (z2, z2.copy(), np.zeros(1, dtype=np.int64), np.zeros((0, 3), dtype=np.int64)) + no_work(), nlb
+    return (np.zeros((0, 3), dtype=np.int64),) + no_work(), nlb
