@@ -38,7 +38,7 @@ import argparse
 import time
 
 import numpy as np
-from _results import machine, table, write_section
+from _results import CpuShare, machine, table, write_section
 
 from enumjam.contacts import analyze
 from enumjam.fire import FireParams, fire_minimize, reference_fire_minimize
@@ -258,7 +258,7 @@ def main(argv=None):
     for bc in BCS:
         jam(bc, 4, seed=0, protocol="discover")
     rows_jam, rows_min = [], []
-    load0 = os.getloadavg()[0]
+    share = CpuShare().start()     # what the rest of the machine took of the cores during the run
     t_start = time.perf_counter()
     for n in ns:
         for bc in BCS:
@@ -320,6 +320,7 @@ def main(argv=None):
             ])
             print("min", rows_min[-1], flush=True)
     wall = time.perf_counter() - t_start
+    share.stop()
     cmd = "python benchmarks/bench_jam.py" + (" --quick" if a.quick else "") + \
         ("" if a.ns is None else " --ns " + " ".join(map(str, a.ns))) + \
         ("" if a.seeds is None else f" --seeds {a.seeds}")
@@ -327,8 +328,7 @@ def main(argv=None):
         "## bench_jam: jamming engine",
         "",
         f"Command: `{cmd}`  ",
-        f"Machine: {machine()} (1-minute load average {load0:.2f} at the start: above ~0.3 other jobs "
-        f"shared the cores; compare ratios from the same run)  ",
+        f"Machine: {machine()}; {share.line()} (compare ratios from the same run)  ",
         f"Wall time: {wall:.0f} s",
         "",
         "### Jammed cells (docs/model.md protocol 1 to p_t = 1e-7 within 1e-4)",

@@ -1,5 +1,6 @@
 """Report writing shared by the scripts in studies/ and benchmarks/: markdown tables, number
-formatting, the machine line, and rewriting one marked section of a markdown file.
+formatting, the machine line, what other processes took of the cores while a benchmark ran, and
+rewriting one marked section of a markdown file.
 
 A section is the block between ``<!-- name -->`` and ``<!-- /name -->``; `write_section` replaces it
 in place (or appends it), so each script owns its own block of a shared results file and nothing
@@ -23,6 +24,75 @@ def machine() -> str:
     """'x86_64, 2 cores, Python 3.11.7, 2026-12-15': where and when a table was measured."""
     return (f"{platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}, "
             f"{datetime.date.today().isoformat()}")
+
+
+def _busy_seconds():
+    """(busy, steal) CPU seconds of the whole machine since boot, summed over its cores, from the
+    first line of /proc/stat (busy = user + nice + system + irq + softirq + steal; idle and iowait
+    left out; steal is time the hypervisor gave this virtual machine's cores to other guests).
+    None where /proc/stat is missing (not Linux)."""
+    try:
+        with open("/proc/stat") as f:
+            fields = f.readline().split()
+    except OSError:
+        return None
+    if not fields or fields[0] != "cpu":
+        return None
+    v = [int(x) for x in fields[1:9]] + [0] * max(0, 9 - len(fields))
+    user, nice, system, _idle, _iowait, irq, softirq, steal = v[:8]
+    hz = os.sysconf("SC_CLK_TCK")
+    return (user + nice + system + irq + softirq + steal) / hz, steal / hz
+
+
+class CpuShare:
+    """What other processes took of the machine's cores while a block of code ran.
+
+        with CpuShare() as share:
+            ...                      # the benchmark
+        share.others / share.wall    # mean number of cores the rest of the machine kept busy
+
+    others = (busy CPU seconds of the machine, `_busy_seconds`) - (this process's own user + system
+    seconds, `os.times`), over the block; steal likewise (time the host gave to other guests, which
+    no process here sees).  A 1-minute load average read at the start says what ran before the
+    benchmark, not beside it; this measures the block itself.  Child processes of this one count as
+    others.  ``others`` is None where /proc/stat is missing."""
+
+    def __enter__(self):
+        return self.start()
+
+    def __exit__(self, *exc):
+        self.stop()
+        return False
+
+    def start(self):
+        """Start measuring (what entering the block does); returns self."""
+        import time
+        self._t0 = time.perf_counter()
+        self._b0 = _busy_seconds()
+        t = os.times()
+        self._own0 = t.user + t.system
+        return self
+
+    def stop(self):
+        """Stop measuring (what leaving the block does): sets wall, own, others and steal (seconds)."""
+        import time
+        self.wall = time.perf_counter() - self._t0
+        t = os.times()
+        self.own = t.user + t.system - self._own0
+        b1 = _busy_seconds()
+        if self._b0 is None or b1 is None:
+            self.others = self.steal = None
+        else:
+            self.others = max(0.0, b1[0] - self._b0[0] - self.own)
+            self.steal = b1[1] - self._b0[1]
+        return self
+
+    def line(self) -> str:
+        """'other processes kept 0.03 cores busy on average (steal 0.00) over the 412 s run'."""
+        if self.others is None:
+            return f"other processes not measured (no /proc/stat) over the {self.wall:.0f} s run"
+        return (f"other processes kept {self.others / self.wall:.2f} cores busy on average (host steal "
+                f"{self.steal / self.wall:.2f}) over the {self.wall:.0f} s run")
 
 
 def table(header: list, rows: list) -> str:

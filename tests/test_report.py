@@ -1,11 +1,16 @@
 """enumjam.report rewrites only its own section of a results file; enumjam.fourier recovers a known
 series and agrees with the paper's three-term fit (enumjam.mechanics.compression.fit_sinusoid)."""
+import os
+import subprocess
+import sys
+import time
+
 import numpy as np
 import pytest
 
 from enumjam.fourier import design, fourier_fit
 from enumjam.mechanics.compression import fit_sinusoid
-from enumjam.report import num, table, write_section
+from enumjam.report import CpuShare, num, table, write_section
 
 
 def test_write_section_replaces_its_block_and_keeps_the_rest(tmp_path):
@@ -24,6 +29,28 @@ def test_write_section_replaces_its_block_and_keeps_the_rest(tmp_path):
 def test_table_and_num():
     assert table(["x", "y"], [[1, "a"]]).splitlines() == ["| x | y |", "|---|---|", "| 1 | a |"]
     assert (num(None), num(float("nan")), num(0.000123456)) == ("-", "nan", "0.000123")
+
+
+@pytest.mark.skipif(not os.path.exists("/proc/stat"), reason="CpuShare reads /proc/stat (Linux)")
+def test_cpu_share_counts_a_busy_neighbour_and_not_itself():
+    """Two independent clocks agree: the CPU seconds a busy child process reports for itself
+    (resource usage of the reaped child) are found among the machine's busy seconds that are not this
+    process's own (/proc/stat minus os.times), and this process's own busy loop is counted as own."""
+    code = "import time\nt = time.process_time()\nwhile time.process_time() - t < 0.6: pass"
+    with CpuShare() as share:
+        t0 = os.times()
+        subprocess.run([sys.executable, "-c", code], check=True)
+        t1 = os.times()
+        x, t = 0.0, time.process_time()
+        while time.process_time() - t < 0.3:                      # own work
+            x += 1.0
+    child = (t1.children_user + t1.children_system) - (t0.children_user + t0.children_system)
+    assert child > 0.55
+    # /proc/stat ticks at 1/CLK_TCK (10 ms): the child's seconds are in others, within a few ticks
+    assert share.others > child - 0.1
+    assert share.own > 0.25
+    assert share.wall >= share.own
+    assert "cores busy on average" in share.line()
 
 
 def test_fourier_fit_recovers_a_period_pi_series():
