@@ -23,6 +23,7 @@
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -72,30 +73,41 @@ class ContactNetwork:
 
 
 def _spans_plane(normals: list) -> bool:
+    """The contact normals (x, y) of a disk positively span the plane: at least three, and no angular gap
+    between neighbouring directions of pi or more (less 1e-12).  Plain floats: a disk has a handful of
+    contacts, and numpy's per-call overhead was most of `analyze` (a NaN normal spans nothing)."""
     if len(normals) < 3:
         return False
-    ang = np.sort(np.arctan2([n[1] for n in normals], [n[0] for n in normals]))
-    gaps = np.diff(np.concatenate([ang, [ang[0] + 2 * np.pi]]))
-    return gaps.max() < np.pi - 1e-12
+    ang = sorted(math.atan2(y, x) for x, y in normals)
+    if any(a != a for a in ang):
+        return False
+    gap = (ang[0] + 2.0 * math.pi) - ang[-1]
+    for a, b in zip(ang, ang[1:]):
+        if b - a > gap:
+            gap = b - a
+    return gap < math.pi - 1e-12
 
 
 def rattlers_of(n: int, pp_ij, pp_geo, pb_j, pb_geo) -> list:
-    """Iteratively remove disks whose contact normals do not positively span the plane."""
-    alive = np.ones(n, dtype=bool)
+    """Iteratively remove disks whose contact normals do not positively span the plane (`_spans_plane`)."""
+    alive = [True] * n
+    pp = [(int(j), int(k), g[0], g[1]) for (j, k), g in zip(np.asarray(pp_ij).tolist(), np.asarray(pp_geo).tolist())]
+    pb = [(int(j), g[0], g[1]) for j, g in zip(np.asarray(pb_j).tolist(), np.asarray(pb_geo).tolist())]
     while True:
         normals = [[] for _ in range(n)]
-        for (j, k), g in zip(pp_ij, pp_geo):
+        for j, k, gx, gy in pp:
             if j == k or not (alive[j] and alive[k]):
                 continue
-            normals[j].append((g[0], g[1]))
-            normals[k].append((-g[0], -g[1]))
-        for j, g in zip(pb_j, pb_geo):
+            normals[j].append((gx, gy))
+            normals[k].append((-gx, -gy))
+        for j, gx, gy in pb:
             if alive[j]:
-                normals[j].append((g[0], g[1]))
+                normals[j].append((gx, gy))
         new = [j for j in range(n) if alive[j] and not _spans_plane(normals[j])]
         if not new:
-            return [int(j) for j in np.flatnonzero(~alive)]
-        alive[new] = False
+            return [j for j in range(n) if not alive[j]]
+        for j in new:
+            alive[j] = False
 
 
 def rigid_modes(cell, keep: np.ndarray) -> np.ndarray:

@@ -342,3 +342,45 @@ def test_every_failure_has_its_own_status():
     assert len(set(STATUS.values())) == len(STATUS) and set(got.values()) | {0} == set(STATUS)
     assert "uphill" in STATUS[4] and "max steps" in STATUS[3] and "non-finite" in STATUS[5]
     assert "outside the walls" in STATUS[6]
+
+
+def test_the_rattler_rule_is_the_positive_span_of_the_contact_normals():
+    """`contacts._spans_plane` against an independent test: unit normals positively span the plane
+    exactly when the origin lies strictly inside their convex hull (every facet of scipy's hull,
+    a . x + b <= 0 inside, has b < 0).  Random sets, half of them inside an arc shorter than pi."""
+    from scipy.spatial import ConvexHull
+
+    from enumjam.contacts import _spans_plane
+
+    rng = np.random.default_rng(7)
+    seen = {True: 0, False: 0}
+    for t in range(400):
+        k = int(rng.integers(3, 9))
+        th = rng.uniform(0.0, 0.9 * np.pi, k) + rng.uniform(0, 2 * np.pi) if t % 2 else rng.uniform(0, 2 * np.pi, k)
+        pts = np.column_stack([np.cos(th), np.sin(th)])
+        inside = bool((ConvexHull(pts).equations[:, 2] < -1e-9).all())
+        assert _spans_plane([tuple(p) for p in pts]) == inside
+        seen[inside] += 1
+    assert min(seen.values()) > 50
+    assert not _spans_plane([(1.0, 0.0), (-1.0, 0.0)])                  # two normals never span
+    assert not _spans_plane([(1.0, 0.0), (0.0, 1.0), (float("nan"), 0.0)])
+
+
+def test_rattlers_are_removed_until_none_is_left():
+    """A cascade.  Disk 0 touches disks 1, 2, 3 (normals 120 degrees apart); 1 and 2 are held by three
+    walls each; 3 touches only 0.  Round one removes 3, which leaves 0 two contacts: round two removes
+    0, and 1 and 2 stand on their walls.  With a wall contact of 0 where 3 touched it, only 3 goes."""
+    from enumjam.contacts import rattlers_of
+
+    def unit(deg):
+        return [np.cos(np.radians(deg)), np.sin(np.radians(deg))]
+
+    ij = np.array([[1, 0], [2, 0], [3, 0]])      # pair (j, k): x_j - x_k along the normal, j gets +n, k -n
+    geo = np.array([unit(a) + [1.2] for a in (0, 120, 240)])
+    jw = np.array([1, 1, 1, 2, 2, 2])
+    walls = np.array([unit(a) + [0.5] for a in (90, 210, 330) * 2])
+    assert rattlers_of(4, ij, geo, jw, walls) == [0, 3]
+    jw0 = np.append(jw, 0)
+    walls0 = np.vstack([walls, unit(60) + [0.5]])   # -u_3: where disk 3 pushed on disk 0
+    assert rattlers_of(4, ij, geo, jw0, walls0) == [3]
+    assert rattlers_of(4, ij, geo, np.zeros(0, dtype=int), np.zeros((0, 3))) == [0, 1, 2, 3]
