@@ -62,6 +62,29 @@ def fmt(med, iqr=None, digits=3):
     return s if iqr is None else f"{s} ± {iqr:.2g}"
 
 
+# ------------------------------------------------------------------ per-compression cost
+DILUTE = 1000     # compressions from phi0 = 5e-4: phi 3.7e-3, no contact yet at N <= 16
+
+
+def compression_cost(bc, n, seeds=5):
+    """us per compression of the paper protocol where nothing touches (0 FIRE steps): the median over the
+    first ``seeds`` seeds whose run stopped after DILUTE compressions took no FIRE step of its time less
+    that of a run stopped after one, over DILUTE - 1 (nan if fewer such seeds among the first 4 x seeds)."""
+    from enumjam.cell import random_cell
+    from enumjam.protocols import PROTOCOLS, jam_cell
+
+    out = []
+    for s in range(4 * seeds):
+        if len(out) == seeds:
+            break
+        r = jam_cell(random_cell(bc, n, 1.4, s, PROTOCOLS["paper"]), max_compressions=DILUTE)
+        if r.n_fire_steps or r.n_compressions != DILUTE:
+            continue          # a walled seed with a disk next to a wall: the walls reach it early
+        one = jam_cell(random_cell(bc, n, 1.4, s, PROTOCOLS["paper"]), max_compressions=1)
+        out.append(1e6 * (r.seconds - one.seconds) / (DILUTE - 1))   # the call's own overhead cancels
+    return float(np.median(out)) if len(out) == seeds else float("nan")
+
+
 # ------------------------------------------------------------------ start state
 def start_state(bc, n, seed=0, compress=0.01, noise=1e-3):
     res = jam(bc, n, seed=seed)
@@ -265,11 +288,12 @@ def main(argv=None):
             s_here = max(3, seeds // 2) if n >= 16 else seeds
             rec = {}
             for proto in PROTOS:
-                ts, steps, ups, bad, rej, lost = [], [], [], 0, 0, 0
+                ts, steps, ups, bad, rej, lost, comps = [], [], [], 0, 0, 0, []
                 for s in range(s_here):
                     r = jam(bc, n, seed=s, protocol=proto)
                     ts.append(1e3 * r.seconds)
                     steps.append(r.n_fire_steps)
+                    comps.append(r.n_compressions)
                     ups.append(1e6 * r.seconds / max(1, r.n_fire_steps))
                     bad += r.status != 0
                     unstable = r.status == 0 and not analyze(r.cell).stable     # outside the timing
@@ -279,6 +303,13 @@ def main(argv=None):
                     lost += proto == "discover" and (r.status != 0 or unstable)
                 rec[proto] = (q(ts), float(np.median(steps)), bad, rej)
                 rec[proto + " us"] = float(np.median(ups))
+                if proto == "paper":
+                    c0 = compression_cost(bc, n)
+                    rec["c0"] = c0
+                    # the run's time less its compressions' fixed cost, per FIRE step
+                    rec["net us"] = float(np.median([(1e3 * t - c * c0) / max(1, k)
+                                                     for t, c, k in zip(ts, comps, steps)]))
+                    rec["comps"] = float(np.median(comps))
                 if proto == "discover":
                     rec["lost"] = lost
             row = [bc, n, s_here]
@@ -287,7 +318,8 @@ def main(argv=None):
                 row += [fmt(m_, i_), f"{st_:.3g}", f"{bad}/{rej}"]
             row.append(rec["lost"])
             row.append(f"{rec['paper'][0][0] / rec['discover'][0][0]:.3g}x")
-            row += [f"{rec['paper us']:.3f}", f"{rec['discover us']:.3f}"]
+            row += [f"{rec['paper us']:.3f}", f"{rec['discover us']:.3f}", f"{rec['comps']:.0f}",
+                    fmt(rec["c0"]), fmt(rec["net us"])]
             rows_jam.append(row)
             print("jam", rows_jam[-1], flush=True)
 
@@ -339,11 +371,17 @@ def main(argv=None):
         "sample (`discover.sample`: its restarts of unstable end states timed in, as a catalog run takes "
         "it), so its fail/rej are what is lost after restarts; "
         "paper/discover = ratio of the median times; us/step = median over the cells of the cell's time "
-        "over its FIRE steps (every per-compression cost included)."),
+        "over its FIRE steps (every per-compression cost included); paper compressions = median compressions "
+        "of a paper run; us per compression = the fixed cost of one compression (scale, state copies, one "
+        "force evaluation, the pressure test): the median over the first 5 seeds that take no FIRE step "
+        f"of the time of a paper-protocol run stopped after {DILUTE} compressions from phi0 = 5e-4, where no "
+        "disk touches anything yet (0 FIRE steps), less that of a run stopped after one, over the difference; paper "
+        "us/step net = median over the cells of (time - compressions x that cost) / FIRE steps."),
         "",
         table(["bc", "N", "S", "paper ms", "paper steps", "fail/rej", "fast ms", "fast steps", "fail/rej",
                "discover ms", "discover steps", "fail/rej", "lost after restarts", "paper/discover",
-               "paper us/step", "discover us/step"], rows_jam),
+               "paper us/step", "discover us/step", "paper compressions", "us per compression",
+               "paper us/step net"], rows_jam),
         "",
         f"### One minimization to max |F| < {a.ftol:g} from the same start",
         "",

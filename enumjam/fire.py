@@ -382,7 +382,7 @@ def _fire_steps(x, v, F, st, fidx, lattice, springs, rest, eps, periodic, n, prm
     return status
 
 
-@njit(**_fast)
+@njit(inline="always", **_fast)
 def fire_run(x, v, F, st, fidx, radii, lattice, cell_start, cell_verts, springs, rest, eps,
              periodic, n, prm, ftol, max_steps, nl, nlb):
     """Advance FIRE 2.0 from the state (x, v, F, st) until max |F_free| < ftol or max_steps.
@@ -394,6 +394,10 @@ def fire_run(x, v, F, st, fidx, radii, lattice, cell_start, cell_verts, springs,
     images), ``nlb`` its bookkeeping; it is rebuilt here when stale and the current one is returned.
     Returns (status, nl): 0 converged, 1 max_steps, 2 too many uphill steps in a row, 3 non-finite
     energy (coincident disks).  U, W, Wb and fmax of the last force evaluation are in st.
+
+    Inlined into each caller: as a call of its own, the reference counting of its ~20 array arguments
+    and of the returned list cost ~0.2 us, a third of the fixed cost of a compression where nothing
+    touches (paper protocol, N = 8: ~0.53 -> ~0.35 us a compression; bench_jam's "us per compression").
     """
     skin = prm[P_SKIN]
     has_walls = len(cell_verts) > 0
