@@ -171,17 +171,31 @@ def shared_networks(cat: dict, other: dict | None) -> dict:
     return out
 
 
+def _counts(e: dict, cat: dict) -> str:
+    """The card's count line: samples of this packing in the paper pass and in the discovery pass (each
+    with its share of that pass's accepted samples), as far as the catalog has each pass."""
+    parts = []
+    both = bool(cat["samples"] and cat.get("discover_samples"))
+    if cat["samples"] or not cat.get("discover_samples"):
+        tot = sum(x["count"] for x in cat["packings"]) or 1
+        parts.append(f"{'paper' if both else 'count'} {e['count']} ({100.0 * e['count'] / tot:.2f}&nbsp;%)")
+    if cat.get("discover_samples"):
+        tot = sum(x.get("discover_count", 0) for x in cat["packings"]) or 1
+        d = e.get("discover_count", 0)
+        parts.append(f"discovery {d} ({100.0 * d / tot:.3f}&nbsp;%)")
+    return ", ".join(parts) + f", seed {e['seed']}"
+
+
 def _card(e: dict, cat: dict, svg: str, mech: dict | None, number: int | None, shade: int | None) -> str:
-    tot = sum(x["count"] for x in cat["packings"]) or 1
     phi = float(e["phi_J"])
     data = {"id": e["id"], "phi": repr(phi), "nc": e["n_contacts"], "nr": e["n_rattlers"],
-            "stab": e["stability"], "count": e["count"]}
+            "stab": e["stability"], "count": e["count"], "dcount": e.get("discover_count", 0)}
     rows = [f"<b>{'configuration ' + str(number) if number else 'id ' + str(e['id'])}</b>"
             + (f" <span class='muted'>(id {e['id']})</span>" if number else ""),
             f"&phi;<sub>J</sub> = {html.escape(e['phi_J'][:12])}",
             f"N<sub>c</sub> = {e['n_contacts']}, N<sub>d</sub> = {e['n_dof']}, N<sub>r</sub> = {e['n_rattlers']}",
             f"<span class='stab {e['stability']}'>{e['stability']}</span>",
-            f"count {e['count']} ({100.0 * e['count'] / tot:.2f} %), seed {e['seed']}"]
+            _counts(e, cat)]
     if mech is not None:
         g0 = [v for v in (mech.get("G0") or []) if v is not None]
         lam = [v for v in (mech.get("lambda") or []) if v is not None]
@@ -236,6 +250,9 @@ def catalog_page(cat: dict, mech_doc: dict | None, other: dict | None = None) ->
     c = cat["completeness"]
     has_mech = bool(mech)
     sort_opts = [("id", "id"), ("phi", "phi_J"), ("count", "count"), ("nc", "N_c"), ("nr", "N_r")]
+    discovery = bool(cat.get("discover_samples"))
+    if discovery:
+        sort_opts.insert(3, ("dcount", "discovery count"))
     if paper:
         sort_opts.insert(0, ("paper", "paper order"))
     if has_mech:
@@ -248,6 +265,12 @@ def catalog_page(cat: dict, mech_doc: dict | None, other: dict | None = None) ->
               "cells).</p>" if shades else "")
     mech_note = ("" if has_mech else "<p class='muted'>No mechanics companion found: run <code>enumjam analyze "
                  f"--catalog {bc}/N{n}</code> and rebuild the gallery to see G<sub>0</sub> and &lambda;.</p>")
+    # which pass's count the count filter reads: the paper's where the catalog has a paper pass
+    first = "count" if cat["samples"] or not discovery else "dcount"
+    count_pass = ("" if not discovery else
+                  "<label>in <select id='countpass'>" + "".join(
+                      f"<option value='{v}'{' selected' if v == first else ''}>{t}</option>"
+                      for v, t in (("count", "paper pass"), ("dcount", "discovery pass"))) + "</select></label>")
     b = cat["by_stability"]
     body = f"""<header><a href="index.html">&larr; all catalogs</a>
 <h1>{BC_NAMES.get(bc, bc)}, N = {n}</h1>
@@ -266,7 +289,7 @@ Pressure of the drawings p<sub>t</sub> = {cat['p_target']:g}; units &sigma;<sub>
 <label><input type="checkbox" class="stab" value="hyperstatic" checked> hyper</label></span>
 <label>rattlers <select id="rattlers"><option value="any">any</option><option value="none">none</option>
 <option value="some">some</option></select></label>
-<label>count &ge; <input type="number" id="mincount" value="0" min="0" step="1"></label>
+<label>count &ge; <input type="number" id="mincount" value="0" min="0" step="1"></label>{count_pass}
 {mech_filter}
 <span id="shown">{len(entries)} of {len(entries)} shown</span></form>
 <main id="grid" class="{'paper' if paper else 'grid'}">
@@ -277,14 +300,22 @@ Pressure of the drawings p<sub>t</sub> = {cat['p_target']:g}; units &sigma;<sub>
 
 def index_page(rows: list) -> str:
     trs = "".join(f"<tr><td><a href='{r['href']}'>{r['bc']}</a></td><td>{r['n']}</td><td>{r['packings']}</td>"
-                  f"<td>{r['samples']}</td><td>{r['iso']}/{r['hypo']}/{r['hyper']}</td>"
+                  f"<td>{r['samples']:,}</td><td>{r['discover_samples']:,}</td>"
+                  f"<td>{r['iso']}/{r['hypo']}/{r['hyper']}</td>"
+                  f"<td>{format(r['unseen'], '.1e') if r['unseen'] else '0'}</td>"
+                  f"<td>{'yes' if r['complete'] else 'no'}</td>"
                   f"<td>{'yes' if r['mechanics'] else 'no'}</td></tr>" for r in rows)
     body = f"""<header><h1>enumjam catalog gallery</h1>
 <p>Every distinct mechanically stable packing of N bidisperse disks (half small, &sigma; = 1; half large,
 &sigma; = 1.4) in a periodic cell (pbc), between fixed walls (fxw) or flexible walls (flw), at the target
-pressure of the jamming protocol (docs/model.md).</p></header>
-<table id="index"><thead><tr><th>boundary</th><th>N</th><th>packings</th><th>samples</th>
-<th>iso/hypo/hyper</th><th>mechanics</th></tr></thead><tbody>{trs}</tbody></table>"""
+pressure of the jamming protocol (docs/model.md).</p>
+<p>Samples: the paper protocol's (whose frequencies the paper's statistics use) and the discovery
+protocol's (docs/discovery.md), on whose samples the completeness is judged: complete when the
+Good-Turing estimate of the probability that the next sample is a packing not yet seen is below 1e-5,
+with every paper-pass packing reached and enough samples.</p></header>
+<table id="index"><thead><tr><th>boundary</th><th>N</th><th>packings</th><th>paper samples</th>
+<th>discovery samples</th><th>iso/hypo/hyper</th><th>unseen (Good-Turing)</th><th>complete</th>
+<th>mechanics</th></tr></thead><tbody>{trs}</tbody></table>"""
     return _page("enumjam catalog gallery", body, script=False)
 
 
@@ -335,6 +366,9 @@ def build_gallery(out, files: list, mechanics_dir=None, log=print) -> list:
         pages.append(out / name)
         b = cat["by_stability"]
         rows.append({"href": name, "bc": bc, "n": n, "packings": len(cat["packings"]), "samples": cat["samples"],
+                     "discover_samples": cat.get("discover_samples", 0),
+                     "unseen": cat["completeness"]["good_turing_unseen"],
+                     "complete": cat["completeness"]["complete"],
                      "iso": b["isostatic"], "hypo": b["hypostatic"], "hyper": b["hyperstatic"],
                      "mechanics": mech is not None})
         log(f"  {name}: {len(cat['packings'])} packings{' with mechanics' if mech else ''} "

@@ -188,9 +188,20 @@ def test_index_links_every_catalog(browser, site):
     assert errs == []
     links = js(browser, s, "Array.from(document.querySelectorAll('#index a')).map(a => a.getAttribute('href'))")
     assert sorted(links) == sorted(f"{bc}_N{n}.html" for bc, n in cats)
+    # each row: the catalog's paper and discovery samples and its completeness, as the file says
+    rows = js(browser, s, "Array.from(document.querySelectorAll('#index tbody tr'))"
+                          ".map(r => Array.from(r.cells).map(c => c.textContent))")
+    head = js(browser, s, "Array.from(document.querySelectorAll('#index th')).map(c => c.textContent)")
+    col = {h: i for i, h in enumerate(head)}
+    for r in rows:
+        cat = cats[(r[col["boundary"]], int(r[col["N"]]))]
+        assert int(r[col["packings"]]) == len(cat["packings"])
+        assert int(r[col["paper samples"]].replace(",", "")) == cat["samples"]
+        assert int(r[col["discovery samples"]].replace(",", "")) == cat.get("discover_samples", 0)
+        assert r[col["complete"]] == ("yes" if cat["completeness"]["complete"] else "no")
 
 
-@pytest.mark.parametrize("key", [(bc, n) for bc in ("pbc", "fxw", "flw") for n in (2, 4, 6, 8)])
+@pytest.mark.parametrize("key", [(bc, n) for bc in ("pbc", "fxw", "flw") for n in (2, 4, 6, 8)] + [("pbc", 10)])
 def test_page_shows_the_catalog_and_filters_it(browser, site, key):
     out, cats = site
     if key not in cats:
@@ -211,14 +222,28 @@ def test_page_shows_the_catalog_and_filters_it(browser, site, key):
     js(browser, s, f"document.querySelector('input.stab[value={common}]').click()")
     assert js(browser, s, VISIBLE) == sum(1 for x in stabs if x != common)
     js(browser, s, f"document.querySelector('input.stab[value={common}]').click()")
-    # count filter: a threshold above the median count
-    counts = sorted(e["count"] for e in packs)
+    # count filter: a threshold above the median count (of the paper pass; of the discovery pass in a
+    # catalog without a paper pass, which the page then filters by)
+    first = "count" if cat["samples"] or not cat.get("discover_samples") else "discover_count"
+    counts = sorted(e[first] for e in packs)
     thr = counts[len(counts) // 2] + 1
     set_value(browser, s, "mincount", thr, "input")
     assert js(browser, s, VISIBLE) == sum(1 for c in counts if c >= thr)
     if len(packs) > 1 and counts[-1] > counts[0]:
         assert js(browser, s, VISIBLE) < len(packs)
     set_value(browser, s, "mincount", 0, "input")
+    if cat.get("discover_samples"):
+        # the same filter on the discovery pass's counts, and the sort by them
+        dcounts = sorted(e["discover_count"] for e in packs)
+        thr = dcounts[len(dcounts) // 2] + 1
+        set_value(browser, s, "countpass", "dcount")
+        set_value(browser, s, "mincount", thr, "input")
+        assert js(browser, s, VISIBLE) == sum(1 for c in dcounts if c >= thr)
+        set_value(browser, s, "mincount", 0, "input")
+        set_value(browser, s, "countpass", "count" if cat["samples"] else "dcount")
+        set_value(browser, s, "sort", "dcount")
+        got = js(browser, s, "Array.from(document.querySelectorAll('.card')).map(c => +c.dataset.dcount)")
+        assert got == sorted(got) and sorted(got) == dcounts
     # rattler filter
     set_value(browser, s, "rattlers", "none")
     assert js(browser, s, VISIBLE) == sum(1 for e in packs if e["n_rattlers"] == 0)

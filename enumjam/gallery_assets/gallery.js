@@ -19,13 +19,14 @@
     document.querySelectorAll("input.stab").forEach(function (b) { stab[b.value] = b.checked; });
     var rat = $("rattlers").value;
     var minc = parseFloat($("mincount").value) || 0;
+    var ckey = $("countpass") ? $("countpass").value : "count";   // paper or discovery pass
     var lampos = $("lampos") ? $("lampos").checked : false;
     var shown = 0;
     cards.forEach(function (c) {
       var nr = num(c, "nr");
       var ok = stab[c.dataset.stab] !== false &&
         (rat === "any" || (rat === "none" ? nr === 0 : nr > 0)) &&
-        num(c, "count") >= minc &&
+        num(c, ckey) >= minc &&
         (!lampos || c.dataset.lampos === "1");
       c.classList.toggle("hidden", !ok);
       if (ok) { shown += 1; }
