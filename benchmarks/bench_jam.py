@@ -287,37 +287,43 @@ def main(argv=None):
         for bc in BCS:
             s_here = max(3, seeds // 2) if n >= 16 else seeds
             rec = {}
-            for proto in PROTOS:
-                ts, steps, ups, bad, rej, lost, comps = [], [], [], 0, 0, 0, []
-                for s in range(s_here):
+            acc = {proto: {"ts": [], "steps": [], "ups": [], "comps": [], "bad": 0, "rej": 0, "lost": 0}
+                   for proto in PROTOS}
+            for s in range(s_here):
+                for proto in PROTOS:      # seed by seed: a burst of the machine's noise hits every protocol
                     r = jam(bc, n, seed=s, protocol=proto)
-                    ts.append(1e3 * r.seconds)
-                    steps.append(r.n_fire_steps)
-                    comps.append(r.n_compressions)
-                    ups.append(1e6 * r.seconds / max(1, r.n_fire_steps))
-                    bad += r.status != 0
+                    c = acc[proto]
+                    c["ts"].append(1e3 * r.seconds)
+                    c["steps"].append(r.n_fire_steps)
+                    c["comps"].append(r.n_compressions)
+                    c["ups"].append(1e6 * r.seconds / max(1, r.n_fire_steps))
+                    c["bad"] += r.status != 0
                     unstable = r.status == 0 and not analyze(r.cell).stable     # outside the timing
-                    rej += unstable
+                    c["rej"] += unstable
                     # jam(protocol="discover") is one discovery sample, its restarts of unstable end states
                     # included (`discover.sample`; their searches are timed, their analyses are not)
-                    lost += proto == "discover" and (r.status != 0 or unstable)
-                rec[proto] = (q(ts), float(np.median(steps)), bad, rej)
-                rec[proto + " us"] = float(np.median(ups))
-                if proto == "paper":
-                    c0 = compression_cost(bc, n)
-                    rec["c0"] = c0
-                    # the run's time less its compressions' fixed cost, per FIRE step
-                    rec["net us"] = float(np.median([(1e3 * t - c * c0) / max(1, k)
-                                                     for t, c, k in zip(ts, comps, steps)]))
-                    rec["comps"] = float(np.median(comps))
-                if proto == "discover":
-                    rec["lost"] = lost
+                    c["lost"] += proto == "discover" and (r.status != 0 or unstable)
+            for proto in PROTOS:
+                c = acc[proto]
+                rec[proto] = (q(c["ts"]), float(np.median(c["steps"])), c["bad"], c["rej"])
+                rec[proto + " us"] = float(np.median(c["ups"]))
+            c = acc["paper"]
+            c0 = compression_cost(bc, n)
+            rec["c0"] = c0
+            # the run's time less its compressions' fixed cost, per FIRE step
+            rec["net us"] = float(np.median([(t - k * c0 * 1e-3) / max(1, m) * 1e3
+                                             for t, k, m in zip(c["ts"], c["comps"], c["steps"])]))
+            rec["comps"] = float(np.median(c["comps"]))
+            rec["lost"] = acc["discover"]["lost"]
+            # paired: the median over seeds of each seed's paper / discover time
+            rec["paired"] = float(np.median(np.array(c["ts"]) / np.array(acc["discover"]["ts"])))
             row = [bc, n, s_here]
             for proto in PROTOS:
                 (m_, i_), st_, bad, rej = rec[proto]
                 row += [fmt(m_, i_), f"{st_:.3g}", f"{bad}/{rej}"]
             row.append(rec["lost"])
             row.append(f"{rec['paper'][0][0] / rec['discover'][0][0]:.3g}x")
+            row.append(f"{rec['paired']:.3g}x")
             row += [f"{rec['paper us']:.3f}", f"{rec['discover us']:.3f}", f"{rec['comps']:.0f}",
                     fmt(rec["c0"]), fmt(rec["net us"])]
             rows_jam.append(row)
@@ -370,7 +376,9 @@ def main(argv=None):
         "but are not mechanically stable (contacts.analyze, not timed); a discovery cell is one discovery "
         "sample (`discover.sample`: its restarts of unstable end states timed in, as a catalog run takes "
         "it), so its fail/rej are what is lost after restarts; "
-        "paper/discover = ratio of the median times; us/step = median over the cells of the cell's time "
+        "the seeds run interleaved (each seed by every protocol in turn), so that the machine's noise falls "
+        "on all of them alike; paper/discover = ratio of the median times, paired = median over the seeds of "
+        "each seed's paper / discover time; us/step = median over the cells of the cell's time "
         "over its FIRE steps (every per-compression cost included); paper compressions = median compressions "
         "of a paper run; us per compression = the fixed cost of one compression (scale, state copies, one "
         "force evaluation, the pressure test): the median over the first 5 seeds that take no FIRE step "
@@ -380,6 +388,7 @@ def main(argv=None):
         "",
         table(["bc", "N", "S", "paper ms", "paper steps", "fail/rej", "fast ms", "fast steps", "fail/rej",
                "discover ms", "discover steps", "fail/rej", "lost after restarts", "paper/discover",
+               "paired",
                "paper us/step", "discover us/step", "paper compressions", "us per compression",
                "paper us/step net"], rows_jam),
         "",
