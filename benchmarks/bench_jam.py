@@ -7,7 +7,9 @@ For N = 2, 4, 8, 16 and each boundary:
 
 * ms per jammed cell, paper protocol (docs/model.md protocol 1 from phi0 = 5e-4), fast protocol
   (phi0 = 0.3) and the discovery protocol (`enumjam.discover`, phi0 = 0.05): median and interquartile
-  range over seeds 0..S-1 (each seed is one cell).
+  range over seeds 0..S-1 (each seed is one cell; the seeds run interleaved, each by every protocol in
+  turn), the paired ratio paper / discover, and the paper run's split into a fixed cost per compression
+  (measured where nothing touches yet, `compression_cost`) and a cost per FIRE step.
 * One minimization from the same start for every method: the paper-protocol cell of seed 0,
   compressed by 1% in phi (affine, L0 too for flw) and its free DOFs perturbed by N(0, 1e-3),
   relaxed to max |F_free| < --ftol (default 1e-12) by
