@@ -252,6 +252,7 @@ def catalog_page(cat: dict, mech_doc: dict | None, other: dict | None = None) ->
     sort_opts = [("id", "id"), ("phi", "phi_J"), ("count", "count"), ("nc", "N_c"), ("nr", "N_r")]
     discovery = bool(cat.get("discover_samples"))
     if discovery:
+        sort_opts[2] = ("count", "paper count")
         sort_opts.insert(3, ("dcount", "discovery count"))
     if paper:
         sort_opts.insert(0, ("paper", "paper order"))
