@@ -34,6 +34,8 @@ def study():
     ("rattler_contacts", ["--seeds", "0"]),
     ("rattler_contacts", ["--n", "0"]),
     ("discovery_rates", ["--samples", "3"]),
+    ("discovery_budget", ["--seeds", "0"]),
+    ("discovery_budget", ["--n", "5"]),
 ])
 def test_a_study_refuses_bad_input_in_one_line(study, capsys, name, argv):
     assert study(name).main(argv) == 2
@@ -218,3 +220,15 @@ def test_the_statistics_refit_reproduces_the_companions_lambda_against_the_total
         _, wrong, _ = fit_lambda(pack["pressures"], pack["G"], use)
         lam = np.asarray(pack["lambda"])
         assert np.abs(wrong - lam).max() > 1e-2 * np.abs(lam).max()
+
+
+@pytest.mark.parametrize("bc", ["pbc", "fxw", "flw"])
+def test_the_budget_phases_add_up_to_the_search(study, bc):
+    """Every trial of a traced search is given to exactly one phase: the phases' trials and FIRE steps
+    add up to the search's own counts (`JamResult`), and the last trial is the final phase."""
+    budget = study("discovery_budget").budget
+    for seed in (0, 1):
+        b = budget(bc, 4, seed)
+        assert sum(t for t, _ in b["phases"].values()) == b["trials"]
+        assert sum(s for _, s in b["phases"].values()) == b["steps"] > 0
+        assert b["phases"]["final"][0] == 1 and b["status"] == 0
