@@ -178,7 +178,7 @@ def _counts(e: dict, cat: dict) -> str:
     both = bool(cat["samples"] and cat.get("discover_samples"))
     if cat["samples"] or not cat.get("discover_samples"):
         tot = sum(x["count"] for x in cat["packings"]) or 1
-        parts.append(f"{'paper' if both else 'count'} {e['count']} ({100.0 * e['count'] / tot:.2f}&nbsp;%)")
+        parts.append(f"{'paper' if both else 'count'} {e['count']} ({100.0 * e['count'] / tot:.3f}&nbsp;%)")
     if cat.get("discover_samples"):
         tot = sum(x.get("discover_count", 0) for x in cat["packings"]) or 1
         d = e.get("discover_count", 0)
@@ -251,7 +251,9 @@ def catalog_page(cat: dict, mech_doc: dict | None, other: dict | None = None) ->
     has_mech = bool(mech)
     sort_opts = [("id", "id"), ("phi", "phi_J"), ("count", "count"), ("nc", "N_c"), ("nr", "N_r")]
     discovery = bool(cat.get("discover_samples"))
-    if discovery:
+    if discovery and not cat["samples"]:
+        sort_opts[2] = ("dcount", "discovery count")      # no paper pass: its counts are all 0
+    elif discovery:
         sort_opts[2] = ("count", "paper count")
         sort_opts.insert(3, ("dcount", "discovery count"))
     if paper:
@@ -268,7 +270,7 @@ def catalog_page(cat: dict, mech_doc: dict | None, other: dict | None = None) ->
                  f"--catalog {bc}/N{n}</code> and rebuild the gallery to see G<sub>0</sub> and &lambda;.</p>")
     # which pass's count the count filter reads: the paper's where the catalog has a paper pass
     first = "count" if cat["samples"] or not discovery else "dcount"
-    count_pass = ("" if not discovery else
+    count_pass = ("" if not discovery or not cat["samples"] else
                   "<label>in <select id='countpass'>" + "".join(
                       f"<option value='{v}'{' selected' if v == first else ''}>{t}</option>"
                       for v, t in (("count", "paper pass"), ("dcount", "discovery pass"))) + "</select></label>")
@@ -290,7 +292,8 @@ Pressure of the drawings p<sub>t</sub> = {cat['p_target']:g}; units &sigma;<sub>
 <label><input type="checkbox" class="stab" value="hyperstatic" checked> hyper</label></span>
 <label>rattlers <select id="rattlers"><option value="any">any</option><option value="none">none</option>
 <option value="some">some</option></select></label>
-<label>count &ge; <input type="number" id="mincount" value="0" min="0" step="1"></label>{count_pass}
+<label>{'discovery count' if first == 'dcount' else 'count'} &ge; <input type="number" id="mincount" value="0" min="0"
+step="1" data-key="{first}"></label>{count_pass}
 {mech_filter}
 <span id="shown">{len(entries)} of {len(entries)} shown</span></form>
 <main id="grid" class="{'paper' if paper else 'grid'}">
@@ -311,7 +314,8 @@ def index_page(rows: list) -> str:
 &sigma; = 1.4) in a periodic cell (pbc), between fixed walls (fxw) or flexible walls (flw), at the target
 pressure of the jamming protocol (docs/model.md).</p>
 <p>Samples: the paper protocol's (whose frequencies the paper's statistics use) and the discovery
-protocol's (docs/discovery.md), on whose samples the completeness is judged: complete when the
+protocol's (docs/discovery.md), on whose samples the completeness is judged (on the paper pass's in a
+catalog without a discovery pass): complete when the
 Good-Turing estimate of the probability that the next sample is a packing not yet seen is below 1e-5,
 with every paper-pass packing reached and enough samples.</p></header>
 <table id="index"><thead><tr><th>boundary</th><th>N</th><th>packings</th><th>paper samples</th>

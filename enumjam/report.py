@@ -28,9 +28,10 @@ def machine() -> str:
 
 def _busy_seconds():
     """(busy, steal) CPU seconds of the whole machine since boot, summed over its cores, from the
-    first line of /proc/stat (busy = user + nice + system + irq + softirq + steal; idle and iowait
-    left out; steal is time the hypervisor gave this virtual machine's cores to other guests).
-    None where /proc/stat is missing (not Linux)."""
+    first line of /proc/stat (busy = user + nice + system + irq + softirq, guest time being inside user;
+    idle, iowait and steal left out; steal, apart, is time the hypervisor gave this virtual machine's
+    cores to other guests).  None where /proc/stat is missing (not Linux).  In a container /proc/stat
+    may describe the whole host."""
     try:
         with open("/proc/stat") as f:
             fields = f.readline().split()
@@ -41,7 +42,7 @@ def _busy_seconds():
     v = [int(x) for x in fields[1:9]] + [0] * max(0, 9 - len(fields))
     user, nice, system, _idle, _iowait, irq, softirq, steal = v[:8]
     hz = os.sysconf("SC_CLK_TCK")
-    return (user + nice + system + irq + softirq + steal) / hz, steal / hz
+    return (user + nice + system + irq + softirq) / hz, steal / hz
 
 
 class CpuShare:

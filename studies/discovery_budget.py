@@ -15,7 +15,8 @@ steps, max |F| of every trial), with the steps of each trial given to one phase 
 * final: the last trial, the minimization of the state that is accepted (to the full ftol).
 
 Prints, per boundary, the medians over the seeds of the trials and FIRE steps per sample in each phase
-and their share of the sample's steps; the table also goes to the ``discovery_budget`` section of
+and their share of the sample's steps (searches that ended on a FIRE failure left out: their failing
+trial has no trace line); the table also goes to the ``discovery_budget`` section of
 studies/RESULTS.md (unless ``--no-write``).  The phases' steps add up to the sample's
 (`tests/test_studies.py`).
 """
@@ -59,6 +60,8 @@ def table(n: int, seeds: int) -> str:
         f"{p}: trials / steps / share" for p in PHASES) + " |", "|" + "---|" * (4 + len(PHASES))]
     for bc in ("pbc", "fxw", "flw"):
         recs = [budget(bc, n, s) for s in range(seeds)]
+        # a search that ended on a FIRE failure has no trace line for its last trial: left out
+        recs = [r for r in recs if r["status"] == 0] or recs
         total = np.array([r["steps"] for r in recs], dtype=float)
         cells = []
         for p in PHASES:

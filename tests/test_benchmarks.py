@@ -20,11 +20,17 @@ def bench_jam():
         sys.path.remove(str(BENCH))
 
 
-def test_bench_jam_runs_and_writes_nothing_with_no_write(bench_jam, capsys):
+def test_bench_jam_runs_and_writes_nothing_with_no_write():
+    """In a process of its own (the script sets thread counts in the environment before numpy and jax
+    load, and a jax-md peer is compiled when jax is installed)."""
+    import subprocess
+
     results = BENCH / "RESULTS.md"
     before = results.read_bytes()
-    bench_jam.main(["--ns", "2", "--seeds", "1", "--no-write"])
-    out = capsys.readouterr().out
+    run = subprocess.run([sys.executable, str(BENCH / "bench_jam.py"), "--ns", "2", "--seeds", "1", "--no-write"],
+                         capture_output=True, text=True, timeout=600)
+    assert run.returncode == 0, run.stderr[-2000:]
+    out = run.stdout
     assert results.read_bytes() == before
     rows = [ln for ln in out.splitlines() if ln.startswith(("| pbc | 2 |", "| fxw | 2 |", "| flw | 2 |"))]
     assert len(rows) == 6                      # a row per boundary in each of the two tables
@@ -53,5 +59,4 @@ def test_the_first_compressions_touch_nothing_so_their_time_is_a_fixed_cost(benc
         if bc == "pbc":
             np.testing.assert_allclose(r.cell.x, x0 * frac, rtol=1e-9, atol=1e-12)
     assert used >= 5
-    c = bench_jam.compression_cost(bc, 4)
-    assert np.isfinite(c) and c > 0
+    assert np.isfinite(bench_jam.compression_cost(bc, 4))     # a difference of two timings: its sign is noise

@@ -233,14 +233,21 @@ def test_page_shows_the_catalog_and_filters_it(browser, site, key):
         assert js(browser, s, VISIBLE) < len(packs)
     set_value(browser, s, "mincount", 0, "input")
     if cat.get("discover_samples"):
-        # the same filter on the discovery pass's counts, and the sort by them
         dcounts = sorted(e["discover_count"] for e in packs)
-        thr = dcounts[len(dcounts) // 2] + 1
-        set_value(browser, s, "countpass", "dcount")
-        set_value(browser, s, "mincount", thr, "input")
-        assert js(browser, s, VISIBLE) == sum(1 for c in dcounts if c >= thr)
-        set_value(browser, s, "mincount", 0, "input")
-        set_value(browser, s, "countpass", "count" if cat["samples"] else "dcount")
+        if cat["samples"]:
+            # both passes: the same filter on the discovery pass's counts, chosen in the page
+            thr = dcounts[len(dcounts) // 2] + 1
+            set_value(browser, s, "countpass", "dcount")
+            set_value(browser, s, "mincount", thr, "input")
+            assert js(browser, s, VISIBLE) == sum(1 for c in dcounts if c >= thr)
+            set_value(browser, s, "mincount", 0, "input")
+            set_value(browser, s, "countpass", "count")
+        else:
+            # no paper pass: nothing offers its (all zero) counts
+            assert js(browser, s, "document.getElementById('countpass')") is None
+            opts = js(browser, s, "Array.from(document.querySelectorAll('#sort option')).map(o => o.value)")
+            assert "count" not in opts
+        # the sort by the discovery counts
         set_value(browser, s, "sort", "dcount")
         got = js(browser, s, "Array.from(document.querySelectorAll('.card')).map(c => +c.dataset.dcount)")
         assert got == sorted(got) and sorted(got) == dcounts

@@ -48,6 +48,9 @@ def test_cpu_share_counts_a_busy_neighbour_and_not_itself():
     assert child > 0.55
     # /proc/stat ticks at 1/CLK_TCK (10 ms): the child's seconds are in others, within a few ticks
     assert share.others > child - 0.1
+    # ... and no more than the cores could have given besides this process (the bound fails if own time
+    # were not subtracted only where the machine is idle; a wrong clock rate fails it anywhere)
+    assert share.others <= (os.cpu_count() or 1) * share.wall - share.own + 0.1
     assert share.own > 0.25
     assert share.wall >= share.own
     assert "cores busy on average" in share.line()

@@ -19,7 +19,8 @@
     document.querySelectorAll("input.stab").forEach(function (b) { stab[b.value] = b.checked; });
     var rat = $("rattlers").value;
     var minc = parseFloat($("mincount").value) || 0;
-    var ckey = $("countpass") ? $("countpass").value : "count";   // paper or discovery pass
+    // which pass the count filter reads: the select where the catalog has both, else the page's own
+    var ckey = $("countpass") ? $("countpass").value : ($("mincount").dataset.key || "count");
     var lampos = $("lampos") ? $("lampos").checked : false;
     var shown = 0;
     cards.forEach(function (c) {
