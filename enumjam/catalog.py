@@ -542,13 +542,16 @@ def entry_cell(cat: dict, pid: int):
 
 def provenance(cat: dict) -> str:
     """Where a catalog's packings come from: the paper pass's samples and, when there is one, the
-    discovery pass's ("10000 paper samples (2 rejected, 0 failed) and 1000000 discovery samples (...)")."""
-    text = f"{cat['samples']} paper samples ({cat['rejected']} rejected, {cat['failed']} failed)"
+    discovery pass's ("10,000 paper samples (2 rejected, 0 failed) and 1,000,000 discovery samples (...)");
+    a catalog of discovery samples only (pbc N = 10) names those alone."""
+    parts = []
+    if cat["samples"] or "discover_samples" not in cat:
+        parts.append(f"{cat['samples']:,} paper samples ({cat['rejected']} rejected, {cat['failed']} failed)")
     if "discover_samples" in cat:
         version = f", sampler version {cat['discover_version']}" if "discover_version" in cat else ""
-        text += (f" and {cat['discover_samples']} discovery samples ({cat['discover_rejected']} rejected, "
-                 f"{cat['discover_failed']} failed{version})")
-    return text
+        parts.append(f"{cat['discover_samples']:,} discovery samples ({cat['discover_rejected']} rejected, "
+                     f"{cat['discover_failed']} failed{version})")
+    return " and ".join(parts)
 
 
 def pass_classes(path, cat: dict) -> tuple:

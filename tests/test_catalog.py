@@ -286,7 +286,7 @@ def test_the_table_of_a_discovered_catalog_counts_both_passes():
     r = subprocess.run([sys.executable, "-m", "enumjam", "catalog", str(path)], capture_output=True, text=True)
     assert r.returncode == 0
     head, cols, *rows = r.stdout.splitlines()
-    assert f"{cat['discover_samples']} discovery samples" in head and f"{cat['samples']} paper samples" in head
+    assert f"{cat['discover_samples']:,} discovery samples" in head and f"{cat['samples']:,} paper samples" in head
     i = cols.split().index("discover")
     body = [line.split() for line in rows if not line.startswith("#")]
     assert len(body) == len(cat["packings"])
@@ -503,3 +503,16 @@ def test_a_second_verdict_and_a_repair_into_a_rejected_class_are_refused(tmp_pat
                        + json.dumps({"type": "verdict", "reason": "a test", **extra}) + "\n")
         with pytest.raises(EnumjamError, match="second verdict|not a logged packing class"):
             enumerate_packings(bc="fxw", n=4, samples=before["samples"], out=out, seed=before["seed"], progress=False)
+
+
+def test_a_catalog_of_discovery_samples_only_names_that_pass_alone():
+    """pbc N = 10 has no paper pass: its provenance (the header of `enumjam catalog`, the gallery, the
+    Catalog repr) names its discovery samples and no paper samples; a catalog with both names both."""
+    root = Path(__file__).resolve().parent.parent / "catalog"
+    ten = C.load(root / "pbc" / "N10.json")
+    assert ten["samples"] == 0
+    text = C.provenance(ten)
+    assert "paper" not in text and text.startswith(f"{ten['discover_samples']:,} discovery samples")
+    four = C.load(root / "fxw" / "N4.json")
+    both = C.provenance(four)
+    assert both.startswith(f"{four['samples']:,} paper samples") and f"{four['discover_samples']:,} discovery" in both
