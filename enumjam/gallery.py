@@ -171,22 +171,32 @@ def shared_networks(cat: dict, other: dict | None) -> dict:
     return out
 
 
-def _counts(e: dict, cat: dict) -> str:
-    """The card's count line: samples of this packing in the paper pass and in the discovery pass (each
-    with its share of that pass's accepted samples), as far as the catalog has each pass."""
-    parts = []
-    both = bool(cat["samples"] and cat.get("discover_samples"))
-    if cat["samples"] or not cat.get("discover_samples"):
-        tot = sum(x["count"] for x in cat["packings"]) or 1
-        parts.append(f"{'paper' if both else 'count'} {e['count']} ({100.0 * e['count'] / tot:.3f}&nbsp;%)")
-    if cat.get("discover_samples"):
-        tot = sum(x.get("discover_count", 0) for x in cat["packings"]) or 1
-        d = e.get("discover_count", 0)
-        parts.append(f"discovery {d} ({100.0 * d / tot:.3f}&nbsp;%)")
+def count_passes(cat: dict) -> list:
+    """The passes whose counts a catalog page shows, each with its total of accepted samples (summed
+    once per page): the paper pass (``count``) where the catalog has one or has no discovery pass, and
+    the discovery pass (``discover_count``) where it has one.  ``key`` is the card's data attribute,
+    ``label`` the word on the card ("count" when the paper pass is shown alone)."""
+    discovery = bool(cat.get("discover_samples"))
+    passes = []
+    if cat["samples"] or not discovery:
+        passes.append({"key": "count", "field": "count", "label": "paper" if discovery else "count"})
+    if discovery:
+        passes.append({"key": "dcount", "field": "discover_count", "label": "discovery"})
+    for p in passes:
+        p["total"] = sum(x.get(p["field"], 0) for x in cat["packings"]) or 1
+        p["sort"] = "count" if p["label"] == "count" else f"{p['label']} count"
+    return passes
+
+
+def _counts(e: dict, passes: list) -> str:
+    """The card's count line: the packing's samples in each pass of `count_passes`, with its share of
+    that pass's accepted samples, and its seed."""
+    parts = [f"{p['label']} {e.get(p['field'], 0)} ({100.0 * e.get(p['field'], 0) / p['total']:.3f}&nbsp;%)"
+             for p in passes]
     return ", ".join(parts) + f", seed {e['seed']}"
 
 
-def _card(e: dict, cat: dict, svg: str, mech: dict | None, number: int | None, shade: int | None) -> str:
+def _card(e: dict, passes: list, svg: str, mech: dict | None, number: int | None, shade: int | None) -> str:
     phi = float(e["phi_J"])
     data = {"id": e["id"], "phi": repr(phi), "nc": e["n_contacts"], "nr": e["n_rattlers"],
             "stab": e["stability"], "count": e["count"], "dcount": e.get("discover_count", 0)}
@@ -195,7 +205,7 @@ def _card(e: dict, cat: dict, svg: str, mech: dict | None, number: int | None, s
             f"&phi;<sub>J</sub> = {html.escape(e['phi_J'][:12])}",
             f"N<sub>c</sub> = {e['n_contacts']}, N<sub>d</sub> = {e['n_dof']}, N<sub>r</sub> = {e['n_rattlers']}",
             f"<span class='stab {e['stability']}'>{e['stability']}</span>",
-            _counts(e, cat)]
+            _counts(e, passes)]
     if mech is not None:
         g0 = [v for v in (mech.get("G0") or []) if v is not None]
         lam = [v for v in (mech.get("lambda") or []) if v is not None]
@@ -241,21 +251,18 @@ def catalog_page(cat: dict, mech_doc: dict | None, other: dict | None = None) ->
     paper = n == 4
     entries = paper_order(cat["packings"]) if paper else sorted(cat["packings"], key=lambda e: e["id"])
     shades = shared_networks(cat, other) if paper else {}
+    passes = count_passes(cat)
     cards = []
     for k, e in enumerate(entries):
         cell = entry_cell(cat, e["id"])
         net = analyze(cell, with_hessian=False)
         svg = svg_cell(cell, net, set(e["rattlers"]), px=150 if paper else 136)
-        cards.append(_card(e, cat, svg, mech.get(e["id"]), k + 1 if paper else None, shades.get(e["id"])))
+        cards.append(_card(e, passes, svg, mech.get(e["id"]), k + 1 if paper else None, shades.get(e["id"])))
     c = cat["completeness"]
     has_mech = bool(mech)
-    sort_opts = [("id", "id"), ("phi", "phi_J"), ("count", "count"), ("nc", "N_c"), ("nr", "N_r")]
-    discovery = bool(cat.get("discover_samples"))
-    if discovery and not cat["samples"]:
-        sort_opts[2] = ("dcount", "discovery count")      # no paper pass: its counts are all 0
-    elif discovery:
-        sort_opts[2] = ("count", "paper count")
-        sort_opts.insert(3, ("dcount", "discovery count"))
+    # a catalog without a paper pass offers no sort or filter by its (all zero) counts
+    sort_opts = [("id", "id"), ("phi", "phi_J"), *[(p["key"], p["sort"]) for p in passes], ("nc", "N_c"),
+                 ("nr", "N_r")]
     if paper:
         sort_opts.insert(0, ("paper", "paper order"))
     if has_mech:
@@ -268,12 +275,13 @@ def catalog_page(cat: dict, mech_doc: dict | None, other: dict | None = None) ->
               "cells).</p>" if shades else "")
     mech_note = ("" if has_mech else "<p class='muted'>No mechanics companion found: run <code>enumjam analyze "
                  f"--catalog {bc}/N{n}</code> and rebuild the gallery to see G<sub>0</sub> and &lambda;.</p>")
-    # which pass's count the count filter reads: the paper's where the catalog has a paper pass
-    first = "count" if cat["samples"] or not discovery else "dcount"
-    count_pass = ("" if not discovery or not cat["samples"] else
+    # the count filter reads the first pass; with both, a select chooses
+    first = passes[0]["key"]
+    count_label = passes[0]["sort"] if len(passes) == 1 else "count"
+    count_pass = ("" if len(passes) == 1 else
                   "<label>in <select id='countpass'>" + "".join(
-                      f"<option value='{v}'{' selected' if v == first else ''}>{t}</option>"
-                      for v, t in (("count", "paper pass"), ("dcount", "discovery pass"))) + "</select></label>")
+                      f"<option value='{p['key']}'{' selected' if p['key'] == first else ''}>{p['label']} pass</option>"
+                      for p in passes) + "</select></label>")
     b = cat["by_stability"]
     body = f"""<header><a href="index.html">&larr; all catalogs</a>
 <h1>{BC_NAMES.get(bc, bc)}, N = {n}</h1>
@@ -292,7 +300,7 @@ Pressure of the drawings p<sub>t</sub> = {cat['p_target']:g}; units &sigma;<sub>
 <label><input type="checkbox" class="stab" value="hyperstatic" checked> hyper</label></span>
 <label>rattlers <select id="rattlers"><option value="any">any</option><option value="none">none</option>
 <option value="some">some</option></select></label>
-<label>{'discovery count' if first == 'dcount' else 'count'} &ge; <input type="number" id="mincount" value="0" min="0"
+<label>{count_label} &ge; <input type="number" id="mincount" value="0" min="0"
 step="1" data-key="{first}"></label>{count_pass}
 {mech_filter}
 <span id="shown">{len(entries)} of {len(entries)} shown</span></form>
