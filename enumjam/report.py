@@ -12,6 +12,7 @@ import datetime
 import os
 import platform
 import re
+import time
 from pathlib import Path
 
 import numpy as np
@@ -67,7 +68,6 @@ class CpuShare:
 
     def start(self):
         """Start measuring (what entering the block does); returns self."""
-        import time
         self._t0 = time.perf_counter()
         self._b0 = _busy_seconds()
         t = os.times()
@@ -76,7 +76,6 @@ class CpuShare:
 
     def stop(self):
         """Stop measuring (what leaving the block does): sets wall, own, others and steal (seconds)."""
-        import time
         self.wall = time.perf_counter() - self._t0
         t = os.times()
         self.own = t.user + t.system - self._own0

@@ -69,7 +69,7 @@ def table(n: int, seeds: int) -> str:
             st = np.array([r["phases"][p][1] for r in recs], dtype=float)
             share = np.median(st / np.maximum(total, 1))
             cells.append(f"{np.median(tr):.0f} / {np.median(st):,.0f} / {100 * share:.0f} %")
-        rows.append(f"| {bc} | {n} | {seeds} | {np.median(total):,.0f} | " + " | ".join(cells) + " |")
+        rows.append(f"| {bc} | {n} | {len(recs)} | {np.median(total):,.0f} | " + " | ".join(cells) + " |")
         print(rows[-1], flush=True)
     return "\n".join(rows)
 
