@@ -1,6 +1,6 @@
 """Where a discovery sample spends its FIRE steps: the budget a faster sampler has to cut.
 
-    python studies/discovery_budget.py [--n 8] [--seeds 21] [--no-write]
+    python studies/discovery_budget.py [--n 8] [--seeds 21] [--dt-start DT] [--no-write]
 
 For each boundary, ``--seeds`` seeds of the current sampler's search (`discover.discover`, its restarts
 and fallback left out), traced trial by trial (the ``trace`` of `discover.discover_cell`: q, p, FIRE
@@ -19,6 +19,11 @@ and their share of the sample's steps (searches that ended on a FIRE failure lef
 trial has no trace line); the table also goes to the ``discovery_budget`` section of
 studies/RESULTS.md (unless ``--no-write``).  The phases' steps add up to the sample's
 (`tests/test_studies.py`).
+
+``--dt-start DT`` runs the same searches with FIRE's first time step DT (`FireParams.dt_start`; the
+samplers use 0.05) in every trial: FIRE needs ~24 steps of growth by f_inc = 1.1 to go from 0.05 to
+dt_max = 0.5, most of the ~35 steps an approach trial takes.  Another dt_start is another sampler (other
+trajectories), so this only measures what it would save; the table then goes to the screen only.
 """
 from __future__ import annotations
 
@@ -34,13 +39,15 @@ PHI_DILUTE = 0.3       # below: dilute
 PHASE_LOAD = 0.05      # a trial with p > PHASE_LOAD p_t ends the approach
 
 
-def budget(bc: str, n: int, seed: int, p_target: float = 1e-7) -> dict:
+def budget(bc: str, n: int, seed: int, p_target: float = 1e-7, dt_start: float | None = None) -> dict:
     """One traced search: {phase: (trials, FIRE steps)}, the search's own step count, its status, and its
-    number of trials."""
+    number of trials.  ``dt_start``: FIRE's first time step in every trial (None: the sampler's)."""
     from enumjam.discover import discover, start_phi
+    from enumjam.fire import FireParams
 
     trace = np.zeros((100_000, 4))
-    res = discover(bc, n, seed=seed, p_target=p_target, trace=trace)
+    fire = None if dt_start is None else FireParams(dt_start=dt_start)
+    res = discover(bc, n, seed=seed, p_target=p_target, trace=trace, fire=fire)
     t = trace[:min(res.n_compressions, len(trace))]
     phi = start_phi(bc, None, seed) * np.exp(t[:, 0])
     loaded = np.flatnonzero(t[:, 1] > PHASE_LOAD * p_target)
@@ -55,11 +62,11 @@ def budget(bc: str, n: int, seed: int, p_target: float = 1e-7) -> dict:
     return {"phases": out, "steps": int(res.n_fire_steps), "status": int(res.status), "trials": len(t)}
 
 
-def table(n: int, seeds: int) -> str:
+def table(n: int, seeds: int, dt_start: float | None = None) -> str:
     rows = ["| bc | N | seeds | FIRE steps per sample | " + " | ".join(
         f"{p}: trials / steps / share" for p in PHASES) + " |", "|" + "---|" * (4 + len(PHASES))]
     for bc in ("pbc", "fxw", "flw"):
-        recs = [budget(bc, n, s) for s in range(seeds)]
+        recs = [budget(bc, n, s, dt_start=dt_start) for s in range(seeds)]
         # a search that ended on a FIRE failure has no trace line for its last trial: left out
         recs = [r for r in recs if r["status"] == 0] or recs
         total = np.array([r["steps"] for r in recs], dtype=float)
@@ -78,13 +85,18 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--n", type=int, default=8)
     ap.add_argument("--seeds", type=int, default=21)
+    ap.add_argument("--dt-start", type=float, default=None,
+                    help="FIRE's first time step in every trial (the samplers: 0.05); screen only")
     ap.add_argument("--no-write", action="store_true", help="do not touch studies/RESULTS.md")
     args = ap.parse_args(argv)
     if args.seeds < 1 or not 2 <= args.n <= 16 or args.n % 2:
         print("discovery_budget.py: want --seeds >= 1 and an even --n in [2, 16]", file=sys.stderr)
         return 2
-    md = table(args.n, args.seeds)
-    if not args.no_write:
+    if args.dt_start is not None and not 0.0 < args.dt_start <= 0.5:
+        print("discovery_budget.py: want 0 < --dt-start <= 0.5 (FIRE's dt_max)", file=sys.stderr)
+        return 2
+    md = table(args.n, args.seeds, args.dt_start)
+    if not args.no_write and args.dt_start is None:
         from enumjam.report import machine, write_section
         head = (f"## discovery_budget: where a discovery sample's FIRE steps go ({machine()})\n"
                 f"`python studies/discovery_budget.py --n {args.n} --seeds {args.seeds}`: the current samplers' "

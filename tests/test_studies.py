@@ -36,6 +36,7 @@ def study():
     ("discovery_rates", ["--samples", "3"]),
     ("discovery_budget", ["--seeds", "0"]),
     ("discovery_budget", ["--n", "5"]),
+    ("discovery_budget", ["--dt-start", "0"]),
 ])
 def test_a_study_refuses_bad_input_in_one_line(study, capsys, name, argv):
     assert study(name).main(argv) == 2
@@ -232,3 +233,13 @@ def test_the_budget_phases_add_up_to_the_search(study, bc):
         assert sum(t for t, _ in b["phases"].values()) == b["trials"]
         assert sum(s for _, s in b["phases"].values()) == b["steps"] > 0
         assert b["phases"]["final"][0] == 1 and b["status"] == 0
+
+
+def test_the_budget_dt_start_reaches_fire(study):
+    """--dt-start is FIRE's first step of every trial: the sampler's own 0.05 is the default search step
+    for step, and a larger start changes the trials' FIRE step counts."""
+    budget = study("discovery_budget").budget
+    from enumjam.fire import FireParams
+
+    assert budget("pbc", 4, 3, dt_start=FireParams().dt_start) == budget("pbc", 4, 3)
+    assert budget("pbc", 4, 3, dt_start=0.5)["phases"] != budget("pbc", 4, 3)["phases"]
