@@ -1,11 +1,18 @@
 """Catalog throughput: samples per second per N and boundary, serial and with 2 workers.
 
     python benchmarks/bench_catalog.py [--samples 60] [--quick]
+    python benchmarks/bench_catalog.py --dispatch [--samples 3000] [--repeats 3]
 
 Each measurement runs `enumjam.sampling.enumerate_packings` into a fresh temporary catalog (so the
 per-class mpmath work of a first run is included, as in a real run) and reports samples/s.  The
 estimate of the whole catalog (3 boundaries x N = 2, 4, 6, 8 x 10^4 samples) is the sum of
 10^4 / rate at 2 workers.  Also reads the wall time the committed catalog logs recorded, if any.
+
+``--dispatch``: what a task costs the main process of a 2-worker discovery pass.  A copy of the committed
+pbc N = 6 catalog (its classes known, as in a long pass) is extended by --samples discovery samples with
+one sample a task and with `sampling.BATCH`, interleaved, --repeats times: samples per second and the
+main process's CPU per sample (`time.process_time`, all its threads: the pool's queue and result
+threads included).  Every extension logs the same classes (checked).
 """
 from __future__ import annotations
 
@@ -60,6 +67,72 @@ def overhead(bc, n, samples):
                         ("match", t4, t5)):
             t[k].append(1e3 * (b - a))
     return {k: float(np.median(v)) for k, v in t.items()}
+
+
+def dispatch(samples, batch):
+    """(wall s, main-process CPU s, the extension's log lines) of a 2-worker discovery pass extending a
+    copy of catalog/pbc/N6.json by ``samples``, ``batch`` samples a task."""
+    import json
+    import shutil
+
+    from enumjam import catalog as C
+
+    src = Path(__file__).resolve().parent.parent / "catalog" / "pbc"
+    with tempfile.TemporaryDirectory() as d:
+        for f in src.glob("N6.*"):
+            shutil.copy(f, Path(d) / f.name)
+        out = Path(d) / "N6.json"
+        have = C.load(out)["discover_samples"]
+        lines0 = C.discover_log_path(out).read_text().splitlines()
+        with open(C.discover_log_path(out)) as fh:       # the log's own sampler
+            version = json.loads(fh.readline()).get("discover_version", 1)
+        t0, c0 = time.perf_counter(), time.process_time()
+        enumerate_packings("pbc", 6, have + samples, out, workers=2, protocol="discover", progress=False,
+                           batch=batch, discover_version=version)
+        wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+        lines = C.discover_log_path(out).read_text().splitlines()[len(lines0):]
+    return wall, cpu, lines
+
+
+def main_dispatch(args):
+    from enumjam.sampling import BATCH
+
+    dispatch(50, 1)                                   # load the Numba cache in the workers' parent
+    res = {1: [], BATCH: []}
+    ref = None
+    for _ in range(args.repeats):
+        # the fixed cost (read the logs, build the classifier, write the file): an extension by nothing
+        _, fixed, _ = dispatch(0, 1)
+        for b in res:
+            wall, cpu, lines = dispatch(args.samples, b)
+            if ref is None:
+                ref = lines
+            elif lines != ref:
+                raise SystemExit("bench_catalog.py: the batched pass logged other classes")
+            res[b].append((args.samples / wall, 1e3 * (cpu - fixed) / args.samples))
+            print(f"batch {b}: {res[b][-1][0]:.0f} samples/s, main process {res[b][-1][1]:.3f} CPU ms a "
+                  f"sample (fixed {fixed:.2f} s left out)", flush=True)
+    rows = []
+    for b, v in res.items():
+        r, c = np.array(v).T
+        rows.append([b, len(v), f"{np.median(r):.0f} ({r.min():.0f}-{r.max():.0f})",
+                     f"{np.median(c):.3f} ({c.min():.3f}-{c.max():.3f})"])
+    r1, rb = np.median([r for r, _ in res[1]]), np.median([r for r, _ in res[BATCH]])
+    md = "\n".join([
+        "## bench_catalog: dispatch cost of a 2-worker discovery pass",
+        (f"`python benchmarks/bench_catalog.py --dispatch --samples {args.samples} --repeats {args.repeats}` "
+         f"on {machine()}: a copy of catalog/pbc/N6.json extended by {args.samples} discovery samples, one "
+         f"sample a task or `sampling.BATCH` = {BATCH}, interleaved; medians (ranges) over the repeats; the "
+         "main process's CPU includes its pool threads, less its fixed cost (an extension by 0 samples: "
+         "reading the logs, the classifier, the file) measured in each repeat.  Same classes logged either "
+         "way."),
+        "",
+        table(["samples a task", "runs", "samples/s", "main-process CPU ms a sample"], rows),
+        "",
+        f"Batched / one a task: {rb / r1:.2f}x the samples a second.",
+    ])
+    print(md)
+    write_section("bench_catalog_dispatch", md)
 
 
 def per_class(bc, n, k):
@@ -151,13 +224,19 @@ def main_phi_j(args):
 
 def main(argv=None):
     ap = argparse.ArgumentParser()
-    ap.add_argument("--samples", type=int, default=60)
+    ap.add_argument("--samples", type=int, default=None, help="default 60 (3000 with --dispatch)")
     ap.add_argument("--quick", action="store_true", help="N = 2, 4 only, 20 samples")
     ap.add_argument("--overhead", action="store_true", help="per-sample stages and per-class work instead")
     ap.add_argument("--n", type=int, default=8)
     ap.add_argument("--classes", type=int, default=6)
     ap.add_argument("--phi-j", action="store_true", help="hypostatic per-class work by phi_J method")
+    ap.add_argument("--dispatch", action="store_true", help="main-process cost of a task, batched or not")
+    ap.add_argument("--repeats", type=int, default=3)
     args = ap.parse_args(argv)
+    if args.samples is None:
+        args.samples = 3000 if args.dispatch else 60
+    if args.dispatch:
+        return main_dispatch(args)
     if args.phi_j:
         return main_phi_j(args)
     if args.overhead:

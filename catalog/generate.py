@@ -173,12 +173,13 @@ def discover_pass(bc, n, chunk, max_samples, workers):
     done = _logged(C.discover_log_path(out))
     version = pass_version(out, bc)
     target = max(chunk, -(-done // chunk) * chunk)
+    keys = {}                          # exact keys -> class ids, carried from chunk to chunk
     while True:
         since = _mark(out)
         refused = False
         try:
             cat = enumerate_packings(bc, n, target, out, workers=workers, protocol="discover",
-                                     discover_version=version)
+                                     discover_version=version, keys=keys)
         except EnumjamError:           # refused before any work (or stopped by a replaced log): not a part
             refused = True
             raise

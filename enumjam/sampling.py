@@ -189,11 +189,35 @@ class _Done:
         return True
 
 
-class Runner:
-    """Where tasks run: this process, a local process pool, or a dask.distributed scheduler."""
+BATCH = 8      # samples per task of a pool or a scheduler (`windowed`)
 
-    def __init__(self, workers: int = 1, scheduler: str | None = None):
+
+def _batch(fn, args, seeds) -> list:
+    """``fn(*args[:3], seed, *args[3:])`` for each seed, in order, as one task: [(True, result), ...],
+    ending with (False, exception) at the first seed that raises (the seeds after it are not run)."""
+    out = []
+    for seed in seeds:
+        try:
+            out.append((True, fn(*args[:3], seed, *args[3:])))
+        except Exception as exc:  # noqa: BLE001 - re-raised by `windowed` at this sample, in order
+            out.append((False, exc))
+            break
+    return out
+
+
+class Runner:
+    """Where tasks run: this process, a local process pool, or a dask.distributed scheduler.
+
+    ``batch`` (default `BATCH` for a pool or a scheduler, 1 in this process): the samples `windowed`
+    sends as one task.  A task costs the main process its dispatch (pickling, the pool's queue and
+    result threads, the future): 0.5 ms a sample on the pbc N = 10 pass, ~16 % of a core at ~300
+    samples a second, taken from the workers on a two-core machine (docs/discovery.md, Speed)."""
+
+    def __init__(self, workers: int = 1, scheduler: str | None = None, batch: int | None = None):
         self.workers, self.scheduler = workers, scheduler
+        self.batch = batch if batch is not None else (BATCH if scheduler or workers > 1 else 1)
+        if self.batch < 1:
+            raise ValueError(f"batch must be >= 1, got {self.batch}")
         self._ex = self._client = None
 
     def __enter__(self):
@@ -244,27 +268,31 @@ class Runner:
 
 
 def windowed(runner: Runner, todo, args, fn=None):
-    """Keep ``runner.window`` samples in flight; yield (i, result) in sample order.
+    """Keep ``runner.window`` tasks in flight; yield (i, result) in sample order.
 
-    ``todo`` holds (i, seed) pairs; each task is ``fn(*args[:3], seed, *args[3:])`` (default
-    `process_sample`; `enumjam.survey` runs its own per-cell record through it)."""
+    ``todo`` holds (i, seed) pairs; each sample is ``fn(*args[:3], seed, *args[3:])`` (default
+    `process_sample`; `enumjam.survey` runs its own per-cell record through it), ``runner.batch``
+    consecutive samples to a task (`_batch`).  A sample that raises raises here, after every sample
+    before it has been yielded, as with one task a sample."""
     fn = process_sample if fn is None else fn
     it = iter(todo)
     futs = collections.deque()
 
-    def submit(i, seed):
-        futs.append((i, runner.submit(fn, *args[:3], seed, *args[3:])))
+    def submit():
+        chunk = [item for _, item in zip(range(runner.batch), it)]
+        if chunk:
+            futs.append(([i for i, _ in chunk], runner.submit(_batch, fn, args, [seed for _, seed in chunk])))
+        return bool(chunk)
 
-    for i, seed in it:
-        submit(i, seed)
-        if len(futs) >= runner.window:
-            break
+    while len(futs) < runner.window and submit():
+        pass
     while futs:
-        i, f = futs.popleft()
-        yield i, f.result()
-        nxt = next(it, None)
-        if nxt is not None:
-            submit(*nxt)
+        idx, f = futs.popleft()
+        for i, (ok, res) in zip(idx, f.result()):
+            if not ok:
+                raise res
+            yield i, res
+        submit()
 
 
 def _requested_discovery(out: Path, prior: list | None) -> int:
@@ -282,7 +310,8 @@ def enumerate_packings(bc: str, n: int, samples: int, out, seed: int = 0, ratio:
                        eps_pb: float = 1.0, eps_bb: float = 1.0, protocol: str = "paper",
                        p_target: float = 1e-7, workers: int = 1, scheduler: str | None = None,
                        dps: int = 50, progress: bool = True, write_every: float = 30.0,
-                       discover_version: int | None = None, requested: int | None = None) -> dict:
+                       discover_version: int | None = None, requested: int | None = None,
+                       batch: int | None = None, keys: dict | None = None) -> dict:
     """Sample, classify and write the catalog ``out`` (resumable through ``<out>.log.jsonl``).
 
     ``protocol="discover"`` runs a discovery pass on top of the paper pass of ``out`` (if any): its
@@ -294,6 +323,11 @@ def enumerate_packings(bc: str, n: int, samples: int, out, seed: int = 0, ratio:
     ``requested`` (a discovery pass; default ``samples``, never less) is the request the file records as
     ``discover_samples_requested`` while only ``samples`` are taken: a rebuild of a pass stopped mid-chunk
     rewrites its file as it was and samples nothing.
+
+    ``batch``: samples per task on workers or a scheduler (`Runner`; the catalog does not depend on it).
+    ``keys``: the exact keys (`quick_key` -> class id) of a discovery pass, carried from one call to the next
+    on the same catalog (``catalog/generate.py`` extends a pass chunk by chunk): a key seen in an earlier
+    chunk needs no float64 description in this one.  Filled in place; the catalog does not depend on it.
     """
     from .cell import validate
     from .protocols import PROTOCOLS
@@ -372,7 +406,7 @@ def enumerate_packings(bc: str, n: int, samples: int, out, seed: int = 0, ratio:
     if progress:
         from .progress import progress_bar
         bar = progress_bar(total=samples, initial=samples - len(todo), desc=f"{bc} N={n} {protocol}", unit="sample")
-    keys = {}               # exact key (`quick_key`) -> class id, for a discovery pass
+    keys = {} if keys is None else keys     # exact key (`quick_key`) -> class id, for a discovery pass
     pending = {}            # class id -> future of its catalog entry (the expensive per-class work)
 
     def harvest(block):
@@ -428,7 +462,7 @@ def enumerate_packings(bc: str, n: int, samples: int, out, seed: int = 0, ratio:
     last = time.monotonic()
     finished = False
     try:
-        with Runner(workers, scheduler) as runner:
+        with Runner(workers, scheduler, batch) as runner:
             if discovering and dlog.upgrade_from is not None:
                 upgrade(runner)
             for i, res in windowed(runner, todo, args):

@@ -37,6 +37,32 @@ def test_serial_catalog_is_consistent(serial):
         assert len(e["phi_J"].replace("0.", "", 1).lstrip("0")) >= 30     # >= 30 significant digits
 
 
+def _square_unless_13(a, b, c, seed, d):
+    """A task of `windowed`'s form: fails at seed 13 (a module function: picklable for the pool)."""
+    if seed == 13:
+        raise ArithmeticError(f"seed {seed}")
+    return (a, b, c, seed * seed, d)
+
+
+@pytest.mark.parametrize("workers, batch", [(1, 1), (2, 1), (2, 3), (2, 8)])
+def test_windowed_yields_in_sample_order_and_raises_at_the_failing_sample(workers, batch):
+    """Samples sent in batches come back one by one in the order of ``todo`` (not of the seeds), and a
+    sample that raises raises after exactly the samples before it were yielded, whatever the batch."""
+    from enumjam.sampling import Runner, windowed
+
+    order = [5, 0, 9, 2, 7, 1, 8, 3, 6, 4, 11, 10]
+    todo = [(i, 100 + i) for i in order]
+    with Runner(workers=workers, batch=batch) as r:
+        got = list(windowed(r, todo, ("a", "b", "c", "d"), fn=_square_unless_13))
+    assert got == [(i, ("a", "b", "c", (100 + i) ** 2, "d")) for i in order]
+    todo = [(i, i) for i in range(20)]
+    seen = []
+    with Runner(workers=workers, batch=batch) as r, pytest.raises(ArithmeticError, match="seed 13"):
+        for i, res in windowed(r, todo, (1, 2, 3, 4), fn=_square_unless_13):
+            seen.append(i)
+    assert seen == list(range(13))
+
+
 def test_local_workers_equal_serial(serial, tmp_path):
     par = enumerate_packings(out=tmp_path / "N4.json", workers=2, **ARGS)
     assert essence(par) == essence(serial)

@@ -353,6 +353,40 @@ def _generator(tmp_path, monkeypatch):
     return gen
 
 
+def test_a_pass_in_chunks_describes_each_exact_key_once_and_logs_what_one_pass_logs(tmp_path, monkeypatch):
+    """catalog/generate.py carries the exact keys (`quick_key` -> class) from chunk to chunk: over three
+    chunks no key takes the float64 description twice (without the carry every chunk describes its keys
+    again), and the log is line for line that of the same pass without the carry and of one
+    uninterrupted call."""
+    from enumjam import sampling
+
+    real = sampling.describe
+    described = []
+
+    def counting(res, p_target, cell=None):
+        described.append(res["key"])
+        return real(res, p_target, cell)
+
+    monkeypatch.setattr(sampling, "describe", counting)
+    logs = {}
+    for name, carry in (("carried", True), ("dropped", False)):
+        gen = _generator(tmp_path / name, monkeypatch)
+        if not carry:
+            monkeypatch.setattr(gen, "enumerate_packings",
+                                lambda *a, keys=None, **kw: enumerate_packings(*a, **kw))
+        described.clear()
+        gen.discover_pass("pbc", 4, 20, 60, 1)
+        logs[name] = C.discover_log_path(tmp_path / name / "pbc" / "N4.json").read_text().splitlines()
+        keys = list(described)
+        if carry:
+            assert len(keys) == len(set(keys)) > 0
+        else:
+            assert len(keys) > len(set(keys))
+    enumerate_packings("pbc", 4, 60, tmp_path / "one" / "N4.json", protocol="discover", progress=False)
+    one = C.discover_log_path(tmp_path / "one" / "N4.json").read_text().splitlines()
+    assert len(one) == 61 and logs["carried"] == logs["dropped"] == one
+
+
 def test_the_generator_resumes_a_discovery_pass_at_its_own_sampler_version(tmp_path, monkeypatch):
     """A pass started with an older sampler (pbc version 4, the N <= 6 passes') is resumed by
     catalog/generate.py with that sampler, not refused and not mixed with the current one: the resumed log
