@@ -31,6 +31,7 @@ Completeness (species-richness estimators over the sample counts of the S classe
 """
 from __future__ import annotations
 
+import collections
 import json
 import os
 from pathlib import Path
@@ -219,16 +220,11 @@ def atomic_write_json(path, obj) -> None:
 
 
 def _tally(classes_done, known):
-    counts = dict.fromkeys(known, 0)
-    rejected = failed = 0
-    for c in classes_done:
-        if c == -1:
-            rejected += 1
-        elif c == -2:
-            failed += 1
-        elif c in counts:
-            counts[c] += 1
-    return counts, rejected, failed
+    """(samples of each known class, rejected samples (-1), failed samples (-2)) of a pass's class list;
+    a class not in ``known`` is not counted.  Counted in C (`collections.Counter`): a pass's list is
+    re-tallied at every periodic write, and the pbc N = 10 one holds millions of samples."""
+    seen = collections.Counter(classes_done)
+    return {k: seen.get(k, 0) for k in known}, seen.get(-1, 0), seen.get(-2, 0)
 
 
 def _seen(e: dict) -> int:
