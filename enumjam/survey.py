@@ -287,7 +287,9 @@ def survey(bc: str, n: int, samples: int, out, seed: int = 0, ratio: float = 1.4
                 fh.flush()
             doc = _run(meta, recs, samples, out, rpath, fh, (bc, n, ratio, eps_pb, eps_bb, protocol, p_target,
                                                               pressures, thetas, meta["rest_used"]),
-                       Runner(workers, scheduler), progress, write_every, stop_after)
+                       # one cell a task: a cell takes 0.1-1 s, so a task's dispatch is nothing beside
+                       # it, and a batch would only hold more finished work in flight when stopped
+                       Runner(workers, scheduler, batch=1), progress, write_every, stop_after)
     return doc
 
 
