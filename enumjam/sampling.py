@@ -192,15 +192,23 @@ class _Done:
 BATCH = 8      # samples per task of a pool or a scheduler (`windowed`)
 
 
+class SampleTraceback(Exception):
+    """Where a sample raised inside a task, as text: the ``__cause__`` of the exception `windowed`
+    re-raises when the task ran in another process (a pickled exception loses its frames)."""
+
+
 def _batch(fn, args, seeds) -> list:
     """``fn(*args[:3], seed, *args[3:])`` for each seed, in order, as one task: [(True, result), ...],
-    ending with (False, exception) at the first seed that raises (the seeds after it are not run)."""
+    ending with (False, (exception, its traceback as text)) at the first seed that raises (the seeds
+    after it are not run)."""
+    import traceback
+
     out = []
     for seed in seeds:
         try:
             out.append((True, fn(*args[:3], seed, *args[3:])))
         except Exception as exc:  # noqa: BLE001 - re-raised by `windowed` at this sample, in order
-            out.append((False, exc))
+            out.append((False, (exc, f"sample seed {seed}:\n" + "".join(traceback.format_exception(exc)))))
             break
     return out
 
@@ -290,7 +298,10 @@ def windowed(runner: Runner, todo, args, fn=None):
         idx, f = futs.popleft()
         for i, (ok, res) in zip(idx, f.result()):
             if not ok:
-                raise res
+                exc, where = res
+                if exc.__traceback__ is None:          # raised in another process: say where
+                    raise exc from SampleTraceback(where)
+                raise exc
             yield i, res
         submit()
 

@@ -5,6 +5,7 @@ import signal
 import subprocess
 import sys
 import time
+import traceback
 from pathlib import Path
 
 import numpy as np
@@ -57,10 +58,13 @@ def test_windowed_yields_in_sample_order_and_raises_at_the_failing_sample(worker
     assert got == [(i, ("a", "b", "c", (100 + i) ** 2, "d")) for i in order]
     todo = [(i, i) for i in range(20)]
     seen = []
-    with Runner(workers=workers, batch=batch) as r, pytest.raises(ArithmeticError, match="seed 13"):
+    with Runner(workers=workers, batch=batch) as r, pytest.raises(ArithmeticError, match="seed 13") as err:
         for i, res in windowed(r, todo, (1, 2, 3, 4), fn=_square_unless_13):
             seen.append(i)
     assert seen == list(range(13))
+    # the caller sees where the sample raised, in this process or in a worker's
+    shown = "".join(traceback.format_exception(err.value))
+    assert "_square_unless_13" in shown and 'raise ArithmeticError(f"seed {seed}")' in shown
 
 
 def test_local_workers_equal_serial(serial, tmp_path):
