@@ -57,3 +57,35 @@ def catalog_ids():
 def numdiff():
     """numdiff.gradient(f, x, h) and numdiff.second(f, x, h): the finite differences, written once."""
     return SimpleNamespace(gradient=central_gradient, second=central_second)
+
+
+INCOMPLETE_AT = 10**6   # discovery samples of the committed pbc N = 10 pass kept by `incomplete_pass`
+
+
+@pytest.fixture(scope="session")
+def incomplete_pass(tmp_path_factory):
+    """A catalog file whose discovery pass is not complete, for the forecasts (every committed pass is
+    complete): the committed pbc N = 10 pass cut at its first `INCOMPLETE_AT` samples -- its resume log
+    of class entries and that prefix of its discovery log -- and rebuilt from them by
+    `enumerate_packings`, which samples nothing.  Returns the path of the rebuilt ``N10.json``."""
+    import json
+    import shutil
+    from itertools import islice
+    from pathlib import Path
+
+    from enumjam import catalog as C
+    from enumjam.sampling import enumerate_packings
+
+    src = Path(__file__).resolve().parent.parent / "catalog" / "pbc" / "N10.json"
+    d = tmp_path_factory.mktemp("incomplete")
+    out = d / "N10.json"
+    shutil.copy(C.log_path(src), C.log_path(out))
+    with open(C.discover_log_path(src)) as fh, open(C.discover_log_path(out), "w") as dst:
+        head = list(islice(fh, INCOMPLETE_AT + 1))          # the meta line and the samples
+        dst.writelines(head)
+    meta = json.loads(head[0])
+    assert len(head) == INCOMPLETE_AT + 1, "the committed pbc N = 10 pass is shorter than the cut"
+    cat = enumerate_packings("pbc", 10, INCOMPLETE_AT, out, seed=meta["seed"], protocol="discover",
+                             progress=False, discover_version=meta["discover_version"])
+    assert cat["discover_samples"] == INCOMPLETE_AT and not cat["completeness"]["complete"]
+    return out

@@ -344,11 +344,12 @@ def test_the_table_names_every_class_that_is_not_a_packing_row(bc):
         assert where in line and line.endswith(r["reason"])
 
 
-def test_the_table_forecasts_the_samples_an_incomplete_catalog_needs():
-    """`enumjam catalog` ends a catalog whose Good-Turing estimate is not below the bound with the
-    forecast of the samples it needs (more than it has), and a catalog below it without one."""
+def test_the_table_forecasts_the_samples_an_incomplete_catalog_needs(incomplete_pass):
+    """`enumjam catalog` ends a catalog whose Good-Turing estimate is not below the bound (pbc N = 10 at
+    its first 10^6 samples) with the forecast of the samples it needs (more than it has), and a catalog
+    below it (the committed ones) without one."""
     root = Path(__file__).resolve().parent.parent / "catalog"
-    for path, has in ((root / "pbc" / "N10.json", True), (root / "pbc" / "N2.json", False),
+    for path, has in ((incomplete_pass, True), (root / "pbc" / "N10.json", False), (root / "pbc" / "N2.json", False),
                       (root / "fxw" / "N8.json", False)):
         cat = C.load(path)
         assert (cat["completeness"]["good_turing_unseen"] >= C.COMPLETE_P0) == has
@@ -369,20 +370,21 @@ def test_the_table_forecasts_the_samples_an_incomplete_catalog_needs():
             assert int(law.split("~")[1].split()[0].replace(",", "")) == C.power_law_samples(acc) > need
 
 
-def test_the_power_law_forecast_reads_only_the_catalogs_own_whole_log(tmp_path):
-    """A copy of pbc N = 10 beside a log that is cut short, or beside another catalog's log, prints its
-    table with the coverage forecast alone (exit 0): the power law is drawn only from the log of exactly
-    the catalog's accepted samples."""
+def test_the_power_law_forecast_reads_only_the_catalogs_own_whole_log(tmp_path, incomplete_pass):
+    """A copy of an incomplete pass (pbc N = 10 at its first 10^6 samples) beside a log that is cut short,
+    or beside another catalog's log, prints its table with the coverage forecast alone (exit 0): the
+    power law is drawn only from the log of exactly the catalog's accepted samples (beside its own log it
+    prints both, `test_the_table_forecasts_the_samples_an_incomplete_catalog_needs`)."""
     import shutil
 
     root = Path(__file__).resolve().parent.parent / "catalog"
     for case in ("cut", "foreign"):
         d = tmp_path / case
         d.mkdir()
-        shutil.copy(root / "pbc" / "N10.json", d / "N10.json")
-        shutil.copy(root / "pbc" / "N10.log.jsonl", d / "N10.log.jsonl")
-        src = root / ("pbc/N10" if case == "cut" else "flw/N8")
-        lines = Path(str(src) + ".discover.log").read_text().splitlines(keepends=True)
+        shutil.copy(incomplete_pass, d / "N10.json")
+        shutil.copy(C.log_path(incomplete_pass), d / "N10.log.jsonl")
+        src = C.discover_log_path(incomplete_pass) if case == "cut" else root / "flw" / "N8.discover.log"
+        lines = Path(src).read_text().splitlines(keepends=True)
         (d / "N10.discover.log").write_text("".join(lines[:1000] if case == "cut" else lines))
         r = subprocess.run([sys.executable, "-m", "enumjam", "catalog", str(d / "N10.json")], capture_output=True,
                            text=True)

@@ -102,16 +102,15 @@ def test_a_discovery_curve_ends_at_the_catalogs_own_completeness(study, bc, n):
     assert all(p["paper_reached"] <= p["classes"] for p in cv)
 
 
-def test_the_curves_forecasts_start_at_the_pass_and_cross_the_bound_where_the_forecasts_say(study):
-    """The figure's forecast curves of an incomplete pass (pbc N = 10): the coverage extrapolation starts
-    at the pass's Good-Turing estimate (times A ~ 1) and the power law at its fitted line, both fall,
-    and each ends just below 1e-5 at the samples its forecast names; a complete pass (fxw N = 8) has
-    none."""
+def test_the_curves_forecasts_start_at_the_pass_and_cross_the_bound_where_the_forecasts_say(study, incomplete_pass):
+    """The figure's forecast curves of an incomplete pass (pbc N = 10 at its first 10^6 samples): the
+    coverage extrapolation starts at the pass's Good-Turing estimate (times A ~ 1) and the power law at
+    its fitted line, both fall, and each ends just below 1e-5 at the samples its forecast names; a
+    complete pass (fxw N = 8) has none."""
     from enumjam import catalog as C
 
     dc = study("discovery_curves")
-    for bc, n, has in (("pbc", 10, True), ("fxw", 8, False)):
-        path = STUDIES.parent / "catalog" / bc / f"N{n}.json"
+    for path, has in ((incomplete_pass, True), (STUDIES.parent / "catalog" / "fxw" / "N8.json", False)):
         cat = C.load(path)
         fc = dc.forecasts(cat, C.pass_classes(path, cat)[0])
         assert bool(fc) == has
