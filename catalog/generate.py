@@ -136,7 +136,15 @@ def record_part(out: Path, bc: str, n: int, workers: int, since: dict, version: 
     the samples it added ([from, to)), the classes before and after, wall and CPU seconds (`_cpu_seconds`),
     the sampler version and the machine's cores; written after every chunk and on an interrupt (not for a
     run refused before any work, nor after a kill -9), so rates (samples per second, new classes per CPU
-    minute) can be read off the data."""
+    minute) can be read off the data.  A SIGINT or SIGTERM that arrives while it is made is raised once
+    it is written (`guard.signals_deferred`)."""
+    from enumjam.guard import signals_deferred
+
+    with signals_deferred():           # an interrupt here is raised once the record is written
+        return _record_part(out, bc, n, workers, since, version)
+
+
+def _record_part(out: Path, bc: str, n: int, workers: int, since: dict, version: int) -> dict:
     import json
     import os
     import platform

@@ -86,6 +86,29 @@ def _sigterm_saves():
             signal.signal(signal.SIGTERM, signal.SIG_DFL)
 
 
+@contextlib.contextmanager
+def signals_deferred():
+    """Hold SIGINT and SIGTERM back while a short piece of bookkeeping runs (a run record written whole
+    or not at all), then deliver the first that came to the handler in place before, which raises as it
+    would have (`install_signal_handlers`).  Handlers are swapped at the Python level: a blocked signal
+    mask would let the signal reach another thread.  In the main thread only; elsewhere a no-op."""
+    import threading
+
+    sigs = [s for s in (signal.SIGINT, signal.SIGTERM) if signal.getsignal(s) is not None]
+    if threading.current_thread() is not threading.main_thread() or not sigs:
+        yield
+        return
+    held = []
+    old = {s: signal.signal(s, lambda signum, frame: held.append(signum)) for s in sigs}
+    try:
+        yield
+    finally:
+        for s, h in old.items():
+            signal.signal(s, h)
+        if held:
+            signal.raise_signal(held[0])
+
+
 def lock_path(out) -> Path:
     out = Path(out)
     return out.with_name(out.name + ".lock")

@@ -301,6 +301,43 @@ def test_the_generator_records_every_part_of_a_discovery_pass(tmp_path, monkeypa
     assert all(r["wall_s"] > 0 and r["cpu_s"] > 0 and r["discover_version"] >= 1 for r in runs)
 
 
+def test_a_signal_while_the_run_record_is_made_is_raised_once_it_is_written(tmp_path, monkeypatch):
+    """SIGTERM (or SIGINT) arriving while `record_part` reads the pass's files (a catalog of thousands of
+    classes takes seconds to load) is held back until the record is appended, then raised as it would
+    have been: the part is recorded, and the run still stops."""
+    import os
+    import signal
+    import time
+
+    from enumjam.guard import Terminated, install_signal_handlers
+
+    gen = _generator(tmp_path, monkeypatch)
+    gen.discover_pass("pbc", 4, 20, 20, 1)
+    out = tmp_path / "pbc" / "N4.json"
+    runs = C.discover_runs_path(out)
+    before = runs.read_text().splitlines()
+    real = gen._n_classes
+    for sig, exc in ((signal.SIGTERM, Terminated), (signal.SIGINT, KeyboardInterrupt)):
+        def signalled(path, sig=sig):
+            os.kill(os.getpid(), sig)          # delivered at once to a Python handler, unless held
+            time.sleep(0.05)
+            return real(path)
+
+        monkeypatch.setattr(gen, "_n_classes", signalled)
+        old = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
+        install_signal_handlers()
+        try:
+            with pytest.raises(exc):
+                gen.record_part(out, "pbc", 4, 1, {"samples": 10, "classes": 1, "wall": time.time(), "cpu": 0.0}, 4)
+        finally:
+            for s, h in old.items():
+                signal.signal(s, h)
+        rec = json.loads(runs.read_text().splitlines()[-1])
+        assert rec["samples"] == [10, 20] and rec["classes"] == [1, len(C.load(out)["packings"])]
+    assert len(runs.read_text().splitlines()) == len(before) + 2
+    assert signal.getsignal(signal.SIGTERM) == old[signal.SIGTERM]
+
+
 def test_the_generator_rebuilds_a_pass_stopped_mid_chunk_without_sampling(tmp_path, monkeypatch):
     """A discovery pass with no paper pass under it (as at N = 10), interrupted inside a chunk, logs
     fewer samples than its file says it asked for; `rebuild` rewrites that file from its logs as the pass
