@@ -72,7 +72,6 @@ def overhead(bc, n, samples):
 def dispatch(samples, batch):
     """(wall s, main-process CPU s, the extension's log lines) of a 2-worker discovery pass extending a
     copy of catalog/pbc/N6.json by ``samples``, ``batch`` samples a task."""
-    import json
     import shutil
 
     from enumjam import catalog as C
@@ -82,10 +81,9 @@ def dispatch(samples, batch):
         for f in src.glob("N6.*"):
             shutil.copy(f, Path(d) / f.name)
         out = Path(d) / "N6.json"
-        have = C.load(out)["discover_samples"]
+        cat = C.load(out)
+        have, version = cat["discover_samples"], C.pass_classes(out, cat)[1]     # the log's own sampler
         lines0 = C.discover_log_path(out).read_text().splitlines()
-        with open(C.discover_log_path(out)) as fh:       # the log's own sampler
-            version = json.loads(fh.readline()).get("discover_version", 1)
         t0, c0 = time.perf_counter(), time.process_time()
         enumerate_packings("pbc", 6, have + samples, out, workers=2, protocol="discover", progress=False,
                            batch=batch, discover_version=version)
