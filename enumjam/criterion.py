@@ -75,6 +75,33 @@ def floor_coefficient(cell) -> float:
     return U_ROUND * stiffest(cell)
 
 
+EVAL_TERM = 4.0   # rounding error of one interaction's force, in U_ROUND k_max X (`evaluation_floor`)
+
+
+def evaluation_floor(cell) -> np.ndarray:
+    """Per DOF of ``cell``: EVAL_TERM U_ROUND k_max max(1, X) times the number of interactions that
+    act on its body (at least one) -- the largest force component that float64 evaluation of an
+    exact force balance (coordinates known to many more digits, then rounded) may show in the cell's
+    frame; X = max |x| over disks, vertices (and the lattice).
+
+    One interaction's force on a body is k (s - r) n with k <= k_max: rounding each coordinate
+    (U X), the difference of two of them (U X) and r / s (U s <= U X) moves s - r by <= 3 U X, and
+    the rounding of n adds U |f|, far below: <= EVAL_TERM = 4 U k_max X a term.  A body sums its
+    terms: a disk's contacts (walls included), a vertex's two springs and the disk contacts on its
+    two walls (the lever rule passes each to both ends).  It bounds a stored representative, not a
+    minimizer (`relative_ftol` and `enumjam.refine.float64_floor` decide when iterations stop); the
+    committed catalogs stay below 5 U k_max X, a fraction of one term."""
+    from .potentials import interactions
+
+    X = float(np.abs(cell.x).max()) if cell.x.size else 0.0
+    if cell.periodic:
+        X = max(X, float(np.abs(cell.lattice).max()))
+    it = interactions(cell, 0.0)
+    blocks = np.concatenate([it.pp_ij.ravel(), it.pb_jab.ravel(), it.bb_blocks.ravel()]).astype(np.int64)
+    terms = np.bincount(blocks, minlength=cell.n + cell.nv)[: cell.n + cell.nv]
+    return np.repeat(EVAL_TERM * floor_coefficient(cell) * max(1.0, X) * np.maximum(terms, 1), 2)
+
+
 def jammed_extent(cell) -> float:
     """Estimate of max |x| at jamming: the compression centre plus the diagonal of a cell of the
     disks' area at phi ~ 0.5 (generous: the true phi_J is ~0.8)."""

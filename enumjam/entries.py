@@ -256,13 +256,26 @@ def resampled(entry: dict, meta: dict, verified_entries: list, net) -> dict | No
 
 def with_margins(entry: dict, meta: dict) -> dict:
     """Bring an entry logged by an earlier version up to date: relax its rattlers (`refine.relax_rattlers`)
-    and fill in `contact_margins`.  Deterministic, so resumed and fresh runs agree."""
+    and fill in `contact_margins`.  Deterministic, so resumed and fresh runs agree.
+
+    Rattlers are relaxed again when they still press on a neighbour (`rattlers_pressed`): entries
+    made before the relaxation ran at the origin (`refine.relaxed_rattlers_centred`) could keep a
+    rattler touching at a residual overlap in a cell far from it.  Relaxed once here, in the stored
+    frame near the origin, they no longer press, so a second pass changes nothing."""
+    cell = None
     if entry.get("rattlers_relaxed") and "min_overlap" in entry and "verified" in entry:
-        return entry
+        if not entry["rattlers"]:
+            return entry
+        cell = C.entry_cell({"bc": meta["bc"], "eps_pb": meta["eps_pb"], "eps_bb": meta["eps_bb"],
+                             "packings": [entry]}, entry["id"])
+        if not rattlers_pressed(cell, entry["rattlers"]):
+            return entry
+        entry = {**entry, "rattlers_relaxed": False}
     from .refine import relax_rattlers
 
-    cell = C.entry_cell({"bc": meta["bc"], "eps_pb": meta["eps_pb"], "eps_bb": meta["eps_bb"],
-                         "packings": [entry]}, entry["id"])
+    if cell is None:
+        cell = C.entry_cell({"bc": meta["bc"], "eps_pb": meta["eps_pb"], "eps_bb": meta["eps_bb"],
+                             "packings": [entry]}, entry["id"])
     entry = dict(entry)
     if entry["rattlers"] and not entry.get("rattlers_relaxed"):
         c = relax_rattlers(cell, entry["rattlers"])
@@ -275,6 +288,18 @@ def with_margins(entry: dict, meta: dict) -> dict:
     if "verified" not in entry:
         entry["verified"], entry["verify_reason"] = verify(entry, cell, meta["p_target"])
     return {**entry, **contact_margins(cell)}
+
+
+def rattlers_pressed(cell, rattlers) -> bool:
+    """Does a rattler of ``cell`` carry a force above the float64 evaluation floor
+    (`criterion.evaluation_floor`)?  A relaxed rattler touches nothing, so its force is zero to
+    within the rounding of the stored coordinates."""
+    from .criterion import evaluation_floor
+    from .potentials import energy_forces
+
+    _, F = energy_forces(cell)
+    floor = evaluation_floor(cell)
+    return any(abs(F[2 * j + a]) > floor[2 * j + a] for j in rattlers for a in (0, 1) if cell.free[2 * j + a])
 
 
 def nx_relabel(G, mapping):

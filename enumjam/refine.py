@@ -462,11 +462,13 @@ def refine(cell: Cell, p_target: float = 1e-7, precision: str = "float64", dps: 
     # rattlers are not part of the refined network: let them move off any residual-level overlap
     # that the refinement (which moves and rescales their neighbours) made into load
     if before.rattlers:
-        relaxed = relax_rattlers(out.cell, before.rattlers)
+        centred, shift = relaxed_rattlers_centred(out.cell, before.rattlers)
         out.x = list(out.x)
-        for j in before.rattlers:
-            out.x[2 * j], out.x[2 * j + 1] = float(relaxed.x[2 * j]), float(relaxed.x[2 * j + 1])
-        out.cell = relaxed
+        for j in before.rattlers:       # exact: an integer shift of a float64 in mpmath (or float64 back)
+            for a in (0, 1):
+                v = centred.pos[j, a]
+                out.x[2 * j + a] = mp.mpf(v) + int(shift[a]) if precision != "float64" else v + shift[a]
+        out.cell = _with_rattlers_from(out.cell, centred, shift, before.rattlers)
     # every held contact must still overlap and no other pair may: otherwise the fixed-network
     # solution is not a state of the real (one-sided) potential
     after = analyze(out.cell, with_hessian=False)
@@ -479,16 +481,50 @@ def relax_rattlers(cell: Cell, rattlers) -> Cell:
     """A copy of ``cell`` with every rattler relaxed by FIRE, all other bodies held, until its force
     vanishes exactly (it then overlaps nothing).  A rattler resting on a neighbour at the residual
     level (~1e-13 overlap) would otherwise carry load once the refinement has moved and resized the
-    neighbours (`contacts.analyze` would call it a loaded rattler)."""
+    neighbours (`contacts.analyze` would call it a loaded rattler).  The relaxation runs in a frame
+    translated to the origin (`relaxed_rattlers_centred`)."""
+    centred, shift = relaxed_rattlers_centred(cell, rattlers)
+    return _with_rattlers_from(cell, centred, shift, rattlers)
+
+
+def relaxed_rattlers_centred(cell: Cell, rattlers) -> tuple:
+    """(a copy of ``cell`` translated by -shift with its rattlers relaxed, shift): the integer shift
+    that brings the bodies' mean to within 1/2 of the origin.
+
+    Why a frame at the origin: a coordinate of magnitude |x| moves in steps of one ulp, 2.2e-16 |x|.
+    The discovery sampler's cells sit at |x| ~ 80, where an ulp (1.4e-14) is as large as the
+    residual-level overlaps (~1e-14 .. 1e-13) a rattler has to leave; there FIRE's steps round away
+    and the rattler stays pressed on its neighbour (found on fxw N = 10 cells: a force ~4e-14 left
+    on the neighbour, ~40 times the float64 noise of the stored cell).  Near the origin the ulp is
+    ~4e-16.  The shift along an axis is the rounded mean of the bodies' coordinates, taken only when
+    every coordinate x is at least as far from the origin as from it (|x - shift| <= |x|; else 0):
+    x - shift is then a multiple of ulp(x) no larger than |x|, a float64, so the translation is exact
+    and the way back is too in mpmath (in float64 it rounds to the original frame's ulp)."""
     from .fire import FireParams, minimize
 
     c = cell.copy()
+    bodies = np.concatenate([c.pos, c.verts]) if c.nv else c.pos
+    shift = np.zeros(2)
+    if len(bodies):
+        for a in (0, 1):
+            t = float(np.round(bodies[:, a].mean()))
+            if np.all(np.abs(bodies[:, a] - t) <= np.abs(bodies[:, a])):
+                shift[a] = t
+    c.translate(-shift)
     if len(rattlers):
         c.free[:] = False
         for j in rattlers:
             c.free[2 * j: 2 * j + 2] = True
         minimize(c, FireParams(ftol=1e-300))    # a rattler's force is exactly zero once it touches nothing
         c.free[:] = cell.free
+    return c, shift
+
+
+def _with_rattlers_from(cell: Cell, centred: Cell, shift, rattlers) -> Cell:
+    """A copy of ``cell`` whose rattlers sit where they are in ``centred`` (the frame shifted by -shift)."""
+    c = cell.copy()
+    for j in rattlers:
+        c.pos[j] = centred.pos[j] + shift
     return c
 
 

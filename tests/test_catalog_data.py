@@ -11,6 +11,7 @@ from enumjam.analytic.maxwell import n_dof, stability
 
 from enumjam import catalog as C
 from enumjam.contacts import analyze
+from enumjam.criterion import evaluation_floor
 from enumjam.potentials import energy_forces, pressure
 from enumjam.protocols import jam
 from enumjam.refine import phi_j_float, refine
@@ -100,14 +101,10 @@ def test_entries_are_consistent_stable_packings(path):
         assert net.stable and net.n_contacts == e["n_contacts"] and sorted(net.rattlers) == e["rattlers"]
         assert cell.encloses_disks()
         assert pressure(cell) == pytest.approx(cat["p_target"], rel=1e-9)
+        # every free DOF in balance to the float64 evaluation of its rounded coordinates, rattlers too
+        # (they touch nothing, so they press on no neighbour)
         _, F = energy_forces(cell)
-        keep = cell.free.copy()
-        for j in net.rattlers:
-            keep[2 * j: 2 * j + 2] = False
-        # float64 evaluation floor: positions rounded to float64 (2.2e-16 x |x|) times the stiffest
-        # contact (eps_pb / R_small^2 = 4), a few contacts per disk
-        floor = 16 * 2.2e-16 * 4 * max(1.0, float(np.abs(cell.x).max()))
-        assert np.abs(F[keep]).max() < floor
+        assert np.all(np.abs(F[cell.free]) <= evaluation_floor(cell)[cell.free])
         assert float(mp.mpf(e["phi_at_target"])) == pytest.approx(cell.phi(), rel=1e-14)
 
 

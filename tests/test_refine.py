@@ -214,3 +214,64 @@ def test_refinement_leaves_no_rattler_loaded():
         assert rf.x[2 * j] == rf.cell.x[2 * j] and rf.x[2 * j + 1] == rf.cell.x[2 * j + 1]
     el = elastic(rf.cell)
     assert np.isfinite(el.G(0.37)[0]) and el.min_eig > 0
+
+
+def test_a_rattler_of_a_cell_far_from_the_origin_is_relaxed_off_its_neighbours():
+    """fxw N = 10 seed 53 (discovery sampler version 6) jams at |x| ~ 80, where one ulp of a coordinate
+    (1.4e-14) is as large as the residual overlap its rattler 6 rests on: relaxed there, FIRE's steps
+    rounded away and the stored representative kept the rattler pressed on disk 2, a force of ~40
+    times the float64 evaluation floor on both.  The relaxation runs in a frame shifted (exactly) to
+    the origin: the stored representative's forces, rattlers included, are at the floor."""
+    from enumjam import catalog as C
+    from enumjam.criterion import evaluation_floor
+    from enumjam.entries import new_entry, rattlers_pressed
+    from enumjam.io import cell_from_dict
+    from enumjam.potentials import energy_forces
+    from enumjam.refine import relaxed_rattlers_centred
+    from enumjam.sampling import describe, process_sample
+
+    res = process_sample("fxw", 10, 1.4, 53, 1.0, 1.0, "discover", 1e-7, version=6)
+    cell, net = cell_from_dict(res["cell"]), res["net"]
+    assert net.stable and net.rattlers and np.abs(cell.x).max() > 50
+    centred, shift = relaxed_rattlers_centred(cell, net.rattlers)
+    assert np.all(np.abs(shift) > 50)
+    held = np.ones(cell.n, bool)
+    held[net.rattlers] = False
+    assert np.array_equal(centred.pos[held] + shift, cell.pos[held])        # the shift is exact
+    assert np.array_equal(centred.verts + shift, cell.verts)
+    assert not rattlers_pressed(centred, net.rattlers)
+    e = new_entry(0, describe(res, 1e-7), 1e-7, 50)
+    stored = C.entry_cell({"bc": "fxw", "eps_pb": 1.0, "eps_bb": 1.0, "packings": [e]}, 0)
+    _, F = energy_forces(stored)
+    assert e["verified"] and e["rattlers"]
+    assert np.all(np.abs(F[stored.free]) <= evaluation_floor(stored)[stored.free])
+
+
+def test_an_entry_whose_rattler_presses_on_a_neighbour_is_relaxed_once_on_load():
+    """`with_margins` relaxes the rattlers of a logged entry that still press on a neighbour (entries
+    made before the relaxation ran at the origin): a rattler of a committed fxw N = 8 packing pushed
+    onto its nearest disk to a residual overlap is relaxed off it, nothing else moves, and a second
+    pass leaves the entry as it is."""
+    from pathlib import Path
+
+    from enumjam import catalog as C
+    from enumjam.entries import rattlers_pressed, with_margins
+
+    cat = C.load(Path(__file__).resolve().parents[1] / "catalog" / "fxw" / "N8.json")
+    meta = {k: cat[k] for k in ("bc", "eps_pb", "eps_bb", "p_target")}
+    e = next(e for e in cat["packings"] if len(e["rattlers"]) == 1)
+    j = e["rattlers"][0]
+    cell = C.entry_cell(cat, e["id"])
+    others = [k for k in range(cell.n) if k != j]
+    d = [np.hypot(*(cell.pos[k] - cell.pos[j])) - cell.radii[k] - cell.radii[j] for k in others]
+    k = others[int(np.argmin(d))]
+    s = cell.radii[j] + cell.radii[k]
+    u = (cell.pos[j] - cell.pos[k]) / np.hypot(*(cell.pos[j] - cell.pos[k]))
+    pressed = dict(e, positions=[list(p) for p in e["positions"]])
+    pressed["positions"][j] = [repr(float(v)) for v in cell.pos[k] + u * s * (1 - 1e-13)]
+    assert rattlers_pressed(C.entry_cell({**meta, "packings": [pressed]}, e["id"]), [j])
+    fixed = with_margins(pressed, meta)
+    assert not rattlers_pressed(C.entry_cell({**meta, "packings": [fixed]}, e["id"]), [j])
+    moved = [i for i, (a, b) in enumerate(zip(fixed["positions"], e["positions"])) if a != b]
+    assert moved == [j]
+    assert with_margins(fixed, meta) == fixed
