@@ -241,15 +241,29 @@ def legend(bc: str) -> str:
             f"{frame}</p>")
 
 
-def catalog_page(cat: dict, mech_doc: dict | None, other: dict | None = None) -> str:
-    """The HTML page of one catalog."""
+MAX_CARDS = 2000   # cards a page draws by default (a card is ~7 kB: fxw N = 10 would be a page of ~70 MB)
+
+
+def drawn_entries(cat: dict, max_cards: int = MAX_CARDS) -> list:
+    """The packings a page draws: every one, or, above ``max_cards`` (0: no limit), the ``max_cards``
+    seen in the most samples (paper and discovery counts summed; ties by id), in id order."""
+    entries = cat["packings"]
+    if max_cards and len(entries) > max_cards:
+        entries = sorted(entries, key=lambda e: (-(e.get("count", 0) + e.get("discover_count", 0)), e["id"]))
+        entries = entries[:max_cards]
+    return sorted(entries, key=lambda e: e["id"])
+
+
+def catalog_page(cat: dict, mech_doc: dict | None, other: dict | None = None, max_cards: int = MAX_CARDS) -> str:
+    """The HTML page of one catalog (at most ``max_cards`` packings drawn: `drawn_entries`)."""
     from .catalog import entry_cell, provenance
     from .contacts import analyze
 
     bc, n = cat["bc"], cat["n"]
     mech = {m["id"]: m for m in (mech_doc or {}).get("packings", [])}
     paper = n == 4
-    entries = paper_order(cat["packings"]) if paper else sorted(cat["packings"], key=lambda e: e["id"])
+    entries = paper_order(cat["packings"]) if paper else drawn_entries(cat, max_cards)
+    left_out = len(cat["packings"]) - len(entries)
     shades = shared_networks(cat, other) if paper else {}
     passes = count_passes(cat)
     cards = []
@@ -290,7 +304,7 @@ iso/hypo/hyperstatic {b['isostatic']}/{b['hypostatic']}/{b['hyperstatic']};
 singletons {c['singletons']}, Good-Turing unseen {c['good_turing_unseen']:.1e}, Chao1 {c['chao1']:.1f}.
 Pressure of the drawings p<sub>t</sub> = {cat['p_target']:g}; units &sigma;<sub>s</sub>,
 &epsilon;<sub>pp</sub>/&sigma;<sub>s</sub><sup>2</sup>.</p>
-{legend(bc)}{shared}{mech_note}</header>
+{legend(bc)}{shared}{mech_note}{_left_out_note(cat, entries, passes, left_out)}</header>
 <form id="controls" onsubmit="return false">
 <label>sort <select id="sort">{opts}</select></label>
 <label><input type="checkbox" id="desc"> descending</label>
@@ -308,6 +322,18 @@ step="1" data-key="{first}"></label>{count_pass}
 {chr(10).join(cards)}
 </main>"""
     return _page(f"enumjam {bc} N={n}", body)
+
+
+def _left_out_note(cat: dict, entries: list, passes: list, left_out: int) -> str:
+    """The line that says which packings a capped page draws and where the rest are."""
+    if not left_out:
+        return ""
+    seen = sum(e.get(p["field"], 0) for e in entries for p in passes)
+    total = sum(p["total"] for p in passes)
+    return (f"<p class='muted' id='capped'>Drawn: the {len(entries):,} packings seen in the most samples "
+            f"({100.0 * seen / total:.1f} % of the accepted samples); the other {left_out:,} are in the catalog "
+            f"file, and <code>enumjam gallery --catalog {cat['bc']}/N{cat['n']} --max-cards 0</code> draws every "
+            "one.</p>")
 
 
 def index_page(rows: list) -> str:
@@ -345,8 +371,9 @@ def check_out(out: Path) -> None:
         raise EnumjamError(f"--out {out} holds files that are not an enumjam gallery: choose another folder")
 
 
-def build_gallery(out, files: list, mechanics_dir=None, log=print) -> list:
-    """Write ``index.html`` and ``<bc>_N<n>.html`` for every catalog file into ``out``; return the pages.
+def build_gallery(out, files: list, mechanics_dir=None, log=print, max_cards: int = MAX_CARDS) -> list:
+    """Write ``index.html`` and ``<bc>_N<n>.html`` for every catalog file into ``out``; return the pages
+    (each draws at most ``max_cards`` packings, 0: all; `drawn_entries`).
     Every catalog is read and the folder made before anything is written or logged (a bad catalog, or a
     folder inside a file or on a read-only mount, is one EnumjamError)."""
     from .catalog import load
@@ -375,7 +402,7 @@ def build_gallery(out, files: list, mechanics_dir=None, log=print) -> list:
         other = {"fxw": "flw", "flw": "fxw"}.get(bc)
         other_cat = cats.get((other, n), (None, None))[1]
         name = f"{bc}_N{n}.html"
-        _write_text(out / name, catalog_page(cat, mech, other_cat))
+        _write_text(out / name, catalog_page(cat, mech, other_cat, max_cards))
         pages.append(out / name)
         b = cat["by_stability"]
         rows.append({"href": name, "bc": bc, "n": n, "packings": len(cat["packings"]), "samples": cat["samples"],
@@ -384,7 +411,9 @@ def build_gallery(out, files: list, mechanics_dir=None, log=print) -> list:
                      "complete": cat["completeness"]["complete"],
                      "iso": b["isostatic"], "hypo": b["hypostatic"], "hyper": b["hyperstatic"],
                      "mechanics": mech is not None})
-        log(f"  {name}: {len(cat['packings'])} packings{' with mechanics' if mech else ''} "
+        drawn = min(len(cat["packings"]), max_cards or len(cat["packings"]))
+        log(f"  {name}: {len(cat['packings'])} packings{' with mechanics' if mech else ''}"
+            f"{f', {drawn} drawn' if drawn < len(cat['packings']) else ''} "
             f"({time.perf_counter() - t0:.1f} s)")
     _write_text(out / "index.html", index_page(rows))
     return [out / "index.html", *pages]

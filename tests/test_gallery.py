@@ -15,7 +15,7 @@ import urllib.parse
 import pytest
 
 from enumjam.catalog import load
-from enumjam.gallery import build_gallery, paper_order
+from enumjam.gallery import MAX_CARDS, build_gallery, paper_order
 from enumjam.library import catalog_files
 
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
@@ -201,7 +201,23 @@ def test_index_links_every_catalog(browser, site):
         assert r[col["complete"]] == ("yes" if cat["completeness"]["complete"] else "no")
 
 
-@pytest.mark.parametrize("key", [(bc, n) for bc in ("pbc", "fxw", "flw") for n in (2, 4, 6, 8)] + [("pbc", 10)])
+def samples_of(e: dict) -> int:
+    return e.get("count", 0) + e.get("discover_count", 0)
+
+
+def assert_the_most_sampled_are_drawn(cat: dict, ids: list, k: int) -> list:
+    """A page of a catalog above k packings draws k of them, none seen in fewer samples than one it
+    leaves out; returns the drawn packings."""
+    drawn = [e for e in cat["packings"] if e["id"] in set(ids)]
+    assert len(ids) == len(set(ids)) == len(drawn) == min(k, len(cat["packings"]))
+    rest = [e for e in cat["packings"] if e["id"] not in set(ids)]
+    if rest:
+        assert min(map(samples_of, drawn)) >= max(map(samples_of, rest))
+    return drawn
+
+
+@pytest.mark.parametrize("key", [(bc, n) for bc in ("pbc", "fxw", "flw") for n in (2, 4, 6, 8)]
+                         + [("pbc", 10), ("fxw", 10)])
 def test_page_shows_the_catalog_and_filters_it(browser, site, key):
     out, cats = site
     if key not in cats:
@@ -209,7 +225,8 @@ def test_page_shows_the_catalog_and_filters_it(browser, site, key):
     cat = cats[key]
     s, errs = open_page(browser, (out / f"{key[0]}_N{key[1]}.html").as_uri())
     assert errs == []
-    packs = cat["packings"]
+    ids = js(browser, s, "Array.from(document.querySelectorAll('.card')).map(c => +c.dataset.id)")
+    packs = assert_the_most_sampled_are_drawn(cat, ids, MAX_CARDS)
     assert js(browser, s, VISIBLE) == len(packs)
     assert js(browser, s, "document.getElementById('shown').textContent") == f"{len(packs)} of {len(packs)} shown"
     # every card draws its disks (a pbc drawing adds faded images)
@@ -268,6 +285,32 @@ def test_page_shows_the_catalog_and_filters_it(browser, site, key):
         assert ids == [e["id"] for e in paper_order(packs)]
         tops = js(browser, s, "Array.from(document.querySelectorAll('.card')).map(c => c.getBoundingClientRect().top)")
         assert max(tops) - min(tops) < 1
+    assert console_errors(browser, s) == []
+
+
+def test_a_page_of_a_large_catalog_draws_the_most_sampled_packings(browser, tmp_path):
+    """`enumjam gallery --max-cards K`: a catalog of more than K packings is drawn by its K most sampled,
+    and the page says how many it leaves out and how to draw them all; the default is the library's."""
+    from enumjam.cli import main
+    from enumjam.commands import gallery as command
+    from enumjam.library import resolve
+
+    assert command.MAX_CARDS == MAX_CARDS
+    cat = load(resolve("fxw/N8"))
+    k = 100
+    assert len(cat["packings"]) > k
+    assert main(["gallery", "--out", str(tmp_path / "g"), "--catalog", "fxw/N8", "--max-cards", str(k)]) == 0
+    s, errs = open_page(browser, (tmp_path / "g" / "fxw_N8.html").as_uri())
+    assert errs == []
+    ids = js(browser, s, "Array.from(document.querySelectorAll('.card')).map(c => +c.dataset.id)")
+    assert_the_most_sampled_are_drawn(cat, ids, k)
+    assert js(browser, s, "document.getElementById('shown').textContent") == f"{k} of {k} shown"
+    note = js(browser, s, "document.getElementById('capped').textContent")
+    assert f"the other {len(cat['packings']) - k:,} are in the catalog file" in note and "--max-cards 0" in note
+    assert main(["gallery", "--out", str(tmp_path / "g"), "--catalog", "fxw/N8", "--max-cards", "0"]) == 0
+    s, errs = open_page(browser, (tmp_path / "g" / "fxw_N8.html").as_uri())
+    assert js(browser, s, VISIBLE) == len(cat["packings"])
+    assert js(browser, s, "document.getElementById('capped')") is None
     assert console_errors(browser, s) == []
 
 

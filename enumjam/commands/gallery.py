@@ -1,7 +1,10 @@
 """`enumjam gallery [--out DIR]`: a static HTML gallery of the committed catalogs (`enumjam.gallery`)."""
 from __future__ import annotations
 
-from .common import nonempty_text
+from .common import nonempty_text, nonneg_int
+
+
+MAX_CARDS = 2000   # = enumjam.gallery.MAX_CARDS (tested), kept here so that --help imports no plotting
 
 
 def register(sub):
@@ -19,6 +22,8 @@ def register(sub):
                    help="folder of mechanics companions <bc>/N<n>.fixed[.<key>].mechanics.json (default: "
                         "beside each catalog, then where `enumjam analyze` writes them, "
                         "<cache>/enumjam/mechanics/<bc>/N<n>.fixed.<key>.mechanics.json)")
+    p.add_argument("--max-cards", type=nonneg_int, default=MAX_CARDS, metavar="K",
+                   help="draw at most K packings a page, those seen in the most samples (0: every one)")
     return p
 
 
@@ -32,7 +37,8 @@ def run(args):
 
     files = [resolve(c) for c in args.catalog] if args.catalog else catalog_files()
     t0 = time.perf_counter()
-    pages = build_gallery(args.out, files, args.mechanics, log=lambda m: print(m, file=sys.stderr))
+    pages = build_gallery(args.out, files, args.mechanics, log=lambda m: print(m, file=sys.stderr),
+                          max_cards=args.max_cards)
     print(f"gallery: wrote {len(pages)} pages in {time.perf_counter() - t0:.1f} s; open "
           f"{(Path(args.out) / 'index.html').resolve().as_uri()}")
     return 0
