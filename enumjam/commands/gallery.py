@@ -3,7 +3,6 @@ from __future__ import annotations
 
 from .common import nonempty_text, nonneg_int
 
-
 MAX_CARDS = 2000   # = enumjam.gallery.MAX_CARDS (tested), kept here so that --help imports no plotting
 
 
