@@ -275,3 +275,26 @@ def test_an_entry_whose_rattler_presses_on_a_neighbour_is_relaxed_once_on_load()
     moved = [i for i, (a, b) in enumerate(zip(fixed["positions"], e["positions"])) if a != b]
     assert moved == [j]
     assert with_margins(fixed, meta) == fixed
+
+
+@pytest.mark.parametrize("name", ["pbc/N8", "fxw/N8", "flw/N8"])
+def test_the_evaluation_floor_holds_rounding_and_catches_an_ulp_scale_imbalance(name):
+    """`criterion.evaluation_floor` bounds the float64 forces of an exact force balance read from its
+    decimals (a catalog's representatives: refined in mpmath to residuals ~1e-49), and is tight: moving
+    one disk of it by 1e-12 (a few thousand ulps) gives a force above the floor of that disk."""
+    from enumjam import catalog as C
+    from enumjam.criterion import evaluation_floor
+    from enumjam.library import resolve
+    from enumjam.potentials import energy_forces
+
+    cat = C.load(resolve(name))
+    for e in cat["packings"][:40]:
+        cell = C.entry_cell(cat, e["id"])
+        floor = evaluation_floor(cell)
+        _, F = energy_forces(cell)
+        assert np.all(np.abs(F[cell.free]) <= floor[cell.free])
+        j = next(k for k in range(cell.n) if k not in e["rattlers"])
+        moved = cell.copy()
+        moved.pos[j, 0] += 1e-12
+        _, G = energy_forces(moved)
+        assert abs(G[2 * j]) > floor[2 * j]
