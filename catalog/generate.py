@@ -37,7 +37,7 @@ from enumjam.sampling import enumerate_packings
 HERE = Path(__file__).resolve().parent
 
 ORDER = [(bc, n) for n in (2, 4, 6, 8) for bc in ("pbc", "fxw", "flw")]
-DISCOVER_ORDER = ORDER + [("pbc", 10)]
+DISCOVER_ORDER = ORDER + [("pbc", 10), ("fxw", 10)]
 PAPER_N = (2, 4, 6, 8)                       # the paper pass covers these N
 
 
