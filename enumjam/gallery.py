@@ -299,7 +299,7 @@ def catalog_page(cat: dict, mech_doc: dict | None, other: dict | None = None, ma
     b = cat["by_stability"]
     body = f"""<header><a href="index.html">&larr; all catalogs</a>
 <h1>{BC_NAMES.get(bc, bc)}, N = {n}</h1>
-<p>{len(entries)} distinct packings from {provenance(cat)};
+<p id="summary">{len(cat['packings']):,} distinct packings from {provenance(cat)};
 iso/hypo/hyperstatic {b['isostatic']}/{b['hypostatic']}/{b['hyperstatic']};
 singletons {c['singletons']}, Good-Turing unseen {c['good_turing_unseen']:.1e}, Chao1 {c['chao1']:.1f}.
 Pressure of the drawings p<sub>t</sub> = {cat['p_target']:g}; units &sigma;<sub>s</sub>,

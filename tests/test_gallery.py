@@ -305,6 +305,8 @@ def test_a_page_of_a_large_catalog_draws_the_most_sampled_packings(browser, tmp_
     ids = js(browser, s, "Array.from(document.querySelectorAll('.card')).map(c => +c.dataset.id)")
     assert_the_most_sampled_are_drawn(cat, ids, k)
     assert js(browser, s, "document.getElementById('shown').textContent") == f"{k} of {k} shown"
+    summary = js(browser, s, "document.getElementById('summary').textContent")
+    assert summary.startswith(f"{len(cat['packings']):,} distinct packings")     # the catalog's, not the drawn
     note = js(browser, s, "document.getElementById('capped').textContent")
     assert f"the other {len(cat['packings']) - k:,} are in the catalog file" in note and "--max-cards 0" in note
     assert main(["gallery", "--out", str(tmp_path / "g"), "--catalog", "fxw/N8", "--max-cards", "0"]) == 0
