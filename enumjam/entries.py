@@ -174,8 +174,7 @@ def reverify(entry: dict, meta: dict, verified_entries: list) -> dict | None:
     from .io import cell_to_dict
     from .sampling import Classifier, describe
 
-    cell = C.entry_cell({"bc": meta["bc"], "eps_pb": meta["eps_pb"], "eps_bb": meta["eps_bb"],
-                         "packings": [entry]}, entry["id"])
+    cell = stored_cell(entry, meta)
     net = analyze(cell)
     ok, reason = verify(entry, cell, meta["p_target"], net)
     if ok:
@@ -254,6 +253,13 @@ def resampled(entry: dict, meta: dict, verified_entries: list, net) -> dict | No
                       f"class {j} ({res['n_contacts']} contacts, {res['stability']})"}
 
 
+def stored_cell(entry: dict, meta: dict):
+    """The stored representative of a logged ``entry`` as a float64 Cell (``meta``: the catalog's bc,
+    eps_pb and eps_bb)."""
+    return C.entry_cell({"bc": meta["bc"], "eps_pb": meta["eps_pb"], "eps_bb": meta["eps_bb"],
+                         "packings": [entry]}, entry["id"])
+
+
 def with_margins(entry: dict, meta: dict) -> dict:
     """Bring an entry logged by an earlier version up to date: relax its rattlers (`refine.relax_rattlers`)
     and fill in `contact_margins`.  Deterministic, so resumed and fresh runs agree.
@@ -262,22 +268,17 @@ def with_margins(entry: dict, meta: dict) -> dict:
     made before the relaxation ran at the origin (`refine.relaxed_rattlers_centred`) could keep a
     rattler touching at a residual overlap in a cell far from it.  Relaxed once here, in the stored
     frame near the origin, they no longer press, so a second pass changes nothing."""
-    cell = None
-    if entry.get("rattlers_relaxed") and "min_overlap" in entry and "verified" in entry:
-        if not entry["rattlers"]:
-            return entry
-        cell = C.entry_cell({"bc": meta["bc"], "eps_pb": meta["eps_pb"], "eps_bb": meta["eps_bb"],
-                             "packings": [entry]}, entry["id"])
-        if not rattlers_pressed(cell, entry["rattlers"]):
-            return entry
-        entry = {**entry, "rattlers_relaxed": False}
+    current = entry.get("rattlers_relaxed") and "min_overlap" in entry and "verified" in entry
+    if current and not entry["rattlers"]:
+        return entry
+    cell = stored_cell(entry, meta)
+    pressed = bool(entry["rattlers"]) and rattlers_pressed(cell, entry["rattlers"])
+    if current and not pressed:
+        return entry
     from .refine import relax_rattlers
 
-    if cell is None:
-        cell = C.entry_cell({"bc": meta["bc"], "eps_pb": meta["eps_pb"], "eps_bb": meta["eps_bb"],
-                             "packings": [entry]}, entry["id"])
     entry = dict(entry)
-    if entry["rattlers"] and not entry.get("rattlers_relaxed"):
+    if entry["rattlers"] and (pressed or not entry.get("rattlers_relaxed")):
         c = relax_rattlers(cell, entry["rattlers"])
         pos = [list(p) for p in entry["positions"]]
         for j in entry["rattlers"]:
