@@ -262,7 +262,9 @@ def catalog_page(cat: dict, mech_doc: dict | None, other: dict | None = None, ma
     bc, n = cat["bc"], cat["n"]
     mech = {m["id"]: m for m in (mech_doc or {}).get("packings", [])}
     paper = n == 4
-    entries = paper_order(cat["packings"]) if paper else drawn_entries(cat, max_cards)
+    entries = drawn_entries(cat, max_cards)
+    if paper:
+        entries = paper_order(entries)
     left_out = len(cat["packings"]) - len(entries)
     shades = shared_networks(cat, other) if paper else {}
     passes = count_passes(cat)
